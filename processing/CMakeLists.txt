@@ -1,0 +1,31 @@
+# facestation::processing: geometry of the method, independent of devices, SQL and UI.
+# OpenMesh and Embree stay in src/ (PRIVATE); only Eigen and core types appear in public headers.
+
+# Compile the base face definition into the library so the binary needs no data path.
+file(READ ${CMAKE_CURRENT_SOURCE_DIR}/data/base_face.json FACESTATION_BASE_FACE_JSON)
+configure_file(${CMAKE_CURRENT_SOURCE_DIR}/src/base_face_data.h.in
+               ${CMAKE_CURRENT_BINARY_DIR}/generated/base_face_data.h @ONLY)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS data/base_face.json)
+
+add_library(facestation_processing
+  src/base_face.cpp
+  src/face_model.cpp
+  src/surface_query.cpp
+  src/subdivision.cpp
+  src/correspondence.cpp
+  src/landmark_file.cpp
+)
+add_library(facestation::processing ALIAS facestation_processing)
+target_include_directories(facestation_processing
+  PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
+  PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
+target_link_libraries(facestation_processing
+  PUBLIC facestation::core Eigen3::Eigen
+  PRIVATE OpenMeshCore OpenMeshTools embree nlohmann_json::nlohmann_json Threads::Threads)
+# OpenMesh's headers trip -Wpedantic/-Wextra; they are system headers to us.
+get_target_property(_om_inc OpenMeshCore INTERFACE_INCLUDE_DIRECTORIES)
+if(_om_inc)
+  target_include_directories(facestation_processing SYSTEM PRIVATE ${_om_inc})
+endif()
+target_compile_definitions(facestation_processing PRIVATE _USE_MATH_DEFINES)
+facestation_warnings(facestation_processing)

@@ -1,0 +1,67 @@
+// Correspondence by subdivision and projection (FACTS.md 1.4, 8.3): the 48 landmarks placed on a raw
+// scan form the base mesh (74 triangles); two linear then two Loop subdivisions follow, and after each
+// step every vertex the step created or moved is projected onto the scan along its vertex normal.
+// The result has 9,648 vertices and 18,944 triangles in the same order for every face, so vertex i
+// is the same facial point on every subject and expression (Table I of the paper).
+#pragma once
+
+#include <vector>
+
+#include "facestation/core/mesh.h"
+#include "facestation/core/stats.h"
+#include "facestation/processing/surface_query.h"
+
+namespace facestation::processing {
+
+enum class SubdivisionScheme { kLinear, kLoop };
+
+struct CorrespondenceOptions {
+    // Steps after the base mesh; the paper's sequence is linear, linear, Loop, Loop. `levels` takes the
+    // first N of them (0 to 4).
+    int levels = 4;
+    std::vector<SubdivisionScheme> schedule{SubdivisionScheme::kLinear, SubdivisionScheme::kLinear,
+                                            SubdivisionScheme::kLoop, SubdivisionScheme::kLoop};
+    // The projection line reaches ray_bound_factor x (mean length of the vertex's edges) each way:
+    // long enough to cross the subdivision's chordal error, short enough that on the first levels a
+    // ray beside the nose does not jump to another wall (FACTS.md 1.10).
+    double ray_bound_factor = 3.0;
+    double min_ray_bound_mm = 1.0;
+    // A hit whose surface normal turns more than this from the vertex normal is not the same sheet
+    // of surface (a nostril wall, the far side of a fold) and is skipped.
+    double max_normal_angle_deg = 70.0;
+    // A landmark farther than this from the scan is a placement error, not clicking noise.
+    double max_landmark_distance_mm = 5.0;
+};
+
+struct LevelReport {
+    int level = 0;
+    int vertices = 0;
+    int triangles = 0;
+    DistanceStats projection_mm;  // how far projection moved the vertices it moved at this level
+    int fallbacks = 0;            // vertices whose line missed the scan (closest point used or kept)
+};
+
+struct CorrespondenceResult {
+    Mesh mesh;                          // V: #V x 3 mm in the scan's frame; F: the refined base mesh
+    std::vector<char> fallback;         // per vertex: 1 if its last projection fell back
+    std::vector<LevelReport> levels;    // level 0 (landmarks snapped to the scan) .. levels
+};
+
+// Vertex and triangle counts of every level of the paper's Table I (level 0..4).
+struct LevelCounts {
+    int vertices;
+    int triangles;
+};
+inline constexpr LevelCounts kTableOne[5] = {{48, 74}, {170, 296}, {636, 1184}, {2456, 4736}, {9648, 18944}};
+
+// Runs the correspondence against a scan whose BVH is already built. `landmarks` is 48 x 3 (mm, the
+// scan's frame, base-face order). Throws Error(kInvalidArgument) for bad options or a landmark farther
+// than max_landmark_distance_mm from the scan (named).
+CorrespondenceResult correspond(const SurfaceQuery& scan, const Positions& landmarks,
+                                const CorrespondenceOptions& options = {});
+
+// Same, building the BVH from the mesh (validated first: see validate_mesh).
+CorrespondenceResult correspond(const Mesh& scan, const Positions& landmarks,
+                                const CorrespondenceOptions& options = {});
+
+}  // namespace facestation::processing

@@ -1,0 +1,26 @@
+// The landmark file exchanged by operators, the simulator and `facestation correspond`:
+//   {"units":"mm","landmarks":[{"name":"nose_tip","position":[x,y,z]}, ...]}
+// holding exactly the 48 base-face landmarks, each once. Units "mm", "cm" or "m" (converted to mm).
+#pragma once
+
+#include <filesystem>
+#include <string>
+
+#include "facestation/core/mesh.h"
+
+namespace facestation::processing {
+
+// The 48 landmark positions in base-face order (48 x 3, mm).
+using LandmarkPositions = Positions;
+
+// Parses a landmark file's text. Throws Error(kCorrupt) for malformed JSON, Error(kInvalidArgument)
+// naming the landmark for a missing, duplicated or unknown one, a bad position, or unknown units.
+LandmarkPositions parse_landmarks(const std::string& json_text, const std::string& source_name);
+
+// Reads and parses a landmark file. Also throws Error(kNotFound) when the file is missing.
+LandmarkPositions read_landmarks(const std::filesystem::path& path);
+
+// The file text for 48 landmarks in base-face order (mm).
+std::string format_landmarks(const LandmarkPositions& positions);
+
+}  // namespace facestation::processing

@@ -1,0 +1,139 @@
+// Subdivision with projection onto the raw scan (see correspondence.h).
+#include "facestation/processing/correspondence.h"
+
+#include <cmath>
+
+#include "facestation/core/error.h"
+#include "facestation/core/mesh_io.h"
+#include "facestation/processing/base_face.h"
+#include "facestation/processing/subdivision.h"
+
+namespace facestation::processing {
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+// Mean length of the edges at each vertex: the local scale that bounds its projection line.
+Eigen::VectorXd mean_incident_edge_length(const Positions& V, const Triangles& F) {
+    Eigen::VectorXd sum = Eigen::VectorXd::Zero(V.rows());
+    Eigen::VectorXd count = Eigen::VectorXd::Zero(V.rows());
+    const auto E = unique_edges(F);
+    for (Eigen::Index e = 0; e < E.rows(); ++e) {
+        const double len = (V.row(E(e, 0)) - V.row(E(e, 1))).norm();
+        sum(E(e, 0)) += len;
+        sum(E(e, 1)) += len;
+        count(E(e, 0)) += 1;
+        count(E(e, 1)) += 1;
+    }
+    return sum.cwiseQuotient(count.cwiseMax(1.0));
+}
+
+// Projects the vertices listed in `which` along their normals; returns the level report.
+LevelReport project(const SurfaceQuery& scan, Positions& V, const Triangles& F, const std::vector<int>& which,
+                    double orientation, const CorrespondenceOptions& options, std::vector<char>& fallback) {
+    const Positions N = vertex_normals(V, F);
+    const Eigen::VectorXd scale = mean_incident_edge_length(V, F);
+    const double min_cos = std::cos(options.max_normal_angle_deg * kPi / 180.0);
+    LevelReport report;
+    std::vector<double> moved;
+    moved.reserve(which.size());
+    for (const int v : which) {
+        const Eigen::Vector3d p = V.row(v).transpose();
+        const Eigen::Vector3d n = N.row(v).transpose();
+        const double bound = std::max(options.min_ray_bound_mm, options.ray_bound_factor * scale(v));
+        std::optional<SurfacePoint> hit;
+        if (n.squaredNorm() > 0.5) {
+            hit = scan.nearest_hit_on_line(p, n, bound, [&](const SurfacePoint& s) {
+                return orientation * s.normal.dot(n) >= min_cos;
+            });
+        }
+        bool fell_back = false;
+        if (!hit) {
+            // Over a hole the line finds nothing: the closest point is the best guess, and the vertex is
+            // flagged so later stages (quality checks, evaluation) know it is not a true projection.
+            fell_back = true;
+            hit = scan.closest_point(p, bound);
+        }
+        fallback[static_cast<std::size_t>(v)] = fell_back ? 1 : 0;
+        if (fell_back) ++report.fallbacks;
+        if (hit) {
+            moved.push_back((hit->point - p).norm());
+            V.row(v) = hit->point.transpose();
+        }
+    }
+    report.projection_mm = summarise(std::move(moved));
+    return report;
+}
+
+}  // namespace
+
+CorrespondenceResult correspond(const SurfaceQuery& scan, const Positions& landmarks, const CorrespondenceOptions& options) {
+    const BaseFace& face = base_face();
+    if (options.levels < 0 || options.levels > static_cast<int>(options.schedule.size()))
+        throw_error(ErrorCode::kInvalidArgument, "correspondence: levels must be between 0 and " +
+                                                     std::to_string(options.schedule.size()) + ", not " + std::to_string(options.levels));
+    if (landmarks.rows() != BaseFace::kLandmarkCount)
+        throw_error(ErrorCode::kInvalidArgument, "correspondence: expected 48 landmarks, got " + std::to_string(landmarks.rows()));
+    if (!landmarks.allFinite()) throw_error(ErrorCode::kInvalidArgument, "correspondence: a landmark position is not finite");
+
+    CorrespondenceResult result;
+    Positions V = landmarks;
+    Triangles F = face.triangles;
+    result.fallback.assign(static_cast<std::size_t>(V.rows()), 0);
+
+    // Level 0: snap each landmark to the scan, and learn from the same queries whether the scan's
+    // triangles wind like the base mesh (normals out of the face) or the other way round.
+    const Positions base_normals = vertex_normals(V, F);
+    std::vector<double> snapped;
+    double agreement = 0.0;
+    for (int i = 0; i < BaseFace::kLandmarkCount; ++i) {
+        const auto cp = scan.closest_point(V.row(i).transpose());
+        const double d = cp ? cp->t : std::numeric_limits<double>::infinity();
+        if (d > options.max_landmark_distance_mm) {
+            char buf[64];
+            std::snprintf(buf, sizeof buf, "%.1f", d);
+            throw_error(ErrorCode::kInvalidArgument, "landmark \"" + face.landmarks[static_cast<std::size_t>(i)].name + "\" is " +
+                                                         buf + " mm from the scan surface (limit " +
+                                                         std::to_string(static_cast<int>(options.max_landmark_distance_mm)) + " mm)");
+        }
+        agreement += cp->normal.dot(base_normals.row(i).transpose());
+        snapped.push_back(d);
+        V.row(i) = cp->point.transpose();
+    }
+    const double orientation = agreement >= 0.0 ? 1.0 : -1.0;
+    LevelReport level0;
+    level0.level = 0;
+    level0.vertices = static_cast<int>(V.rows());
+    level0.triangles = static_cast<int>(F.rows());
+    level0.projection_mm = summarise(snapped);
+    result.levels.push_back(level0);
+
+    for (int level = 1; level <= options.levels; ++level) {
+        const auto scheme = options.schedule[static_cast<std::size_t>(level - 1)];
+        const int old_count = static_cast<int>(V.rows());
+        SubdividedMesh sub = scheme == SubdivisionScheme::kLinear ? linear_subdivide(V, F) : loop_subdivide(V, F);
+        V = std::move(sub.V);
+        F = std::move(sub.F);
+        result.fallback.resize(static_cast<std::size_t>(V.rows()), 0);
+        // Linear steps leave old vertices where they were (already on the scan); Loop moves every vertex.
+        std::vector<int> which;
+        for (int v = scheme == SubdivisionScheme::kLinear ? old_count : 0; v < V.rows(); ++v) which.push_back(v);
+        LevelReport report = project(scan, V, F, which, orientation, options, result.fallback);
+        report.level = level;
+        report.vertices = static_cast<int>(V.rows());
+        report.triangles = static_cast<int>(F.rows());
+        result.levels.push_back(report);
+    }
+    result.mesh.V = std::move(V);
+    result.mesh.F = std::move(F);
+    return result;
+}
+
+CorrespondenceResult correspond(const Mesh& scan, const Positions& landmarks, const CorrespondenceOptions& options) {
+    validate_mesh(scan, "scan");
+    const SurfaceQuery query(scan.V, scan.F);
+    return correspond(query, landmarks, options);
+}
+
+}  // namespace facestation::processing

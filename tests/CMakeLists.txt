@@ -1,0 +1,11 @@
+# One GoogleTest binary per module (STYLE.md section 7), discovered by ctest.
+include(GoogleTest)
+function(facestation_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE GTest::gtest GTest::gtest_main)
+  facestation_warnings(${name})
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "FACESTATION_BUILD_DIR=${CMAKE_BINARY_DIR}")
+endfunction()
+add_subdirectory(core)
+add_subdirectory(processing)
+add_subdirectory(sim)

@@ -1,0 +1,20 @@
+// The `facestation` executable: every subcommand of the station behind one CLI11 app.
+#include <CLI/CLI.hpp>
+
+#include "facestation/ui/cli_support.h"
+
+int main(int argc, char** argv) {
+    CLI::App app{"FaceStation: 3D face capture, correspondence and animation"};
+    app.require_subcommand(1);
+    int exit_status = 0;
+    facestation::ui::add_correspond_command(app, exit_status);
+    try {
+        app.parse(argc, argv);
+    } catch (const CLI::ParseError& e) {
+        // --help prints usage and exits 0; usage errors get one line and status 2 (invalid_argument).
+        if (e.get_exit_code() == 0) return app.exit(e);
+        std::cerr << "facestation: invalid_argument: " << e.what() << " (see --help)" << std::endl;
+        return 2;
+    }
+    return exit_status;
+}

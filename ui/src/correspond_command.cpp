@@ -1,0 +1,105 @@
+// `facestation correspond`: subdivision-with-projection correspondence of one scan, or of a face made
+// from the model (--demo), reporting Table I per level.
+#include <chrono>
+#include <filesystem>
+#include <iostream>
+
+#include "facestation/core/error.h"
+#include "facestation/core/mesh_io.h"
+#include "facestation/processing/correspondence.h"
+#include "facestation/processing/face_model.h"
+#include "facestation/processing/landmark_file.h"
+#include "facestation/sim/resampled_face.h"
+#include "facestation/ui/cli_support.h"
+
+namespace facestation::ui {
+
+namespace {
+
+struct CorrespondArgs {
+    std::string scan, landmarks, out;
+    int levels = 4;
+    bool demo = false, json = false;
+    std::uint64_t seed = 1;
+};
+
+nlohmann::json report_json(const processing::CorrespondenceResult& r, double seconds) {
+    nlohmann::json levels = nlohmann::json::array();
+    for (const auto& l : r.levels)
+        levels.push_back({{"level", l.level}, {"vertices", l.vertices}, {"triangles", l.triangles},
+                          {"projection_mm", to_json(l.projection_mm)}, {"fallbacks", l.fallbacks}});
+    return {{"levels", levels}, {"seconds", seconds}};
+}
+
+void print_table(const processing::CorrespondenceResult& r) {
+    std::printf("level  vertices  triangles  projection mm (mean / p95 / max)  fallbacks\n");
+    for (const auto& l : r.levels)
+        std::printf("%5d  %8d  %9d  %8.3f / %6.3f / %6.3f          %9d\n", l.level, l.vertices, l.triangles,
+                    l.projection_mm.mean, l.projection_mm.p95, l.projection_mm.max, l.fallbacks);
+}
+
+void run(const CorrespondArgs& a) {
+    processing::CorrespondenceOptions options;
+    options.levels = a.levels;
+    if (a.levels < 0 || a.levels > 4) throw_error(ErrorCode::kInvalidArgument, "--levels must be between 0 and 4");
+    if (a.demo) {
+        progress("loading the face model", a.json);
+        const auto& model = processing::default_face_model();
+        progress("making a face (seed " + std::to_string(a.seed) + ") and resampling it", a.json);
+        const auto face = sim::make_resampled_face(model, a.seed);
+        progress("corresponding " + std::to_string(face.scan.mesh.V.rows()) + " scan vertices", a.json);
+        const auto t0 = std::chrono::steady_clock::now();
+        const auto result = processing::correspond(face.scan.mesh, face.landmarks, options);
+        const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        const processing::SurfaceQuery truth(face.truth.V, face.truth.F);
+        std::vector<double> err;
+        for (Eigen::Index v = 0; v < result.mesh.V.rows(); ++v) err.push_back(truth.closest_point(result.mesh.V.row(v).transpose())->t);
+        const DistanceStats surface = summarise(err);
+        if (!a.out.empty()) write_ply(a.out, result.mesh);
+        if (a.json) {
+            auto j = report_json(result, seconds);
+            j["scan_vertices"] = face.scan.mesh.V.rows();
+            j["surface_error_mm"] = {{"mean", surface.mean}, {"max", surface.max}, {"p95", surface.p95}};
+            std::cout << j.dump() << std::endl;
+        } else {
+            std::printf("demo face (seed %llu): scan of %ld vertices, %ld triangles\n", static_cast<unsigned long long>(a.seed),
+                        static_cast<long>(face.scan.mesh.V.rows()), static_cast<long>(face.scan.mesh.F.rows()));
+            print_table(result);
+            std::printf("surface error of the final vertices: mean %.4f mm, p95 %.4f mm, max %.4f mm\n", surface.mean,
+                        surface.p95, surface.max);
+            std::printf("correspondence took %.1f ms\n", seconds * 1000.0);
+        }
+        return;
+    }
+    if (a.scan.empty() || a.landmarks.empty() || a.out.empty())
+        throw_error(ErrorCode::kInvalidArgument, "correspond needs --scan, --landmarks and --out (or --demo)");
+    const Mesh scan = read_mesh(a.scan);
+    const auto landmarks = processing::read_landmarks(a.landmarks);
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto result = processing::correspond(scan, landmarks, options);
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    write_ply(a.out, result.mesh);
+    if (a.json) std::cout << report_json(result, seconds).dump() << std::endl;
+    else {
+        print_table(result);
+        std::printf("wrote %s (%.1f ms)\n", a.out.c_str(), seconds * 1000.0);
+    }
+}
+
+}  // namespace
+
+void add_correspond_command(CLI::App& app, int& exit_status) {
+    auto args = std::make_shared<CorrespondArgs>();
+    auto* cmd = app.add_subcommand("correspond", "Put a raw scan into the station's 9,648-vertex correspondence "
+                                                 "(48 landmarks -> base mesh -> 2 linear + 2 Loop subdivisions with projection)");
+    cmd->add_option("--scan", args->scan, "raw scan mesh (.ply or .obj), millimetres");
+    cmd->add_option("--landmarks", args->landmarks, "landmark file: {\"units\":\"mm\",\"landmarks\":[{\"name\":..,\"position\":[x,y,z]}]}");
+    cmd->add_option("--out", args->out, "output mesh (.ply); with --demo optional");
+    cmd->add_option("--levels", args->levels, "subdivision levels after the base mesh (0-4)")->capture_default_str();
+    cmd->add_flag("--demo", args->demo, "no input: make a face from the model, resample it like a scan, correspond it");
+    cmd->add_option("--seed", args->seed, "random identity for --demo")->capture_default_str();
+    cmd->add_flag("--json", args->json, "print one JSON object with the figures");
+    cmd->callback([args, &exit_status] { exit_status = run_reporting_errors(args->json, [&] { run(*args); }); });
+}
+
+}  // namespace facestation::ui
