@@ -1,1 +1,12 @@
-add_subdirectory(processing)
+# Google Benchmark programs, one per module folder; never part of ctest (STYLE.md section 8).
+function(facestation_bench name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE benchmark::benchmark)
+  facestation_warnings(${name})
+endfunction()
+file(GLOB _suites LIST_DIRECTORIES true ${CMAKE_CURRENT_SOURCE_DIR}/*)
+foreach(_suite ${_suites})
+  if(IS_DIRECTORY ${_suite} AND EXISTS ${_suite}/CMakeLists.txt)
+    add_subdirectory(${_suite})
+  endif()
+endforeach()

@@ -1,11 +1,17 @@
-# One GoogleTest binary per module (STYLE.md section 7), discovered by ctest.
+# One GoogleTest binary per module (STYLE.md section 7), discovered by ctest. Every folder here with a
+# CMakeLists.txt is a module's suite; facestation_test() is the one way to declare a test binary.
 include(GoogleTest)
 function(facestation_test name)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE FACESTATION_CLI="$<TARGET_FILE:facestation>")
+  add_dependencies(${name} facestation)
   facestation_warnings(${name})
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "FACESTATION_BUILD_DIR=${CMAKE_BINARY_DIR}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 120)
 endfunction()
-add_subdirectory(core)
-add_subdirectory(processing)
-add_subdirectory(sim)
+file(GLOB _suites LIST_DIRECTORIES true ${CMAKE_CURRENT_SOURCE_DIR}/*)
+foreach(_suite ${_suites})
+  if(IS_DIRECTORY ${_suite} AND EXISTS ${_suite}/CMakeLists.txt)
+    add_subdirectory(${_suite})
+  endif()
+endforeach()

@@ -7,7 +7,7 @@ int main(int argc, char** argv) {
     CLI::App app{"FaceStation: 3D face capture, correspondence and animation"};
     app.require_subcommand(1);
     int exit_status = 0;
-    facestation::ui::add_correspond_command(app, exit_status);
+    facestation::ui::add_registered_commands(app, exit_status);
     try {
         app.parse(argc, argv);
     } catch (const CLI::ParseError& e) {

@@ -2,10 +2,27 @@
 #include "facestation/ui/cli_support.h"
 
 #include <iostream>
+#include <vector>
 
 #include "facestation/core/error.h"
 
 namespace facestation::ui {
+
+namespace {
+std::vector<CommandAdder>& registry() {
+    static std::vector<CommandAdder> adders;
+    return adders;
+}
+}  // namespace
+
+bool register_command(CommandAdder adder) {
+    registry().push_back(std::move(adder));
+    return true;
+}
+
+void add_registered_commands(CLI::App& app, int& exit_status) {
+    for (const auto& add : registry()) add(app, exit_status);
+}
 
 int run_reporting_errors(bool json, const std::function<void()>& body) {
     std::string code, message;

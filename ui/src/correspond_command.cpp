@@ -88,6 +88,7 @@ void run(const CorrespondArgs& a) {
 
 }  // namespace
 
+namespace {
 void add_correspond_command(CLI::App& app, int& exit_status) {
     auto args = std::make_shared<CorrespondArgs>();
     auto* cmd = app.add_subcommand("correspond", "Put a raw scan into the station's 9,648-vertex correspondence "
@@ -101,5 +102,7 @@ void add_correspond_command(CLI::App& app, int& exit_status) {
     cmd->add_flag("--json", args->json, "print one JSON object with the figures");
     cmd->callback([args, &exit_status] { exit_status = run_reporting_errors(args->json, [&] { run(*args); }); });
 }
+const bool kRegistered = register_command(add_correspond_command);
+}  // namespace
 
 }  // namespace facestation::ui

@@ -22,7 +22,12 @@ void progress(const std::string& what, bool quiet = false);
 
 nlohmann::json to_json(const DistanceStats& stats);
 
-// The registry of subcommands: each adds itself to the app and sets the exit status when it runs.
-void add_correspond_command(CLI::App& app, int& exit_status);
+// The registry of subcommands. A command file registers a function that adds its subcommand to the
+// app and, when the subcommand runs, stores its exit status:
+//   static const bool kRegistered = register_command([](CLI::App& app, int& status) { ... });
+using CommandAdder = std::function<void(CLI::App& app, int& exit_status)>;
+bool register_command(CommandAdder adder);
+// Adds every registered subcommand (in registration order within a file; files in link order).
+void add_registered_commands(CLI::App& app, int& exit_status);
 
 }  // namespace facestation::ui
