@@ -2,6 +2,8 @@
 #include "facestation/processing/correspondence.h"
 
 #include <cmath>
+#include <memory>
+#include <mutex>
 
 #include "facestation/core/error.h"
 #include "facestation/core/mesh_io.h"
@@ -14,11 +16,48 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
+// The refinement of the base face is the same for every face: its stencils, topologies and boundary
+// flags are built once per schedule and shared (read-only) by every correspondence in the process.
+struct RefinementPlan {
+    struct Step {
+        SubdivisionStencil stencil;
+        std::vector<char> on_boundary;  // per vertex after the step
+        Eigen::Matrix<int, Eigen::Dynamic, 2, Eigen::RowMajor> edges;
+    };
+    std::vector<SubdivisionScheme> schedule;
+    std::vector<Step> steps;
+};
+
+const RefinementPlan& refinement_plan(const std::vector<SubdivisionScheme>& schedule) {
+    static std::mutex mutex;
+    static std::vector<std::unique_ptr<RefinementPlan>> plans;
+    const std::lock_guard lock(mutex);
+    for (const auto& p : plans)
+        if (p->schedule == schedule) return *p;
+    auto plan = std::make_unique<RefinementPlan>();
+    plan->schedule = schedule;
+    Triangles F = base_face().triangles;
+    Eigen::Index nv = BaseFace::kLandmarkCount;
+    for (const auto scheme : schedule) {
+        RefinementPlan::Step step;
+        step.stencil = subdivision_stencil(F, nv, scheme);
+        F = step.stencil.F;
+        nv = step.stencil.S.rows();
+        step.on_boundary.assign(static_cast<std::size_t>(nv), 0);
+        const auto B = boundary_edges(F);
+        for (Eigen::Index e = 0; e < B.rows(); ++e)
+            step.on_boundary[static_cast<std::size_t>(B(e, 0))] = step.on_boundary[static_cast<std::size_t>(B(e, 1))] = 1;
+        step.edges = unique_edges(F);
+        plan->steps.push_back(std::move(step));
+    }
+    plans.push_back(std::move(plan));
+    return *plans.back();
+}
+
 // Mean length of the edges at each vertex: the local scale that bounds its projection line.
-Eigen::VectorXd mean_incident_edge_length(const Positions& V, const Triangles& F) {
+Eigen::VectorXd mean_incident_edge_length(const Positions& V, const Eigen::Matrix<int, Eigen::Dynamic, 2, Eigen::RowMajor>& E) {
     Eigen::VectorXd sum = Eigen::VectorXd::Zero(V.rows());
     Eigen::VectorXd count = Eigen::VectorXd::Zero(V.rows());
-    const auto E = unique_edges(F);
     for (Eigen::Index e = 0; e < E.rows(); ++e) {
         const double len = (V.row(E(e, 0)) - V.row(E(e, 1))).norm();
         sum(E(e, 0)) += len;
@@ -30,10 +69,13 @@ Eigen::VectorXd mean_incident_edge_length(const Positions& V, const Triangles& F
 }
 
 // Projects the vertices listed in `which` along their normals; returns the level report.
-LevelReport project(const SurfaceQuery& scan, Positions& V, const Triangles& F, const std::vector<int>& which,
+// Vertices on the two boundary loops go to the closest point instead: their normal averages only one
+// side of the fan, and along the mouth opening a line along it passes through the gap between the lips.
+LevelReport project(const SurfaceQuery& scan, Positions& V, const RefinementPlan::Step& step, const std::vector<int>& which,
                     double orientation, const CorrespondenceOptions& options, std::vector<char>& fallback) {
-    const Positions N = vertex_normals(V, F);
-    const Eigen::VectorXd scale = mean_incident_edge_length(V, F);
+    const Positions N = vertex_normals(V, step.stencil.F);
+    const auto& on_boundary = step.on_boundary;
+    const Eigen::VectorXd scale = mean_incident_edge_length(V, step.edges);
     const double min_cos = std::cos(options.max_normal_angle_deg * kPi / 180.0);
     LevelReport report;
     std::vector<double> moved;
@@ -43,7 +85,15 @@ LevelReport project(const SurfaceQuery& scan, Positions& V, const Triangles& F, 
         const Eigen::Vector3d n = N.row(v).transpose();
         const double bound = std::max(options.min_ray_bound_mm, options.ray_bound_factor * scale(v));
         std::optional<SurfacePoint> hit;
-        if (n.squaredNorm() > 0.5) {
+        if (on_boundary[static_cast<std::size_t>(v)]) {
+            hit = scan.closest_point(p, bound);
+            if (hit) {
+                fallback[static_cast<std::size_t>(v)] = 0;
+                moved.push_back((hit->point - p).norm());
+                V.row(v) = hit->point.transpose();
+                continue;
+            }
+        } else if (n.squaredNorm() > 0.5) {
             hit = scan.nearest_hit_on_line(p, n, bound, [&](const SurfacePoint& s) {
                 return orientation * s.normal.dot(n) >= min_cos;
             });
@@ -52,8 +102,10 @@ LevelReport project(const SurfaceQuery& scan, Positions& V, const Triangles& F, 
         if (!hit) {
             // Over a hole the line finds nothing: the closest point is the best guess, and the vertex is
             // flagged so later stages (quality checks, evaluation) know it is not a true projection.
+            // Only a nearby closest point is taken: across a larger hole it would pull every vertex over
+            // the hole onto the rim; there the subdivided position (a smooth fill) is kept instead.
             fell_back = true;
-            hit = scan.closest_point(p, bound);
+            hit = scan.closest_point(p, options.fallback_radius_factor * scale(v));
         }
         fallback[static_cast<std::size_t>(v)] = fell_back ? 1 : 0;
         if (fell_back) ++report.fallbacks;
@@ -109,17 +161,18 @@ CorrespondenceResult correspond(const SurfaceQuery& scan, const Positions& landm
     level0.projection_mm = summarise(snapped);
     result.levels.push_back(level0);
 
+    const RefinementPlan& plan = refinement_plan(options.schedule);
     for (int level = 1; level <= options.levels; ++level) {
         const auto scheme = options.schedule[static_cast<std::size_t>(level - 1)];
+        const auto& step = plan.steps[static_cast<std::size_t>(level - 1)];
         const int old_count = static_cast<int>(V.rows());
-        SubdividedMesh sub = scheme == SubdivisionScheme::kLinear ? linear_subdivide(V, F) : loop_subdivide(V, F);
-        V = std::move(sub.V);
-        F = std::move(sub.F);
+        V = step.stencil.S * V;
+        F = step.stencil.F;
         result.fallback.resize(static_cast<std::size_t>(V.rows()), 0);
         // Linear steps leave old vertices where they were (already on the scan); Loop moves every vertex.
         std::vector<int> which;
         for (int v = scheme == SubdivisionScheme::kLinear ? old_count : 0; v < V.rows(); ++v) which.push_back(v);
-        LevelReport report = project(scan, V, F, which, orientation, options, result.fallback);
+        LevelReport report = project(scan, V, step, which, orientation, options, result.fallback);
         report.level = level;
         report.vertices = static_cast<int>(V.rows());
         report.triangles = static_cast<int>(F.rows());

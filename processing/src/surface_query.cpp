@@ -66,8 +66,9 @@ SurfaceQuery::SurfaceQuery(const Positions& V, const Triangles& F) : impl_(std::
     impl_->Vf = V.cast<float>();
     impl_->face_normals = facestation::face_normals(V, F);
     impl_->scene = rtcNewScene(device);
-    rtcSetSceneFlags(impl_->scene, RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION | RTC_SCENE_FLAG_ROBUST);
-    rtcSetSceneBuildQuality(impl_->scene, RTC_BUILD_QUALITY_MEDIUM);
+    rtcSetSceneFlags(impl_->scene, RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION);
+    // Low quality (Morton) builds several times faster; the short projection lines barely notice.
+    rtcSetSceneBuildQuality(impl_->scene, RTC_BUILD_QUALITY_LOW);
     RTCGeometry geom = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
     // Shared buffers: Embree reads our arrays directly (vertex buffer needs 16 bytes of slack at the end,
     // hence the padded copy).

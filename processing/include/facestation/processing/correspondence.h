@@ -9,11 +9,10 @@
 
 #include "facestation/core/mesh.h"
 #include "facestation/core/stats.h"
+#include "facestation/processing/subdivision.h"
 #include "facestation/processing/surface_query.h"
 
 namespace facestation::processing {
-
-enum class SubdivisionScheme { kLinear, kLoop };
 
 struct CorrespondenceOptions {
     // Steps after the base mesh; the paper's sequence is linear, linear, Loop, Loop. `levels` takes the
@@ -24,11 +23,14 @@ struct CorrespondenceOptions {
     // The projection line reaches ray_bound_factor x (mean length of the vertex's edges) each way:
     // long enough to cross the subdivision's chordal error, short enough that on the first levels a
     // ray beside the nose does not jump to another wall (FACTS.md 1.10).
-    double ray_bound_factor = 3.0;
+    double ray_bound_factor = 4.0;
     double min_ray_bound_mm = 1.0;
     // A hit whose surface normal turns more than this from the vertex normal is not the same sheet
     // of surface (a nostril wall, the far side of a fold) and is skipped.
-    double max_normal_angle_deg = 70.0;
+    double max_normal_angle_deg = 80.0;
+    // Where the line misses, the closest scan point is used if it lies within this many local edge
+    // lengths; otherwise the vertex keeps its subdivided position. Either way it is flagged.
+    double fallback_radius_factor = 1.0;
     // A landmark farther than this from the scan is a placement error, not clicking noise.
     double max_landmark_distance_mm = 5.0;
 };

@@ -1,0 +1,11 @@
+facestation_test(processing_tests
+  base_face_test.cpp
+  face_model_test.cpp
+  subdivision_test.cpp
+  correspondence_test.cpp
+  correspond_cli_test.cpp
+)
+target_link_libraries(processing_tests PRIVATE facestation::processing facestation::sim nlohmann_json::nlohmann_json OpenMeshCore OpenMeshTools)
+get_target_property(_om_inc OpenMeshCore INTERFACE_INCLUDE_DIRECTORIES)
+target_include_directories(processing_tests SYSTEM PRIVATE ${_om_inc})
+target_compile_definitions(processing_tests PRIVATE _USE_MATH_DEFINES)
