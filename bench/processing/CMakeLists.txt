@@ -1,0 +1,2 @@
+facestation_bench(processing_bench correspondence_bench.cpp)
+target_link_libraries(processing_bench PRIVATE facestation::processing facestation::sim)
