@@ -2,6 +2,7 @@
 // gives a one-line error, a non-zero exit status and no output file.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <cstdio>
 #include <filesystem>
@@ -23,8 +24,11 @@ struct CliResult {
     std::string out;
 };
 
+// Each test runs in its own process under ctest, so the pid keeps parallel tests apart.
+std::string stderr_path() { return (fs::temp_directory_path() / ("fs_cli_stderr_" + std::to_string(::getpid()))).string(); }
+
 CliResult run_cli(const std::string& args) {
-    const std::string cmd = std::string(FACESTATION_CLI) + " " + args + " 2>/tmp/fs_cli_stderr";
+    const std::string cmd = std::string(FACESTATION_CLI) + " " + args + " 2>" + stderr_path();
     CliResult r{-1, {}};
     FILE* p = popen(cmd.c_str(), "r");
     if (!p) return r;
@@ -37,7 +41,7 @@ CliResult run_cli(const std::string& args) {
 }
 
 std::string stderr_text() {
-    std::ifstream in("/tmp/fs_cli_stderr");
+    std::ifstream in(stderr_path());
     return std::string((std::istreambuf_iterator<char>(in)), {});
 }
 

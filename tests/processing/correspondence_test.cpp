@@ -3,6 +3,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <unistd.h>
 
 #include "facestation/core/mesh_io.h"
 #include "facestation/processing/base_face.h"
@@ -62,7 +63,8 @@ TEST(Correspondence, IsDeterministicToTheByte) {
     FACESTATION_REQUIRE_MODEL(model);
     const auto face = sim::make_resampled_face(model, 12);
     const auto dir = std::filesystem::temp_directory_path();
-    const auto a = dir / "fs_corr_a.ply", b = dir / "fs_corr_b.ply";
+    const std::string tag = std::to_string(::getpid());
+    const auto a = dir / ("fs_corr_a_" + tag + ".ply"), b = dir / ("fs_corr_b_" + tag + ".ply");
     write_ply(a, correspond(face.scan.mesh, face.landmarks).mesh);
     write_ply(b, correspond(face.scan.mesh, face.landmarks).mesh);
     std::ifstream fa(a, std::ios::binary), fb(b, std::ios::binary);

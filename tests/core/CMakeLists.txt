@@ -1,0 +1,2 @@
+facestation_test(core_tests mesh_io_test.cpp mesh_test.cpp error_test.cpp)
+target_link_libraries(core_tests PRIVATE facestation::core)
