@@ -1,2 +1,2 @@
-facestation_bench(processing_bench correspondence_bench.cpp)
+facestation_bench(processing_bench correspondence_bench.cpp face_model_bench.cpp)
 target_link_libraries(processing_bench PRIVATE facestation::processing facestation::sim)
