@@ -36,6 +36,16 @@ function(facestation_warnings target)
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Werror)
 endfunction()
 
+# tests/ and bench/ hold one folder per module; every such folder with a CMakeLists.txt is added.
+function(facestation_add_module_folders parent)
+  file(GLOB _folders LIST_DIRECTORIES true ${parent}/*)
+  foreach(_folder ${_folders})
+    if(IS_DIRECTORY ${_folder} AND EXISTS ${_folder}/CMakeLists.txt)
+      add_subdirectory(${_folder})
+    endif()
+  endforeach()
+endfunction()
+
 add_subdirectory(core)
 add_subdirectory(processing)
 add_subdirectory(sim)
