@@ -7,6 +7,9 @@ configure_file(${CMAKE_CURRENT_SOURCE_DIR}/src/base_face_data.h.in
                ${CMAKE_CURRENT_BINARY_DIR}/generated/base_face_data.h @ONLY)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS data/base_face.json)
 
+# PCL only for ICP (and only the components used); it is confined to src/rigid_alignment.cpp.
+find_package(PCL 1.12 REQUIRED COMPONENTS common kdtree search registration)
+
 add_library(facestation_processing
   src/base_face.cpp
   src/face_model.cpp
@@ -14,6 +17,9 @@ add_library(facestation_processing
   src/subdivision.cpp
   src/correspondence.cpp
   src/landmark_file.cpp
+  src/face_regions.cpp
+  src/rigid_alignment.cpp
+  src/pose_alignment.cpp
 )
 add_library(facestation::processing ALIAS facestation_processing)
 target_include_directories(facestation_processing
@@ -21,11 +27,14 @@ target_include_directories(facestation_processing
   PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(facestation_processing
   PUBLIC facestation::core Eigen3::Eigen
-  PRIVATE OpenMeshCore OpenMeshTools embree nlohmann_json::nlohmann_json Threads::Threads)
+  PRIVATE OpenMeshCore OpenMeshTools embree nlohmann_json::nlohmann_json Threads::Threads ${PCL_LIBRARIES})
 # OpenMesh's headers trip -Wpedantic/-Wextra; they are system headers to us.
 get_target_property(_om_inc OpenMeshCore INTERFACE_INCLUDE_DIRECTORIES)
 if(_om_inc)
   target_include_directories(facestation_processing SYSTEM PRIVATE ${_om_inc})
 endif()
-target_compile_definitions(facestation_processing PRIVATE _USE_MATH_DEFINES)
+target_include_directories(facestation_processing SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+target_compile_definitions(facestation_processing PRIVATE _USE_MATH_DEFINES ${PCL_DEFINITIONS})
 facestation_warnings(facestation_processing)
+# GCC 12 reports a false -Warray-bounds inside Eigen's vectorised Umeyama as PCL instantiates it.
+set_source_files_properties(src/rigid_alignment.cpp PROPERTIES COMPILE_OPTIONS "-Wno-array-bounds")

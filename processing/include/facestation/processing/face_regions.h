@@ -1,0 +1,33 @@
+// Face regions on the corresponded mesh. Every vertex of every level descends from the base face by
+// 1-to-4 splits, so it has a fixed parametric position inside one base triangle: its weights on the 48
+// landmarks (from the linear stencils, identical for every face). A vertex belongs to the region of its
+// heaviest landmark; the "stable" mask (forehead, temples, nose bridge: what expressions barely move)
+// is the set of vertices whose weight on those landmarks is at least a threshold.
+#pragma once
+
+#include <string_view>
+#include <vector>
+
+#include <Eigen/SparseCore>
+
+namespace facestation::processing {
+
+enum class FaceRegion { kForehead, kBrows, kEyes, kNose, kCheeks, kMouth, kChinJaw };
+inline constexpr int kFaceRegionCount = 7;
+
+std::string_view face_region_name(FaceRegion region);
+
+// Region of a base-face landmark (by its name: forehead_* and temple_* -> forehead, nose_bridge -> nose...).
+FaceRegion landmark_region(int landmark);
+
+// Per vertex of the corresponded mesh at `level` (0-4; 4 gives 9,648 entries), its weights on the 48
+// landmarks: #V x 48, each row sums to 1.
+const Eigen::SparseMatrix<double, Eigen::RowMajor>& landmark_weights(int level = 4);
+
+// Per vertex at `level`, its region.
+const std::vector<FaceRegion>& vertex_regions(int level = 4);
+
+// Vertices at `level` whose weight on the forehead, temple and nose-bridge landmarks is >= threshold.
+std::vector<int> stable_vertices(double threshold = 0.6, int level = 4);
+
+}  // namespace facestation::processing

@@ -1,0 +1,111 @@
+// Landmark weights, regions and the stable mask of the corresponded mesh (see face_regions.h).
+#include "facestation/processing/face_regions.h"
+
+#include <array>
+#include <mutex>
+
+#include "facestation/core/error.h"
+#include "facestation/processing/base_face.h"
+#include "facestation/processing/subdivision.h"
+
+namespace facestation::processing {
+
+std::string_view face_region_name(FaceRegion region) {
+    switch (region) {
+        case FaceRegion::kForehead: return "forehead";
+        case FaceRegion::kBrows: return "brows";
+        case FaceRegion::kEyes: return "eyes";
+        case FaceRegion::kNose: return "nose";
+        case FaceRegion::kCheeks: return "cheeks";
+        case FaceRegion::kMouth: return "mouth";
+        case FaceRegion::kChinJaw: return "chin_jaw";
+    }
+    return "unknown";
+}
+
+FaceRegion landmark_region(int landmark) {
+    const std::string& n = base_face().landmarks.at(static_cast<std::size_t>(landmark)).name;
+    auto starts = [&n](const char* prefix) { return n.rfind(prefix, 0) == 0; };
+    if (starts("forehead") || starts("temple")) return FaceRegion::kForehead;
+    if (starts("brow")) return FaceRegion::kBrows;
+    if (starts("eye")) return FaceRegion::kEyes;
+    if (starts("nose") || starts("subnasale")) return FaceRegion::kNose;
+    if (starts("cheek")) return FaceRegion::kCheeks;
+    if (starts("lip")) return FaceRegion::kMouth;
+    return FaceRegion::kChinJaw;
+}
+
+namespace {
+
+struct RegionTables {
+    std::array<Eigen::SparseMatrix<double, Eigen::RowMajor>, 5> weights;
+    std::array<std::vector<FaceRegion>, 5> regions;
+};
+
+const RegionTables& tables() {
+    static const RegionTables t = [] {
+        RegionTables out;
+        Triangles F = base_face().triangles;
+        Eigen::SparseMatrix<double, Eigen::RowMajor> W(BaseFace::kLandmarkCount, BaseFace::kLandmarkCount);
+        W.setIdentity();
+        for (int level = 0; level <= 4; ++level) {
+            if (level > 0) {
+                // Parametric positions follow the linear rule whatever scheme moved the geometry.
+                const auto s = subdivision_stencil(F, W.rows(), SubdivisionScheme::kLinear);
+                W = (s.S * W).pruned();
+                F = s.F;
+            }
+            out.weights[static_cast<std::size_t>(level)] = W;
+            auto& regions = out.regions[static_cast<std::size_t>(level)];
+            regions.resize(static_cast<std::size_t>(W.rows()));
+            for (Eigen::Index v = 0; v < W.rows(); ++v) {
+                // Heaviest landmark; ties (edge midpoints) go to the lower landmark id, deterministically.
+                int best = -1;
+                double best_w = -1.0;
+                for (Eigen::SparseMatrix<double, Eigen::RowMajor>::InnerIterator it(W, v); it; ++it)
+                    if (it.value() > best_w + 1e-12 || (std::abs(it.value() - best_w) <= 1e-12 && it.col() < best)) {
+                        best = static_cast<int>(it.col());
+                        best_w = it.value();
+                    }
+                regions[static_cast<std::size_t>(v)] = landmark_region(best);
+            }
+        }
+        return out;
+    }();
+    return t;
+}
+
+void check_level(int level) {
+    if (level < 0 || level > 4) throw_error(ErrorCode::kInvalidArgument, "face regions: level must be 0-4, not " + std::to_string(level));
+}
+
+}  // namespace
+
+const Eigen::SparseMatrix<double, Eigen::RowMajor>& landmark_weights(int level) {
+    check_level(level);
+    return tables().weights[static_cast<std::size_t>(level)];
+}
+
+const std::vector<FaceRegion>& vertex_regions(int level) {
+    check_level(level);
+    return tables().regions[static_cast<std::size_t>(level)];
+}
+
+std::vector<int> stable_vertices(double threshold, int level) {
+    const auto& W = landmark_weights(level);
+    const auto& face = base_face();
+    std::vector<char> stable_landmark(BaseFace::kLandmarkCount, 0);
+    for (int i = 0; i < BaseFace::kLandmarkCount; ++i)
+        stable_landmark[static_cast<std::size_t>(i)] =
+            landmark_region(i) == FaceRegion::kForehead || face.landmarks[static_cast<std::size_t>(i)].name == "nose_bridge";
+    std::vector<int> out;
+    for (Eigen::Index v = 0; v < W.rows(); ++v) {
+        double w = 0.0;
+        for (Eigen::SparseMatrix<double, Eigen::RowMajor>::InnerIterator it(W, v); it; ++it)
+            if (stable_landmark[static_cast<std::size_t>(it.col())]) w += it.value();
+        if (w >= threshold) out.push_back(static_cast<int>(v));
+    }
+    return out;
+}
+
+}  // namespace facestation::processing
