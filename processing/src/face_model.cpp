@@ -288,14 +288,17 @@ fs::path locate_face_model_dir() {
         if (ok(env)) return env;
         tried.emplace_back(env);
     }
-    // ../shared/ict-facekit beside the checkout: look upwards from the working directory, so that the
-    // build tree, the source tree and CI's clone all find it.
+    // ../shared/ict-facekit beside the checkout: look upwards from the working directory and from the
+    // executable's folder, so that the build tree, the source tree, CI's clone and an installed
+    // `facestation` run from anywhere all find it.
     std::error_code ec;
-    for (fs::path p = fs::current_path(ec); !p.empty(); p = p.parent_path()) {
-        const fs::path candidate = p / ".." / "shared" / "ict-facekit";
-        if (ok(candidate)) return fs::weakly_canonical(candidate, ec);
-        if (ok(p / "shared" / "ict-facekit")) return p / "shared" / "ict-facekit";
-        if (p == p.parent_path()) break;
+    for (const fs::path& start : {fs::current_path(ec), fs::read_symlink("/proc/self/exe", ec).parent_path()}) {
+        for (fs::path p = start; !p.empty(); p = p.parent_path()) {
+            const fs::path candidate = p / ".." / "shared" / "ict-facekit";
+            if (ok(candidate)) return fs::weakly_canonical(candidate, ec);
+            if (ok(p / "shared" / "ict-facekit")) return p / "shared" / "ict-facekit";
+            if (p == p.parent_path()) break;
+        }
     }
     const fs::path cached = default_cache_dir() / "ict-facekit";
     if (ok(cached)) return cached;

@@ -1,0 +1,21 @@
+// PNG reading and writing for the simulator's colour images and contact sheets (OpenCV's codecs,
+// kept out of this header; OpenCV exceptions become facestation::Error here).
+#pragma once
+
+#include <filesystem>
+#include <string>
+
+#include "facestation/sim/scan.h"
+
+namespace facestation::sim {
+
+// PNG bytes of an RGB image. Throws Error(kInvalidArgument) for an empty or inconsistent image.
+std::string encode_png(const ColourImage& image);
+
+// Writes a PNG atomically. Throws Error(kIo) naming the path.
+void write_png(const std::filesystem::path& path, const ColourImage& image);
+
+// Reads a PNG (any channel count, converted to RGB). Throws Error(kNotFound/kCorrupt) naming the path.
+ColourImage read_png(const std::filesystem::path& path);
+
+}  // namespace facestation::sim
