@@ -71,8 +71,11 @@ Eigen::VectorXd mean_incident_edge_length(const Positions& V, const Eigen::Matri
 // Projects the vertices listed in `which` along their normals; returns the level report.
 // Vertices on the two boundary loops go to the closest point instead: their normal averages only one
 // side of the fan, and along the mouth opening a line along it passes through the gap between the lips.
+// `step_moves` holds, per vertex, how far the step's smoothing moved it off the surface it was on
+// (zero for new vertices): the line must reach at least that far back.
 LevelReport project(const SurfaceQuery& scan, Positions& V, const RefinementPlan::Step& step, const std::vector<int>& which,
-                    double orientation, const CorrespondenceOptions& options, std::vector<char>& fallback) {
+                    const Eigen::VectorXd& step_moves, double orientation, const CorrespondenceOptions& options,
+                    std::vector<char>& fallback) {
     const Positions N = vertex_normals(V, step.stencil.F);
     const auto& on_boundary = step.on_boundary;
     const Eigen::VectorXd scale = mean_incident_edge_length(V, step.edges);
@@ -83,7 +86,8 @@ LevelReport project(const SurfaceQuery& scan, Positions& V, const RefinementPlan
     for (const int v : which) {
         const Eigen::Vector3d p = V.row(v).transpose();
         const Eigen::Vector3d n = N.row(v).transpose();
-        const double bound = std::max(options.min_ray_bound_mm, options.ray_bound_factor * scale(v));
+        const double bound = std::max({options.min_ray_bound_mm, options.ray_bound_factor * scale(v),
+                                       options.smoothing_bound_factor * step_moves(v)});
         std::optional<SurfacePoint> hit;
         if (on_boundary[static_cast<std::size_t>(v)]) {
             hit = scan.closest_point(p, bound);
@@ -166,13 +170,16 @@ CorrespondenceResult correspond(const SurfaceQuery& scan, const Positions& landm
         const auto scheme = options.schedule[static_cast<std::size_t>(level - 1)];
         const auto& step = plan.steps[static_cast<std::size_t>(level - 1)];
         const int old_count = static_cast<int>(V.rows());
+        const Positions before = V;
         V = step.stencil.S * V;
+        Eigen::VectorXd step_moves = Eigen::VectorXd::Zero(V.rows());
+        step_moves.head(old_count) = (V.topRows(old_count) - before).rowwise().norm();
         F = step.stencil.F;
         result.fallback.resize(static_cast<std::size_t>(V.rows()), 0);
         // Linear steps leave old vertices where they were (already on the scan); Loop moves every vertex.
         std::vector<int> which;
         for (int v = scheme == SubdivisionScheme::kLinear ? old_count : 0; v < V.rows(); ++v) which.push_back(v);
-        LevelReport report = project(scan, V, step, which, orientation, options, result.fallback);
+        LevelReport report = project(scan, V, step, which, step_moves, orientation, options, result.fallback);
         report.level = level;
         report.vertices = static_cast<int>(V.rows());
         report.triangles = static_cast<int>(F.rows());

@@ -20,14 +20,17 @@ struct CorrespondenceOptions {
     int levels = 4;
     std::vector<SubdivisionScheme> schedule{SubdivisionScheme::kLinear, SubdivisionScheme::kLinear,
                                             SubdivisionScheme::kLoop, SubdivisionScheme::kLoop};
-    // The projection line reaches ray_bound_factor x (mean length of the vertex's edges) each way:
-    // long enough to cross the subdivision's chordal error, short enough that on the first levels a
-    // ray beside the nose does not jump to another wall (FACTS.md 1.10).
-    double ray_bound_factor = 4.0;
+    // The projection line reaches ray_bound_factor x (mean length of the vertex's edges) each way, and
+    // for a vertex the Loop rule moved, at least smoothing_bound_factor x that move: long enough to
+    // cross the subdivision's chordal error, short enough that a line beside the nose does not jump to
+    // another wall (FACTS.md 1.10). Measured on simulated scans of three people in six expressions
+    // (exact landmarks): factor 1.5 gives a nose error of 1.2 mm mean, 4.0 gave 4.4 mm.
+    double ray_bound_factor = 1.5;
+    double smoothing_bound_factor = 2.0;
     double min_ray_bound_mm = 1.0;
     // A hit whose surface normal turns more than this from the vertex normal is not the same sheet
     // of surface (a nostril wall, the far side of a fold) and is skipped.
-    double max_normal_angle_deg = 80.0;
+    double max_normal_angle_deg = 70.0;
     // Where the line misses, the closest scan point is used if it lies within this many local edge
     // lengths; otherwise the vertex keeps its subdivided position. Either way it is flagged.
     double fallback_radius_factor = 1.0;
