@@ -5,6 +5,7 @@ add_library(facestation_core
   src/mesh_io.cpp
   src/atomic_file.cpp
   src/stats.cpp
+  src/range_image.cpp
 )
 add_library(facestation::core ALIAS facestation_core)
 target_include_directories(facestation_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -20,6 +20,7 @@ add_library(facestation_processing
   src/face_regions.cpp
   src/rigid_alignment.cpp
   src/pose_alignment.cpp
+  src/scan_mesh.cpp
 )
 add_library(facestation::processing ALIAS facestation_processing)
 target_include_directories(facestation_processing

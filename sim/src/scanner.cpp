@@ -156,7 +156,6 @@ double focal_length_mm(Lens lens) { return lens == Lens::kTele ? 25.0 : lens == 
 int range_width(ScanMode mode) { return mode == ScanMode::kFine ? 640 : 320; }
 int range_height(ScanMode mode) { return mode == ScanMode::kFine ? 480 : 240; }
 
-std::size_t RangeImage::valid_count() const { return static_cast<std::size_t>(std::count(valid.begin(), valid.end(), std::uint8_t{1})); }
 
 Eigen::Isometry3d HeadMotion::pose_at(double t) const {
     const double angle = omega.norm() * t;

@@ -11,26 +11,13 @@
 #include <vector>
 
 #include "facestation/core/mesh.h"
+#include "facestation/core/range_image.h"
 
 namespace facestation::sim {
 
-// The organized range image: one sample per pixel of the range grid (640 x 480 FINE, 320 x 240 FAST).
-struct RangeImage {
-    int width = 0;
-    int height = 0;
-    std::vector<float> xyz;          // width x height x 3, mm, scanner frame; 0 where invalid
-    std::vector<std::uint8_t> valid; // width x height, 1 = measured
-
-    std::size_t pixel(int row, int col) const { return static_cast<std::size_t>(row) * static_cast<std::size_t>(width) + static_cast<std::size_t>(col); }
-    std::size_t valid_count() const;
-};
-
-// 24-bit colour image, row-major RGB, row 0 at the top.
-struct ColourImage {
-    int width = 0;
-    int height = 0;
-    std::vector<std::uint8_t> rgb;   // width x height x 3
-};
+// The range and colour images are the core vocabulary types (the device layer and processing use them).
+using RangeImage = facestation::RangeImage;
+using ColourImage = facestation::ColourImage;
 
 struct Scan {
     RangeImage range;
