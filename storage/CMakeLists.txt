@@ -1,5 +1,22 @@
-# facestation::storage: placeholder target until its issue lands (see README, Architecture).
-add_library(facestation_storage INTERFACE)
+# facestation::storage: the catalogue (SQLite) and the content-addressed file store of the station's data
+# directory (see README.md). Depends only on core; SQLite, OpenSSL (SHA-256) and nlohmann_json stay PRIVATE.
+find_package(SQLite3 REQUIRED)
+find_package(OpenSSL REQUIRED)
+add_library(facestation_storage
+  src/sqlite_db.cpp
+  src/fault_vfs.cpp
+  src/schema.cpp
+  src/sha256.cpp
+  src/blob_format.cpp
+  src/file_store.cpp
+  src/catalogue.cpp
+  src/catalogue_maintenance.cpp
+  src/subject_archive.cpp
+  src/data_dir.cpp
+)
 add_library(facestation::storage ALIAS facestation_storage)
-target_include_directories(facestation_storage INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(facestation_storage INTERFACE facestation::core)
+target_include_directories(facestation_storage PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(facestation_storage
+  PUBLIC facestation::core
+  PRIVATE SQLite::SQLite3 OpenSSL::Crypto nlohmann_json::nlohmann_json)
+facestation_warnings(facestation_storage)

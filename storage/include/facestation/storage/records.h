@@ -1,0 +1,183 @@
+// The values the catalogue stores and returns: plain aggregates, one per table (README.md gives the
+// schema). Times are milliseconds since the Unix epoch, UTC. Positions are millimetres, face frame.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "facestation/core/mesh.h"
+#include "facestation/storage/blob_format.h"
+#include "facestation/storage/ids.h"
+
+namespace facestation::storage {
+
+using TimeMs = std::int64_t;
+TimeMs now_ms();
+
+struct Subject {
+    SubjectId id;
+    std::string pseudonym;                    // unique, pseudonymous ("S-4K7Q2M"), never a real name
+    std::optional<std::string> display_name;  // personal data: erased with the subject
+    TimeMs created_ms = 0;
+};
+
+struct NewSubject {
+    std::string pseudonym;  // empty: the catalogue generates one
+    std::optional<std::string> display_name;
+};
+
+struct ConsentRecord {
+    ConsentId id;
+    SubjectId subject;
+    std::vector<std::string> purposes;  // e.g. "capture", "research", "model_training"
+    TimeMs given_ms = 0;
+    std::string operator_name;
+    std::optional<TimeMs> withdrawn_ms;
+    std::optional<std::string> withdrawn_by;
+};
+
+enum class SessionMode { kKiosk, kOperator };
+enum class SessionState { kOpen, kCompleted, kAborted };
+
+struct Session {
+    SessionId id;
+    SubjectId subject;
+    std::string station;
+    std::string operator_name;
+    SessionMode mode = SessionMode::kOperator;
+    SessionState state = SessionState::kOpen;
+    TimeMs started_ms = 0;
+    std::optional<TimeMs> ended_ms;
+};
+
+enum class CaptureVerdict { kPending, kAccepted, kRejected };
+
+// A raw file handed to add_capture: stored in the file store, referenced by the capture under `role`.
+struct NewRawFile {
+    std::string role;  // "scan", "texture", ... unique within the capture
+    std::string kind;  // file format, used as the extension on export: "ply", "png", "bin"
+    std::string bytes;
+};
+
+struct RawFileRef {
+    std::string role;
+    std::string kind;
+    std::string sha256;
+    std::int64_t size = 0;
+};
+
+struct NewCapture {
+    SessionId session;
+    std::string pose;                                   // "neutral", "smile", ...
+    int attempt = 1;                                    // (session, pose, attempt) is unique
+    std::map<std::string, std::string> device_serials;  // device role -> serial
+    std::string settings_json = "{}";                   // device settings as a JSON object
+    std::map<std::string, double> quality;              // quality figures by name
+    std::optional<TimeMs> captured_ms;                  // default: now
+    CaptureVerdict verdict = CaptureVerdict::kPending;
+    std::string verdict_reason;
+    std::vector<NewRawFile> files;
+};
+
+struct Capture {
+    CaptureId id;
+    SessionId session;
+    SubjectId subject;
+    std::string pose;
+    int attempt = 1;
+    std::map<std::string, std::string> device_serials;
+    std::string settings_json;
+    std::map<std::string, double> quality;
+    TimeMs captured_ms = 0;
+    CaptureVerdict verdict = CaptureVerdict::kPending;
+    std::string verdict_reason;
+    std::vector<RawFileRef> files;
+};
+
+enum class LandmarkSource { kManual, kAuto, kSimulated };
+
+struct LandmarkSet {
+    LandmarkSetId id;  // ignored by add_landmarks
+    CaptureId capture;
+    LandmarkSource source = LandmarkSource::kAuto;
+    std::string author;              // operator or algorithm name
+    TimeMs created_ms = 0;           // 0: now
+    std::vector<std::string> names;  // one per row of positions (storage does not know the base face)
+    Positions positions;             // #L x 3, mm
+};
+
+enum class Provenance { kOwn, kBase, kTransfer };
+
+struct NewDisplacements {
+    SubjectId subject;
+    std::string pose;
+    std::optional<CaptureId> capture;  // the capture it was computed from (kOwn)
+    Provenance provenance = Provenance::kOwn;
+    std::string provenance_detail;  // which base face, or the model/subject it was transferred from
+    Displacements D;                // #V x 3 float32, mm
+};
+
+struct StoredDisplacements {
+    SubjectId subject;
+    std::string pose;
+    std::optional<CaptureId> capture;
+    Provenance provenance = Provenance::kOwn;
+    std::string provenance_detail;
+    TimeMs created_ms = 0;
+    Displacements D;
+};
+
+enum class ModelKind { kAverageFace, kPca };
+
+struct NewModel {
+    ModelKind kind = ModelKind::kAverageFace;
+    std::string name;
+    std::string blob;  // the model's own serialisation (opaque to storage)
+    std::vector<SubjectId> training_set;
+};
+
+struct ModelInfo {
+    ModelId id;
+    ModelKind kind = ModelKind::kAverageFace;
+    std::string name;
+    TimeMs created_ms = 0;
+    bool stale = false;  // a training subject was erased since it was built
+    std::vector<SubjectId> training_set;
+};
+
+enum class JobState { kQueued, kRunning, kDone, kFailed };
+
+struct Job {
+    JobId id;
+    std::string kind;  // "correspond", "displacements", ...
+    std::optional<SubjectId> subject;
+    std::optional<CaptureId> capture;
+    JobState state = JobState::kQueued;
+    int attempts = 0;
+    std::string last_error;
+    TimeMs created_ms = 0;
+    TimeMs updated_ms = 0;
+};
+
+struct AuditEntry {
+    std::int64_t id = 0;
+    TimeMs time_ms = 0;
+    std::string actor;
+    std::string action;       // "subject.create", "capture.add", "subject.erase", ...
+    std::string target_kind;  // "subject", "capture", ...
+    std::int64_t target_id = 0;
+    std::string detail_json;  // never personal data: ids and counts only
+};
+
+std::string_view to_string(SessionMode v);
+std::string_view to_string(SessionState v);
+std::string_view to_string(CaptureVerdict v);
+std::string_view to_string(LandmarkSource v);
+std::string_view to_string(Provenance v);
+std::string_view to_string(ModelKind v);
+std::string_view to_string(JobState v);
+
+}  // namespace facestation::storage

@@ -1,0 +1,180 @@
+// Migrations of the catalogue schema. Version 1 is the first released schema (subjects to
+// displacement matrices); version 2 adds provenance to displacement matrices, models, the job
+// queue and the audit log. Never edit a released step: add the next one.
+#include "schema.h"
+
+#include <string>
+
+#include "facestation/core/error.h"
+#include "facestation/storage/catalogue.h"
+#include "facestation/storage/records.h"
+
+namespace facestation::storage::detail {
+
+namespace {
+
+constexpr const char* kVersion1 = R"sql(
+CREATE TABLE subjects(
+  id INTEGER PRIMARY KEY AUTOINCREMENT,  -- AUTOINCREMENT: an erased subject's id is never reused
+  pseudonym TEXT NOT NULL UNIQUE,
+  display_name TEXT,
+  created_ms INTEGER NOT NULL);
+CREATE TABLE consents(
+  id INTEGER PRIMARY KEY,
+  subject_id INTEGER NOT NULL REFERENCES subjects(id) ON DELETE CASCADE,
+  purposes TEXT NOT NULL,
+  given_ms INTEGER NOT NULL,
+  operator TEXT NOT NULL,
+  withdrawn_ms INTEGER,
+  withdrawn_by TEXT);
+CREATE INDEX consents_subject ON consents(subject_id);
+CREATE TABLE sessions(
+  id INTEGER PRIMARY KEY,
+  subject_id INTEGER NOT NULL REFERENCES subjects(id) ON DELETE CASCADE,
+  station TEXT NOT NULL,
+  operator TEXT NOT NULL,
+  mode TEXT NOT NULL CHECK(mode IN ('kiosk','operator')),
+  state TEXT NOT NULL CHECK(state IN ('open','completed','aborted')),
+  started_ms INTEGER NOT NULL,
+  ended_ms INTEGER);
+CREATE INDEX sessions_subject ON sessions(subject_id);
+CREATE TABLE captures(
+  id INTEGER PRIMARY KEY,
+  session_id INTEGER NOT NULL REFERENCES sessions(id) ON DELETE CASCADE,
+  pose TEXT NOT NULL,
+  attempt INTEGER NOT NULL,
+  device_serials TEXT NOT NULL,
+  settings TEXT NOT NULL,
+  captured_ms INTEGER NOT NULL,
+  quality TEXT NOT NULL,
+  verdict TEXT NOT NULL CHECK(verdict IN ('pending','accepted','rejected')),
+  verdict_reason TEXT NOT NULL DEFAULT '',
+  UNIQUE(session_id, pose, attempt));
+CREATE TABLE raw_files(
+  sha256 TEXT PRIMARY KEY,
+  size INTEGER NOT NULL,
+  kind TEXT NOT NULL,
+  created_ms INTEGER NOT NULL) WITHOUT ROWID;
+CREATE TABLE capture_files(
+  capture_id INTEGER NOT NULL REFERENCES captures(id) ON DELETE CASCADE,
+  role TEXT NOT NULL,
+  sha256 TEXT NOT NULL REFERENCES raw_files(sha256),
+  PRIMARY KEY(capture_id, role)) WITHOUT ROWID;
+CREATE INDEX capture_files_sha256 ON capture_files(sha256);
+CREATE TABLE landmark_sets(
+  id INTEGER PRIMARY KEY,
+  capture_id INTEGER NOT NULL REFERENCES captures(id) ON DELETE CASCADE,
+  source TEXT NOT NULL CHECK(source IN ('manual','auto','simulated')),
+  author TEXT NOT NULL,
+  created_ms INTEGER NOT NULL);
+CREATE INDEX landmark_sets_capture ON landmark_sets(capture_id);
+CREATE TABLE landmarks(
+  set_id INTEGER NOT NULL REFERENCES landmark_sets(id) ON DELETE CASCADE,
+  idx INTEGER NOT NULL,
+  name TEXT NOT NULL,
+  x REAL NOT NULL, y REAL NOT NULL, z REAL NOT NULL,
+  PRIMARY KEY(set_id, idx)) WITHOUT ROWID;
+CREATE TABLE mesh_topologies(
+  id INTEGER PRIMARY KEY,
+  sha256 TEXT NOT NULL UNIQUE,
+  triangle_count INTEGER NOT NULL,
+  blob BLOB NOT NULL);
+CREATE TABLE meshes(
+  id INTEGER PRIMARY KEY,
+  capture_id INTEGER NOT NULL REFERENCES captures(id) ON DELETE CASCADE,
+  level INTEGER NOT NULL,
+  vertex_count INTEGER NOT NULL,
+  topology_id INTEGER NOT NULL REFERENCES mesh_topologies(id),
+  vertices BLOB NOT NULL,
+  created_ms INTEGER NOT NULL,
+  UNIQUE(capture_id, level));
+CREATE INDEX meshes_topology ON meshes(topology_id);
+CREATE TABLE displacements(
+  id INTEGER PRIMARY KEY,
+  subject_id INTEGER NOT NULL REFERENCES subjects(id) ON DELETE CASCADE,
+  pose TEXT NOT NULL,
+  capture_id INTEGER REFERENCES captures(id) ON DELETE SET NULL,
+  rows INTEGER NOT NULL,
+  blob BLOB NOT NULL,
+  created_ms INTEGER NOT NULL,
+  UNIQUE(subject_id, pose));
+CREATE INDEX displacements_capture ON displacements(capture_id);
+)sql";
+
+constexpr const char* kVersion2 = R"sql(
+ALTER TABLE displacements ADD COLUMN provenance TEXT NOT NULL DEFAULT 'own'
+  CHECK(provenance IN ('own','base','transfer'));
+ALTER TABLE displacements ADD COLUMN provenance_detail TEXT NOT NULL DEFAULT '';
+CREATE TABLE models(
+  id INTEGER PRIMARY KEY,
+  kind TEXT NOT NULL CHECK(kind IN ('average_face','pca')),
+  name TEXT NOT NULL,
+  created_ms INTEGER NOT NULL,
+  stale INTEGER NOT NULL DEFAULT 0,
+  blob BLOB NOT NULL);
+CREATE TABLE model_training_set(
+  model_id INTEGER NOT NULL REFERENCES models(id) ON DELETE CASCADE,
+  subject_id INTEGER NOT NULL REFERENCES subjects(id) ON DELETE CASCADE,
+  PRIMARY KEY(model_id, subject_id)) WITHOUT ROWID;
+CREATE INDEX model_training_set_subject ON model_training_set(subject_id);
+CREATE TABLE jobs(
+  id INTEGER PRIMARY KEY,
+  kind TEXT NOT NULL,
+  subject_id INTEGER REFERENCES subjects(id) ON DELETE CASCADE,
+  capture_id INTEGER REFERENCES captures(id) ON DELETE CASCADE,
+  state TEXT NOT NULL CHECK(state IN ('queued','running','done','failed')),
+  attempts INTEGER NOT NULL DEFAULT 0,
+  last_error TEXT NOT NULL DEFAULT '',
+  created_ms INTEGER NOT NULL,
+  updated_ms INTEGER NOT NULL);
+CREATE INDEX jobs_state ON jobs(state, id);
+CREATE INDEX jobs_subject ON jobs(subject_id);
+CREATE INDEX jobs_capture ON jobs(capture_id);
+CREATE TABLE audit_log(
+  id INTEGER PRIMARY KEY,
+  time_ms INTEGER NOT NULL,
+  actor TEXT NOT NULL,
+  action TEXT NOT NULL,
+  target_kind TEXT NOT NULL,
+  target_id INTEGER NOT NULL,
+  detail TEXT NOT NULL DEFAULT '{}');
+)sql";
+
+struct Step {
+    int version;
+    const char* sql;
+};
+constexpr Step kSteps[] = {{1, kVersion1}, {2, kVersion2}};
+
+}  // namespace
+
+void migrate(Database& db, int target, const std::string& actor) {
+    static_assert(sizeof(kSteps) / sizeof(kSteps[0]) == kSchemaVersion, "one step per schema version");
+    const auto current = db.query_int("PRAGMA user_version");
+    if (current > kSchemaVersion)
+        throw_error(ErrorCode::kUnsupported, "catalogue " + db.path().string() + " has schema version " +
+                                                 std::to_string(current) + ", newer than this build (" +
+                                                 std::to_string(kSchemaVersion) + ")");
+    // Up to date: no write lock at all, so that opening a reader never queues behind the writer.
+    if (current >= target) return;
+    for (const Step& step : kSteps) {
+        if (step.version > target) break;
+        if (step.version <= current) continue;
+        int depth = 0;
+        Transaction tx(db, Transaction::Kind::kWrite, depth);
+        // Re-read under the write lock: another process may have migrated meanwhile.
+        if (db.query_int("PRAGMA user_version") >= step.version) continue;
+        db.exec(step.sql);
+        const std::string set_version = "PRAGMA user_version = " + std::to_string(step.version);
+        db.exec(set_version.c_str());
+        if (step.version >= 2) {
+            auto st = db.prepare(
+                "INSERT INTO audit_log(time_ms, actor, action, target_kind, target_id, detail) "
+                "VALUES (?, ?, 'schema.migrate', 'catalogue', 0, ?)");
+            st.bind(1, now_ms()).bind(2, actor).bind(3, "{\"to\":" + std::to_string(step.version) + "}").run();
+        }
+        tx.commit();
+    }
+}
+
+}  // namespace facestation::storage::detail

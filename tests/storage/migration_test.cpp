@@ -1,0 +1,116 @@
+// Schema migrations: a catalogue of the first schema version, with data in it, is upgraded in
+// place without losing anything; a catalogue from a newer build is refused.
+#include <sqlite3.h>
+
+#include "test_support.h"
+
+namespace facestation::storage {
+namespace {
+
+using namespace testing;
+
+// The one row the version-1 API cannot write any more (displacements gained provenance columns in
+// version 2), inserted as a version-1 build did.
+void insert_v1_displacements(const std::filesystem::path& dir, SubjectId s, CaptureId c, const Displacements& D) {
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open((dir / "catalogue.db").c_str(), &db), SQLITE_OK);
+    sqlite3_stmt* st = nullptr;
+    ASSERT_EQ(sqlite3_prepare_v2(db,
+                                 "INSERT INTO displacements(subject_id, pose, capture_id, rows, blob, created_ms) "
+                                 "VALUES (?, 'neutral', ?, ?, ?, 1)",
+                                 -1, &st, nullptr),
+              SQLITE_OK)
+        << sqlite3_errmsg(db);
+    const std::string blob = encode_displacements(D);
+    sqlite3_bind_int64(st, 1, s.value);
+    sqlite3_bind_int64(st, 2, c.value);
+    sqlite3_bind_int64(st, 3, D.rows());
+    sqlite3_bind_blob(st, 4, blob.data(), static_cast<int>(blob.size()), SQLITE_TRANSIENT);
+    EXPECT_EQ(sqlite3_step(st), SQLITE_DONE) << sqlite3_errmsg(db);
+    sqlite3_finalize(st);
+    sqlite3_close(db);
+}
+
+void set_user_version(const std::filesystem::path& dir, int version) {
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open((dir / "catalogue.db").c_str(), &db), SQLITE_OK);
+    const std::string sql = "PRAGMA user_version = " + std::to_string(version);
+    EXPECT_EQ(sqlite3_exec(db, sql.c_str(), nullptr, nullptr, nullptr), SQLITE_OK);
+    sqlite3_close(db);
+}
+
+TEST(CatalogueMigration, UpgradesAVersion1CatalogueWithData) {
+    TempDir dir;
+    SubjectId s;
+    CaptureId c;
+    {
+        CatalogueOptions v1 = create_options();
+        v1.schema_version = 1;
+        Catalogue old(dir.path(), v1);
+        ASSERT_EQ(old.schema_version(), 1);
+        s = old.add_subject({"S-OLD00001", std::string("Old Timer")});
+        old.record_consent(s, {"capture"}, "op");
+        const SessionId session = old.open_session({s, "station-1", "op", SessionMode::kKiosk, {}});
+        c = old.add_capture(synthetic_capture(session, "neutral", 1, 11));
+        old.add_landmarks({{}, c, LandmarkSource::kSimulated, "sim", 0, landmark_names(), random_landmarks(3)});
+        old.put_mesh(c, 4, grid_mesh(4));
+    }
+    insert_v1_displacements(dir.path(), s, c, random_displacements(12));
+
+    Catalogue cat(dir.path());
+    EXPECT_EQ(cat.schema_version(), 2);
+    EXPECT_EQ(*cat.subject(s).display_name, "Old Timer");
+    EXPECT_EQ(cat.consents(s).size(), 1u);
+    EXPECT_EQ(cat.captures(cat.sessions(s)[0].id)[0].files.size(), 1u);
+    EXPECT_TRUE(cat.landmarks(c)[0].positions == random_landmarks(3));
+    EXPECT_TRUE(cat.mesh(c, 4)->V == grid_mesh(4).V);
+    const auto d = cat.displacements(s);
+    ASSERT_EQ(d.size(), 1u);
+    EXPECT_EQ(d[0].provenance, Provenance::kOwn);  // version-1 matrices were all computed from own captures
+    EXPECT_TRUE(d[0].D == random_displacements(12));
+    EXPECT_EQ(cat.audit_log().back().action, "schema.migrate");
+    // and the new tables work
+    cat.enqueue_job("correspond", s, c);
+    EXPECT_EQ(cat.jobs().size(), 1u);
+    const auto report = cat.check();
+    EXPECT_TRUE(report.ok()) << (report.errors.empty() ? "" : report.errors[0]);
+}
+
+TEST(CatalogueMigration, RefusesACatalogueFromANewerBuild) {
+    TempDir dir;
+    { Catalogue c(dir.path(), create_options()); }
+    set_user_version(dir.path(), kSchemaVersion + 1);
+    try {
+        Catalogue c(dir.path());
+        FAIL() << "newer schema accepted";
+    } catch (const Error& e) {
+        EXPECT_EQ(e.code(), ErrorCode::kUnsupported) << e.what();
+        EXPECT_NE(std::string(e.what()).find("newer than this build"), std::string::npos) << e.what();
+    }
+}
+
+TEST(CatalogueMigration, StoredBlobWithUnknownVersionIsRefusedOnLoad) {
+    TempDir dir;
+    Catalogue cat(dir.path(), create_options());
+    const SubjectId s = cat.add_subject({});
+    cat.put_displacements({s, "neutral", {}, Provenance::kOwn, "", random_displacements(1, 30)});
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open((dir / "catalogue.db").c_str(), &db), SQLITE_OK);
+    // version field lives at bytes 4-5 of the blob header
+    ASSERT_EQ(sqlite3_exec(db, "UPDATE displacements SET blob = substr(blob, 1, 4) || x'0900' || substr(blob, 7)",
+                           nullptr, nullptr, nullptr),
+              SQLITE_OK);
+    sqlite3_close(db);
+    try {
+        cat.displacements(s);
+        FAIL() << "blob version 9 accepted";
+    } catch (const Error& e) {
+        EXPECT_EQ(e.code(), ErrorCode::kUnsupported) << e.what();
+        EXPECT_NE(std::string(e.what()).find("version 9"), std::string::npos) << e.what();
+    }
+    const auto report = cat.check();
+    EXPECT_FALSE(report.ok());
+}
+
+}  // namespace
+}  // namespace facestation::storage

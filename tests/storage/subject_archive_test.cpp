@@ -1,0 +1,120 @@
+// Export of a subject to a folder and import into another catalogue: everything comes back, the
+// manifest's checksums are enforced, and importing a subject twice is refused.
+#include "facestation/storage/subject_archive.h"
+
+#include <nlohmann/json.hpp>
+
+#include "facestation/core/mesh_io.h"
+#include "test_support.h"
+
+namespace facestation::storage {
+namespace {
+
+using namespace testing;
+
+struct Exported {
+    SubjectId subject;
+    CaptureId capture;
+};
+
+Exported fill(Catalogue& cat) {
+    const SubjectId s = cat.add_subject({"S-EXPORT01", std::string("Export Person")});
+    const ConsentId consent = cat.record_consent(s, {"capture", "research"}, "op-anna");
+    cat.record_consent(s, {"model_training"}, "op-anna");
+    cat.withdraw_consent(consent, "op-ben");
+    const SessionId session = cat.open_session({s, "station-2", "op-anna", SessionMode::kKiosk, {}});
+    NewCapture nc = synthetic_capture(session, "neutral", 1, 21);
+    nc.files.push_back({"texture", "png", random_bytes(22, 3000)});
+    const CaptureId c = cat.add_capture(nc);
+    cat.add_capture(synthetic_capture(session, "smile", 2, 23));
+    cat.add_landmarks({{}, c, LandmarkSource::kManual, "op-anna", 0, landmark_names(), random_landmarks(24)});
+    cat.put_mesh(c, 4, grid_mesh(25));
+    cat.put_displacements({s, "neutral", c, Provenance::kOwn, "", random_displacements(26)});
+    cat.set_session_state(session, SessionState::kCompleted);
+    return {s, c};
+}
+
+TEST(CatalogueSubjectArchive, ExportThenImportRestoresTheSubject) {
+    TempDir dir;
+    Catalogue source(dir / "a", create_options());
+    const auto e = fill(source);
+    const auto report = export_subject(source, e.subject, dir / "out");
+    EXPECT_EQ(report.files, 6);  // scan, texture, landmarks, mesh; smile's scan; the matrix
+    EXPECT_TRUE(std::filesystem::exists(dir / "out" / "manifest.json"));
+    EXPECT_TRUE(std::filesystem::exists(dir / "out" / "captures" / "1" / "texture.png"));
+    EXPECT_NO_THROW(read_mesh(dir / "out" / "captures" / "1" / "mesh_level4.ply"));
+
+    Catalogue target(dir / "b", create_options());
+    const SubjectId s = import_subject(target, dir / "out");
+    const Subject subject = target.subject(s);
+    EXPECT_EQ(subject.pseudonym, "S-EXPORT01");
+    EXPECT_EQ(*subject.display_name, "Export Person");
+    const auto consents = target.consents(s);
+    ASSERT_EQ(consents.size(), 2u);
+    EXPECT_TRUE(consents[0].withdrawn_ms);
+    EXPECT_FALSE(target.has_consent(s, "research"));
+    EXPECT_TRUE(target.has_consent(s, "model_training"));
+    const auto sessions = target.sessions(s);
+    ASSERT_EQ(sessions.size(), 1u);
+    EXPECT_EQ(sessions[0].mode, SessionMode::kKiosk);
+    EXPECT_EQ(sessions[0].state, SessionState::kCompleted);
+    const auto captures = target.captures(sessions[0].id);
+    ASSERT_EQ(captures.size(), 2u);
+    const Capture original = source.capture(e.capture);
+    EXPECT_EQ(captures[0].captured_ms, original.captured_ms);
+    EXPECT_EQ(captures[0].device_serials, original.device_serials);
+    ASSERT_EQ(captures[0].files.size(), 2u);
+    for (std::size_t i = 0; i < 2; ++i) EXPECT_EQ(captures[0].files[i].sha256, original.files[i].sha256);
+    EXPECT_TRUE(target.landmarks(captures[0].id)[0].positions == random_landmarks(24));
+    const Mesh m = *target.mesh(captures[0].id, 4);
+    EXPECT_LT((m.V - grid_mesh(25).V).cwiseAbs().maxCoeff(), 1e-4);  // PLY carries float32
+    EXPECT_TRUE(m.F == grid_mesh(25).F);
+    const auto d = target.displacements(s);
+    ASSERT_EQ(d.size(), 1u);
+    EXPECT_TRUE(d[0].D == random_displacements(26));
+    EXPECT_EQ(*d[0].capture, captures[0].id);
+    EXPECT_TRUE(target.check().ok());
+
+    EXPECT_ERROR_CODE(import_subject(target, dir / "out"), ErrorCode::kInvalidArgument);
+}
+
+TEST(CatalogueSubjectArchive, ImportRefusesATamperedFileAndWritesNothing) {
+    TempDir dir;
+    Catalogue source(dir / "a", create_options());
+    const auto e = fill(source);
+    export_subject(source, e.subject, dir / "out");
+    {
+        std::ofstream f(dir / "out" / "captures" / "1" / "scan.ply", std::ios::binary | std::ios::app);
+        f << "x";
+    }
+    Catalogue target(dir / "b", create_options());
+    EXPECT_ERROR_CODE(import_subject(target, dir / "out"), ErrorCode::kCorrupt);
+    EXPECT_TRUE(target.subjects().empty());
+    EXPECT_TRUE(target.files().list().empty());
+}
+
+TEST(CatalogueSubjectArchive, ImportRefusesANewerExportFormat) {
+    TempDir dir;
+    Catalogue source(dir / "a", create_options());
+    const auto e = fill(source);
+    export_subject(source, e.subject, dir / "out");
+    auto manifest = nlohmann::json::parse(slurp(dir / "out" / "manifest.json"));
+    manifest["version"] = kExportFormatVersion + 1;
+    std::ofstream(dir / "out" / "manifest.json") << manifest.dump();
+    Catalogue target(dir / "b", create_options());
+    EXPECT_ERROR_CODE(import_subject(target, dir / "out"), ErrorCode::kUnsupported);
+    EXPECT_TRUE(target.subjects().empty());
+}
+
+TEST(CatalogueSubjectArchive, ExportRefusesANonEmptyFolder) {
+    TempDir dir;
+    Catalogue source(dir / "a", create_options());
+    const auto e = fill(source);
+    std::filesystem::create_directories(dir / "out");
+    std::ofstream(dir / "out" / "something") << "x";
+    EXPECT_ERROR_CODE(export_subject(source, e.subject, dir / "out"), ErrorCode::kInvalidArgument);
+    EXPECT_ERROR_CODE(import_subject(source, dir / "nowhere"), ErrorCode::kNotFound);
+}
+
+}  // namespace
+}  // namespace facestation::storage
