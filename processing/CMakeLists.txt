@@ -21,6 +21,7 @@ add_library(facestation_processing
   src/rigid_alignment.cpp
   src/pose_alignment.cpp
   src/scan_mesh.cpp
+  src/capture_quality.cpp
 )
 add_library(facestation::processing ALIAS facestation_processing)
 target_include_directories(facestation_processing

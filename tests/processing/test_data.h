@@ -23,4 +23,4 @@ inline const processing::FaceModel* face_model_or_fail() {
 #define FACESTATION_REQUIRE_MODEL(var)                                   \
     const auto* var##_ptr = ::facestation::testing::face_model_or_fail(); \
     if (!var##_ptr) return;                                               \
-    const auto& var = *var##_ptr
+    [[maybe_unused]] const auto& var = *var##_ptr

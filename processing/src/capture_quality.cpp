@@ -1,0 +1,144 @@
+// The capture quality checks (see capture_quality.h).
+#include "facestation/processing/capture_quality.h"
+
+#include <cmath>
+#include <cstdio>
+#include <map>
+
+#include "facestation/core/error.h"
+#include "facestation/processing/base_face.h"
+#include "facestation/processing/face_regions.h"
+
+namespace facestation::processing {
+
+namespace {
+
+std::string format(const char* fmt, double a, double b) {
+    char buf[160];
+    std::snprintf(buf, sizeof buf, fmt, a, b);
+    return buf;
+}
+
+QualityCheck make(const std::string& name, bool passed, double value, double limit, const std::string& reason) {
+    return {name, passed, value, limit, passed ? std::string() : reason};
+}
+
+}  // namespace
+
+bool QualityReport::passed() const {
+    for (const auto& c : checks)
+        if (!c.passed) return false;
+    return true;
+}
+
+std::string QualityReport::reasons() const {
+    std::string out;
+    for (const auto& c : checks)
+        if (!c.passed) out += (out.empty() ? "" : "; ") + c.reason;
+    return out;
+}
+
+QualityReport check_scan(const RangeImage& range, const ScanMesh& mesh, const CorrespondenceResult& corr, const QualityOptions& o) {
+    QualityReport report;
+    const auto& face = base_face();
+    // In view: the nose tip's distance in the working range, and no face sample on the image border.
+    const Eigen::Vector3d tip = corr.mesh.V.row(*face.index_of("nose_tip")).transpose();
+    const double distance = tip.norm();
+    if (distance < o.min_distance_mm || distance > o.max_distance_mm) {
+        report.checks.push_back(make("in_view", false, distance, distance < o.min_distance_mm ? o.min_distance_mm : o.max_distance_mm,
+                                     format(distance < o.min_distance_mm ? "face at %.0f mm, nearer than the scanner's %.0f mm: move back"
+                                                                         : "face at %.0f mm, beyond the scanner's %.0f mm: move closer",
+                                            distance, distance < o.min_distance_mm ? o.min_distance_mm : o.max_distance_mm)));
+    } else {
+        int on_border = 0;
+        for (const int px : mesh.pixel) {
+            const int row = px / range.width, col = px % range.width;
+            if (row < o.border_margin_px || col < o.border_margin_px || row >= range.height - o.border_margin_px ||
+                col >= range.width - o.border_margin_px)
+                ++on_border;
+        }
+        report.checks.push_back(make("in_view", on_border == 0, on_border, 0,
+                                     "the face runs off the edge of the view (" + std::to_string(on_border) +
+                                         " samples on the border): centre the head"));
+    }
+    // Coverage: corresponded vertices whose projection found the scan.
+    int fallbacks = 0;
+    for (const char f : corr.fallback) fallbacks += f;
+    const double coverage = 1.0 - static_cast<double>(fallbacks) / static_cast<double>(std::max<std::size_t>(1, corr.fallback.size()));
+    report.checks.push_back(make("coverage", coverage >= o.min_coverage, coverage, o.min_coverage,
+                                 format("only %.0f%% of the face was measured (need %.0f%%): check the lamps, hair over the face, or glasses",
+                                        100.0 * coverage, 100.0 * o.min_coverage)));
+    // Holes at the points the method needs most.
+    double worst = 0.0;
+    std::string worst_name;
+    for (const char* name : {"eye_outer_corner_l", "eye_outer_corner_r", "eye_inner_corner_l", "eye_inner_corner_r", "nose_tip",
+                             "nose_ala_l", "nose_ala_r", "lip_inner_corner_l", "lip_inner_corner_r"}) {
+        const Eigen::RowVector3d c = corr.mesh.V.row(*face.index_of(name));
+        int near = 0, missing = 0;
+        for (Eigen::Index v = 0; v < corr.mesh.V.rows(); ++v)
+            if ((corr.mesh.V.row(v) - c).norm() <= o.hole_radius_mm) {
+                ++near;
+                missing += corr.fallback[static_cast<std::size_t>(v)];
+            }
+        const double fraction = near > 0 ? static_cast<double>(missing) / near : 1.0;
+        if (fraction > worst) {
+            worst = fraction;
+            worst_name = name;
+        }
+    }
+    report.checks.push_back(make("holes", worst <= o.max_hole_fraction, worst, o.max_hole_fraction,
+                                 "a hole in the scan at " + worst_name + format(" (%.0f%% missing, limit %.0f%%)", 100.0 * worst, 100.0 * o.max_hole_fraction)));
+    return report;
+}
+
+QualityReport check_against_neutral(const std::string& pose, const Positions& displacement, const Positions& corresponded,
+                                    const QualityOptions& o) {
+    if (displacement.rows() != static_cast<Eigen::Index>(vertex_regions(4).size()) || corresponded.rows() != displacement.rows())
+        throw_error(ErrorCode::kInvalidArgument, "quality: the displacement matrix must have 9,648 rows");
+    QualityReport report;
+    const auto& regions = vertex_regions(4);
+    // Stillness: the stable regions of a well-aligned, unsheared scan do not move.
+    const auto stable = stable_vertices();
+    double ss = 0.0;
+    for (const int v : stable) ss += displacement.row(v).squaredNorm();
+    const double stable_rms = std::sqrt(ss / static_cast<double>(std::max<std::size_t>(1, stable.size())));
+    report.checks.push_back(make("stillness", stable_rms <= o.max_stable_change_mm, stable_rms, o.max_stable_change_mm,
+                                 format("forehead and nose bridge moved %.1f mm against the neutral (limit %.1f mm): hold still during the sweep",
+                                        stable_rms, o.max_stable_change_mm)));
+    // The regions each pose must move (FACTS.md 5.2 prototypes).
+    static const std::map<std::string, std::vector<FaceRegion>> kExpected = {
+        {"joy", {FaceRegion::kMouth, FaceRegion::kCheeks}},
+        {"sadness", {FaceRegion::kBrows, FaceRegion::kMouth}},
+        {"fear", {FaceRegion::kBrows, FaceRegion::kMouth}},
+        {"anger", {FaceRegion::kBrows}},
+        {"surprise", {FaceRegion::kBrows, FaceRegion::kMouth, FaceRegion::kChinJaw}},
+        {"disgust", {FaceRegion::kNose, FaceRegion::kMouth}},
+    };
+    if (const auto it = kExpected.find(pose); it != kExpected.end()) {
+        double sum = 0.0;
+        int n = 0;
+        for (std::size_t v = 0; v < regions.size(); ++v)
+            for (const auto r : it->second)
+                if (regions[v] == r) {
+                    sum += displacement.row(static_cast<Eigen::Index>(v)).norm();
+                    ++n;
+                }
+        const double change = n > 0 ? sum / n : 0.0;
+        report.checks.push_back(make("expression_change", change >= o.min_expression_change_mm, change, o.min_expression_change_mm,
+                                     format("the face barely changed from the neutral (%.1f mm, need %.1f mm): show the expression more", change,
+                                            o.min_expression_change_mm) + " (" + pose + ")"));
+    }
+    if (pose == "eyes_closed") {
+        const auto& face = base_face();
+        double gap = 0.0;
+        for (const char* side : {"l", "r"}) {
+            const std::string s(side);
+            gap = std::max(gap, (corresponded.row(*face.index_of("eye_upper_lid_" + s)) - corresponded.row(*face.index_of("eye_lower_lid_" + s))).norm());
+        }
+        report.checks.push_back(make("eyes_closed", gap <= o.max_eye_opening_mm, gap, o.max_eye_opening_mm,
+                                     format("the eyes are open (lid gap %.1f mm, limit %.1f mm): close your eyes", gap, o.max_eye_opening_mm)));
+    }
+    return report;
+}
+
+}  // namespace facestation::processing
