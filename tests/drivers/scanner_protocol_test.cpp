@@ -44,6 +44,11 @@ TEST(Packet, RejectsEveryCorruption) {
     auto longer = wire;
     longer.push_back(0);
     EXPECT_EQ(decode_packet(longer).error, DecodeError::kTrailingBytes);
+    // Found by the fuzzer: reserved header bytes set, yet a correct CRC. Accepting it made two byte
+    // strings decode to one packet; it must be refused.
+    const std::vector<std::uint8_t> reserved_set = {0x46, 0x53, 0x01, 0x86, 0x06, 0x00, 0x00, 0x00, 0x01, 0x00, 0x00,
+                                                    0x40, 0x01, 0x00, 0x00, 0x00, 0xc2, 0xb5, 0x6b, 0x8a, 0xe0};
+    EXPECT_EQ(decode_packet(reserved_set).error, DecodeError::kReservedSet);
     auto magic = wire;
     magic[0] ^= 0xFF;
     EXPECT_EQ(decode_packet(magic).error, DecodeError::kBadMagic);

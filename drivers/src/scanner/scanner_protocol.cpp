@@ -156,6 +156,7 @@ std::string_view decode_error_name(DecodeError error) {
         case DecodeError::kTooLong: return "payload length over the maximum";
         case DecodeError::kBadCrc: return "CRC-32 mismatch";
         case DecodeError::kTrailingBytes: return "bytes after the packet";
+        case DecodeError::kReservedSet: return "reserved header bits set";
     }
     return "unknown";
 }
@@ -217,8 +218,10 @@ DecodeResult decode_packet(std::span<const std::uint8_t> bytes) {
     p.opcode = r.u8();
     p.sequence = r.u32();
     p.status = static_cast<Status>(r.u8());
-    r.u8();
-    r.u16();
+    // Flags and reserved bytes must be zero: a version-1 peer that sets them speaks something else,
+    // and accepting them would make two different byte strings decode to the same packet.
+    const std::uint8_t flags = r.u8();
+    const std::uint16_t reserved = r.u16();
     const std::uint32_t length = r.u32();
     if (length > kMaxPayload) {
         result.error = DecodeError::kTooLong;
@@ -236,6 +239,10 @@ DecodeResult decode_packet(std::span<const std::uint8_t> bytes) {
     const std::uint32_t expected = load_u32(bytes.data() + kHeaderSize + length);
     if (crc32(bytes.first(kHeaderSize + length)) != expected) {
         result.error = DecodeError::kBadCrc;
+        return result;
+    }
+    if (flags != 0 || reserved != 0) {
+        result.error = DecodeError::kReservedSet;
         return result;
     }
     p.payload.assign(bytes.begin() + kHeaderSize, bytes.begin() + static_cast<std::ptrdiff_t>(kHeaderSize + length));

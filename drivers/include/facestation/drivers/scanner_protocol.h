@@ -69,7 +69,7 @@ std::vector<std::uint8_t> encode_packet(const Packet& packet);
 void encode_packet(std::uint8_t opcode, std::uint32_t sequence, Status status, std::span<const std::uint8_t> payload,
                    std::vector<std::uint8_t>& out);
 
-enum class DecodeError : std::uint8_t { kNone, kTruncated, kBadMagic, kBadVersion, kTooLong, kBadCrc, kTrailingBytes };
+enum class DecodeError : std::uint8_t { kNone, kTruncated, kBadMagic, kBadVersion, kTooLong, kBadCrc, kTrailingBytes, kReservedSet };
 std::string_view decode_error_name(DecodeError error);
 
 struct DecodeResult {
