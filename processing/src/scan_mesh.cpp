@@ -36,6 +36,28 @@ double pixel_angle(const RangeImage& r) {
 
 }  // namespace
 
+Triangles triangulate_range_grid(const RangeImage& range, const std::vector<int>& vertex_of_pixel,
+                                 const std::function<double(std::size_t pixel)>& max_edge) {
+    auto short_edges = [&](std::size_t p, std::size_t q, std::size_t s) {
+        const double limit = max_edge(p);
+        const Eigen::Vector3d a = point_at(range, p), b = point_at(range, q), c = point_at(range, s);
+        return (a - b).norm() <= limit && (b - c).norm() <= limit && (c - a).norm() <= limit;
+    };
+    const auto& vid = vertex_of_pixel;
+    std::vector<int> tris;
+    for (int row = 0; row + 1 < range.height; ++row)
+        for (int col = 0; col + 1 < range.width; ++col) {
+            const std::size_t p00 = range.pixel(row, col), p01 = range.pixel(row, col + 1), p10 = range.pixel(row + 1, col),
+                              p11 = range.pixel(row + 1, col + 1);
+            // Row r is above row r+1, so (r,c) (r+1,c) (r,c+1) is counter-clockwise seen from the scanner.
+            if (vid[p00] >= 0 && vid[p10] >= 0 && vid[p01] >= 0 && short_edges(p00, p10, p01))
+                tris.insert(tris.end(), {vid[p00], vid[p10], vid[p01]});
+            if (vid[p01] >= 0 && vid[p10] >= 0 && vid[p11] >= 0 && short_edges(p01, p10, p11))
+                tris.insert(tris.end(), {vid[p01], vid[p10], vid[p11]});
+        }
+    return Eigen::Map<Triangles>(tris.data(), static_cast<Eigen::Index>(tris.size() / 3), 3);
+}
+
 ScanMesh mesh_from_range_image(const RangeImage& range, const ColourImage* colour, const ScanMeshOptions& o) {
     const std::size_t npix = static_cast<std::size_t>(range.width) * static_cast<std::size_t>(range.height);
     if (range.width <= 1 || range.height <= 1 || range.xyz.size() != 3 * npix || range.valid.size() != npix)
@@ -80,22 +102,8 @@ ScanMesh mesh_from_range_image(const RangeImage& range, const ColourImage* colou
             vid[px] = static_cast<int>(pix_of.size());
             pix_of.push_back(px);
         }
-    auto short_edges = [&](std::size_t p, std::size_t q, std::size_t s) {
-        const double limit = o.max_edge_factor * footprint(p);
-        const Eigen::Vector3d a = point_at(range, p), b = point_at(range, q), c = point_at(range, s);
-        return (a - b).norm() <= limit && (b - c).norm() <= limit && (c - a).norm() <= limit;
-    };
-    std::vector<int> tris;
-    for (int row = 0; row + 1 < range.height; ++row)
-        for (int col = 0; col + 1 < range.width; ++col) {
-            const std::size_t p00 = range.pixel(row, col), p01 = range.pixel(row, col + 1), p10 = range.pixel(row + 1, col),
-                              p11 = range.pixel(row + 1, col + 1);
-            // Row r is above row r+1, so (r,c) (r+1,c) (r,c+1) is counter-clockwise seen from the scanner.
-            if (vid[p00] >= 0 && vid[p10] >= 0 && vid[p01] >= 0 && short_edges(p00, p10, p01))
-                tris.insert(tris.end(), {vid[p00], vid[p10], vid[p01]});
-            if (vid[p01] >= 0 && vid[p10] >= 0 && vid[p11] >= 0 && short_edges(p01, p10, p11))
-                tris.insert(tris.end(), {vid[p01], vid[p10], vid[p11]});
-        }
+    const Triangles grid = triangulate_range_grid(range, vid, [&](std::size_t px) { return o.max_edge_factor * footprint(px); });
+    std::vector<int> tris(grid.data(), grid.data() + grid.size());
 
     // Largest connected piece (union-find over the triangles).
     std::vector<int> parent(pix_of.size());

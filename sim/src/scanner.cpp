@@ -3,6 +3,8 @@
 // own stream (derive_seed(seed, row)), so the bytes do not depend on the number of threads.
 #include "facestation/sim/scanner.h"
 
+#include "facestation/processing/scan_mesh.h"
+
 #include <embree3/rtcore.h>
 
 #include <algorithm>
@@ -376,22 +378,10 @@ SimulatedScan simulate_scan(const ScanTarget& target, const Eigen::Isometry3d& p
             pix_of.push_back(px);
         }
     auto point = [&](std::size_t px) { return Eigen::Vector3d(range.xyz[3 * px], range.xyz[3 * px + 1], range.xyz[3 * px + 2]); };
-    auto short_edges = [&](std::size_t p, std::size_t q, std::size_t s) {
-        const Eigen::Vector3d a = point(p), b = point(q), c = point(s);
-        const double limit = o.max_edge_factor * cam.pitch * (-a.z()) / image_distance;
-        return (a - b).norm() <= limit && (b - c).norm() <= limit && (c - a).norm() <= limit;
-    };
-    std::vector<int> tris;
-    for (int row = 0; row + 1 < H; ++row)
-        for (int col = 0; col + 1 < W; ++col) {
-            const std::size_t p00 = range.pixel(row, col), p01 = range.pixel(row, col + 1), p10 = range.pixel(row + 1, col),
-                              p11 = range.pixel(row + 1, col + 1);
-            // Row r is above row r+1, so (r,c) (r+1,c) (r,c+1) is counter-clockwise seen from the scanner.
-            if (vid[p00] >= 0 && vid[p10] >= 0 && vid[p01] >= 0 && short_edges(p00, p10, p01))
-                tris.insert(tris.end(), {vid[p00], vid[p10], vid[p01]});
-            if (vid[p01] >= 0 && vid[p10] >= 0 && vid[p11] >= 0 && short_edges(p01, p10, p11))
-                tris.insert(tris.end(), {vid[p01], vid[p10], vid[p11]});
-        }
+    const Triangles grid = processing::triangulate_range_grid(range, vid, [&](std::size_t px) {
+        return o.max_edge_factor * cam.pitch * (-point(px).z()) / image_distance;
+    });
+    std::vector<int> tris(grid.data(), grid.data() + grid.size());
     // Connected components by union-find; islands below min_component_vertices are dropped.
     std::vector<int> parent(pix_of.size());
     std::iota(parent.begin(), parent.end(), 0);

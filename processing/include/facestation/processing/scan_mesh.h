@@ -5,6 +5,7 @@
 // the nose tip (the point nearest the scanner) so that neck, shoulders and hair fall away.
 #pragma once
 
+#include <functional>
 #include <vector>
 
 #include "facestation/core/mesh.h"
@@ -26,6 +27,12 @@ struct ScanMesh {
     int spikes_removed = 0;
     int vertices_before_crop = 0;
 };
+
+// The grid triangulation alone: two triangles per 2 x 2 cell whose corners all have a vertex
+// (vertex_of_pixel[p] >= 0) and whose edges are all no longer than max_edge(first corner's pixel), in
+// vertex ids, counter-clockwise seen from the scanner. Shared with the simulator's raw mesh.
+Triangles triangulate_range_grid(const RangeImage& range, const std::vector<int>& vertex_of_pixel,
+                                 const std::function<double(std::size_t pixel)>& max_edge);
 
 // Throws Error(kInvalidArgument) for an inconsistent image, Error(kCorrupt) when no face-sized piece is
 // left (an empty or all-invalid range image).
