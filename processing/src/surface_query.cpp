@@ -58,13 +58,22 @@ Eigen::Vector3f closest_on_triangle(const Eigen::Vector3f& p, const Eigen::Vecto
 struct SurfaceQuery::Impl {
     RTCScene scene = nullptr;
     Eigen::Matrix<float, Eigen::Dynamic, 3, Eigen::RowMajor> Vf;
-    Positions face_normals;
 };
+
+namespace {
+// Unit normal of triangle f in its winding order, computed when a query needs it: a scan has ~120,000
+// triangles and a correspondence touches about a tenth of them, so precomputing them all is waste.
+Eigen::Vector3d triangle_normal(const Positions& V, const Triangles& F, int f) {
+    const Eigen::Vector3d a = V.row(F(f, 0)), b = V.row(F(f, 1)), c = V.row(F(f, 2));
+    const Eigen::Vector3d n = (b - a).cross(c - a);
+    const double len = n.norm();
+    return len > 0.0 ? Eigen::Vector3d(n / len) : Eigen::Vector3d::Zero();
+}
+}  // namespace
 
 SurfaceQuery::SurfaceQuery(const Positions& V, const Triangles& F) : impl_(std::make_unique<Impl>()), V_(V), F_(F) {
     RTCDevice device = shared_device();
     impl_->Vf = V.cast<float>();
-    impl_->face_normals = facestation::face_normals(V, F);
     impl_->scene = rtcNewScene(device);
     rtcSetSceneFlags(impl_->scene, RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION);
     // Low quality (Morton) builds several times faster; the short projection lines barely notice.
@@ -96,7 +105,8 @@ namespace {
 struct LineContext {
     RTCIntersectContext context;  // must be first: Embree hands the filter a pointer to it
     const SurfaceQuery* query;
-    const Positions* normals;
+    const Positions* V;
+    const Triangles* F;
     const std::function<bool(const SurfacePoint&)>* accept;
     Eigen::Vector3d origin, direction;
     double t_centre;
@@ -112,7 +122,7 @@ void collect_line_hits(const RTCFilterFunctionNArguments* args) {
     sp.triangle = static_cast<int>(hit.primID);
     sp.barycentric = Eigen::Vector2d(hit.u, hit.v);
     sp.point = ctx->origin + sp.t * ctx->direction;
-    sp.normal = ctx->normals->row(sp.triangle).transpose();
+    sp.normal = triangle_normal(*ctx->V, *ctx->F, sp.triangle);
     const bool ok = !(*ctx->accept) || (*ctx->accept)(sp);
     if (ok && (!ctx->best || std::abs(sp.t) < std::abs(ctx->best->t))) ctx->best = sp;
     args->valid[0] = 0;  // reject, so traversal goes on and every hit on the segment is seen
@@ -154,7 +164,8 @@ std::optional<SurfacePoint> SurfaceQuery::nearest_hit_on_line(const Eigen::Vecto
     rtcInitIntersectContext(&ctx.context);
     ctx.context.filter = collect_line_hits;
     ctx.query = this;
-    ctx.normals = &impl_->face_normals;
+    ctx.V = &V_;
+    ctx.F = &F_;
     ctx.accept = &accept;
     ctx.origin = origin;
     ctx.direction = direction;
@@ -198,7 +209,7 @@ std::optional<SurfacePoint> SurfaceQuery::first_hit(const Eigen::Vector3d& origi
     sp.triangle = static_cast<int>(rh.hit.primID);
     sp.barycentric = Eigen::Vector2d(rh.hit.u, rh.hit.v);
     sp.point = origin + sp.t * direction;
-    sp.normal = impl_->face_normals.row(sp.triangle).transpose();
+    sp.normal = triangle_normal(V_, F_, sp.triangle);
     return sp;
 }
 
@@ -218,7 +229,7 @@ std::optional<SurfacePoint> SurfaceQuery::closest_point(const Eigen::Vector3d& p
     rtcPointQuery(impl_->scene, &query, &context, closest_point_callback, &ctx);
     if (ctx.best.triangle < 0 || std::sqrt(ctx.best_d2) > max_distance) return std::nullopt;
     ctx.best.t = std::sqrt(static_cast<double>(ctx.best_d2));
-    ctx.best.normal = impl_->face_normals.row(ctx.best.triangle).transpose();
+    ctx.best.normal = triangle_normal(V_, F_, ctx.best.triangle);
     return ctx.best;
 }
 
