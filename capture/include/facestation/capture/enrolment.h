@@ -1,0 +1,103 @@
+// The enrolment of one person as an explicit, serialisable state machine (issue 6, item 1): consent,
+// device check, then for each pose of the plan a prompt, a capture, its quality verdict, and accept or
+// retake; then processing is queued. Operators may accept a rejected capture anyway, skip a pose, redo an
+// accepted one, or abort. The machine holds no devices: the station drives it and persists it (to_json)
+// after every step, so that after a crash it resumes at the first pose not yet accepted and never redoes
+// an accepted capture.
+#pragma once
+
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+namespace facestation::capture {
+
+enum class EnrolmentStep { kConsent, kDeviceCheck, kPose, kProcessingQueued, kAborted };
+
+std::string_view enrolment_step_name(EnrolmentStep step);
+
+struct EnrolmentPlan {
+    std::vector<std::string> poses{"neutral", "joy", "sadness", "fear", "anger", "surprise", "disgust", "eyes_closed"};
+    int max_attempts = 3;  // per pose; after the last rejected attempt the operator decides
+};
+
+enum class PoseStatus { kPending, kAccepted, kSkipped };
+
+struct PoseRecord {
+    std::string pose;
+    PoseStatus status = PoseStatus::kPending;
+    int attempts = 0;
+    std::vector<std::string> rejections;  // the reasons of each rejected attempt, in order
+    std::string capture_id;               // the accepted capture (catalogue id), empty otherwise
+    bool accepted_by_operator = false;    // accepted although the checks rejected it
+};
+
+// What the person is asked to do, in the station's two languages.
+struct Prompt {
+    std::string pose;
+    std::string english;
+    std::string portuguese;
+    std::string example_image;  // key of the example picture the screen shows ("pose/joy")
+};
+
+// The prompt for a pose of the plan. Throws Error(kInvalidArgument) for an unknown pose name.
+Prompt prompt_for(const std::string& pose);
+
+class Enrolment {
+public:
+    // Throws Error(kInvalidArgument) for an empty plan, a duplicated or unknown pose, or max_attempts < 1.
+    explicit Enrolment(EnrolmentPlan plan = {});
+
+    EnrolmentStep step() const { return step_; }
+    const std::vector<PoseRecord>& poses() const { return poses_; }
+    const EnrolmentPlan& plan() const { return plan_; }
+
+    // Consent: nothing is captured before it. Throws Error(kInvalidArgument) unless at kConsent or
+    // when `purposes` is empty.
+    void record_consent(const std::vector<std::string>& purposes, const std::string& operator_name);
+    const std::vector<std::string>& consented_purposes() const { return purposes_; }
+
+    // The device check passed (scanner, lamps, camera present, lamps warm).
+    void devices_ready();
+
+    // At kPose: the pose being captured and its prompt.
+    const PoseRecord& current() const;
+    Prompt prompt() const { return prompt_for(current().pose); }
+
+    // The verdict of one capture of the current pose. Accepted: the pose is done, the next pending
+    // one becomes current (or processing is queued). Rejected: a retake, unless that was the last
+    // attempt, in which case the operator must decide (awaiting_operator()).
+    void capture_assessed(bool passed, const std::string& reasons, const std::string& capture_id);
+    bool awaiting_operator() const;
+
+    // Operator overrides. accept_anyway: the last rejected capture of the current pose is accepted
+    // (needs a rejected attempt). skip: the current pose is left out. redo: an accepted or skipped
+    // pose becomes pending again and current. abort: the session ends; nothing accepted is lost.
+    void accept_anyway(const std::string& capture_id);
+    void skip();
+    void redo(const std::string& pose);
+    void abort();
+
+    // Serialisation: everything needed to resume. from_json throws Error(kCorrupt) for a malformed state.
+    nlohmann::json to_json() const;
+    static Enrolment from_json(const nlohmann::json& state);
+
+    // Persistence as an atomically written JSON file (temp + fsync + rename): a crash leaves the last
+    // complete state. load throws Error(kNotFound) or Error(kCorrupt).
+    void save(const std::filesystem::path& path) const;
+    static Enrolment load(const std::filesystem::path& path);
+
+private:
+    void require(EnrolmentStep expected, const char* action) const;
+    void advance();  // to the first pending pose, or processing queued when none is left
+
+    EnrolmentPlan plan_;
+    EnrolmentStep step_ = EnrolmentStep::kConsent;
+    std::vector<PoseRecord> poses_;
+    int current_ = -1;
+    std::vector<std::string> purposes_;
+    std::string operator_;
+};
+
+}  // namespace facestation::capture

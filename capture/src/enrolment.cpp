@@ -1,0 +1,241 @@
+// The enrolment state machine, its prompts and its persistence.
+#include "facestation/capture/enrolment.h"
+
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include "facestation/core/atomic_file.h"
+#include "facestation/core/error.h"
+
+namespace facestation::capture {
+
+namespace {
+
+const std::map<std::string, Prompt>& prompts() {
+    static const std::map<std::string, Prompt> table = [] {
+        std::map<std::string, Prompt> t;
+        auto add = [&t](const char* pose, const char* en, const char* pt) {
+            t[pose] = Prompt{pose, en, pt, std::string("pose/") + pose};
+        };
+        add("neutral", "Relax your face and look straight at the scanner.", "Relaxe o rosto e olhe diretamente para o scanner.");
+        add("joy", "Smile broadly, as if you just heard good news.", "Sorria abertamente, como se tivesse acabado de receber uma boa notícia.");
+        add("sadness", "Look sad: lower the corners of your mouth and raise the inner ends of your brows.",
+            "Faça uma expressão triste: abaixe os cantos da boca e levante o início das sobrancelhas.");
+        add("fear", "Look afraid: raise your brows, open your eyes wide and stretch your lips.",
+            "Faça uma expressão de medo: levante as sobrancelhas, arregale os olhos e estique os lábios.");
+        add("anger", "Look angry: lower and draw your brows together and press your lips.",
+            "Faça uma expressão de raiva: abaixe e junte as sobrancelhas e aperte os lábios.");
+        add("surprise", "Look surprised: raise your brows and let your jaw drop.",
+            "Faça uma expressão de surpresa: levante as sobrancelhas e deixe o queixo cair.");
+        add("disgust", "Look disgusted: wrinkle your nose and raise your upper lip.",
+            "Faça uma expressão de nojo: franza o nariz e levante o lábio superior.");
+        add("eyes_closed", "Close your eyes gently and keep still.", "Feche os olhos suavemente e fique parado.");
+        return t;
+    }();
+    return table;
+}
+
+std::string_view status_name(PoseStatus s) {
+    switch (s) {
+        case PoseStatus::kPending: return "pending";
+        case PoseStatus::kAccepted: return "accepted";
+        case PoseStatus::kSkipped: return "skipped";
+    }
+    return "pending";
+}
+
+}  // namespace
+
+std::string_view enrolment_step_name(EnrolmentStep step) {
+    switch (step) {
+        case EnrolmentStep::kConsent: return "consent";
+        case EnrolmentStep::kDeviceCheck: return "device_check";
+        case EnrolmentStep::kPose: return "pose";
+        case EnrolmentStep::kProcessingQueued: return "processing_queued";
+        case EnrolmentStep::kAborted: return "aborted";
+    }
+    return "aborted";
+}
+
+Prompt prompt_for(const std::string& pose) {
+    const auto it = prompts().find(pose);
+    if (it == prompts().end()) throw_error(ErrorCode::kInvalidArgument, "unknown pose \"" + pose + "\"");
+    return it->second;
+}
+
+Enrolment::Enrolment(EnrolmentPlan plan) : plan_(std::move(plan)) {
+    if (plan_.poses.empty()) throw_error(ErrorCode::kInvalidArgument, "enrolment plan: no poses");
+    if (plan_.max_attempts < 1) throw_error(ErrorCode::kInvalidArgument, "enrolment plan: max_attempts must be at least 1");
+    std::set<std::string> seen;
+    for (const auto& pose : plan_.poses) {
+        prompt_for(pose);  // throws for an unknown pose
+        if (!seen.insert(pose).second) throw_error(ErrorCode::kInvalidArgument, "enrolment plan: pose \"" + pose + "\" appears twice");
+        poses_.push_back(PoseRecord{pose, PoseStatus::kPending, 0, {}, {}, false});
+    }
+}
+
+void Enrolment::require(EnrolmentStep expected, const char* action) const {
+    if (step_ == expected) return;
+    if (expected == EnrolmentStep::kPose && step_ == EnrolmentStep::kConsent)
+        throw_error(ErrorCode::kInvalidArgument, std::string(action) + ": no capture before consent");
+    throw_error(ErrorCode::kInvalidArgument, std::string(action) + ": the enrolment is at " + std::string(enrolment_step_name(step_)) +
+                                                 ", not " + std::string(enrolment_step_name(expected)));
+}
+
+void Enrolment::record_consent(const std::vector<std::string>& purposes, const std::string& operator_name) {
+    require(EnrolmentStep::kConsent, "consent");
+    if (purposes.empty()) throw_error(ErrorCode::kInvalidArgument, "consent: at least one purpose must be consented to");
+    purposes_ = purposes;
+    operator_ = operator_name;
+    step_ = EnrolmentStep::kDeviceCheck;
+}
+
+void Enrolment::devices_ready() {
+    require(EnrolmentStep::kDeviceCheck, "device check");
+    step_ = EnrolmentStep::kPose;
+    advance();
+}
+
+void Enrolment::advance() {
+    for (std::size_t i = 0; i < poses_.size(); ++i)
+        if (poses_[i].status == PoseStatus::kPending) {
+            current_ = static_cast<int>(i);
+            step_ = EnrolmentStep::kPose;
+            return;
+        }
+    current_ = -1;
+    step_ = EnrolmentStep::kProcessingQueued;
+}
+
+const PoseRecord& Enrolment::current() const {
+    require(EnrolmentStep::kPose, "current pose");
+    return poses_[static_cast<std::size_t>(current_)];
+}
+
+bool Enrolment::awaiting_operator() const {
+    if (step_ != EnrolmentStep::kPose) return false;
+    return poses_[static_cast<std::size_t>(current_)].attempts >= plan_.max_attempts;
+}
+
+void Enrolment::capture_assessed(bool passed, const std::string& reasons, const std::string& capture_id) {
+    require(EnrolmentStep::kPose, "capture");
+    if (awaiting_operator())
+        throw_error(ErrorCode::kInvalidArgument, "capture: " + current().pose + " used all " + std::to_string(plan_.max_attempts) +
+                                                     " attempts; the operator must accept, skip, redo or abort");
+    PoseRecord& p = poses_[static_cast<std::size_t>(current_)];
+    ++p.attempts;
+    if (passed) {
+        p.status = PoseStatus::kAccepted;
+        p.capture_id = capture_id;
+        advance();
+    } else {
+        p.rejections.push_back(reasons.empty() ? std::string("rejected") : reasons);
+        p.capture_id = capture_id;  // the latest rejected capture, for accept_anyway
+    }
+}
+
+void Enrolment::accept_anyway(const std::string& capture_id) {
+    require(EnrolmentStep::kPose, "accept anyway");
+    PoseRecord& p = poses_[static_cast<std::size_t>(current_)];
+    if (p.rejections.empty()) throw_error(ErrorCode::kInvalidArgument, "accept anyway: " + p.pose + " has no rejected capture");
+    p.status = PoseStatus::kAccepted;
+    p.accepted_by_operator = true;
+    if (!capture_id.empty()) p.capture_id = capture_id;
+    advance();
+}
+
+void Enrolment::skip() {
+    require(EnrolmentStep::kPose, "skip");
+    poses_[static_cast<std::size_t>(current_)].status = PoseStatus::kSkipped;
+    advance();
+}
+
+void Enrolment::redo(const std::string& pose) {
+    if (step_ != EnrolmentStep::kPose && step_ != EnrolmentStep::kProcessingQueued)
+        throw_error(ErrorCode::kInvalidArgument, "redo: the enrolment is at " + std::string(enrolment_step_name(step_)));
+    for (std::size_t i = 0; i < poses_.size(); ++i)
+        if (poses_[i].pose == pose) {
+            poses_[i] = PoseRecord{pose, PoseStatus::kPending, 0, {}, {}, false};
+            current_ = static_cast<int>(i);
+            step_ = EnrolmentStep::kPose;
+            return;
+        }
+    throw_error(ErrorCode::kInvalidArgument, "redo: pose \"" + pose + "\" is not in the plan");
+}
+
+void Enrolment::abort() {
+    if (step_ == EnrolmentStep::kProcessingQueued) throw_error(ErrorCode::kInvalidArgument, "abort: the enrolment is complete");
+    step_ = EnrolmentStep::kAborted;
+    current_ = -1;
+}
+
+nlohmann::json Enrolment::to_json() const {
+    nlohmann::json poses = nlohmann::json::array();
+    for (const auto& p : poses_)
+        poses.push_back({{"pose", p.pose}, {"status", status_name(p.status)}, {"attempts", p.attempts}, {"rejections", p.rejections},
+                         {"capture_id", p.capture_id}, {"accepted_by_operator", p.accepted_by_operator}});
+    return {{"format", "facestation-enrolment"}, {"version", 1}, {"step", enrolment_step_name(step_)}, {"current", current_},
+            {"max_attempts", plan_.max_attempts}, {"purposes", purposes_}, {"operator", operator_}, {"poses", poses}};
+}
+
+Enrolment Enrolment::from_json(const nlohmann::json& j) {
+    try {
+        if (j.at("format") != "facestation-enrolment" || j.at("version") != 1)
+            throw_error(ErrorCode::kCorrupt, "enrolment state: unknown format or version");
+        EnrolmentPlan plan;
+        plan.poses.clear();
+        for (const auto& p : j.at("poses")) plan.poses.push_back(p.at("pose").get<std::string>());
+        plan.max_attempts = j.at("max_attempts").get<int>();
+        Enrolment e(plan);
+        const std::string step = j.at("step").get<std::string>();
+        bool known = false;
+        for (const auto s : {EnrolmentStep::kConsent, EnrolmentStep::kDeviceCheck, EnrolmentStep::kPose, EnrolmentStep::kProcessingQueued,
+                             EnrolmentStep::kAborted})
+            if (enrolment_step_name(s) == step) {
+                e.step_ = s;
+                known = true;
+            }
+        if (!known) throw_error(ErrorCode::kCorrupt, "enrolment state: unknown step \"" + step + "\"");
+        e.current_ = j.at("current").get<int>();
+        e.purposes_ = j.at("purposes").get<std::vector<std::string>>();
+        e.operator_ = j.at("operator").get<std::string>();
+        std::size_t i = 0;
+        for (const auto& p : j.at("poses")) {
+            PoseRecord& r = e.poses_[i++];
+            const std::string status = p.at("status").get<std::string>();
+            r.status = status == "accepted" ? PoseStatus::kAccepted : status == "skipped" ? PoseStatus::kSkipped : PoseStatus::kPending;
+            r.attempts = p.at("attempts").get<int>();
+            r.rejections = p.at("rejections").get<std::vector<std::string>>();
+            r.capture_id = p.at("capture_id").get<std::string>();
+            r.accepted_by_operator = p.at("accepted_by_operator").get<bool>();
+        }
+        if (e.step_ == EnrolmentStep::kPose && (e.current_ < 0 || e.current_ >= static_cast<int>(e.poses_.size())))
+            throw_error(ErrorCode::kCorrupt, "enrolment state: current pose out of range");
+        if (e.step_ == EnrolmentStep::kPose) e.advance();  // resume at the first pose not yet accepted
+        return e;
+    } catch (const Error&) {
+        throw;
+    } catch (const std::exception& ex) {
+        throw_error(ErrorCode::kCorrupt, std::string("enrolment state: ") + ex.what());
+    }
+}
+
+void Enrolment::save(const std::filesystem::path& path) const { write_file_atomically(path, to_json().dump(1) + "\n"); }
+
+Enrolment Enrolment::load(const std::filesystem::path& path) {
+    std::ifstream in(path);
+    if (!in) throw_error(ErrorCode::kNotFound, path.string() + ": no enrolment state");
+    std::ostringstream ss;
+    ss << in.rdbuf();
+    nlohmann::json j;
+    try {
+        j = nlohmann::json::parse(ss.str());
+    } catch (const std::exception& ex) {
+        throw_error(ErrorCode::kCorrupt, path.string() + ": " + ex.what());
+    }
+    return from_json(j);
+}
+
+}  // namespace facestation::capture
