@@ -7,6 +7,7 @@ facestation_test(processing_tests
   alignment_test.cpp
   scan_mesh_test.cpp
   capture_quality_test.cpp
+  alignment_accuracy_test.cpp
 )
 target_link_libraries(processing_tests PRIVATE facestation::processing facestation::sim nlohmann_json::nlohmann_json OpenMeshCore OpenMeshTools)
 get_target_property(_om_inc OpenMeshCore INTERFACE_INCLUDE_DIRECTORIES)
