@@ -6,8 +6,14 @@ add_library(facestation_core
   src/atomic_file.cpp
   src/stats.cpp
   src/range_image.cpp
+  src/range_image_io.cpp
+  src/image_io.cpp
+  src/video_writer.cpp
 )
+# OpenCV's codecs for PNG (image_io.cpp only; kept out of the headers).
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 add_library(facestation::core ALIAS facestation_core)
 target_include_directories(facestation_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(facestation_core PUBLIC Eigen3::Eigen)
+target_link_libraries(facestation_core PUBLIC Eigen3::Eigen PRIVATE opencv_core opencv_imgproc opencv_imgcodecs)
+target_include_directories(facestation_core SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 facestation_warnings(facestation_core)

@@ -9,6 +9,10 @@ set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS data/base_face.js
 
 # PCL only for ICP (and only the components used); it is confined to src/rigid_alignment.cpp.
 find_package(PCL 1.12 REQUIRED COMPONENTS common kdtree search registration)
+# tinygltf (Debian's shared build) for the .glb export only; OpenCV for colour maps and the lines of the
+# renders (gltf_export.cpp, mesh_render.cpp).
+find_package(TinyGLTF REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgcodecs imgproc)
 
 add_library(facestation_processing
   src/base_face.cpp
@@ -22,6 +26,12 @@ add_library(facestation_processing
   src/pose_alignment.cpp
   src/scan_mesh.cpp
   src/capture_quality.cpp
+  src/pipeline.cpp
+  src/animation.cpp
+  src/transfer.cpp
+  src/caricature.cpp
+  src/gltf_export.cpp
+  src/mesh_render.cpp
 )
 add_library(facestation::processing ALIAS facestation_processing)
 target_include_directories(facestation_processing
@@ -29,13 +39,14 @@ target_include_directories(facestation_processing
   PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(facestation_processing
   PUBLIC facestation::core Eigen3::Eigen
-  PRIVATE OpenMeshCore OpenMeshTools embree nlohmann_json::nlohmann_json Threads::Threads ${PCL_LIBRARIES})
+  PRIVATE OpenMeshCore OpenMeshTools embree nlohmann_json::nlohmann_json Threads::Threads ${PCL_LIBRARIES}
+          TinyGLTF::TinyGLTF opencv_core opencv_imgproc opencv_imgcodecs)
 # OpenMesh's headers trip -Wpedantic/-Wextra; they are system headers to us.
 get_target_property(_om_inc OpenMeshCore INTERFACE_INCLUDE_DIRECTORIES)
 if(_om_inc)
   target_include_directories(facestation_processing SYSTEM PRIVATE ${_om_inc})
 endif()
-target_include_directories(facestation_processing SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+target_include_directories(facestation_processing SYSTEM PRIVATE ${PCL_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
 target_compile_definitions(facestation_processing PRIVATE _USE_MATH_DEFINES ${PCL_DEFINITIONS})
 facestation_warnings(facestation_processing)
 # GCC 12 reports a false -Warray-bounds inside Eigen's vectorised Umeyama as PCL instantiates it.

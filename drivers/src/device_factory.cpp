@@ -92,7 +92,7 @@ std::unique_ptr<Camera> make_camera(const DeviceOptions& options) {
             const auto station = station_of(options);
             SimCameraOptions camera;
             camera.time_scale = station->options.time_scale;
-            camera.source = station->options.source;
+            camera.source = station->options.camera_source ? station->options.camera_source : station->options.source;
             camera.lamp_levels = [lamps = station->lamps] { return lamps->output(); };
             return make_sim_camera(camera, station->camera_faults);
         }

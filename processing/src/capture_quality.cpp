@@ -1,6 +1,8 @@
 // The capture quality checks (see capture_quality.h).
 #include "facestation/processing/capture_quality.h"
 
+#include <array>
+
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -91,6 +93,25 @@ QualityReport check_scan(const RangeImage& range, const ScanMesh& mesh, const Co
     return report;
 }
 
+namespace {
+
+// Lid gap of each eye (left, right) in mm, from the lid landmarks.
+std::array<double, 2> lid_gaps(const Positions& corresponded) {
+    const auto& face = base_face();
+    if (corresponded.rows() < BaseFace::kLandmarkCount)
+        throw_error(ErrorCode::kInvalidArgument, "quality: the corresponded mesh has too few vertices for the lid landmarks");
+    std::array<double, 2> gaps{};
+    int i = 0;
+    for (const char* side : {"l", "r"}) {
+        const std::string s(side);
+        gaps[static_cast<std::size_t>(i++)] =
+            (corresponded.row(*face.index_of("eye_upper_lid_" + s)) - corresponded.row(*face.index_of("eye_lower_lid_" + s))).norm();
+    }
+    return gaps;
+}
+
+}  // namespace
+
 QualityReport check_against_neutral(const std::string& pose, const Positions& displacement, const Positions& corresponded,
                                     const QualityOptions& o) {
     if (displacement.rows() != static_cast<Eigen::Index>(vertex_regions(4).size()) || corresponded.rows() != displacement.rows())
@@ -129,14 +150,39 @@ QualityReport check_against_neutral(const std::string& pose, const Positions& di
                                             o.min_expression_change_mm) + " (" + pose + ")"));
     }
     if (pose == "eyes_closed") {
-        const auto& face = base_face();
-        double gap = 0.0;
-        for (const char* side : {"l", "r"}) {
-            const std::string s(side);
-            gap = std::max(gap, (corresponded.row(*face.index_of("eye_upper_lid_" + s)) - corresponded.row(*face.index_of("eye_lower_lid_" + s))).norm());
-        }
-        report.checks.push_back(make("eyes_closed", gap <= o.max_eye_opening_mm, gap, o.max_eye_opening_mm,
-                                     format("the eyes are open (lid gap %.1f mm, limit %.1f mm): close your eyes", gap, o.max_eye_opening_mm)));
+        report.merge(check_eyes(pose, corresponded, o));
+    } else if (pose != "neutral") {
+        const Positions neutral = corresponded - displacement;
+        const auto e = lid_gaps(corresponded), n = lid_gaps(neutral);
+        const double ratio = std::min(e[0] / std::max(n[0], 1e-6), e[1] / std::max(n[1], 1e-6));
+        report.checks.push_back(make("eyes_open", ratio >= o.min_eye_opening_ratio, ratio, o.min_eye_opening_ratio,
+                                     format("the eyes were shut (%.0f%% of the neutral's opening, need %.0f%%): keep your eyes open during the scan",
+                                            ratio * 100.0, o.min_eye_opening_ratio * 100.0)));
+    }
+    return report;
+}
+
+void QualityReport::merge(const QualityReport& other) {
+    for (const auto& c : other.checks) {
+        bool present = false;
+        for (const auto& mine : checks) present = present || mine.name == c.name;
+        if (!present) checks.push_back(c);
+    }
+}
+
+QualityReport check_eyes(const std::string& pose, const Positions& corresponded, const QualityOptions& o) {
+    const auto gaps = lid_gaps(corresponded);
+    QualityReport report;
+    if (pose == "eyes_closed") {
+        const double widest = std::max(gaps[0], gaps[1]);
+        report.checks.push_back(make("eyes_closed", widest <= o.max_eye_opening_mm, widest, o.max_eye_opening_mm,
+                                     format("the eyes are open (lid gap %.1f mm, limit %.1f mm): close your eyes", widest,
+                                            o.max_eye_opening_mm)));
+    } else if (pose == "neutral") {
+        const double narrowest = std::min(gaps[0], gaps[1]);
+        report.checks.push_back(make("eyes_open", narrowest >= o.min_neutral_eye_opening_mm, narrowest, o.min_neutral_eye_opening_mm,
+                                     format("the eyes were shut (lid gap %.1f mm, need %.1f mm): keep your eyes open during the scan",
+                                            narrowest, o.min_neutral_eye_opening_mm)));
     }
     return report;
 }

@@ -2,6 +2,7 @@
 // triangles (closest point on the true neutral surface -> triangle + barycentric -> the same point on
 // the true expression surface). Regions: the base-face landmark nearest to the point's rest position.
 #include "facestation/sim/correspondence_eval.h"
+#include "facestation/sim/enrolment_eval.h"
 
 #include "facestation/core/error.h"
 #include "facestation/processing/base_face.h"
@@ -115,6 +116,23 @@ CorrespondenceEvaluation evaluate_nearest_point_baseline(const processing::FaceM
     return evaluate(model, neutral, expression, neutral_V, [&](Eigen::Index, const Eigen::Vector3d& p_model) -> Eigen::Vector3d {
         return scan.closest_point(expression.scan->to_scanner(p_model))->point;
     });
+}
+
+}  // namespace facestation::sim
+
+namespace facestation::sim {
+
+Positions true_displacements(const processing::FaceModel& model, const ScanTruthRecord& neutral, const Positions& neutral_face,
+                             const Positions& expression_face, const Positions& neutral_V) {
+    const Evaluator ev(model);
+    const processing::SurfaceQuery neutral_surface(neutral_face.topRows(processing::FaceModel::kFaceVertices.end), ev.F);
+    const Eigen::Isometry3d mid = neutral.camera.pose_at_row(0.5 * neutral.camera.height);
+    Positions D(neutral_V.rows(), 3);
+    for (Eigen::Index i = 0; i < neutral_V.rows(); ++i) {
+        const auto m = ev.material(neutral_surface, neutral.camera.to_model(neutral_V.row(i).transpose()));
+        D.row(i) = (mid.linear() * (ev.at(expression_face, m) - ev.at(neutral_face, m))).transpose();
+    }
+    return D;
 }
 
 }  // namespace facestation::sim

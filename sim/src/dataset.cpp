@@ -13,10 +13,10 @@
 #include "facestation/core/mesh_io.h"
 #include "facestation/processing/landmark_file.h"
 #include "facestation/sim/albedo.h"
-#include "facestation/sim/image_io.h"
+#include "facestation/core/image_io.h"
 #include "facestation/sim/person_scan.h"
 #include "facestation/sim/random.h"
-#include "facestation/sim/range_image_io.h"
+#include "facestation/core/range_image_io.h"
 
 namespace facestation::sim {
 

@@ -9,9 +9,17 @@ namespace facestation::sim {
 PersonScan scan_person(const processing::FaceModel& model, const Person& person, const AlbedoTexture& albedo, Pose pose,
                        int scan_index, const ScannerOptions& scanner, const PersonOptions& people,
                        const FaceMaterialOptions& materials) {
+    return scan_person(model, person, albedo, scan_variation(model, person, pose, scan_index, people), scan_index, scanner,
+                       materials);
+}
+
+PersonScan scan_person(const processing::FaceModel& model, const Person& person, const AlbedoTexture& albedo,
+                       const ScanVariation& variation, int scan_index, const ScannerOptions& scanner,
+                       const FaceMaterialOptions& materials) {
     validate_scanner_options(scanner);
+    const Pose pose = variation.pose;
     PersonScan out;
-    out.truth.variation = scan_variation(model, person, pose, scan_index, people);
+    out.truth.variation = variation;
     const ScanTarget target = make_face_target(model, person, albedo, out.truth.variation.expression_weights, materials);
     // Placement from the person's neutral, so an expression (an open jaw) does not move the head.
     const Eigen::Isometry3d place =

@@ -874,6 +874,21 @@ void Catalogue::finish_job(JobId job, bool succeeded, const std::string& error) 
     tx.commit();
 }
 
+int Catalogue::requeue_stale_jobs(TimeMs stale_after_ms) {
+    impl_->require_writable();
+    auto& db = *impl_->db;
+    auto tx = impl_->write();
+    db.prepare("UPDATE jobs SET state = 'queued', last_error = 'requeued: its worker stopped', updated_ms = ? "
+               "WHERE state = 'running' AND updated_ms <= ?")
+        .bind(1, now_ms())
+        .bind(2, now_ms() - stale_after_ms)
+        .run();
+    const int n = static_cast<int>(db.changes());
+    if (n > 0) impl_->audit("job.requeue", "job", 0, "{\"count\":" + std::to_string(n) + "}");
+    tx.commit();
+    return n;
+}
+
 std::vector<Job> Catalogue::jobs() const {
     static const std::string sql = "SELECT " + std::string(kJobColumns) + " FROM jobs ORDER BY id";
     auto st = impl_->db->prepare(sql.c_str());

@@ -1,2 +1,6 @@
 facestation_test(capture_tests enrolment_test.cpp)
 target_link_libraries(capture_tests PRIVATE facestation::capture)
+facestation_test(station_tests station_test.cpp)
+target_link_libraries(station_tests PRIVATE facestation::storage nlohmann_json::nlohmann_json)
+facestation_test(behaviour_checks_tests behaviour_checks_test.cpp)
+target_link_libraries(behaviour_checks_tests PRIVATE facestation::processing facestation::sim)

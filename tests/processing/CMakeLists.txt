@@ -8,8 +8,14 @@ facestation_test(processing_tests
   scan_mesh_test.cpp
   capture_quality_test.cpp
   alignment_accuracy_test.cpp
+  animation_test.cpp
+  transfer_accuracy_test.cpp
+  gltf_export_test.cpp
+  mesh_render_test.cpp
 )
-target_link_libraries(processing_tests PRIVATE facestation::processing facestation::sim nlohmann_json::nlohmann_json OpenMeshCore OpenMeshTools)
+find_package(TinyGLTF REQUIRED)  # reading exported .glb files back
+target_link_libraries(processing_tests PRIVATE facestation::processing facestation::sim nlohmann_json::nlohmann_json OpenMeshCore OpenMeshTools
+  TinyGLTF::TinyGLTF)
 get_target_property(_om_inc OpenMeshCore INTERFACE_INCLUDE_DIRECTORIES)
 target_include_directories(processing_tests SYSTEM PRIVATE ${_om_inc})
 target_compile_definitions(processing_tests PRIVATE _USE_MATH_DEFINES)

@@ -9,9 +9,9 @@
 #include "facestation/processing/base_face.h"
 #include "facestation/processing/surface_query.h"
 #include "facestation/sim/ict_landmarks.h"
-#include "facestation/sim/image_io.h"
+#include "facestation/core/image_io.h"
 #include "facestation/sim/person_scan.h"
-#include "facestation/sim/range_image_io.h"
+#include "facestation/core/range_image_io.h"
 #include "sim_test_support.h"
 
 namespace facestation::sim {

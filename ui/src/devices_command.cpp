@@ -9,8 +9,8 @@
 
 #include "facestation/core/error.h"
 #include "facestation/drivers/device_factory.h"
-#include "facestation/sim/image_io.h"
-#include "facestation/sim/range_image_io.h"
+#include "facestation/core/image_io.h"
+#include "facestation/core/range_image_io.h"
 #include "facestation/ui/cli_support.h"
 
 namespace facestation::ui {
@@ -100,10 +100,10 @@ void scan(const DevicesArgs& a) {
     std::error_code ec;
     std::filesystem::create_directories(a.out, ec);
     if (ec) throw_error(ErrorCode::kIo, "cannot create " + a.out + ": " + ec.message());
-    sim::RangeImage range{images.range.width, images.range.height, images.range.xyz, images.range.valid};
-    sim::write_range_image(std::filesystem::path(a.out) / "range.fsr", range);
-    sim::ColourImage colour{images.colour.width, images.colour.height, images.colour.rgb};
-    sim::write_png(std::filesystem::path(a.out) / "colour.png", colour);
+    RangeImage range{images.range.width, images.range.height, images.range.xyz, images.range.valid};
+    write_range_image(std::filesystem::path(a.out) / "range.fsr", range);
+    ColourImage colour{images.colour.width, images.colour.height, images.colour.rgb};
+    write_png(std::filesystem::path(a.out) / "colour.png", colour);
 
     const auto bus = after.bus_bytes - before.bus_bytes;
     const auto payload = after.payload_bytes - before.payload_bytes;
@@ -150,9 +150,9 @@ void camera(const DevicesArgs& a) {
     cam->start();
     const auto frame = cam->grab(2000);
     cam->stop();
-    sim::ColourImage rgb{frame.width, frame.height, frame.bgr};
+    ColourImage rgb{frame.width, frame.height, frame.bgr};
     for (std::size_t i = 0; i + 2 < rgb.rgb.size(); i += 3) std::swap(rgb.rgb[i], rgb.rgb[i + 2]);
-    sim::write_png(a.snapshot, rgb);
+    write_png(a.snapshot, rgb);
     if (a.json) std::cout << nlohmann::json{{"snapshot", a.snapshot}, {"width", frame.width}, {"height", frame.height}}.dump() << std::endl;
     else std::printf("%s: %d x %d frame from %s\n", a.snapshot.c_str(), frame.width, frame.height, cam->name().c_str());
 }

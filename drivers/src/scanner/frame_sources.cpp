@@ -11,6 +11,7 @@
 
 #include "facestation/core/error.h"
 #include "facestation/drivers/frame_source.h"
+#include "facestation/sim/simulated_subject.h"
 #include "facestation/processing/face_model.h"
 #include "facestation/sim/albedo.h"
 #include "facestation/sim/person.h"
@@ -217,6 +218,34 @@ FrameSource make_resampled_face_source(std::uint64_t seed) {
     };
 }
 
+namespace {
+
+// The device's configuration and lamp levels as the simulated scanner's options.
+sim::ScannerOptions scanner_options(const FrameRequest& request) {
+    sim::ScannerOptions options;
+    options.lens = static_cast<sim::Lens>(static_cast<int>(request.config.lens));
+    options.mode = request.config.mode == ScanMode::kFine ? sim::ScanMode::kFine : sim::ScanMode::kFast;
+    options.distance_mm = request.config.focus_distance_mm;
+    // Lamp output scales the configured lamps, so a dead lamp leaves its side of the face dark.
+    for (std::size_t i = 0; i < options.lamps.size(); ++i)
+        options.lamps[i].level = i < request.lamp_levels.size() ? request.lamp_levels[i] : options.lamps[i].level;
+    return options;
+}
+
+ScanImages images_of(const sim::PersonScan& scan) {
+    ScanImages s;
+    s.range.width = scan.scan.scan.range.width;
+    s.range.height = scan.scan.scan.range.height;
+    s.range.xyz = scan.scan.scan.range.xyz;
+    s.range.valid = scan.scan.scan.range.valid;
+    s.colour.width = scan.scan.scan.colour.width;
+    s.colour.height = scan.scan.scan.colour.height;
+    s.colour.rgb = scan.scan.scan.colour.rgb;
+    return s;
+}
+
+}  // namespace
+
 FrameSource make_sim_scanner_source(std::uint64_t seed) {
     struct State {
         std::once_flag once;
@@ -230,26 +259,21 @@ FrameSource make_sim_scanner_source(std::uint64_t seed) {
             state->person = sim::make_person(model, seed);
             state->albedo = sim::paint_albedo(model, *state->person);
         });
-        sim::ScannerOptions options;
-        options.lens = static_cast<sim::Lens>(static_cast<int>(request.config.lens));
-        options.mode = request.config.mode == ScanMode::kFine ? sim::ScanMode::kFine : sim::ScanMode::kFast;
-        options.distance_mm = request.config.focus_distance_mm;
-        // Lamp output scales the configured lamps, so a dead lamp leaves its side of the face dark.
-        for (std::size_t i = 0; i < options.lamps.size(); ++i)
-            options.lamps[i].level = i < request.lamp_levels.size() ? request.lamp_levels[i] : options.lamps[i].level;
+        sim::ScannerOptions options = scanner_options(request);
         options.seed = seed * 7919u + request.scan_id;
-        const auto scan = sim::scan_person(model, *state->person, *state->albedo, sim::Pose::kNeutral,
-                                           static_cast<int>(request.scan_id), options);
-        ScanImages s;
-        s.range.width = scan.scan.scan.range.width;
-        s.range.height = scan.scan.scan.range.height;
-        s.range.xyz = scan.scan.scan.range.xyz;
-        s.range.valid = scan.scan.scan.range.valid;
-        s.colour.width = scan.scan.scan.colour.width;
-        s.colour.height = scan.scan.scan.colour.height;
-        s.colour.rgb = scan.scan.scan.colour.rgb;
-        return s;
+        return images_of(sim::scan_person(model, *state->person, *state->albedo, sim::Pose::kNeutral,
+                                          static_cast<int>(request.scan_id), options));
     };
+}
+
+FrameSource make_sim_subject_source(std::shared_ptr<sim::SimulatedSubject> subject) {
+    if (!subject) throw_error(ErrorCode::kInvalidArgument, "simulated subject source: no subject");
+    return [subject](const FrameRequest& request) { return images_of(subject->scan(scanner_options(request))); };
+}
+
+FrameSource make_sim_subject_camera_source(std::shared_ptr<sim::SimulatedSubject> subject) {
+    if (!subject) throw_error(ErrorCode::kInvalidArgument, "simulated subject camera: no subject");
+    return [subject](const FrameRequest& request) { return images_of(subject->photograph(scanner_options(request))); };
 }
 
 }  // namespace facestation::drivers

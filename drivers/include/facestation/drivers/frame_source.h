@@ -8,9 +8,14 @@
 
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <vector>
 
 #include "facestation/drivers/scan_images.h"
+
+namespace facestation::sim {
+class SimulatedSubject;
+}
 
 namespace facestation::drivers {
 
@@ -35,5 +40,12 @@ FrameSource make_resampled_face_source(std::uint64_t seed = 1);
 // The full simulated scanner (sim::scan_person, Embree ray casting) on person `seed`, neutral pose;
 // lamp levels feed sim::ScannerOptions::lamps, so a dead lamp darkens its side of the colour image.
 FrameSource make_sim_scanner_source(std::uint64_t seed = 1);
+
+// The full simulated scanner on a simulated subject at the station (sim/simulated_subject.h): the
+// person is scanned in whatever pose the prompts asked for, behaving as their script says.
+FrameSource make_sim_subject_source(std::shared_ptr<sim::SimulatedSubject> subject);
+// The 2D camera's view of the same subject (SimStationOptions::camera_source): a photograph, which
+// the subject's scan history does not count.
+FrameSource make_sim_subject_camera_source(std::shared_ptr<sim::SimulatedSubject> subject);
 
 }  // namespace facestation::drivers

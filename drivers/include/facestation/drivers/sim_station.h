@@ -17,6 +17,7 @@ namespace facestation::drivers {
 struct SimStationOptions {
     double time_scale = 1.0;            // real seconds per device second
     FrameSource source;                 // empty: make_synthetic_head_source()
+    FrameSource camera_source;          // the 2D camera's pictures; empty: `source`
     SimUsbBusOptions bus;               // its time_scale is overridden by time_scale
     SimScannerOptions scanner;          // its time_scale, source and lamp_levels are overridden
     SimLampOptions lamps;               // its time_scale is overridden

@@ -26,19 +26,29 @@ struct QualityReport {
     bool passed() const;
     // The reasons of the failed checks, "; "-joined ("" when all passed).
     std::string reasons() const;
+    // Appends the checks of `other` whose names this report does not hold yet.
+    void merge(const QualityReport& other);
 };
 
 struct QualityOptions {
     double min_distance_mm = 600.0;     // the scanner's working range (FACTS.md 3.2)
     double max_distance_mm = 2500.0;
     int border_margin_px = 2;           // face samples this close to the image edge: face cut off
-    double min_coverage = 0.90;         // fraction of corresponded vertices that projected onto the scan
+    double min_coverage = 0.80;         // fraction of corresponded vertices that projected onto the scan
+                                        // (a still, well-lit simulated person: 0.88-0.91; lid gaps and
+                                        // nostrils never project)
     double hole_radius_mm = 8.0;        // around eye corners, nose and mouth corners
-    double max_hole_fraction = 0.40;    // of the vertices within that radius that fell back
-    double min_expression_change_mm = 1.0;  // mean displacement in the pose's expected regions
+    double max_hole_fraction = 0.60;    // of the vertices within that radius that fell back (still
+                                        // simulated people: 0.25-0.44, the eye corners' lid gap)
+    double min_expression_change_mm = 1.5;  // mean displacement in the pose's expected regions (a neutral face
+                                            // measures ~0.9 of noise; the weakest real one, anger, ~2.3)
     double max_stable_change_mm = 1.5;  // RMS displacement of the stable regions after alignment (a still
                                         // person measures about 0.9: natural drift plus correspondence sliding)
     double max_eye_opening_mm = 5.0;    // lid gap for "eyes closed" (open: about 8 mm; closed: under 4)
+    double min_neutral_eye_opening_mm = 7.0;  // lid gap of the narrower eye in the neutral (simulated
+                                              // people: 8.3-11.2 mm open, 5.4 mm in a blink)
+    double min_eye_opening_ratio = 0.45;      // an expression's lid gap over the neutral's (a smile
+                                              // narrows the eyes to ~0.6, a blink to ~0.3)
 };
 
 // The checks one scan supports on its own: in view and in range, coverage, holes at the key points.
@@ -48,8 +58,14 @@ QualityReport check_scan(const RangeImage& range, const ScanMesh& mesh, const Co
 
 // Checks against the neutral, with the pose's displacement matrix (9,648 x 3, mm, after alignment):
 // stillness (the stable regions must not move: motion in the sweep or a bad alignment shears them),
-// and for an expression a real change in the regions it moves. `pose` is one of joy, sadness, fear,
+// and for an expression a real change in the regions it moves and eyes not much narrower than the
+// neutral's (a blink), or shut for "eyes_closed". `pose` is one of joy, sadness, fear,
 // anger, surprise, disgust, eyes_closed (other names: stillness only).
+// The eyes, from the lid landmarks of the corresponded mesh (9,648 x 3): shut for "eyes_closed", open
+// in the neutral (a blink spoils it). An expression's eyes are judged against the neutral's in
+// check_against_neutral, since a smile narrows them.
+QualityReport check_eyes(const std::string& pose, const Positions& corresponded, const QualityOptions& options = {});
+
 QualityReport check_against_neutral(const std::string& pose, const Positions& displacement,
                                     const Positions& corresponded, const QualityOptions& options = {});
 

@@ -29,4 +29,10 @@ PersonScan scan_person(const processing::FaceModel& model, const Person& person,
                        int scan_index, const ScannerOptions& scanner = {}, const PersonOptions& people = {},
                        const FaceMaterialOptions& materials = {});
 
+// The same with the variation given (a simulated subject who blinks or under-acts changes it); the
+// scanner's noise seed is derived from options.seed, the person, variation.pose and scan_index.
+PersonScan scan_person(const processing::FaceModel& model, const Person& person, const AlbedoTexture& albedo,
+                       const ScanVariation& variation, int scan_index, const ScannerOptions& scanner = {},
+                       const FaceMaterialOptions& materials = {});
+
 }  // namespace facestation::sim

@@ -165,6 +165,9 @@ public:
     // Atomically moves the oldest queued job to running (attempts + 1); nullopt when none is queued.
     std::optional<Job> claim_job();
     void finish_job(JobId job, bool succeeded, const std::string& error = {});
+    // Jobs left running by a worker that died: those not updated for stale_after_ms go back to the
+    // queue (0: every running job, when no other worker can be alive). Returns how many.
+    int requeue_stale_jobs(TimeMs stale_after_ms);
     std::vector<Job> jobs() const;
 
     std::vector<AuditEntry> audit_log(int limit = 100) const;  // newest first

@@ -1,4 +1,5 @@
-// The organized range image's lossless file format (.fsr, "FaceStation range"), little-endian:
+// The organized range image's lossless file format (.fsr, "FaceStation range"), shared by the simulator,
+// the catalogue's raw capture files and the CLI; little-endian:
 //   bytes 0-7   magic "FSRANGE1"
 //   uint32      width, height
 //   float32     x, y, z per pixel, row-major from the top row (width x height x 3), mm, scanner frame;
@@ -10,9 +11,9 @@
 #include <filesystem>
 #include <string>
 
-#include "facestation/sim/scan.h"
+#include "facestation/core/range_image.h"
 
-namespace facestation::sim {
+namespace facestation {
 
 std::string encode_range_image(const RangeImage& image);
 // Throws Error(kCorrupt) for a bad magic, size or truncated body.
@@ -23,4 +24,4 @@ void write_range_image(const std::filesystem::path& path, const RangeImage& imag
 // Throws Error(kNotFound) or Error(kCorrupt), naming the path.
 RangeImage read_range_image(const std::filesystem::path& path);
 
-}  // namespace facestation::sim
+}  // namespace facestation

@@ -1,5 +1,5 @@
 // The .fsr reader and writer (layout in range_image_io.h).
-#include "facestation/sim/range_image_io.h"
+#include "facestation/core/range_image_io.h"
 
 #include <bit>
 #include <cstring>
@@ -9,7 +9,7 @@
 #include "facestation/core/atomic_file.h"
 #include "facestation/core/error.h"
 
-namespace facestation::sim {
+namespace facestation {
 
 static_assert(std::endian::native == std::endian::little, "the .fsr writer assumes a little-endian host");
 
@@ -61,4 +61,4 @@ RangeImage read_range_image(const std::filesystem::path& path) {
     return decode_range_image(s.str(), path.string());
 }
 
-}  // namespace facestation::sim
+}  // namespace facestation

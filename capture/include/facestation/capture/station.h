@@ -1,0 +1,118 @@
+// The station at work (issue 6): one enrolment driven through the real devices (or the simulated
+// ones behind the same bytes), every capture judged, stored in the catalogue and acknowledged before
+// the state moves on. The Enrolment state machine (enrolment.h) decides what comes next; this class
+// does it: device check, prompt and countdown, lamps up, scan with progress, photograph, lamps down,
+// mesh + landmarks + correspondence + quality checks (pipeline.h), the capture and its landmarks in one
+// catalogue transaction, the verdict, the state saved. Processing of the full set is queued as a
+// catalogue job at the end (processing_jobs.h).
+//
+// Crash safety: the station state (enrolment + subject + session) is written atomically after every
+// step. On resume, captures the catalogue acknowledged after the last saved state are taken from the
+// catalogue (the catalogue is the record of what was captured), so nothing accepted is redone or lost
+// and no attempt is stored twice.
+#pragma once
+
+#include <filesystem>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "facestation/capture/enrolment.h"
+#include "facestation/capture/events.h"
+#include "facestation/drivers/camera.h"
+#include "facestation/drivers/light_rig.h"
+#include "facestation/drivers/range_scanner.h"
+#include "facestation/processing/pipeline.h"
+#include "facestation/storage/catalogue.h"
+
+namespace facestation::capture {
+
+struct StationDevices {
+    drivers::RangeScanner* scanner = nullptr;
+    drivers::LightRig* lights = nullptr;
+    drivers::Camera* camera = nullptr;
+};
+
+// Landmarks on a fresh scan: the operator clicks them (the UI), or in simulation the simulated operator.
+struct PlacedLandmarks {
+    Positions positions;  // 48 x 3, scanner frame
+    storage::LandmarkSource source = storage::LandmarkSource::kManual;
+    std::string author;
+};
+using LandmarkPlacer = std::function<PlacedLandmarks(const std::string& pose, int attempt, const processing::ScanMesh& raw)>;
+
+// What the operator decides once a pose has used all its attempts.
+enum class OperatorDecision { kAcceptAnyway, kSkip, kAbort };
+using OperatorPolicy = std::function<OperatorDecision(const PoseRecord& pose)>;
+
+struct StationOptions {
+    EnrolmentPlan plan;
+    std::string station_name = "station-1";
+    std::string operator_name = "operator";
+    storage::SessionMode mode = storage::SessionMode::kOperator;
+    int countdown_s = 3;
+    double time_scale = 1.0;                      // real seconds per station second (countdown, waits)
+    std::vector<double> idle_levels{0.4, 0.4};    // lamps between captures
+    std::vector<double> capture_levels{1.0, 1.0}; // lamps during a capture
+    double fade_s = 0.5;
+    drivers::ScannerConfig scanner;
+    processing::PipelineOptions pipeline;
+    std::filesystem::path state_path;             // where the station state is kept (required)
+};
+
+struct StationSummary {
+    storage::SubjectId subject;
+    storage::SessionId session;
+    EnrolmentStep step = EnrolmentStep::kConsent;  // kProcessingQueued when all went through
+    int captures = 0;                               // stored by this run
+    int retakes = 0;                                // rejected attempts of this run
+    std::vector<std::string> rejection_reasons;     // "<pose> #<attempt>: <reasons>"
+};
+
+class EnrolmentStation {
+public:
+    // Throws Error(kInvalidArgument) for missing devices, placer, policy or state path.
+    EnrolmentStation(storage::Catalogue& catalogue, StationDevices devices, StationOptions options, EventBus& events,
+                     LandmarkPlacer placer, OperatorPolicy policy);
+
+    // A new enrolment: records consent for the subject (the catalogue's and the state machine's) and
+    // opens a session. Throws Error(kInvalidArgument) if a state file exists already (resume it instead).
+    void begin(storage::SubjectId subject, const std::vector<std::string>& purposes);
+    // Picks up the enrolment in state_path. Throws Error(kNotFound) when there is none.
+    void resume();
+    static bool has_saved_state(const std::filesystem::path& state_path);
+
+    // Runs until processing is queued or the enrolment is aborted. Device failures throw (the state is
+    // saved; run() again after fixing them resumes).
+    StationSummary run();
+
+    const Enrolment& enrolment() const { return enrolment_; }
+
+private:
+    void save() const;
+    void emit_state();
+    void reconcile_with_catalogue(std::int64_t last_known_capture);
+    void check_devices();
+    void capture_current_pose();
+    const processing::CorrespondedScan* neutral();
+
+    storage::Catalogue& catalogue_;
+    StationDevices devices_;
+    StationOptions options_;
+    EventBus& events_;
+    LandmarkPlacer placer_;
+    OperatorPolicy policy_;
+    Enrolment enrolment_;
+    storage::SubjectId subject_{};
+    storage::SessionId session_{};
+    std::optional<processing::CorrespondedScan> neutral_;
+    StationSummary summary_;
+};
+
+// The raw files of a capture as the station stores them: role "range" (.fsr), "colour" (png, the
+// scanner's colour image), "photo" (png, the 2D camera). Decoding for processing:
+RangeImage capture_range_image(const storage::Catalogue& catalogue, const storage::Capture& capture);
+ColourImage capture_colour_image(const storage::Catalogue& catalogue, const storage::Capture& capture);
+
+}  // namespace facestation::capture

@@ -1,0 +1,56 @@
+// EventBus and the JSON form of events (events.h).
+#include "facestation/capture/events.h"
+
+#include <cstdio>
+#include <exception>
+
+namespace facestation::capture {
+
+std::string_view event_kind_name(EventKind kind) {
+    switch (kind) {
+        case EventKind::kState: return "state";
+        case EventKind::kPrompt: return "prompt";
+        case EventKind::kCountdown: return "countdown";
+        case EventKind::kProgress: return "progress";
+        case EventKind::kQuality: return "quality";
+        case EventKind::kOperator: return "operator";
+        case EventKind::kError: return "error";
+        case EventKind::kProcessing: return "processing";
+    }
+    return "?";
+}
+
+nlohmann::json to_json(const Event& e) {
+    nlohmann::json j{{"event", event_kind_name(e.kind)}};
+    if (!e.pose.empty()) j["pose"] = e.pose;
+    if (e.attempt > 0) j["attempt"] = e.attempt;
+    if (!e.step.empty()) j["step"] = e.step;
+    if (e.kind == EventKind::kProgress) j["fraction"] = e.fraction;
+    if (e.kind == EventKind::kCountdown) j["seconds"] = e.seconds;
+    if (e.kind == EventKind::kQuality) j["passed"] = e.passed;
+    if (!e.message.empty()) j["message"] = e.message;
+    if (!e.detail.empty()) j["detail"] = e.detail;
+    return j;
+}
+
+void EventBus::subscribe(EventSink sink) {
+    std::lock_guard lock(mutex_);
+    sinks_.push_back(std::move(sink));
+}
+
+void EventBus::emit(const Event& event) const {
+    std::vector<EventSink> sinks;
+    {
+        std::lock_guard lock(mutex_);
+        sinks = sinks_;
+    }
+    for (const auto& sink : sinks) {
+        try {
+            sink(event);
+        } catch (const std::exception& e) {
+            std::fprintf(stderr, "facestation: an event display failed: %s\n", e.what());
+        }
+    }
+}
+
+}  // namespace facestation::capture

@@ -1,0 +1,151 @@
+// Processing jobs: catalogue in, pipeline, catalogue out (processing_jobs.h).
+#include "facestation/capture/processing_jobs.h"
+
+#include <chrono>
+#include <map>
+#include <mutex>
+#include <thread>
+
+#include "facestation/capture/station.h"
+#include "facestation/core/error.h"
+
+namespace facestation::capture {
+namespace {
+
+double ms_since(std::chrono::steady_clock::time_point start) {
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+}
+
+nlohmann::json quality_json(const processing::QualityReport& q) {
+    nlohmann::json j = nlohmann::json::object();
+    for (const auto& c : q.checks) j[c.name] = {{"value", c.value}, {"limit", c.limit}, {"passed", c.passed}};
+    return j;
+}
+
+}  // namespace
+
+SubjectProcessing process_subject_in_catalogue(storage::Catalogue& catalogue, storage::SubjectId subject,
+                                               const processing::PipelineOptions& options) {
+    SubjectProcessing out;
+    out.subject = subject;
+    auto start = std::chrono::steady_clock::now();
+    // The newest accepted capture of each pose (a redo in a later session supersedes the earlier one).
+    std::map<std::string, storage::Capture> chosen;
+    for (auto& c : catalogue.subject_captures(subject)) {
+        if (c.verdict != storage::CaptureVerdict::kAccepted) continue;
+        const auto it = chosen.find(c.pose);
+        if (it == chosen.end() || it->second.id < c.id) chosen[c.pose] = std::move(c);
+    }
+    if (!chosen.count("neutral"))
+        throw_error(ErrorCode::kNotFound, "subject " + std::to_string(subject.value) + " has no accepted neutral capture");
+    std::vector<processing::PoseScan> scans;
+    std::vector<storage::CaptureId> capture_of;
+    auto add = [&](const storage::Capture& c) {
+        const auto sets = catalogue.landmarks(c.id);
+        if (sets.empty())
+            throw_error(ErrorCode::kNotFound, "capture " + std::to_string(c.id.value) + " (" + c.pose + ") has no landmarks: set them with `facestation landmarks set`");
+        scans.push_back({c.pose, capture_range_image(catalogue, c), std::nullopt, sets.back().positions});
+        capture_of.push_back(c.id);
+        out.poses.push_back(c.pose);
+    };
+    add(chosen.at("neutral"));
+    for (const auto& [pose, c] : chosen)
+        if (pose != "neutral") add(c);
+    out.load_ms = ms_since(start);
+
+    const processing::SubjectResult result = processing::process_subject(scans, options);
+    out.times = result.times;
+
+    start = std::chrono::steady_clock::now();
+    catalogue.write_batch([&] {
+        catalogue.put_mesh(capture_of[0], 4, result.neutral.correspondence.mesh);
+        for (std::size_t i = 0; i < result.poses.size(); ++i) {
+            const auto& pose = result.poses[i];
+            const storage::CaptureId capture = capture_of[i + 1];
+            catalogue.put_mesh(capture, 4, result.scans[i].correspondence.mesh);
+            const Eigen::Matrix4d T = pose.alignment.expression_to_neutral.matrix();
+            nlohmann::json transform = nlohmann::json::array();
+            for (int r = 0; r < 4; ++r)
+                for (int col = 0; col < 4; ++col) transform.push_back(T(r, col));
+            const nlohmann::json detail{
+                {"method", "base mesh + 2 linear + 2 Loop subdivisions with normal projection; stable-region ICP"},
+                {"neutral_capture", capture_of[0].value},
+                {"alignment",
+                 {{"mask", options.alignment.mask == processing::AlignmentMask::kStableRegions ? "stable_regions" : "whole_face"},
+                  {"landmark_fit_rms_mm", pose.alignment.landmark_fit_rms_mm},
+                  {"icp_rms_mm", pose.alignment.icp_rms_mm},
+                  {"converged", pose.alignment.converged},
+                  {"expression_to_neutral", transform}}},
+                {"quality", quality_json(pose.quality)}};
+            storage::NewDisplacements d;
+            d.subject = subject;
+            d.pose = pose.pose;
+            d.capture = capture;
+            d.provenance = storage::Provenance::kOwn;
+            d.provenance_detail = detail.dump();
+            d.D = pose.displacement.cast<float>();
+            catalogue.put_displacements(d);
+            out.alignments.emplace_back(pose.pose, pose.alignment);
+        }
+    });
+    out.store_ms = ms_since(start);
+    return out;
+}
+
+std::vector<JobOutcome> run_processing_jobs(const std::filesystem::path& data_dir, const JobRunOptions& options) {
+    {
+        storage::Catalogue catalogue(data_dir);
+        catalogue.requeue_stale_jobs(0);
+    }
+    std::mutex mutex;
+    std::vector<JobOutcome> outcomes;
+    std::exception_ptr failure;
+    auto worker = [&] {
+        try {
+            storage::Catalogue catalogue(data_dir);
+            while (const auto job = catalogue.claim_job()) {
+                JobOutcome outcome;
+                outcome.job = job->id;
+                if (job->subject) outcome.subject = *job->subject;
+                if (options.events) {
+                    Event e{EventKind::kProcessing};
+                    e.step = "started";
+                    e.message = "processing subject " + std::to_string(outcome.subject.value);
+                    e.detail = {{"job", job->id.value}, {"subject", outcome.subject.value}};
+                    options.events->emit(e);
+                }
+                try {
+                    if (job->kind != kProcessSubjectJob) throw_error(ErrorCode::kUnsupported, "unknown job kind " + job->kind);
+                    if (!job->subject) throw_error(ErrorCode::kInvalidArgument, "a process_subject job needs a subject");
+                    outcome.result = process_subject_in_catalogue(catalogue, *job->subject, options.pipeline);
+                    outcome.succeeded = true;
+                    catalogue.finish_job(job->id, true);
+                } catch (const std::exception& ex) {
+                    outcome.error = ex.what();
+                    catalogue.finish_job(job->id, false, outcome.error);
+                }
+                if (options.events) {
+                    Event e{EventKind::kProcessing};
+                    e.step = outcome.succeeded ? "done" : "failed";
+                    e.passed = outcome.succeeded;
+                    e.message = "subject " + std::to_string(outcome.subject.value) +
+                                (outcome.succeeded ? " processed" : " failed: " + outcome.error);
+                    e.detail = {{"job", job->id.value}, {"subject", outcome.subject.value}, {"total_ms", outcome.result.times.total_ms()}};
+                    options.events->emit(e);
+                }
+                std::lock_guard lock(mutex);
+                outcomes.push_back(std::move(outcome));
+            }
+        } catch (...) {
+            std::lock_guard lock(mutex);
+            if (!failure) failure = std::current_exception();
+        }
+    };
+    std::vector<std::thread> threads;
+    for (int i = 0; i < std::max(1, options.workers); ++i) threads.emplace_back(worker);
+    for (auto& t : threads) t.join();
+    if (failure) std::rethrow_exception(failure);
+    return outcomes;
+}
+
+}  // namespace facestation::capture

@@ -1,0 +1,84 @@
+// The method end to end for one subject (issue 6, item 5): each organized range image becomes a
+// cleaned raw face mesh (scan_mesh.h), the 48 landmarks refine it to the 9,648-vertex corresponded
+// mesh (correspondence.h), each pose is rigidly aligned to the neutral (pose_alignment.h) and
+// differenced into its displacement matrix, and the capture checks that need the neutral run on the
+// way. The capture workflow runs the first half per capture (to judge it while the person is still
+// seated) and the catalogue jobs run the whole. Pure computation: no devices, no SQL.
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "facestation/core/mesh.h"
+#include "facestation/core/range_image.h"
+#include "facestation/processing/capture_quality.h"
+#include "facestation/processing/correspondence.h"
+#include "facestation/processing/pose_alignment.h"
+#include "facestation/processing/scan_mesh.h"
+
+namespace facestation::processing {
+
+struct PipelineOptions {
+    ScanMeshOptions mesh;
+    CorrespondenceOptions correspondence;
+    PoseAlignmentOptions alignment;
+    QualityOptions quality;
+};
+
+// What one capture contributes: its range image (colour optional) and its 48 landmarks (scanner frame).
+struct PoseScan {
+    std::string pose;
+    RangeImage range;
+    std::optional<ColourImage> colour;
+    Positions landmarks;
+};
+
+// Milliseconds spent per stage (summed over the scans of a subject).
+struct StageTimes {
+    double mesh_ms = 0.0;
+    double correspondence_ms = 0.0;
+    double alignment_ms = 0.0;
+    double displacement_ms = 0.0;
+    double total_ms() const { return mesh_ms + correspondence_ms + alignment_ms + displacement_ms; }
+    StageTimes& operator+=(const StageTimes& other);
+};
+
+// One capture, meshed and corresponded, with the checks a single scan supports.
+struct CorrespondedScan {
+    std::string pose;
+    ScanMesh raw;
+    CorrespondenceResult correspondence;
+    QualityReport quality;  // check_scan + check_eyes (an expression adds the neutral checks later)
+    StageTimes times;
+};
+
+// An expression related to the neutral.
+struct PoseResult {
+    std::string pose;
+    PoseAlignment alignment;
+    Positions aligned;       // the corresponded mesh in the neutral's frame, 9,648 x 3
+    Positions displacement;  // aligned - neutral, 9,648 x 3 (the paper's M_k)
+    QualityReport quality;   // check_against_neutral
+    StageTimes times;
+};
+
+struct SubjectResult {
+    CorrespondedScan neutral;
+    std::vector<CorrespondedScan> scans;  // every other pose, in input order
+    std::vector<PoseResult> poses;        // same order as scans
+    StageTimes times;
+};
+
+// Throws Error(kInvalidArgument) for a landmark count other than 48, kCorrupt for a range image with no
+// face in it, and what correspond() throws.
+CorrespondedScan correspond_scan(const PoseScan& scan, const PipelineOptions& options = {});
+
+// Aligns `expression` to `neutral` (both from correspond_scan) and differences them.
+PoseResult relate_to_neutral(const CorrespondedScan& expression, const CorrespondedScan& neutral,
+                             const PipelineOptions& options = {});
+
+// The whole subject. Exactly one scan must have pose "neutral" (Error(kInvalidArgument) otherwise).
+SubjectResult process_subject(const std::vector<PoseScan>& scans, const PipelineOptions& options = {});
+
+}  // namespace facestation::processing

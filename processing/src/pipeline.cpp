@@ -1,0 +1,81 @@
+// process_subject() and its two halves: the stages of pipeline.h, timed.
+#include "facestation/processing/pipeline.h"
+
+#include <chrono>
+
+#include "facestation/core/error.h"
+#include "facestation/processing/base_face.h"
+
+namespace facestation::processing {
+namespace {
+
+double ms_since(std::chrono::steady_clock::time_point start) {
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+}
+
+}  // namespace
+
+StageTimes& StageTimes::operator+=(const StageTimes& o) {
+    mesh_ms += o.mesh_ms;
+    correspondence_ms += o.correspondence_ms;
+    alignment_ms += o.alignment_ms;
+    displacement_ms += o.displacement_ms;
+    return *this;
+}
+
+CorrespondedScan correspond_scan(const PoseScan& scan, const PipelineOptions& options) {
+    if (scan.landmarks.rows() != BaseFace::kLandmarkCount)
+        throw_error(ErrorCode::kInvalidArgument, "pipeline: " + scan.pose + " has " + std::to_string(scan.landmarks.rows()) +
+                                                     " landmarks, the base face needs 48");
+    CorrespondedScan out;
+    out.pose = scan.pose;
+    auto start = std::chrono::steady_clock::now();
+    out.raw = mesh_from_range_image(scan.range, scan.colour ? &*scan.colour : nullptr, options.mesh);
+    out.times.mesh_ms = ms_since(start);
+    start = std::chrono::steady_clock::now();
+    out.correspondence = correspond(out.raw.mesh, scan.landmarks, options.correspondence);
+    out.times.correspondence_ms = ms_since(start);
+    out.quality = check_scan(scan.range, out.raw, out.correspondence, options.quality);
+    if (options.correspondence.levels == 4) {
+        const QualityReport eyes = check_eyes(scan.pose, out.correspondence.mesh.V, options.quality);
+        out.quality.checks.insert(out.quality.checks.end(), eyes.checks.begin(), eyes.checks.end());
+    }
+    return out;
+}
+
+PoseResult relate_to_neutral(const CorrespondedScan& expression, const CorrespondedScan& neutral, const PipelineOptions& options) {
+    PoseResult out;
+    out.pose = expression.pose;
+    auto start = std::chrono::steady_clock::now();
+    out.alignment = align_pose_to_neutral(expression.correspondence.mesh.V, neutral.correspondence.mesh.V, neutral.raw.mesh,
+                                          options.alignment);
+    out.times.alignment_ms = ms_since(start);
+    start = std::chrono::steady_clock::now();
+    out.displacement = displacement_matrix(expression.correspondence.mesh.V, neutral.correspondence.mesh.V,
+                                           out.alignment.expression_to_neutral);
+    out.aligned = neutral.correspondence.mesh.V + out.displacement;
+    out.times.displacement_ms = ms_since(start);
+    out.quality = check_against_neutral(expression.pose, out.displacement, out.aligned, options.quality);
+    return out;
+}
+
+SubjectResult process_subject(const std::vector<PoseScan>& scans, const PipelineOptions& options) {
+    int neutrals = 0;
+    for (const auto& s : scans) neutrals += s.pose == "neutral" ? 1 : 0;
+    if (neutrals != 1)
+        throw_error(ErrorCode::kInvalidArgument, "pipeline: a subject needs exactly one neutral scan, got " + std::to_string(neutrals));
+    SubjectResult out;
+    for (const auto& s : scans)
+        if (s.pose == "neutral") out.neutral = correspond_scan(s, options);
+    out.times += out.neutral.times;
+    for (const auto& s : scans) {
+        if (s.pose == "neutral") continue;
+        out.scans.push_back(correspond_scan(s, options));
+        out.poses.push_back(relate_to_neutral(out.scans.back(), out.neutral, options));
+        out.times += out.scans.back().times;
+        out.times += out.poses.back().times;
+    }
+    return out;
+}
+
+}  // namespace facestation::processing

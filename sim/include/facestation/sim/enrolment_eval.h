@@ -1,0 +1,68 @@
+// sim/eval: the station's results for simulated enrolments scored against the simulator's truth
+// (issue 6, item 7): correspondence error per pose and face region, alignment error (degrees, and mm
+// at the nose tip) with the stable-region mask and with whole-face ICP, displacement-matrix error
+// (RMS mm against the true displacement of each vertex's material point) beside the naive matrix
+// (no alignment), and the landmark clicking error. The inputs are plain values: the caller (the
+// `eval` and `demo` commands) reads them from the catalogue and the truth records.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "facestation/core/mesh.h"
+#include "facestation/core/stats.h"
+#include "facestation/processing/face_model.h"
+#include "facestation/sim/scan_truth_record.h"
+
+namespace facestation::sim {
+
+struct PoseEvalInput {
+    std::string pose;
+    ScanTruthRecord truth;
+    Positions corresponded;                 // 9,648 x 3, the expression scan's own frame
+    Positions displacement;                 // the stored matrix, neutral frame
+    Eigen::Isometry3d alignment = Eigen::Isometry3d::Identity();             // stored (stable mask)
+    Eigen::Isometry3d whole_face_alignment = Eigen::Isometry3d::Identity();  // the comparison
+    Positions landmarks;                    // 48 x 3 as clicked
+};
+
+struct SubjectEvalInput {
+    std::string subject;
+    ScanTruthRecord neutral_truth;
+    Positions neutral_corresponded;
+    Positions neutral_landmarks;
+    std::vector<PoseEvalInput> poses;
+};
+
+struct PoseFigures {
+    std::string subject, pose;
+    DistanceStats correspondence;
+    std::vector<DistanceStats> correspondence_per_region;  // correspondence_eval.h face_regions() order
+    double rotation_deg = 0.0, translation_mm = 0.0;                        // stable mask
+    double whole_face_rotation_deg = 0.0, whole_face_translation_mm = 0.0;  // whole-face ICP
+    double matrix_rms_mm = 0.0, naive_matrix_rms_mm = 0.0;
+};
+
+struct EnrolmentEvaluation {
+    std::vector<PoseFigures> poses;
+    std::vector<double> correspondence_errors_mm;  // every vertex of every pose
+    std::vector<int> correspondence_regions;
+    std::vector<double> landmark_errors_mm;        // every landmark of every scan
+    int subjects = 0;
+
+    // Keys: correspondence_mm, alignment {rotation_deg, translation_mm, whole_face}, matrix_rms_mm
+    // {naive}, landmark_mm; each figure {mean, p95}; plus per-pose and per-region breakdowns.
+    nlohmann::json to_json() const;
+};
+
+// Throws Error(kInvalidArgument) for inconsistent sizes.
+EnrolmentEvaluation evaluate_enrolment(const processing::FaceModel& model, const std::vector<SubjectEvalInput>& subjects);
+
+// The true displacement of each corresponded neutral vertex's material point into the expression,
+// in the neutral scan's frame at mid-sweep (#V x 3, mm).
+Positions true_displacements(const processing::FaceModel& model, const ScanTruthRecord& neutral, const Positions& neutral_face,
+                             const Positions& expression_face, const Positions& neutral_V);
+
+}  // namespace facestation::sim

@@ -1,0 +1,107 @@
+// evaluate_enrolment(): the figures of enrolment_eval.h, against the truth records.
+#include "facestation/sim/enrolment_eval.h"
+
+#include "facestation/core/error.h"
+#include "facestation/processing/base_face.h"
+#include "facestation/processing/rigid_alignment.h"
+#include "facestation/sim/correspondence_eval.h"
+
+namespace facestation::sim {
+namespace {
+
+nlohmann::json figure(const DistanceStats& s) { return {{"mean", s.mean}, {"p95", s.p95}, {"max", s.max}, {"count", s.count}}; }
+
+template <typename F>
+nlohmann::json figure_of(const std::vector<PoseFigures>& poses, F value) {
+    std::vector<double> v;
+    for (const auto& p : poses) v.push_back(value(p));
+    return figure(summarise(v));
+}
+
+}  // namespace
+
+EnrolmentEvaluation evaluate_enrolment(const processing::FaceModel& model, const std::vector<SubjectEvalInput>& subjects) {
+    EnrolmentEvaluation out;
+    const int nose = *processing::base_face().index_of("nose_tip");
+    for (const auto& s : subjects) {
+        ++out.subjects;
+        const Positions neutral_face = record_face_vertices(model, s.neutral_truth);
+        for (Eigen::Index i = 0; i < s.neutral_landmarks.rows() && i < s.neutral_truth.landmarks.rows(); ++i)
+            out.landmark_errors_mm.push_back((s.neutral_landmarks.row(i) - s.neutral_truth.landmarks.row(i)).norm());
+        for (const auto& p : s.poses) {
+            if (p.corresponded.rows() != s.neutral_corresponded.rows() || p.displacement.rows() != s.neutral_corresponded.rows())
+                throw_error(ErrorCode::kInvalidArgument, "evaluation: " + s.subject + " " + p.pose + ": meshes differ in vertex count");
+            const Positions face = record_face_vertices(model, p.truth);
+            PoseFigures f;
+            f.subject = s.subject;
+            f.pose = p.pose;
+            const auto corr = evaluate_correspondence(model, {&s.neutral_truth.camera, &neutral_face}, {&p.truth.camera, &face},
+                                                      s.neutral_corresponded, p.corresponded);
+            f.correspondence = corr.overall;
+            f.correspondence_per_region = corr.per_region;
+            out.correspondence_errors_mm.insert(out.correspondence_errors_mm.end(), corr.error_mm.begin(), corr.error_mm.end());
+            out.correspondence_regions.insert(out.correspondence_regions.end(), corr.region.begin(), corr.region.end());
+            // The true rigid motion from the expression scan's frame to the neutral's, at mid-sweep.
+            const Eigen::Isometry3d truth = s.neutral_truth.camera.pose_at_row(0.5 * s.neutral_truth.camera.height) *
+                                            p.truth.camera.pose_at_row(0.5 * p.truth.camera.height).inverse();
+            const Eigen::Vector3d tip = s.neutral_corresponded.row(nose).transpose();
+            const Eigen::Isometry3d error = p.alignment * truth.inverse();
+            f.rotation_deg = processing::rotation_angle_deg(error);
+            f.translation_mm = (error * tip - tip).norm();
+            const Eigen::Isometry3d whole = p.whole_face_alignment * truth.inverse();
+            f.whole_face_rotation_deg = processing::rotation_angle_deg(whole);
+            f.whole_face_translation_mm = (whole * tip - tip).norm();
+            const Positions D = true_displacements(model, s.neutral_truth, neutral_face, face, s.neutral_corresponded);
+            f.matrix_rms_mm = std::sqrt((p.displacement - D).rowwise().squaredNorm().mean());
+            const Positions naive = p.corresponded - s.neutral_corresponded;
+            f.naive_matrix_rms_mm = std::sqrt((naive - D).rowwise().squaredNorm().mean());
+            for (Eigen::Index i = 0; i < p.landmarks.rows() && i < p.truth.landmarks.rows(); ++i)
+                out.landmark_errors_mm.push_back((p.landmarks.row(i) - p.truth.landmarks.row(i)).norm());
+            out.poses.push_back(std::move(f));
+        }
+    }
+    return out;
+}
+
+nlohmann::json EnrolmentEvaluation::to_json() const {
+    nlohmann::json j;
+    j["subjects"] = subjects;
+    j["poses_evaluated"] = poses.size();
+    nlohmann::json corr = figure(summarise(correspondence_errors_mm));
+    nlohmann::json per_pose = nlohmann::json::object(), per_region = nlohmann::json::object();
+    std::vector<std::string> names;
+    for (const auto& p : poses)
+        if (std::find(names.begin(), names.end(), p.pose) == names.end()) names.push_back(p.pose);
+    std::vector<std::vector<double>> by_region(face_regions().size());
+    for (std::size_t i = 0; i < correspondence_errors_mm.size(); ++i)
+        by_region[static_cast<std::size_t>(correspondence_regions[i])].push_back(correspondence_errors_mm[i]);
+    for (std::size_t r = 0; r < face_regions().size(); ++r) per_region[face_regions()[r]] = figure(summarise(by_region[r]));
+    nlohmann::json alignment_per_pose = nlohmann::json::object(), matrix_per_pose = nlohmann::json::object();
+    for (const auto& name : names) {
+        std::vector<PoseFigures> sel;
+        for (const auto& p : poses)
+            if (p.pose == name) sel.push_back(p);
+        per_pose[name] = figure_of(sel, [](const PoseFigures& p) { return p.correspondence.mean; });
+        alignment_per_pose[name] = {{"rotation_deg", figure_of(sel, [](const PoseFigures& p) { return p.rotation_deg; })},
+                                    {"translation_mm", figure_of(sel, [](const PoseFigures& p) { return p.translation_mm; })}};
+        matrix_per_pose[name] = figure_of(sel, [](const PoseFigures& p) { return p.matrix_rms_mm; });
+    }
+    corr["per_pose"] = per_pose;
+    corr["per_region"] = per_region;
+    j["correspondence_mm"] = corr;
+    j["alignment"] = {
+        {"rotation_deg", figure_of(poses, [](const PoseFigures& p) { return p.rotation_deg; })},
+        {"translation_mm", figure_of(poses, [](const PoseFigures& p) { return p.translation_mm; })},
+        {"whole_face",
+         {{"rotation_deg", figure_of(poses, [](const PoseFigures& p) { return p.whole_face_rotation_deg; })},
+          {"translation_mm", figure_of(poses, [](const PoseFigures& p) { return p.whole_face_translation_mm; })}}},
+        {"per_pose", alignment_per_pose}};
+    nlohmann::json matrix = figure_of(poses, [](const PoseFigures& p) { return p.matrix_rms_mm; });
+    matrix["naive"] = figure_of(poses, [](const PoseFigures& p) { return p.naive_matrix_rms_mm; });
+    matrix["per_pose"] = matrix_per_pose;
+    j["matrix_rms_mm"] = matrix;
+    j["landmark_mm"] = figure(summarise(landmark_errors_mm));
+    return j;
+}
+
+}  // namespace facestation::sim

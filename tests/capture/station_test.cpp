@@ -1,0 +1,178 @@
+// The station end to end, as its users run it: `facestation enrol --sim` enrols a simulated person
+// through the real workflow, the simulated devices' protocol bytes and the quality checks, stores
+// everything in a real catalogue and processes it; `facestation eval` scores the result against the
+// simulator's truth. Also: SIGKILL at random moments of an enrolment, then --resume: every pose ends
+// with exactly one accepted capture, every capture acknowledged before the kill is still there.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <sstream>
+#include <thread>
+
+#include "facestation/storage/catalogue.h"
+
+namespace facestation::capture {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct TempDir {
+    fs::path path;
+    TempDir() {
+        char tmpl[] = "/tmp/facestation-station-XXXXXX";
+        path = ::mkdtemp(tmpl);
+    }
+    ~TempDir() {
+        std::error_code ec;
+        fs::remove_all(path, ec);
+    }
+};
+
+std::string slurp(const fs::path& p) {
+    std::ifstream in(p);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+}
+
+struct CliRun {
+    int status = -1;
+    std::string out, err;
+};
+
+CliRun run_cli(const fs::path& dir, const std::string& args) {
+    const auto out = dir / "stdout.txt", err = dir / "stderr.txt";
+    const std::string cmd = std::string(facestation_test_cli_path()) + " " + args + " >" + out.string() + " 2>" + err.string();
+    const int rc = std::system(cmd.c_str());
+    return {WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, slurp(out), slurp(err)};
+}
+
+nlohmann::json last_json_line(const std::string& out) {
+    std::istringstream in(out);
+    std::string line, last;
+    while (std::getline(in, line))
+        if (!line.empty()) last = line;
+    return nlohmann::json::parse(last);
+}
+
+TEST(Station, EnrolsAndProcessesOnePersonWithinTheAccuracyTargets) {
+    TempDir dir;
+    const std::string data = (dir.path / "data").string();
+    CliRun r = run_cli(dir.path, "enrol --sim --subject-seed 4 --json --data " + data);
+    ASSERT_EQ(r.status, 0) << r.err << "\n(the face model is needed: run scripts/setup, or set FACESTATION_FACEKIT)";
+    const auto summary = last_json_line(r.out);
+    EXPECT_EQ(summary["step"], "processing_queued");
+    EXPECT_EQ(summary["processed"], true);
+    // Events: prompts in both languages, a sweep progress reaching 100 %, a verdict per capture.
+    int prompts = 0, verdicts = 0;
+    bool sweep_done = false;
+    std::istringstream lines(r.out);
+    for (std::string line; std::getline(lines, line);) {
+        const auto e = nlohmann::json::parse(line);
+        if (!e.contains("event")) continue;
+        if (e["event"] == "prompt") {
+            ++prompts;
+            EXPECT_FALSE(e["detail"]["portuguese"].get<std::string>().empty());
+        }
+        if (e["event"] == "quality") ++verdicts;
+        if (e["event"] == "progress" && e.value("step", "") == "sweep" && e["fraction"].get<double>() >= 1.0) sweep_done = true;
+    }
+    EXPECT_EQ(prompts, summary["captures"].get<int>());
+    EXPECT_EQ(verdicts, summary["captures"].get<int>());
+    EXPECT_TRUE(sweep_done);
+    {
+        storage::CatalogueOptions o;
+        o.read_only = true;
+        const storage::Catalogue catalogue(data, o);
+        const auto subject = catalogue.resolve_subject(summary["subject"].get<std::string>());
+        EXPECT_EQ(catalogue.displacements(subject.id).size(), 7u);
+        for (const auto& m : catalogue.displacements(subject.id)) EXPECT_EQ(m.D.rows(), 9648);
+        EXPECT_TRUE(catalogue.check().ok());
+    }
+
+    r = run_cli(dir.path, "eval --json " + data);
+    ASSERT_EQ(r.status, 0) << r.err;
+    const auto e = nlohmann::json::parse(r.out);
+    std::printf("alignment %.3f deg %.3f mm (whole face %.3f deg %.3f mm); matrix RMS %.3f mm (naive %.3f); correspondence %.3f mm; "
+                "landmarks %.3f mm\n",
+                e["alignment"]["rotation_deg"]["mean"].get<double>(), e["alignment"]["translation_mm"]["mean"].get<double>(),
+                e["alignment"]["whole_face"]["rotation_deg"]["mean"].get<double>(),
+                e["alignment"]["whole_face"]["translation_mm"]["mean"].get<double>(), e["matrix_rms_mm"]["mean"].get<double>(),
+                e["matrix_rms_mm"]["naive"]["mean"].get<double>(), e["correspondence_mm"]["mean"].get<double>(),
+                e["landmark_mm"]["mean"].get<double>());
+    EXPECT_EQ(e["poses_evaluated"], 7);
+    EXPECT_LE(e["alignment"]["rotation_deg"]["mean"].get<double>(), 0.5);
+    EXPECT_LE(e["alignment"]["translation_mm"]["mean"].get<double>(), 0.5);
+    EXPECT_LT(e["matrix_rms_mm"]["mean"].get<double>(), e["matrix_rms_mm"]["naive"]["mean"].get<double>());
+    EXPECT_GT(e["landmark_mm"]["mean"].get<double>(), 0.1) << "the simulated operator clicks with an error";
+}
+
+TEST(Station, ResumesAfterSigkillWithoutLosingOrRepeatingCaptures) {
+    std::mt19937 rng(20261213);
+    for (int round = 0; round < 2; ++round) {
+        TempDir dir;
+        const std::string data = (dir.path / "data").string();
+        const pid_t child = ::fork();
+        ASSERT_GE(child, 0);
+        if (child == 0) {
+            const std::string out = (dir.path / "killed.txt").string();
+            ::execl("/bin/sh", "sh", "-c",
+                    (std::string(facestation_test_cli_path()) + " enrol --sim --no-process --subject-seed 6 --json --data " + data + " >" +
+                     out + " 2>&1")
+                        .c_str(),
+                    static_cast<char*>(nullptr));
+            ::_exit(127);
+        }
+        // Kill somewhere between the device check and the last pose.
+        std::this_thread::sleep_for(std::chrono::milliseconds(std::uniform_int_distribution<int>(2500, 9000)(rng)));
+        ::kill(0 - child, 0);  // (no process group: the shell and the station are killed below)
+        const std::string pkill = "pkill -KILL -f 'enrol --sim --no-process --subject-seed 6 --json --data " + data + "'";
+        (void)std::system(pkill.c_str());
+        int status = 0;
+        ::waitpid(child, &status, 0);
+
+        // What the catalogue had acknowledged when the station died.
+        std::map<std::int64_t, std::string> before;  // accepted capture id -> pose
+        {
+            storage::CatalogueOptions o;
+            o.read_only = true;
+            const storage::Catalogue catalogue(data, o);
+            for (const auto& s : catalogue.subjects())
+                for (const auto& c : catalogue.subject_captures(s.id))
+                    if (c.verdict == storage::CaptureVerdict::kAccepted) before[c.id.value] = c.pose;
+        }
+        const CliRun r = run_cli(dir.path, "enrol --sim --resume --no-process --json --data " + data);
+        if (r.status != 0 && r.err.find("no enrolment in progress") != std::string::npos) {
+            // Killed after the enrolment ended: then it must be complete.
+            EXPECT_EQ(before.size(), 8u) << slurp(dir.path / "killed.txt");
+            continue;
+        }
+        ASSERT_EQ(r.status, 0) << r.err;
+        EXPECT_EQ(last_json_line(r.out)["step"], "processing_queued");
+        storage::CatalogueOptions o;
+        o.read_only = true;
+        const storage::Catalogue catalogue(data, o);
+        ASSERT_EQ(catalogue.subjects().size(), 1u);
+        std::map<std::string, int> accepted;
+        for (const auto& c : catalogue.subject_captures(catalogue.subjects()[0].id))
+            if (c.verdict == storage::CaptureVerdict::kAccepted) ++accepted[c.pose];
+        EXPECT_EQ(accepted.size(), 8u);
+        for (const auto& [pose, n] : accepted) EXPECT_EQ(n, 1) << pose << " accepted more than once";
+        for (const auto& [id, pose] : before)
+            EXPECT_EQ(catalogue.capture(storage::CaptureId(id)).verdict, storage::CaptureVerdict::kAccepted) << pose << " was lost";
+        EXPECT_EQ(catalogue.jobs().size(), 1u);
+        EXPECT_TRUE(catalogue.check().ok());
+    }
+}
+
+}  // namespace
+}  // namespace facestation::capture

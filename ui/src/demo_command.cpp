@@ -1,0 +1,200 @@
+// `facestation demo`: the station's whole job on the simulator, as in the paper's experiment: ten
+// people enrolled through the workflow (a scripted person who sometimes moves or blinks forces
+// retakes), processed on both cores, scored against the simulator's truth, and written out: the
+// catalogue, report.json, summary.txt, and per person the corresponded meshes and the matrices.
+#include <chrono>
+#include <fstream>
+#include <iostream>
+
+#include "console_events.h"
+#include "facestation/capture/processing_jobs.h"
+#include "facestation/core/atomic_file.h"
+#include "facestation/core/error.h"
+#include "facestation/core/mesh_io.h"
+#include "facestation/processing/face_model.h"
+#include "facestation/ui/cli_support.h"
+#include "sim_enrolment.h"
+
+namespace facestation::ui {
+namespace {
+
+struct DemoArgs {
+    std::string out = "facestation-demo";
+    int subjects = 10;
+    std::uint64_t seed = 1;
+    double time_scale = 0.01;
+    bool json = false, verbose = false;
+};
+
+double seconds_since(std::chrono::steady_clock::time_point t) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+}
+
+// Per person: <pose>.ply (the corresponded mesh in the neutral's frame: neutral + M_k) and
+// <pose>-displacements.csv (9,648 rows dx,dy,dz in mm).
+void write_person_files(const storage::Catalogue& catalogue, const storage::Subject& subject, const std::filesystem::path& dir) {
+    std::filesystem::create_directories(dir);
+    const auto matrices = catalogue.displacements(subject.id);
+    std::optional<Mesh> neutral;
+    for (const auto& m : matrices) {
+        if (!neutral) {
+            const auto detail = nlohmann::json::parse(m.provenance_detail);
+            neutral = catalogue.mesh(storage::CaptureId(detail.at("neutral_capture").get<std::int64_t>()), 4);
+            if (!neutral) throw_error(ErrorCode::kNotFound, subject.pseudonym + ": no corresponded neutral mesh");
+            write_ply(dir / "neutral.ply", *neutral);
+        }
+        Mesh posed = *neutral;
+        posed.V += m.D.cast<double>();
+        write_ply(dir / (m.pose + ".ply"), posed);
+        std::string csv = "dx_mm,dy_mm,dz_mm\n";
+        char line[96];
+        for (Eigen::Index i = 0; i < m.D.rows(); ++i) {
+            std::snprintf(line, sizeof line, "%.4f,%.4f,%.4f\n", m.D(i, 0), m.D(i, 1), m.D(i, 2));
+            csv += line;
+        }
+        write_file_atomically(dir / (m.pose + "-displacements.csv"), csv);
+    }
+}
+
+std::string figure(const nlohmann::json& j) {
+    char buf[64];
+    std::snprintf(buf, sizeof buf, "%.2f mean, %.2f p95", j.at("mean").get<double>(), j.at("p95").get<double>());
+    return buf;
+}
+
+void run(const DemoArgs& a) {
+    if (a.subjects < 1 || a.subjects > 200) throw_error(ErrorCode::kInvalidArgument, "--subjects must be between 1 and 200");
+    const std::filesystem::path out(a.out), data = out / "data", truth = out / "truth";
+    std::error_code ec;
+    if (std::filesystem::exists(data / "catalogue.db", ec))
+        throw_error(ErrorCode::kInvalidArgument, out.string() + " already holds a demo: remove it or choose another --out");
+    const auto start = std::chrono::steady_clock::now();
+    progress("loading the face model", a.json);
+    const auto& model = processing::default_face_model();
+    storage::CatalogueOptions co;
+    co.create = true;
+    co.actor = "demo";
+    storage::Catalogue catalogue(data, co);
+
+    capture::EventBus events;
+    if (a.verbose) events.subscribe(console_event_sink(ConsoleStyle::kHuman));
+    nlohmann::json people = nlohmann::json::array();
+    int accepted = 0, retakes = 0;
+    std::vector<std::string> reasons;
+    const auto enrol_start = std::chrono::steady_clock::now();
+    for (int i = 0; i < a.subjects; ++i) {
+        SimEnrolmentOptions o;
+        o.subject_seed = a.seed + static_cast<std::uint64_t>(i);
+        o.time_scale = a.time_scale;
+        o.countdown_s = 3;
+        o.truth_dir = truth;
+        const auto t = std::chrono::steady_clock::now();
+        const auto r = run_sim_enrolment(catalogue, o, events);
+        nlohmann::json behaviours = nlohmann::json::array();
+        for (const auto& s : r.scans)
+            behaviours.push_back({{"pose", s.pose}, {"attempt", s.attempt}, {"behaviour", sim::behaviour_name(s.behaviour)}});
+        const int person_accepted = r.summary.captures - r.summary.retakes;
+        accepted += person_accepted;
+        retakes += r.summary.retakes;
+        for (const auto& reason : r.summary.rejection_reasons) reasons.push_back(r.pseudonym + " " + reason);
+        people.push_back({{"subject", r.pseudonym},
+                          {"seed", o.subject_seed},
+                          {"captures_accepted", person_accepted},
+                          {"retakes", r.summary.retakes},
+                          {"rejections", r.summary.rejection_reasons},
+                          {"scans", behaviours},
+                          {"enrolment_s", seconds_since(t)}});
+        progress("enrolled " + r.pseudonym + " (" + std::to_string(i + 1) + "/" + std::to_string(a.subjects) + "): " +
+                     std::to_string(person_accepted) + " accepted, " + std::to_string(r.summary.retakes) + " retakes",
+                 a.json);
+    }
+    const double enrol_s = seconds_since(enrol_start);
+
+    progress("processing " + std::to_string(a.subjects) + " people on 2 workers", a.json);
+    const auto process_start = std::chrono::steady_clock::now();
+    capture::JobRunOptions jo;
+    jo.workers = 2;
+    const auto jobs = capture::run_processing_jobs(data, jo);
+    const double process_s = seconds_since(process_start);
+    processing::StageTimes stages;
+    double load_ms = 0, store_ms = 0;
+    for (const auto& j : jobs) {
+        if (!j.succeeded) throw_error(ErrorCode::kInternal, "processing subject " + std::to_string(j.subject.value) + " failed: " + j.error);
+        stages += j.result.times;
+        load_ms += j.result.load_ms;
+        store_ms += j.result.store_ms;
+    }
+    const double n = static_cast<double>(std::max<std::size_t>(1, jobs.size()));
+
+    progress("writing meshes and matrices", a.json);
+    for (const auto& s : catalogue.subjects()) write_person_files(catalogue, s, out / "people" / s.pseudonym);
+
+    progress("scoring against the simulator's truth", a.json);
+    const auto eval_start = std::chrono::steady_clock::now();
+    const auto evaluation = sim::evaluate_enrolment(model, load_eval_inputs(data, truth));
+    const nlohmann::json accuracy = evaluation.to_json();
+    const double eval_s = seconds_since(eval_start);
+
+    nlohmann::json report{
+        {"people", a.subjects},
+        {"captures_accepted", accepted},
+        {"retakes", retakes},
+        {"rejections", reasons},
+        {"subjects", people},
+        {"seconds", {{"enrolment", enrol_s}, {"processing", process_s}, {"evaluation", eval_s}, {"total", seconds_since(start)}}},
+        {"processing_ms_per_person",
+         {{"load", load_ms / n},
+          {"mesh", stages.mesh_ms / n},
+          {"correspondence", stages.correspondence_ms / n},
+          {"alignment", stages.alignment_ms / n},
+          {"displacement", stages.displacement_ms / n},
+          {"store", store_ms / n},
+          {"total", (stages.total_ms() + load_ms + store_ms) / n}}},
+        {"accuracy", accuracy}};
+    write_file_atomically(out / "report.json", report.dump(2) + "\n");
+
+    std::string summary;
+    auto line = [&](const std::string& s) { summary += s + "\n"; };
+    line("FaceStation demo: " + std::to_string(a.subjects) + " simulated people");
+    line("captures accepted: " + std::to_string(accepted) + ", retakes: " + std::to_string(retakes));
+    for (const auto& r : reasons) line("  retake " + r);
+    char buf[256];
+    std::snprintf(buf, sizeof buf, "time: enrolment %.1f s, processing %.1f s (2 workers), evaluation %.1f s, total %.1f s", enrol_s,
+                  process_s, eval_s, seconds_since(start));
+    line(buf);
+    std::snprintf(buf, sizeof buf, "processing per person (ms): load %.0f, mesh %.0f, correspondence %.0f, alignment %.0f, "
+                  "displacement %.0f, store %.0f", load_ms / n, stages.mesh_ms / n, stages.correspondence_ms / n,
+                  stages.alignment_ms / n, stages.displacement_ms / n, store_ms / n);
+    line(buf);
+    line("accuracy against the simulator's truth:");
+    line("  correspondence error (mm):      " + figure(accuracy.at("correspondence_mm")));
+    line("  alignment, stable mask:         " + figure(accuracy.at("alignment").at("rotation_deg")) + " deg; " +
+         figure(accuracy.at("alignment").at("translation_mm")) + " mm");
+    line("  alignment, whole-face ICP:      " + figure(accuracy.at("alignment").at("whole_face").at("rotation_deg")) + " deg; " +
+         figure(accuracy.at("alignment").at("whole_face").at("translation_mm")) + " mm");
+    line("  displacement matrix RMS (mm):   " + figure(accuracy.at("matrix_rms_mm")) + " (no alignment: " +
+         figure(accuracy.at("matrix_rms_mm").at("naive")) + ")");
+    line("  landmark clicks (mm):           " + figure(accuracy.at("landmark_mm")));
+    line("files: " + (out / "report.json").string() + ", " + (out / "people").string() + "/<subject>/<pose>.ply, " +
+         (data).string() + " (catalogue)");
+    write_file_atomically(out / "summary.txt", summary);
+    if (a.json) std::cout << report.dump() << std::endl;
+    else std::cout << summary;
+}
+
+void add_demo_command(CLI::App& app, int& exit_status) {
+    auto args = std::make_shared<DemoArgs>();
+    auto* cmd = app.add_subcommand("demo", "The whole station on the simulator: enrol N people (10 as in the paper), process them, "
+                                           "score the results against the truth and write them to a folder");
+    cmd->add_option("--out", args->out, "output folder (must not hold a demo already)")->capture_default_str();
+    cmd->add_option("--subjects", args->subjects, "how many simulated people")->capture_default_str();
+    cmd->add_option("--seed", args->seed, "seed of the first person (the others follow)")->capture_default_str();
+    cmd->add_option("--time-scale", args->time_scale, "real seconds per device second")->capture_default_str();
+    cmd->add_flag("--verbose", args->verbose, "show every station event (prompts, countdowns, scans, verdicts)");
+    cmd->add_flag("--json", args->json, "print report.json on stdout");
+    cmd->callback([args, &exit_status] { exit_status = run_reporting_errors(args->json, [&] { run(*args); }); });
+}
+const bool kRegistered = register_command(add_demo_command);
+
+}  // namespace
+}  // namespace facestation::ui

@@ -1,0 +1,64 @@
+// `facestation eval DIR`: scores a simulated station's results (a demo folder: DIR/data and DIR/truth)
+// against the simulator's ground truth. Simulation only: real captures have no truth.
+#include <iostream>
+
+#include "facestation/core/error.h"
+#include "facestation/processing/face_model.h"
+#include "facestation/ui/cli_support.h"
+#include "sim_enrolment.h"
+
+namespace facestation::ui {
+namespace {
+
+struct EvalArgs {
+    std::string dir;
+    bool json = false;
+};
+
+void print_figure(const char* name, const nlohmann::json& j, const char* unit) {
+    std::printf("%-34s %7.3f mean  %7.3f p95 %s\n", name, j.at("mean").get<double>(), j.at("p95").get<double>(), unit);
+}
+
+void run(const EvalArgs& a) {
+    // A demo folder (DIR/data, DIR/truth) or a data directory `enrol --sim` wrote to (DIR/sim-truth).
+    const std::filesystem::path dir(a.dir);
+    std::error_code ec;
+    const bool demo = std::filesystem::is_directory(dir / "truth", ec);
+    const std::filesystem::path data = demo ? dir / "data" : dir, truth = demo ? dir / "truth" : dir / "sim-truth";
+    if (!std::filesystem::is_directory(truth, ec))
+        throw_error(ErrorCode::kNotFound, dir.string() + " has no truth records: eval scores simulated enrolments (facestation demo --out DIR, or enrol --sim --data DIR)");
+    progress("loading the face model", a.json);
+    const auto& model = processing::default_face_model();
+    progress("reading results and truth", a.json);
+    const auto inputs = load_eval_inputs(data, truth);
+    if (inputs.empty()) throw_error(ErrorCode::kNotFound, "no processed simulated subject in " + data.string());
+    progress("scoring " + std::to_string(inputs.size()) + " subjects", a.json);
+    const auto j = sim::evaluate_enrolment(model, inputs).to_json();
+    if (a.json) {
+        std::cout << j.dump() << std::endl;
+        return;
+    }
+    std::printf("%d subjects, %d expression scans\n", j.at("subjects").get<int>(), j.at("poses_evaluated").get<int>());
+    print_figure("correspondence error", j.at("correspondence_mm"), "mm");
+    for (const auto& [pose, f] : j.at("correspondence_mm").at("per_pose").items()) print_figure(("  " + pose).c_str(), f, "mm");
+    for (const auto& [region, f] : j.at("correspondence_mm").at("per_region").items()) print_figure(("  region " + region).c_str(), f, "mm");
+    print_figure("alignment rotation (stable mask)", j.at("alignment").at("rotation_deg"), "deg");
+    print_figure("alignment translation (stable)", j.at("alignment").at("translation_mm"), "mm");
+    print_figure("alignment rotation (whole face)", j.at("alignment").at("whole_face").at("rotation_deg"), "deg");
+    print_figure("alignment translation (whole)", j.at("alignment").at("whole_face").at("translation_mm"), "mm");
+    print_figure("displacement matrix RMS", j.at("matrix_rms_mm"), "mm");
+    print_figure("  naive (no alignment)", j.at("matrix_rms_mm").at("naive"), "mm");
+    print_figure("landmark clicks", j.at("landmark_mm"), "mm");
+}
+
+void add_eval_command(CLI::App& app, int& exit_status) {
+    auto args = std::make_shared<EvalArgs>();
+    auto* cmd = app.add_subcommand("eval", "Score a simulated station's results against the simulator's truth (simulation only)");
+    cmd->add_option("dir", args->dir, "a demo folder (with data/ and truth/)")->required();
+    cmd->add_flag("--json", args->json, "one JSON object: correspondence_mm, alignment, matrix_rms_mm, landmark_mm (mean, p95)");
+    cmd->callback([args, &exit_status] { exit_status = run_reporting_errors(args->json, [&] { run(*args); }); });
+}
+const bool kRegistered = register_command(add_eval_command);
+
+}  // namespace
+}  // namespace facestation::ui

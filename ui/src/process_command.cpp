@@ -1,0 +1,52 @@
+// `facestation process`: runs the queued processing jobs of a data directory on both cores (the
+// station runs them after each enrolment; this is for reprocessing after new landmarks, or after a
+// crash left jobs behind).
+#include <iostream>
+
+#include "facestation/capture/processing_jobs.h"
+#include "facestation/core/error.h"
+#include "facestation/storage/data_dir.h"
+#include "facestation/ui/cli_support.h"
+
+namespace facestation::ui {
+namespace {
+
+struct ProcessArgs {
+    std::string data;
+    int workers = 2;
+    bool json = false;
+};
+
+void run(const ProcessArgs& a) {
+    if (a.workers < 1 || a.workers > 64) throw_error(ErrorCode::kInvalidArgument, "--workers must be between 1 and 64");
+    const auto dir = a.data.empty() ? storage::default_data_dir() : std::filesystem::path(a.data);
+    capture::EventBus events;
+    if (!a.json) events.subscribe([](const capture::Event& e) { progress(e.message); });
+    capture::JobRunOptions o;
+    o.workers = a.workers;
+    o.events = &events;
+    const auto outcomes = capture::run_processing_jobs(dir, o);
+    int failed = 0;
+    nlohmann::json jobs = nlohmann::json::array();
+    for (const auto& j : outcomes) {
+        failed += j.succeeded ? 0 : 1;
+        jobs.push_back({{"job", j.job.value}, {"subject", j.subject.value}, {"succeeded", j.succeeded}, {"error", j.error},
+                        {"total_ms", j.result.times.total_ms()}});
+    }
+    if (a.json) std::cout << nlohmann::json{{"jobs", jobs}}.dump() << std::endl;
+    else std::printf("%zu jobs run, %d failed\n", outcomes.size(), failed);
+    if (failed > 0) throw_error(ErrorCode::kInternal, std::to_string(failed) + " processing jobs failed (see facestation catalogue info)");
+}
+
+void add_process_command(CLI::App& app, int& exit_status) {
+    auto args = std::make_shared<ProcessArgs>();
+    auto* cmd = app.add_subcommand("process", "Run the queued processing jobs (correspondence, alignment, displacement matrices)");
+    cmd->add_option("--data", args->data, "data directory (default: $FACESTATION_DATA, else the XDG data folder)");
+    cmd->add_option("--workers", args->workers, "parallel workers")->capture_default_str();
+    cmd->add_flag("--json", args->json, "one JSON object with the jobs run");
+    cmd->callback([args, &exit_status] { exit_status = run_reporting_errors(args->json, [&] { run(*args); }); });
+}
+const bool kRegistered = register_command(add_process_command);
+
+}  // namespace
+}  // namespace facestation::ui

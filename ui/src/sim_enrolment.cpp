@@ -1,0 +1,182 @@
+// run_sim_enrolment() and load_eval_inputs() (sim_enrolment.h).
+#include "sim_enrolment.h"
+
+#include <fstream>
+#include <map>
+
+#include "facestation/core/atomic_file.h"
+#include "facestation/core/error.h"
+#include "facestation/drivers/device_factory.h"
+#include "facestation/drivers/frame_source.h"
+#include "facestation/processing/face_model.h"
+#include "facestation/sim/simulated_operator.h"
+
+namespace facestation::ui {
+
+namespace {
+
+// The enrolment a killed run left behind: its state file and the simulated person's seed.
+struct PendingEnrolment {
+    std::filesystem::path state;
+    storage::SubjectId subject;
+    std::uint64_t seed = 0;
+};
+
+std::optional<PendingEnrolment> pending_enrolment(const std::filesystem::path& data_dir) {
+    std::error_code ec;
+    for (const auto& entry : std::filesystem::directory_iterator(data_dir, ec)) {
+        const std::string name = entry.path().filename().string();
+        if (name.rfind("enrolment-", 0) != 0 || entry.path().extension() != ".json" || name.find(".sim.") != std::string::npos) continue;
+        std::ifstream in(entry.path().string() + ".sim");
+        nlohmann::json sidecar;
+        if (!(in >> sidecar)) throw_error(ErrorCode::kCorrupt, entry.path().string() + ".sim: missing or unreadable");
+        return PendingEnrolment{entry.path(), storage::SubjectId(sidecar.at("subject").get<std::int64_t>()),
+                                sidecar.at("seed").get<std::uint64_t>()};
+    }
+    return std::nullopt;
+}
+
+}  // namespace
+
+SimEnrolmentResult run_sim_enrolment(storage::Catalogue& catalogue, const SimEnrolmentOptions& o, capture::EventBus& events) {
+    std::optional<PendingEnrolment> pending;
+    if (o.resume) {
+        pending = pending_enrolment(catalogue.data_dir());
+        if (!pending) throw_error(ErrorCode::kNotFound, "no enrolment in progress in " + catalogue.data_dir().string());
+    }
+    const std::uint64_t seed = pending ? pending->seed : o.subject_seed;
+    const auto& model = processing::default_face_model();
+    auto subject = std::make_shared<sim::SimulatedSubject>(model, seed, o.script);
+    drivers::SimStationOptions so;
+    so.time_scale = o.time_scale;
+    so.source = drivers::make_sim_subject_source(subject);
+    so.camera_source = drivers::make_sim_subject_camera_source(subject);
+    drivers::DeviceOptions devices;
+    devices.backend = drivers::Backend::kSim;
+    devices.station = drivers::make_sim_station(std::move(so));
+    auto scanner = drivers::make_range_scanner(devices);
+    auto lights = drivers::make_light_rig(devices);
+    auto camera = drivers::make_camera(devices);
+
+    // The person hears the prompts; everything else goes on to the caller's sinks.
+    capture::EventBus local;
+    local.subscribe([subject](const capture::Event& e) {
+        if (e.kind == capture::EventKind::kPrompt) subject->take_pose(e.pose);
+    });
+    local.subscribe([&events](const capture::Event& e) { events.emit(e); });
+
+    storage::SubjectId id;
+    if (pending) {
+        id = pending->subject;
+    } else {
+        storage::NewSubject ns;
+        ns.display_name = "simulated person " + std::to_string(seed);
+        id = catalogue.add_subject(ns);
+    }
+    const std::string pseudonym = catalogue.subject(id).pseudonym;
+
+    capture::StationOptions options;
+    options.time_scale = o.time_scale;
+    options.countdown_s = o.countdown_s;
+    options.operator_name = "simulated operator";
+    options.state_path = pending ? pending->state : catalogue.data_dir() / ("enrolment-" + std::to_string(id.value) + ".json");
+    const std::filesystem::path sidecar = options.state_path.string() + ".sim";
+    if (!pending) write_file_atomically(sidecar, nlohmann::json{{"subject", id.value}, {"seed", seed}}.dump() + "\n");
+    const std::filesystem::path truth_dir = o.truth_dir.empty() ? std::filesystem::path() : o.truth_dir / pseudonym;
+    if (!truth_dir.empty()) std::filesystem::create_directories(truth_dir);
+    const double sigma = o.click_sigma_mm;
+    // The operator clicks on the scan just taken; its truth is kept under the catalogue's attempt
+    // number, before the capture is stored, so a stored capture always has its truth.
+    auto placer = [subject, sigma, truth_dir](const std::string& pose, int attempt, const processing::ScanMesh& raw) {
+        const auto history = subject->history();
+        if (history.empty()) throw_error(ErrorCode::kInternal, "simulated operator: no scan to click on");
+        auto truth = history.back().truth;
+        truth.attempt = attempt;
+        if (!truth_dir.empty()) sim::write_truth_record(truth_dir / (pose + "-" + std::to_string(attempt) + ".json"), truth);
+        sim::OperatorOptions clicks;
+        clicks.click_sigma_mm = sigma;
+        clicks.seed = subject->person().seed * 1000003u + std::hash<std::string>{}(pose) + static_cast<std::uint64_t>(attempt);
+        capture::PlacedLandmarks placed;
+        placed.positions = sim::place_landmarks(raw.mesh, truth.landmarks, clicks).landmarks;
+        placed.source = storage::LandmarkSource::kSimulated;
+        placed.author = "simulated operator";
+        return placed;
+    };
+    // After three spoilt attempts the operator keeps the last one: the figures show what it cost.
+    auto policy = [](const capture::PoseRecord&) { return capture::OperatorDecision::kAcceptAnyway; };
+    capture::EnrolmentStation station(catalogue, {scanner.get(), lights.get(), camera.get()}, options, local, placer, policy);
+    if (pending) station.resume();
+    else station.begin(id, {"capture", "research"});
+    SimEnrolmentResult result;
+    result.summary = station.run();
+    result.pseudonym = pseudonym;
+    result.scans = subject->history();
+    std::filesystem::remove(options.state_path);
+    std::filesystem::remove(sidecar);
+    return result;
+}
+
+std::vector<sim::SubjectEvalInput> load_eval_inputs(const std::filesystem::path& data_dir, const std::filesystem::path& truth_dir) {
+    storage::CatalogueOptions co;
+    co.read_only = true;
+    const storage::Catalogue catalogue(data_dir, co);
+    std::vector<sim::SubjectEvalInput> out;
+    for (const auto& subject : catalogue.subjects()) {
+        const auto dir = truth_dir / subject.pseudonym;
+        std::error_code ec;
+        if (!std::filesystem::is_directory(dir, ec)) continue;
+        const auto matrices = catalogue.displacements(subject.id);
+        if (matrices.empty()) continue;
+        auto truth_of = [&](const storage::Capture& c) {
+            return sim::read_truth_record(dir / (c.pose + "-" + std::to_string(c.attempt) + ".json"));
+        };
+        auto latest_landmarks = [&](const storage::Capture& c) {
+            const auto sets = catalogue.landmarks(c.id);
+            if (sets.empty()) throw_error(ErrorCode::kNotFound, "capture " + std::to_string(c.id.value) + " has no landmarks");
+            return sets.back().positions;
+        };
+        auto mesh_of = [&](const storage::Capture& c) {
+            const auto m = catalogue.mesh(c.id, 4);
+            if (!m) throw_error(ErrorCode::kNotFound, "capture " + std::to_string(c.id.value) + " has no corresponded mesh: run processing first");
+            return *m;
+        };
+        sim::SubjectEvalInput in;
+        in.subject = subject.pseudonym;
+        std::optional<storage::Capture> neutral;
+        for (const auto& m : matrices) {
+            const auto detail = nlohmann::json::parse(m.provenance_detail);
+            const auto n = catalogue.capture(storage::CaptureId(detail.at("neutral_capture").get<std::int64_t>()));
+            if (!neutral) {
+                neutral = n;
+                in.neutral_truth = truth_of(n);
+                in.neutral_corresponded = mesh_of(n).V;
+                in.neutral_landmarks = latest_landmarks(n);
+            }
+            if (!m.capture) continue;
+            const auto c = catalogue.capture(*m.capture);
+            sim::PoseEvalInput p;
+            p.pose = m.pose;
+            p.truth = truth_of(c);
+            p.corresponded = mesh_of(c).V;
+            p.displacement = m.D.cast<double>();
+            const auto& t = detail.at("alignment").at("expression_to_neutral");
+            Eigen::Matrix4d T;
+            for (int r = 0; r < 4; ++r)
+                for (int col = 0; col < 4; ++col) T(r, col) = t.at(static_cast<std::size_t>(r * 4 + col)).get<double>();
+            p.alignment.matrix() = T;
+            p.landmarks = latest_landmarks(c);
+            in.poses.push_back(std::move(p));
+        }
+        // Whole-face ICP, the comparison for the stable-region mask, against the neutral's raw scan.
+        const processing::ScanMesh neutral_raw = processing::mesh_from_range_image(capture::capture_range_image(catalogue, *neutral));
+        processing::PoseAlignmentOptions whole;
+        whole.mask = processing::AlignmentMask::kWholeFace;
+        for (auto& p : in.poses)
+            p.whole_face_alignment =
+                processing::align_pose_to_neutral(p.corresponded, in.neutral_corresponded, neutral_raw.mesh, whole).expression_to_neutral;
+        out.push_back(std::move(in));
+    }
+    return out;
+}
+
+}  // namespace facestation::ui
