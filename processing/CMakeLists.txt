@@ -6,6 +6,13 @@ file(READ ${CMAKE_CURRENT_SOURCE_DIR}/data/base_face.json FACESTATION_BASE_FACE_
 configure_file(${CMAKE_CURRENT_SOURCE_DIR}/src/base_face_data.h.in
                ${CMAKE_CURRENT_BINARY_DIR}/generated/base_face_data.h @ONLY)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS data/base_face.json)
+# The expression-motion table (face_regions.h) as a numeric array: '#' lines dropped, spaces to commas.
+file(STRINGS ${CMAKE_CURRENT_SOURCE_DIR}/data/expression_motion.txt _motion_rows REGEX "^[0-9]")
+list(JOIN _motion_rows ",\n" FACESTATION_EXPRESSION_MOTION)
+string(REPLACE " " ", " FACESTATION_EXPRESSION_MOTION "${FACESTATION_EXPRESSION_MOTION}")
+configure_file(${CMAKE_CURRENT_SOURCE_DIR}/src/expression_motion_data.h.in
+               ${CMAKE_CURRENT_BINARY_DIR}/generated/expression_motion_data.h @ONLY)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS data/expression_motion.txt)
 
 # PCL only for ICP (and only the components used); it is confined to src/rigid_alignment.cpp.
 find_package(PCL 1.12 REQUIRED COMPONENTS common kdtree search registration)

@@ -1,6 +1,7 @@
 // The capture quality checks (see capture_quality.h).
 #include "facestation/processing/capture_quality.h"
 
+#include <algorithm>
 #include <array>
 
 #include <cmath>
@@ -113,18 +114,39 @@ std::array<double, 2> lid_gaps(const Positions& corresponded) {
 }  // namespace
 
 QualityReport check_against_neutral(const std::string& pose, const Positions& displacement, const Positions& corresponded,
-                                    const QualityOptions& o) {
+                                    const QualityOptions& o, const Positions* neutral_normals) {
     if (displacement.rows() != static_cast<Eigen::Index>(vertex_regions(4).size()) || corresponded.rows() != displacement.rows())
         throw_error(ErrorCode::kInvalidArgument, "quality: the displacement matrix must have 9,648 rows");
     QualityReport report;
     const auto& regions = vertex_regions(4);
-    // Stillness: the stable regions of a well-aligned, unsheared scan do not move.
-    const auto stable = stable_vertices();
-    double ss = 0.0;
-    for (const int v : stable) ss += displacement.row(v).squaredNorm();
-    const double stable_rms = std::sqrt(ss / static_cast<double>(std::max<std::size_t>(1, stable.size())));
+    // Stillness: a head that moves during the top-to-bottom sweep shears the scan, so after the rigid
+    // alignment the still parts of the face (the skin this pose moves least) are displaced differently
+    // in the upper, middle and lower thirds. Correspondence sliding averages out within a third;
+    // shear does not. The figure is the largest difference between the thirds' mean displacements.
+    // Drift towards or away from the scanner tilts the scan instead of shearing it: that is a rigid
+    // motion the alignment takes out, and this check does not (and need not) see it.
+    const auto stable = least_moving_vertices(expression_of_pose(pose), 1000);
+    const Positions neutral = corresponded - displacement;
+    double lo = 1e18, hi = -1e18;
+    for (const int v : stable) {
+        lo = std::min(lo, neutral(v, 1));
+        hi = std::max(hi, neutral(v, 1));
+    }
+    std::array<Eigen::Vector3d, 3> band_sum{Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
+    std::array<int, 3> band_n{0, 0, 0};
+    for (const int v : stable) {
+        const int band = std::clamp(static_cast<int>(3.0 * (neutral(v, 1) - lo) / std::max(hi - lo, 1e-9)), 0, 2);
+        band_sum[static_cast<std::size_t>(band)] += displacement.row(v).transpose();
+        ++band_n[static_cast<std::size_t>(band)];
+    }
+    double stable_rms = 0.0;
+    for (std::size_t i = 0; i < 3; ++i)
+        for (std::size_t j = i + 1; j < 3; ++j)
+            if (band_n[i] > 0 && band_n[j] > 0)
+                stable_rms = std::max(stable_rms, (band_sum[i] / band_n[i] - band_sum[j] / band_n[j]).norm());
+    (void)neutral_normals;
     report.checks.push_back(make("stillness", stable_rms <= o.max_stable_change_mm, stable_rms, o.max_stable_change_mm,
-                                 format("forehead and nose bridge moved %.1f mm against the neutral (limit %.1f mm): hold still during the sweep",
+                                 format("the parts of the face this pose should not move moved %.1f mm (limit %.1f mm): hold still during the sweep",
                                         stable_rms, o.max_stable_change_mm)));
     // The regions each pose must move (FACTS.md 5.2 prototypes).
     static const std::map<std::string, std::vector<FaceRegion>> kExpected = {
@@ -150,9 +172,13 @@ QualityReport check_against_neutral(const std::string& pose, const Positions& di
                                             o.min_expression_change_mm) + " (" + pose + ")"));
     }
     if (pose == "eyes_closed") {
-        report.merge(check_eyes(pose, corresponded, o));
+        // Against the neutral's opening: people's open eyes differ by several millimetres.
+        const auto e = lid_gaps(corresponded), n = lid_gaps(neutral);
+        const double ratio = std::max(e[0] / std::max(n[0], 1e-6), e[1] / std::max(n[1], 1e-6));
+        report.checks.push_back(make("eyes_closed", ratio <= o.max_closed_eye_ratio, ratio, o.max_closed_eye_ratio,
+                                     format("the eyes are open (%.0f%% of the neutral's opening, limit %.0f%%): close your eyes",
+                                            ratio * 100.0, o.max_closed_eye_ratio * 100.0)));
     } else if (pose != "neutral") {
-        const Positions neutral = corresponded - displacement;
         const auto e = lid_gaps(corresponded), n = lid_gaps(neutral);
         const double ratio = std::min(e[0] / std::max(n[0], 1e-6), e[1] / std::max(n[1], 1e-6));
         report.checks.push_back(make("eyes_open", ratio >= o.min_eye_opening_ratio, ratio, o.min_eye_opening_ratio,

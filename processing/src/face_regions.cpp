@@ -1,12 +1,15 @@
 // Landmark weights, regions and the stable mask of the corresponded mesh (see face_regions.h).
 #include "facestation/processing/face_regions.h"
 
+#include <algorithm>
 #include <array>
 #include <mutex>
+#include <numeric>
 
 #include "facestation/core/error.h"
 #include "facestation/processing/base_face.h"
 #include "facestation/processing/subdivision.h"
+#include "expression_motion_data.h"
 
 namespace facestation::processing {
 
@@ -106,6 +109,50 @@ std::vector<int> stable_vertices(double threshold, int level) {
         if (w >= threshold) out.push_back(static_cast<int>(v));
     }
     return out;
+}
+
+const std::vector<double>& expression_motion(Expression expression) {
+    constexpr int kColumns = 7;  // kAny, then the six expressions in enum order (the file's columns)
+    static const std::array<std::vector<double>, kColumns> columns = [] {
+        constexpr std::size_t n = std::size(detail::kExpressionMotion) / kColumns;
+        static_assert(n * kColumns == std::size(detail::kExpressionMotion), "expression_motion.txt: 7 columns per row");
+        std::array<std::vector<double>, kColumns> out;
+        for (std::size_t c = 0; c < kColumns; ++c) {
+            out[c].resize(n);
+            for (std::size_t i = 0; i < n; ++i) out[c][i] = detail::kExpressionMotion[i * kColumns + c];
+        }
+        return out;
+    }();
+    const auto& column = columns.at(static_cast<std::size_t>(expression));
+    if (column.size() != static_cast<std::size_t>(landmark_weights(4).rows()))
+        throw_error(ErrorCode::kInternal, "expression_motion.txt has " + std::to_string(column.size()) + " rows, not one per vertex");
+    return column;
+}
+
+std::vector<int> least_moving_vertices(Expression expression, int count) {
+    const auto& motion = expression_motion(expression);
+    if (count < 3 || count > static_cast<int>(motion.size()))
+        throw_error(ErrorCode::kInvalidArgument, "least moving vertices: count must be 3-" + std::to_string(motion.size()) +
+                                                     ", not " + std::to_string(count));
+    std::vector<int> ids(motion.size());
+    std::iota(ids.begin(), ids.end(), 0);
+    // Ties (equal rounded motion) go to the lower id, so the mask is deterministic.
+    std::nth_element(ids.begin(), ids.begin() + count, ids.end(),
+                     [&motion](int a, int b) { return motion[static_cast<std::size_t>(a)] < motion[static_cast<std::size_t>(b)] ||
+                                                      (motion[static_cast<std::size_t>(a)] == motion[static_cast<std::size_t>(b)] && a < b); });
+    ids.resize(static_cast<std::size_t>(count));
+    std::sort(ids.begin(), ids.end());
+    return ids;
+}
+
+Expression expression_of_pose(const std::string& pose) {
+    if (pose == "joy") return Expression::kJoy;
+    if (pose == "sadness") return Expression::kSadness;
+    if (pose == "surprise") return Expression::kSurprise;
+    if (pose == "fear") return Expression::kFear;
+    if (pose == "anger") return Expression::kAnger;
+    if (pose == "disgust") return Expression::kDisgust;
+    return Expression::kAny;
 }
 
 }  // namespace facestation::processing

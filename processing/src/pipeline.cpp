@@ -5,6 +5,7 @@
 
 #include "facestation/core/error.h"
 #include "facestation/processing/base_face.h"
+#include "facestation/processing/face_regions.h"
 
 namespace facestation::processing {
 namespace {
@@ -37,7 +38,8 @@ CorrespondedScan correspond_scan(const PoseScan& scan, const PipelineOptions& op
     out.times.correspondence_ms = ms_since(start);
     out.quality = check_scan(scan.range, out.raw, out.correspondence, options.quality);
     if (options.correspondence.levels == 4) {
-        const QualityReport eyes = check_eyes(scan.pose, out.correspondence.mesh.V, options.quality);
+        // Eyes closed is judged against the neutral (relate_to_neutral): open eyes differ between people.
+        const QualityReport eyes = scan.pose == "eyes_closed" ? QualityReport{} : check_eyes(scan.pose, out.correspondence.mesh.V, options.quality);
         out.quality.checks.insert(out.quality.checks.end(), eyes.checks.begin(), eyes.checks.end());
     }
     return out;
@@ -47,15 +49,18 @@ PoseResult relate_to_neutral(const CorrespondedScan& expression, const Correspon
     PoseResult out;
     out.pose = expression.pose;
     auto start = std::chrono::steady_clock::now();
+    PoseAlignmentOptions alignment = options.alignment;
+    alignment.expression = expression_of_pose(expression.pose);  // the mask of the skin this expression moves least
     out.alignment = align_pose_to_neutral(expression.correspondence.mesh.V, neutral.correspondence.mesh.V, neutral.raw.mesh,
-                                          options.alignment);
+                                          alignment);
     out.times.alignment_ms = ms_since(start);
     start = std::chrono::steady_clock::now();
     out.displacement = displacement_matrix(expression.correspondence.mesh.V, neutral.correspondence.mesh.V,
                                            out.alignment.expression_to_neutral);
     out.aligned = neutral.correspondence.mesh.V + out.displacement;
     out.times.displacement_ms = ms_since(start);
-    out.quality = check_against_neutral(expression.pose, out.displacement, out.aligned, options.quality);
+    const Positions normals = vertex_normals(neutral.correspondence.mesh.V, neutral.correspondence.mesh.F);
+    out.quality = check_against_neutral(expression.pose, out.displacement, out.aligned, options.quality, &normals);
     return out;
 }
 

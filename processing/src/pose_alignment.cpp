@@ -28,6 +28,19 @@ Positions rows_of(const Positions& P, const std::vector<int>& ids) {
 }
 }  // namespace
 
+std::vector<int> alignment_mask(const PoseAlignmentOptions& options, Eigen::Index vertex_count) {
+    std::vector<int> mask;
+    if (options.mask == AlignmentMask::kWholeFace) {
+        mask.resize(static_cast<std::size_t>(vertex_count));
+        for (std::size_t i = 0; i < mask.size(); ++i) mask[i] = static_cast<int>(i);
+        return mask;
+    }
+    if (vertex_count != static_cast<Eigen::Index>(landmark_weights(4).rows()))
+        throw_error(ErrorCode::kInvalidArgument, "pose alignment: the stable mask needs the full 9,648-vertex correspondence");
+    if (options.mask == AlignmentMask::kLandmarkRegions) return stable_vertices(options.stable_threshold, 4);
+    return least_moving_vertices(options.expression, options.stable_vertex_count);
+}
+
 PoseAlignment align_pose_to_neutral(const Positions& expression, const Positions& neutral, const Mesh& neutral_scan,
                                     const PoseAlignmentOptions& options) {
     if (expression.rows() != neutral.rows() || expression.rows() < BaseFace::kLandmarkCount)
@@ -39,16 +52,10 @@ PoseAlignment align_pose_to_neutral(const Positions& expression, const Positions
     const Eigen::Isometry3d start = rigid_fit(moving_lm, fixed_lm);
     out.landmark_fit_rms_mm = std::sqrt(((moving_lm * start.linear().transpose()).rowwise() + start.translation().transpose() - fixed_lm)
                                             .rowwise().squaredNorm().mean());
-    std::vector<int> mask;
-    if (options.mask == AlignmentMask::kStableRegions) {
-        mask = stable_vertices(options.stable_threshold, 4);
-        if (expression.rows() != static_cast<Eigen::Index>(landmark_weights(4).rows()))
-            throw_error(ErrorCode::kInvalidArgument, "pose alignment: the stable mask needs the full 9,648-vertex correspondence");
-    } else {
-        mask.resize(static_cast<std::size_t>(expression.rows()));
-        for (std::size_t i = 0; i < mask.size(); ++i) mask[i] = static_cast<int>(i);
-    }
-    const IcpResult icp = icp_point_to_plane(rows_of(expression, mask), neutral_scan, start, options.icp);
+    const std::vector<int> mask = alignment_mask(options, expression.rows());
+    const Positions moving = rows_of(expression, mask);
+    const IcpResult icp = options.method == IcpMethod::kRobust ? icp_point_to_plane_robust(moving, neutral_scan, start, options.robust_icp)
+                                                               : icp_point_to_plane(moving, neutral_scan, start, options.icp);
     out.expression_to_neutral = icp.transform;
     out.icp_rms_mm = icp.rms_mm;
     out.converged = icp.converged;

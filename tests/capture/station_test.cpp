@@ -67,7 +67,7 @@ nlohmann::json last_json_line(const std::string& out) {
 TEST(Station, EnrolsAndProcessesOnePersonWithinTheAccuracyTargets) {
     TempDir dir;
     const std::string data = (dir.path / "data").string();
-    CliRun r = run_cli(dir.path, "enrol --sim --subject-seed 4 --json --data " + data);
+    CliRun r = run_cli(dir.path, "enrol --sim --subject-seed 4 --behaviour still --json --data " + data);
     ASSERT_EQ(r.status, 0) << r.err << "\n(the face model is needed: run scripts/setup, or set FACESTATION_FACEKIT)";
     const auto summary = last_json_line(r.out);
     EXPECT_EQ(summary["step"], "processing_queued");

@@ -19,3 +19,7 @@ target_link_libraries(processing_tests PRIVATE facestation::processing facestati
 get_target_property(_om_inc OpenMeshCore INTERFACE_INCLUDE_DIRECTORIES)
 target_include_directories(processing_tests SYSTEM PRIVATE ${_om_inc})
 target_compile_definitions(processing_tests PRIVATE _USE_MATH_DEFINES)
+# Offline generator of processing/data/expression_motion.txt (the stable-mask statistic); not a test.
+add_executable(expression_motion_tool expression_motion_tool.cpp)
+target_link_libraries(expression_motion_tool PRIVATE facestation::processing facestation::sim)
+facestation_warnings(expression_motion_tool)

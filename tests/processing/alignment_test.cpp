@@ -1,6 +1,8 @@
 // Rigid alignment, face regions and displacement matrices on faces made from the model.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include "facestation/processing/base_face.h"
 #include "facestation/processing/correspondence.h"
 #include "facestation/processing/face_regions.h"
@@ -50,6 +52,72 @@ TEST(FaceRegions, CoverEveryVertexAndGiveAStableMaskAboveTheEyes) {
     for (const int v : stable) EXPECT_GT(r.mesh.V(v, 1), eye_y - 12.0) << "stable vertex " << v << " below the eyes";
 }
 
+TEST(FaceRegions, ExpressionMotionTableGivesEachExpressionItsOwnStillVertices) {
+    for (const auto e : {Expression::kAny, Expression::kJoy, Expression::kSadness, Expression::kSurprise, Expression::kFear,
+                         Expression::kAnger, Expression::kDisgust})
+        ASSERT_EQ(expression_motion(e).size(), 9648u);
+    const auto& joy = expression_motion(Expression::kJoy);
+    const auto& surprise = expression_motion(Expression::kSurprise);
+    const auto& pooled = expression_motion(Expression::kAny);
+    // Raised brows move the forehead; a smile moves the cheeks and mouth and leaves the forehead still.
+    const auto& regions = vertex_regions(4);
+    double joy_forehead = 0, surprise_forehead = 0, joy_mouth = 0, surprise_mouth_max = 0;
+    for (std::size_t v = 0; v < regions.size(); ++v) {
+        if (regions[v] == FaceRegion::kForehead) {
+            joy_forehead += joy[v];
+            surprise_forehead += surprise[v];
+        }
+        if (regions[v] == FaceRegion::kMouth) {
+            joy_mouth = std::max(joy_mouth, joy[v]);
+            surprise_mouth_max = std::max(surprise_mouth_max, surprise[v]);
+        }
+        EXPECT_GE(pooled[v], 0.0);
+    }
+    EXPECT_LT(2.0 * joy_forehead, surprise_forehead);
+    EXPECT_GT(joy_mouth, 2.0);
+    const auto still = least_moving_vertices(Expression::kSurprise, 1000);
+    ASSERT_EQ(still.size(), 1000u);
+    EXPECT_TRUE(std::is_sorted(still.begin(), still.end()));
+    double worst_kept = 0, moved = 0;
+    for (const int v : still) worst_kept = std::max(worst_kept, surprise[static_cast<std::size_t>(v)]);
+    for (const double m : surprise) moved += m > worst_kept ? 1 : 0;
+    EXPECT_GE(moved, 9648 - 1000 - 50) << "the kept vertices are the least moving";
+    EXPECT_THROW(least_moving_vertices(Expression::kJoy, 2), Error);
+    EXPECT_THROW(least_moving_vertices(Expression::kJoy, 9649), Error);
+}
+
+TEST(RobustIcp, IgnoresAPatchThatMovedWherePlainIcpIsPulledAway) {
+    FACESTATION_REQUIRE_MODEL(model);
+    const auto face = sim::make_resampled_face(model, 10);
+    const auto r = correspond(face.scan.mesh, face.landmarks);
+    // The face moved rigidly, and a third of it (the top: brows raised) also 3 mm out along its normals.
+    const Eigen::Isometry3d moved = motion(3.0, {0.2, 1.0, -0.3}, {4.0, 2.0, -5.0});
+    const Positions N = vertex_normals(r.mesh.V, r.mesh.F);
+    Positions P = r.mesh.V;
+    std::vector<double> y(static_cast<std::size_t>(P.rows()));
+    for (Eigen::Index i = 0; i < P.rows(); ++i) y[static_cast<std::size_t>(i)] = P(i, 1);
+    std::nth_element(y.begin(), y.begin() + 2 * P.rows() / 3, y.end());
+    const double top = y[static_cast<std::size_t>(2 * P.rows() / 3)];
+    for (Eigen::Index i = 0; i < P.rows(); ++i)
+        if (P(i, 1) > top) P.row(i) += 3.0 * N.row(i);
+    P = apply(moved, P);
+    // Start half a degree and a millimetre off, turned about the face's centre.
+    const Eigen::Vector3d centre = r.mesh.V.colwise().mean().transpose();
+    const Eigen::Isometry3d start = Eigen::Translation3d(centre) * motion(0.5, {1, 0, 0}, {0.5, -0.5, 0.5}) *
+                                    Eigen::Translation3d(-centre) * moved.inverse();
+    const auto error_of = [&](const IcpResult& a) {
+        const Eigen::Isometry3d e = a.transform * moved;  // identity when exact
+        return rotation_angle_deg(e) + (e * Eigen::Vector3d(0, 0, 100) - Eigen::Vector3d(0, 0, 100)).norm();
+    };
+    const IcpResult robust = icp_point_to_plane_robust(P, face.scan.mesh, start);
+    const IcpResult plain = icp_point_to_plane(P, face.scan.mesh, start);
+    EXPECT_TRUE(robust.converged);
+    EXPECT_LT(error_of(robust), 0.1);
+    EXPECT_GT(error_of(plain), 2.0 * error_of(robust));
+    EXPECT_LT(robust.rms_mm, 0.1);
+    EXPECT_THROW(icp_point_to_plane_robust(P.topRows(5), face.scan.mesh, start), Error);
+}
+
 TEST(PoseAlignment, IcpOfAFaceOntoItselfIsTheIdentity) {
     FACESTATION_REQUIRE_MODEL(model);
     const auto face = sim::make_resampled_face(model, 8);
@@ -70,7 +138,7 @@ TEST(PoseAlignment, RecoversTheHeadMotionBetweenScans) {
     Mesh scan2 = face.scan.mesh;
     scan2.V = apply(moved, scan2.V);
     const auto second = correspond(scan2, apply(moved, face.landmarks));
-    for (const auto mask : {AlignmentMask::kStableRegions, AlignmentMask::kWholeFace}) {
+    for (const auto mask : {AlignmentMask::kStableRegions, AlignmentMask::kWholeFace, AlignmentMask::kLandmarkRegions}) {
         PoseAlignmentOptions options;
         options.mask = mask;
         const PoseAlignment a = align_pose_to_neutral(second.mesh.V, neutral.mesh.V, face.scan.mesh, options);

@@ -18,6 +18,7 @@ struct EnrolArgs {
     std::uint64_t subject_seed = 1;
     double time_scale = 0.02;
     std::string truth;
+    std::string behaviour = "scripted";
 };
 
 void run(const EnrolArgs& a) {
@@ -37,6 +38,16 @@ void run(const EnrolArgs& a) {
     o.subject_seed = a.subject_seed;
     o.time_scale = a.time_scale;
     o.resume = a.resume;
+    if (a.behaviour != "scripted") {
+        bool known = false;
+        for (const auto b : {sim::Behaviour::kStill, sim::Behaviour::kMoves, sim::Behaviour::kBlinks, sim::Behaviour::kUnderActs})
+            if (sim::behaviour_name(b) == a.behaviour) {
+                o.script.force = b;
+                known = true;
+            }
+        if (!known)
+            throw_error(ErrorCode::kInvalidArgument, "--behaviour must be scripted, still, moves, blinks or under-acts, not \"" + a.behaviour + "\"");
+    }
     o.truth_dir = a.truth.empty() ? dir / "sim-truth" : std::filesystem::path(a.truth);
     const auto result = run_sim_enrolment(catalogue, o, events);
     std::vector<capture::JobOutcome> jobs;
@@ -72,6 +83,9 @@ void add_enrol_command(CLI::App& app, int& exit_status) {
     cmd->add_option("--data", args->data, "data directory (default: $FACESTATION_DATA, else the XDG data folder)");
     cmd->add_option("--time-scale", args->time_scale, "real seconds per device second in simulation")->capture_default_str();
     cmd->add_option("--truth", args->truth, "where the simulator's truth records go (default: DATA/sim-truth)");
+    cmd->add_option("--behaviour", args->behaviour,
+                    "the simulated person: scripted (sometimes moves, blinks or under-acts), or always still, moves, blinks, under-acts")
+        ->capture_default_str();
     cmd->add_flag("--resume", args->resume, "continue the enrolment a killed run left in the data directory");
     cmd->add_flag("--no-process", args->no_process, "leave the processing job queued");
     cmd->add_flag("--json", args->json, "every event as a JSON line, then a summary object");

@@ -171,6 +171,7 @@ std::vector<sim::SubjectEvalInput> load_eval_inputs(const std::filesystem::path&
         const processing::ScanMesh neutral_raw = processing::mesh_from_range_image(capture::capture_range_image(catalogue, *neutral));
         processing::PoseAlignmentOptions whole;
         whole.mask = processing::AlignmentMask::kWholeFace;
+        whole.method = processing::IcpMethod::kPcl;  // the plain ICP the issue compares with
         for (auto& p : in.poses)
             p.whole_face_alignment =
                 processing::align_pose_to_neutral(p.corresponded, in.neutral_corresponded, neutral_raw.mesh, whole).expression_to_neutral;

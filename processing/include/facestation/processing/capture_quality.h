@@ -42,9 +42,11 @@ struct QualityOptions {
                                         // simulated people: 0.25-0.44, the eye corners' lid gap)
     double min_expression_change_mm = 1.5;  // mean displacement in the pose's expected regions (a neutral face
                                             // measures ~0.9 of noise; the weakest real one, anger, ~2.3)
-    double max_stable_change_mm = 1.5;  // RMS displacement of the stable regions after alignment (a still
-                                        // person measures about 0.9: natural drift plus correspondence sliding)
-    double max_eye_opening_mm = 5.0;    // lid gap for "eyes closed" (open: about 8 mm; closed: under 4)
+    double max_stable_change_mm = 4.5;  // shear: largest difference between the mean displacements of the
+                                        // upper, middle and lower thirds of the still skin (simulated people
+                                        // holding still: 1.1-3.1 mm; drifting 8 mm/s in the sweep: 7.8)
+    double max_eye_opening_mm = 5.0;    // lid gap for "eyes closed" on its own (check_eyes; open: 8-11 mm)
+    double max_closed_eye_ratio = 0.6;  // "eyes closed" lid gap over the neutral's (simulated: 0.33-0.42)
     double min_neutral_eye_opening_mm = 7.0;  // lid gap of the narrower eye in the neutral (simulated
                                               // people: 8.3-11.2 mm open, 5.4 mm in a blink)
     double min_eye_opening_ratio = 0.45;      // an expression's lid gap over the neutral's (a smile
@@ -66,7 +68,10 @@ QualityReport check_scan(const RangeImage& range, const ScanMesh& mesh, const Co
 // check_against_neutral, since a smile narrows them.
 QualityReport check_eyes(const std::string& pose, const Positions& corresponded, const QualityOptions& options = {});
 
+// `neutral_normals` (9,648 x 3, unit): with them stillness measures motion along the skin's normal
+// only, as sliding along the skin is the correspondence's error, not the person's motion.
 QualityReport check_against_neutral(const std::string& pose, const Positions& displacement,
-                                    const Positions& corresponded, const QualityOptions& options = {});
+                                    const Positions& corresponded, const QualityOptions& options = {},
+                                    const Positions* neutral_normals = nullptr);
 
 }  // namespace facestation::processing

@@ -2,10 +2,14 @@
 // 1-to-4 splits, so it has a fixed parametric position inside one base triangle: its weights on the 48
 // landmarks (from the linear stencils, identical for every face). A vertex belongs to the region of its
 // heaviest landmark; the "stable" mask (forehead, temples, nose bridge: what expressions barely move)
-// is the set of vertices whose weight on those landmarks is at least a threshold.
+// is the set of vertices whose weight on those landmarks is at least a threshold. Apart from the
+// landmarks, a measured table says how far each expression moves the skin under every vertex (along the
+// surface normal, RMS over simulated people: processing/data/expression_motion.txt, made offline by
+// tests/processing/expression_motion_tool.cpp); rigid alignment keeps to the vertices it moves least.
 #pragma once
 
 #include <string_view>
+#include <string>
 #include <vector>
 
 #include <Eigen/SparseCore>
@@ -29,5 +33,18 @@ const std::vector<FaceRegion>& vertex_regions(int level = 4);
 
 // Vertices at `level` whose weight on the forehead, temple and nose-bridge landmarks is >= threshold.
 std::vector<int> stable_vertices(double threshold = 0.6, int level = 4);
+
+// The expression a scan shows, when the caller knows it (enrolment prompts each pose); kAny pools all six.
+enum class Expression { kAny, kJoy, kSadness, kSurprise, kFear, kAnger, kDisgust };
+// The expression of a pose name ("joy", ...); kAny for any other pose (neutral, eyes_closed, unknown).
+Expression expression_of_pose(const std::string& pose);
+
+// Per vertex of the corresponded mesh (level 4: 9,648 entries): RMS motion along the surface normal, mm,
+// that `expression` gives the skin there (kAny: over all six), over the simulated people of the table.
+const std::vector<double>& expression_motion(Expression expression = Expression::kAny);
+
+// The `count` level-4 vertices that `expression` moves least, in increasing id order. Throws
+// Error(kInvalidArgument) unless 3 <= count <= 9,648.
+std::vector<int> least_moving_vertices(Expression expression, int count);
 
 }  // namespace facestation::processing
