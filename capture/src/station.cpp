@@ -364,6 +364,7 @@ StationSummary EnrolmentStation::run() {
     }
     devices_.camera->stop();
     summary_.step = enrolment_.step();
+    for (const auto& p : enrolment_.poses()) summary_.accepted += p.status == PoseStatus::kAccepted ? 1 : 0;
     return summary_;
 }
 

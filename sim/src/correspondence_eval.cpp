@@ -122,6 +122,38 @@ CorrespondenceEvaluation evaluate_nearest_point_baseline(const processing::FaceM
 
 namespace facestation::sim {
 
+std::vector<SubjectPoseTruth> evaluate_subject_poses(const processing::FaceModel& model, const ScanTruthRecord& neutral,
+                                                     const Positions& neutral_face, const Positions& neutral_V,
+                                                     const std::vector<PoseTruthInput>& poses) {
+    const Evaluator ev(model);
+    const processing::SurfaceQuery neutral_surface(neutral_face.topRows(processing::FaceModel::kFaceVertices.end), ev.F);
+    // The material point of every corresponded neutral vertex, found once for all the poses.
+    std::vector<Evaluator::Material> material;
+    material.reserve(static_cast<std::size_t>(neutral_V.rows()));
+    for (Eigen::Index i = 0; i < neutral_V.rows(); ++i)
+        material.push_back(ev.material(neutral_surface, neutral.camera.to_model(neutral_V.row(i).transpose())));
+    const Eigen::Isometry3d mid = neutral.camera.pose_at_row(0.5 * neutral.camera.height);
+    std::vector<SubjectPoseTruth> out;
+    for (const auto& p : poses) {
+        if (!p.truth || !p.face || !p.corresponded || p.corresponded->rows() != neutral_V.rows())
+            throw_error(ErrorCode::kInvalidArgument, "evaluation: a pose's truth or mesh is missing or of another size");
+        SubjectPoseTruth r;
+        std::vector<double> err(material.size());
+        std::vector<int> region(material.size());
+        r.true_displacement.resize(neutral_V.rows(), 3);
+        for (std::size_t i = 0; i < material.size(); ++i) {
+            const Eigen::Vector3d truth = ev.at(*p.face, material[i]);
+            const auto row = static_cast<Eigen::Index>(i);
+            err[i] = (p.truth->camera.to_model(p.corresponded->row(row).transpose()) - truth).norm();
+            region[i] = material[i].region;
+            r.true_displacement.row(row) = (mid.linear() * (truth - ev.at(neutral_face, material[i]))).transpose();
+        }
+        r.correspondence = summarise_errors(std::move(err), std::move(region));
+        out.push_back(std::move(r));
+    }
+    return out;
+}
+
 Positions true_displacements(const processing::FaceModel& model, const ScanTruthRecord& neutral, const Positions& neutral_face,
                              const Positions& expression_face, const Positions& neutral_V) {
     const Evaluator ev(model);

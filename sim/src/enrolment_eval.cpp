@@ -28,15 +28,22 @@ EnrolmentEvaluation evaluate_enrolment(const processing::FaceModel& model, const
         const Positions neutral_face = record_face_vertices(model, s.neutral_truth);
         for (Eigen::Index i = 0; i < s.neutral_landmarks.rows() && i < s.neutral_truth.landmarks.rows(); ++i)
             out.landmark_errors_mm.push_back((s.neutral_landmarks.row(i) - s.neutral_truth.landmarks.row(i)).norm());
+        std::vector<Positions> faces;
+        faces.reserve(s.poses.size());
+        std::vector<PoseTruthInput> truth_inputs;
         for (const auto& p : s.poses) {
             if (p.corresponded.rows() != s.neutral_corresponded.rows() || p.displacement.rows() != s.neutral_corresponded.rows())
                 throw_error(ErrorCode::kInvalidArgument, "evaluation: " + s.subject + " " + p.pose + ": meshes differ in vertex count");
-            const Positions face = record_face_vertices(model, p.truth);
+            faces.push_back(record_face_vertices(model, p.truth));
+        }
+        for (std::size_t k = 0; k < s.poses.size(); ++k) truth_inputs.push_back({&s.poses[k].truth, &faces[k], &s.poses[k].corresponded});
+        const auto truths = evaluate_subject_poses(model, s.neutral_truth, neutral_face, s.neutral_corresponded, truth_inputs);
+        for (std::size_t k = 0; k < s.poses.size(); ++k) {
+            const auto& p = s.poses[k];
             PoseFigures f;
             f.subject = s.subject;
             f.pose = p.pose;
-            const auto corr = evaluate_correspondence(model, {&s.neutral_truth.camera, &neutral_face}, {&p.truth.camera, &face},
-                                                      s.neutral_corresponded, p.corresponded);
+            const auto& corr = truths[k].correspondence;
             f.correspondence = corr.overall;
             f.correspondence_per_region = corr.per_region;
             out.correspondence_errors_mm.insert(out.correspondence_errors_mm.end(), corr.error_mm.begin(), corr.error_mm.end());
@@ -51,7 +58,7 @@ EnrolmentEvaluation evaluate_enrolment(const processing::FaceModel& model, const
             const Eigen::Isometry3d whole = p.whole_face_alignment * truth.inverse();
             f.whole_face_rotation_deg = processing::rotation_angle_deg(whole);
             f.whole_face_translation_mm = (whole * tip - tip).norm();
-            const Positions D = true_displacements(model, s.neutral_truth, neutral_face, face, s.neutral_corresponded);
+            const Positions& D = truths[k].true_displacement;
             f.matrix_rms_mm = std::sqrt((p.displacement - D).rowwise().squaredNorm().mean());
             const Positions naive = p.corresponded - s.neutral_corresponded;
             f.naive_matrix_rms_mm = std::sqrt((naive - D).rowwise().squaredNorm().mean());
@@ -93,7 +100,8 @@ nlohmann::json EnrolmentEvaluation::to_json() const {
         {"rotation_deg", figure_of(poses, [](const PoseFigures& p) { return p.rotation_deg; })},
         {"translation_mm", figure_of(poses, [](const PoseFigures& p) { return p.translation_mm; })},
         {"whole_face",
-         {{"rotation_deg", figure_of(poses, [](const PoseFigures& p) { return p.whole_face_rotation_deg; })},
+         {{"method", "the same robust point-to-plane ICP on all 9,648 vertices"},
+          {"rotation_deg", figure_of(poses, [](const PoseFigures& p) { return p.whole_face_rotation_deg; })},
           {"translation_mm", figure_of(poses, [](const PoseFigures& p) { return p.whole_face_translation_mm; })}}},
         {"per_pose", alignment_per_pose}};
     nlohmann::json matrix = figure_of(poses, [](const PoseFigures& p) { return p.matrix_rms_mm; });

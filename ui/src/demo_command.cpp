@@ -13,6 +13,7 @@
 #include "facestation/core/mesh_io.h"
 #include "facestation/processing/face_model.h"
 #include "facestation/ui/cli_support.h"
+#include "animation_io.h"
 #include "sim_enrolment.h"
 
 namespace facestation::ui {
@@ -93,7 +94,7 @@ void run(const DemoArgs& a) {
         nlohmann::json behaviours = nlohmann::json::array();
         for (const auto& s : r.scans)
             behaviours.push_back({{"pose", s.pose}, {"attempt", s.attempt}, {"behaviour", sim::behaviour_name(s.behaviour)}});
-        const int person_accepted = r.summary.captures - r.summary.retakes;
+        const int person_accepted = r.summary.accepted;
         accepted += person_accepted;
         retakes += r.summary.retakes;
         for (const auto& reason : r.summary.rejection_reasons) reasons.push_back(r.pseudonym + " " + reason);
@@ -128,6 +129,10 @@ void run(const DemoArgs& a) {
 
     progress("writing meshes and matrices", a.json);
     for (const auto& s : catalogue.subjects()) write_person_files(catalogue, s, out / "people" / s.pseudonym);
+    progress("writing animations and the paper's figures", a.json);
+    const auto animation_start = std::chrono::steady_clock::now();
+    write_animation_outputs(data, out / "animation");
+    const double animation_s = seconds_since(animation_start);
 
     progress("scoring against the simulator's truth", a.json);
     const auto eval_start = std::chrono::steady_clock::now();
@@ -141,7 +146,7 @@ void run(const DemoArgs& a) {
         {"retakes", retakes},
         {"rejections", reasons},
         {"subjects", people},
-        {"seconds", {{"enrolment", enrol_s}, {"processing", process_s}, {"evaluation", eval_s}, {"total", seconds_since(start)}}},
+        {"seconds", {{"enrolment", enrol_s}, {"processing", process_s}, {"animation", animation_s}, {"evaluation", eval_s}, {"total", seconds_since(start)}}},
         {"processing_ms_per_person",
          {{"load", load_ms / n},
           {"mesh", stages.mesh_ms / n},
@@ -159,8 +164,8 @@ void run(const DemoArgs& a) {
     line("captures accepted: " + std::to_string(accepted) + ", retakes: " + std::to_string(retakes));
     for (const auto& r : reasons) line("  retake " + r);
     char buf[256];
-    std::snprintf(buf, sizeof buf, "time: enrolment %.1f s, processing %.1f s (2 workers), evaluation %.1f s, total %.1f s", enrol_s,
-                  process_s, eval_s, seconds_since(start));
+    std::snprintf(buf, sizeof buf, "time: enrolment %.1f s, processing %.1f s (2 workers), animation %.1f s, evaluation %.1f s, total %.1f s",
+                  enrol_s, process_s, animation_s, eval_s, seconds_since(start));
     line(buf);
     std::snprintf(buf, sizeof buf, "processing per person (ms): load %.0f, mesh %.0f, correspondence %.0f, alignment %.0f, "
                   "displacement %.0f, store %.0f", load_ms / n, stages.mesh_ms / n, stages.correspondence_ms / n,
@@ -176,7 +181,7 @@ void run(const DemoArgs& a) {
          figure(accuracy.at("matrix_rms_mm").at("naive")) + ")");
     line("  landmark clicks (mm):           " + figure(accuracy.at("landmark_mm")));
     line("files: " + (out / "report.json").string() + ", " + (out / "people").string() + "/<subject>/<pose>.ply, " +
-         (data).string() + " (catalogue)");
+         (out / "animation").string() + " (face.glb per person, the paper's figures, an MP4), " + data.string() + " (catalogue)");
     write_file_atomically(out / "summary.txt", summary);
     if (a.json) std::cout << report.dump() << std::endl;
     else std::cout << summary;

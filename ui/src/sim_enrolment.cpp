@@ -1,7 +1,9 @@
 // run_sim_enrolment() and load_eval_inputs() (sim_enrolment.h).
 #include "sim_enrolment.h"
 
+#include <atomic>
 #include <fstream>
+#include <thread>
 #include <map>
 
 #include "facestation/core/atomic_file.h"
@@ -167,14 +169,23 @@ std::vector<sim::SubjectEvalInput> load_eval_inputs(const std::filesystem::path&
             p.landmarks = latest_landmarks(c);
             in.poses.push_back(std::move(p));
         }
-        // Whole-face ICP, the comparison for the stable-region mask, against the neutral's raw scan.
+        // Whole-face ICP, the comparison for the stable-region mask, against the neutral's raw scan; the
+        // same robust ICP on every vertex, so that the masks are what differs. Two threads: it is the
+        // slow part of an evaluation.
         const processing::ScanMesh neutral_raw = processing::mesh_from_range_image(capture::capture_range_image(catalogue, *neutral));
         processing::PoseAlignmentOptions whole;
         whole.mask = processing::AlignmentMask::kWholeFace;
-        whole.method = processing::IcpMethod::kPcl;  // the plain ICP the issue compares with
-        for (auto& p : in.poses)
-            p.whole_face_alignment =
-                processing::align_pose_to_neutral(p.corresponded, in.neutral_corresponded, neutral_raw.mesh, whole).expression_to_neutral;
+        whole.method = processing::IcpMethod::kRobust;
+        std::atomic<std::size_t> next{0};
+        auto work = [&] {
+            for (std::size_t k; (k = next++) < in.poses.size();)
+                in.poses[k].whole_face_alignment =
+                    processing::align_pose_to_neutral(in.poses[k].corresponded, in.neutral_corresponded, neutral_raw.mesh, whole)
+                        .expression_to_neutral;
+        };
+        std::thread helper(work);
+        work();
+        helper.join();
         out.push_back(std::move(in));
     }
     return out;

@@ -67,6 +67,7 @@ struct StationSummary {
     EnrolmentStep step = EnrolmentStep::kConsent;  // kProcessingQueued when all went through
     int captures = 0;                               // stored by this run
     int retakes = 0;                                // rejected attempts of this run
+    int accepted = 0;                               // poses accepted at the end (by the checks or the operator)
     std::vector<std::string> rejection_reasons;     // "<pose> #<attempt>: <reasons>"
 };
 

@@ -14,6 +14,7 @@
 #include "facestation/core/mesh.h"
 #include "facestation/core/stats.h"
 #include "facestation/processing/face_model.h"
+#include "facestation/sim/correspondence_eval.h"
 #include "facestation/sim/scan_truth_record.h"
 
 namespace facestation::sim {
@@ -59,6 +60,21 @@ struct EnrolmentEvaluation {
 
 // Throws Error(kInvalidArgument) for inconsistent sizes.
 EnrolmentEvaluation evaluate_enrolment(const processing::FaceModel& model, const std::vector<SubjectEvalInput>& subjects);
+
+// Both evaluations of every expression of one subject, finding each neutral vertex's material point
+// once: the correspondence error (as evaluate_correspondence) and the true displacements.
+struct PoseTruthInput {
+    const ScanTruthRecord* truth = nullptr;
+    const Positions* face = nullptr;          // the person in that expression (record_face_vertices)
+    const Positions* corresponded = nullptr;  // the expression's corresponded mesh, its scan's frame
+};
+struct SubjectPoseTruth {
+    CorrespondenceEvaluation correspondence;
+    Positions true_displacement;
+};
+std::vector<SubjectPoseTruth> evaluate_subject_poses(const processing::FaceModel& model, const ScanTruthRecord& neutral,
+                                                     const Positions& neutral_face, const Positions& neutral_V,
+                                                     const std::vector<PoseTruthInput>& poses);
 
 // The true displacement of each corresponded neutral vertex's material point into the expression,
 // in the neutral scan's frame at mid-sweep (#V x 3, mm).
