@@ -93,6 +93,21 @@ nlohmann::json EnrolmentEvaluation::to_json() const {
                                     {"translation_mm", figure_of(sel, [](const PoseFigures& p) { return p.translation_mm; })}};
         matrix_per_pose[name] = figure_of(sel, [](const PoseFigures& p) { return p.matrix_rms_mm; });
     }
+    nlohmann::json per_subject = nlohmann::json::object();
+    std::vector<std::string> subject_names;
+    for (const auto& p : poses)
+        if (std::find(subject_names.begin(), subject_names.end(), p.subject) == subject_names.end()) subject_names.push_back(p.subject);
+    for (const auto& name : subject_names) {
+        std::vector<PoseFigures> sel;
+        for (const auto& p : poses)
+            if (p.subject == name) sel.push_back(p);
+        per_subject[name] = {{"correspondence_mm", figure_of(sel, [](const PoseFigures& p) { return p.correspondence.mean; })},
+                             {"rotation_deg", figure_of(sel, [](const PoseFigures& p) { return p.rotation_deg; })},
+                             {"translation_mm", figure_of(sel, [](const PoseFigures& p) { return p.translation_mm; })},
+                             {"matrix_rms_mm", figure_of(sel, [](const PoseFigures& p) { return p.matrix_rms_mm; })},
+                             {"naive_matrix_rms_mm", figure_of(sel, [](const PoseFigures& p) { return p.naive_matrix_rms_mm; })}};
+    }
+    j["per_subject"] = per_subject;
     corr["per_pose"] = per_pose;
     corr["per_region"] = per_region;
     j["correspondence_mm"] = corr;
