@@ -153,6 +153,38 @@ TEST_F(GltfExport, KhronosValidatorReportsNoErrors) {
 }
 
 // The validator in the suite can fail: a file whose POSITION bounds were renamed away must get errors.
+// three.js's GLTFLoader (what web viewers use) loads the file: one mesh of the face's vertices with a
+// morph target per pose, named as exported, the uv set and the animation.
+TEST_F(GltfExport, ThreeJsLoadsTheMeshTargetsAndAnimation) {
+    FACESTATION_REQUIRE_MODEL(model);
+    const GltfFace face = full_face(model);
+    const fs::path file = dir_ / "three.glb";
+    write_glb(file, face);
+    const fs::path script = fs::path(facestation_test_source_dir()) / "scripts" / "load-gltf-three.mjs";
+    const std::string cmd = "node '" + script.string() + "' '" + file.string() + "' 2>&1";
+    FILE* p = ::popen(cmd.c_str(), "r");
+    ASSERT_NE(p, nullptr) << cmd;
+    std::string out;
+    char buf[4096];
+    std::size_t n;
+    while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) out.append(buf, n);
+    const int status = ::pclose(p);
+    const int code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    ASSERT_NE(code, 127) << "node (Node.js) is not installed: run scripts/setup. " << out;
+    ASSERT_NE(code, 3) << "three.js is not installed: run scripts/setup. " << out;
+    ASSERT_EQ(code, 0) << out;
+    const auto j = nlohmann::json::parse(out);
+    ASSERT_EQ(j["meshes"].size(), 1u) << out;
+    const auto& mesh = j["meshes"][0];
+    EXPECT_EQ(mesh["vertices"].get<Eigen::Index>(), face.neutral.V.rows());
+    EXPECT_EQ(mesh["triangles"].get<Eigen::Index>(), face.neutral.F.rows());
+    ASSERT_EQ(mesh["morph_targets"].get<std::size_t>(), face.poses.size());
+    for (std::size_t k = 0; k < face.poses.size(); ++k) EXPECT_EQ(mesh["target_names"][k], face.poses[k].first);
+    EXPECT_EQ(mesh["has_uv"], face.texture.has_value());
+    EXPECT_EQ(j["animations"].size(), face.animations.size());
+    EXPECT_EQ(j["textures"].get<int>(), face.texture ? 1 : 0);
+}
+
 TEST_F(GltfExport, KhronosValidatorFlagsMissingPositionBounds) {
     FACESTATION_REQUIRE_MODEL(model);
     const GltfFace face = full_face(model);

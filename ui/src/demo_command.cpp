@@ -2,7 +2,10 @@
 // people enrolled through the workflow (a scripted person who sometimes moves or blinks forces
 // retakes), processed on both cores, scored against the simulator's truth, and written out: the
 // catalogue, report.json, summary.txt, and per person the corresponded meshes and the matrices.
+#include <algorithm>
+#include <array>
 #include <chrono>
+#include <map>
 #include <fstream>
 #include <iostream>
 
@@ -12,6 +15,7 @@
 #include "facestation/core/error.h"
 #include "facestation/core/mesh_io.h"
 #include "facestation/processing/face_model.h"
+#include "facestation/processing/transfer.h"
 #include "facestation/ui/cli_support.h"
 #include "animation_io.h"
 #include "sim_enrolment.h"
@@ -26,6 +30,41 @@ struct DemoArgs {
     double time_scale = 0.01;
     bool json = false, verbose = false;
 };
+
+// Leave one person out (issue 7, item 3): each person's expressions predicted from their neutral alone,
+// by transfer from the average of the other people and from one other person (the previous one), against
+// the person's own measured expressions (the corresponded meshes in the neutral's frame). Per pose,
+// every vertex's distance pooled over people: mean and p95, mm.
+nlohmann::json transfer_leave_one_out(const std::filesystem::path& data) {
+    const storage::Catalogue catalogue = open_catalogue_read_only(data);
+    std::vector<processing::PoseBasis> people;
+    for (const auto& s : processed_subjects(catalogue)) people.push_back(load_subject_face(catalogue, s, false).basis);
+    nlohmann::json table = nlohmann::json::object();
+    if (people.size() < 3) return table;
+    std::map<std::string, std::array<std::vector<double>, 2>> errors;  // pose -> {average base, single base}
+    for (std::size_t i = 0; i < people.size(); ++i) {
+        std::vector<processing::PoseBasis> others;
+        for (std::size_t k = 0; k < people.size(); ++k)
+            if (k != i) others.push_back(people[k]);
+        const processing::PoseBasis bases[2] = {processing::average_pose_basis(others), people[(i + people.size() - 1) % people.size()]};
+        for (int b = 0; b < 2; ++b) {
+            const auto t = processing::transfer_poses(bases[b], people[i].neutral).target;
+            for (std::size_t p = 0; p < people[i].names.size(); ++p) {
+                const auto it = std::find(t.names.begin(), t.names.end(), people[i].names[p]);
+                if (it == t.names.end()) continue;
+                const Positions& predicted = t.displacements[static_cast<std::size_t>(it - t.names.begin())];
+                const Eigen::VectorXd d = (predicted - people[i].displacements[p]).rowwise().norm();
+                auto& e = errors[people[i].names[p]][static_cast<std::size_t>(b)];
+                e.insert(e.end(), d.data(), d.data() + d.size());
+            }
+        }
+    }
+    for (const auto& [pose, e] : errors) {
+        const auto avg = summarise(e[0]), one = summarise(e[1]);
+        table[pose] = {{"average_base", {{"mean", avg.mean}, {"p95", avg.p95}}}, {"single_base", {{"mean", one.mean}, {"p95", one.p95}}}};
+    }
+    return table;
+}
 
 double seconds_since(std::chrono::steady_clock::time_point t) {
     return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
@@ -132,6 +171,8 @@ void run(const DemoArgs& a) {
     progress("writing animations and the paper's figures", a.json);
     const auto animation_start = std::chrono::steady_clock::now();
     write_animation_outputs(data, out / "animation");
+    progress("transfer, leave one person out", a.json);
+    const nlohmann::json loo = transfer_leave_one_out(data);
     const double animation_s = seconds_since(animation_start);
 
     progress("scoring against the simulator's truth", a.json);
@@ -155,7 +196,8 @@ void run(const DemoArgs& a) {
           {"displacement", stages.displacement_ms / n},
           {"store", store_ms / n},
           {"total", (stages.total_ms() + load_ms + store_ms) / n}}},
-        {"accuracy", accuracy}};
+        {"accuracy", accuracy},
+        {"transfer_leave_one_out_mm", loo}};
     write_file_atomically(out / "report.json", report.dump(2) + "\n");
 
     std::string summary;
@@ -180,6 +222,14 @@ void run(const DemoArgs& a) {
     line("  displacement matrix RMS (mm):   " + figure(accuracy.at("matrix_rms_mm")) + " (no alignment: " +
          figure(accuracy.at("matrix_rms_mm").at("naive")) + ")");
     line("  landmark clicks (mm):           " + figure(accuracy.at("landmark_mm")));
+    if (!loo.empty()) {
+        line("transfer from the neutral alone, leave one person out (mm, mean / p95; average base vs one other person):");
+        for (const auto& [pose, f] : loo.items()) {
+            std::snprintf(buf, sizeof buf, "  %-12s %5.2f / %5.2f   vs   %5.2f / %5.2f", pose.c_str(), f["average_base"]["mean"].get<double>(),
+                          f["average_base"]["p95"].get<double>(), f["single_base"]["mean"].get<double>(), f["single_base"]["p95"].get<double>());
+            line(buf);
+        }
+    }
     line("files: " + (out / "report.json").string() + ", " + (out / "people").string() + "/<subject>/<pose>.ply, " +
          (out / "animation").string() + " (face.glb per person, the paper's figures, an MP4), " + data.string() + " (catalogue)");
     write_file_atomically(out / "summary.txt", summary);
