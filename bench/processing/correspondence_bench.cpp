@@ -5,6 +5,7 @@
 
 #include <cmath>
 
+#include "../brute_force_ray.h"
 #include "facestation/processing/correspondence.h"
 #include "facestation/processing/face_model.h"
 #include "facestation/sim/resampled_face.h"
@@ -23,18 +24,8 @@ const sim::ResampledFace& demo_face() {
 double brute_force_nearest_hit(const Mesh& scan, const Eigen::Vector3d& o, const Eigen::Vector3d& d, double t_max) {
     double best = std::numeric_limits<double>::infinity();
     for (Eigen::Index f = 0; f < scan.F.rows(); ++f) {
-        const Eigen::Vector3d a = scan.V.row(scan.F(f, 0)), b = scan.V.row(scan.F(f, 1)), c = scan.V.row(scan.F(f, 2));
-        const Eigen::Vector3d e1 = b - a, e2 = c - a, p = d.cross(e2);
-        const double det = e1.dot(p);
-        if (std::abs(det) < 1e-12) continue;
-        const Eigen::Vector3d s = o - a;
-        const double u = s.dot(p) / det;
-        if (u < 0 || u > 1) continue;
-        const Eigen::Vector3d q = s.cross(e1);
-        const double v = d.dot(q) / det;
-        if (v < 0 || u + v > 1) continue;
-        const double t = e2.dot(q) / det;
-        if (std::abs(t) <= t_max && std::abs(t) < std::abs(best)) best = t;
+        const auto t = bench::ray_triangle(o, d, scan.V.row(scan.F(f, 0)), scan.V.row(scan.F(f, 1)), scan.V.row(scan.F(f, 2)));
+        if (t && std::abs(*t) <= t_max && std::abs(*t) < std::abs(best)) best = *t;
     }
     return best;
 }

@@ -6,6 +6,8 @@
 // Run: build/bench/processing/processing_bench --benchmark_filter='Render|Export|Obj'
 #include <benchmark/benchmark.h>
 
+#include "../brute_force_ray.h"
+
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -84,18 +86,8 @@ void BM_RenderFrameBruteForce(benchmark::State& state) {
                 double best = std::numeric_limits<double>::infinity();
                 Eigen::Index hit = -1;
                 for (Eigen::Index f = 0; f < F.rows(); ++f) {
-                    const Eigen::Vector3d a = V.row(F(f, 0)), b = V.row(F(f, 1)), cc = V.row(F(f, 2));
-                    const Eigen::Vector3d e1 = b - a, e2 = cc - a, p = d.cross(e2);
-                    const double det = e1.dot(p);
-                    if (std::abs(det) < 1e-12) continue;
-                    const Eigen::Vector3d s = eye - a;
-                    const double u = s.dot(p) / det;
-                    if (u < 0 || u > 1) continue;
-                    const Eigen::Vector3d q = s.cross(e1);
-                    const double v = d.dot(q) / det;
-                    if (v < 0 || u + v > 1) continue;
-                    const double t = e2.dot(q) / det;
-                    if (t > 0 && t < best) best = t, hit = f;
+                    const auto t = bench::ray_triangle(eye, d, V.row(F(f, 0)), V.row(F(f, 1)), V.row(F(f, 2)));
+                    if (t && *t > 0 && *t < best) best = *t, hit = f;
                 }
                 img[static_cast<std::size_t>(r * w + c)] =
                     hit < 0 ? 0 : static_cast<std::uint8_t>(255.0 * std::max(0.0, std::abs(Nf.row(hit).dot(light))));

@@ -18,6 +18,7 @@
 #include <sstream>
 #include <thread>
 
+#include "../cli_run.h"
 #include "facestation/storage/catalogue.h"
 
 namespace facestation::capture {
@@ -37,23 +38,11 @@ struct TempDir {
     }
 };
 
-std::string slurp(const fs::path& p) {
-    std::ifstream in(p);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
-}
-
-struct CliRun {
-    int status = -1;
-    std::string out, err;
-};
+using testing::CliRun;
+using testing::slurp;
 
 CliRun run_cli(const fs::path& dir, const std::string& args) {
-    const auto out = dir / "stdout.txt", err = dir / "stderr.txt";
-    const std::string cmd = std::string(facestation_test_cli_path()) + " " + args + " >" + out.string() + " 2>" + err.string();
-    const int rc = std::system(cmd.c_str());
-    return {WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, slurp(out), slurp(err)};
+    return testing::run_shell(dir, std::string(facestation_test_cli_path()) + " " + args);
 }
 
 nlohmann::json last_json_line(const std::string& out) {

@@ -37,6 +37,19 @@ protected:
     fs::path dir_;
 };
 
+// Runs `node SCRIPT FILE`: exit status (127: no node) and everything it printed.
+std::pair<int, std::string> run_node(const fs::path& script, const fs::path& file) {
+    const std::string cmd = "node '" + script.string() + "' '" + file.string() + "' 2>&1";
+    FILE* p = ::popen(cmd.c_str(), "r");
+    if (!p) return {127, "cannot run " + cmd};
+    std::string out;
+    char buf[4096];
+    std::size_t n;
+    while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) out.append(buf, n);
+    const int status = ::pclose(p);
+    return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
 struct ValidatorRun {
     bool ran = false;       // the validator produced a report
     nlohmann::json report;  // its JSON report
@@ -45,18 +58,7 @@ struct ValidatorRun {
 // Runs scripts/validate-gltf.mjs on `file`; ADD_FAILURE (not skip) when node or the package is missing.
 ValidatorRun run_validator(const fs::path& file) {
     const fs::path script = fs::path(facestation_test_source_dir()) / "scripts" / "validate-gltf.mjs";
-    const std::string cmd = "node '" + script.string() + "' '" + file.string() + "' 2>&1";
-    FILE* p = ::popen(cmd.c_str(), "r");
-    if (!p) {
-        ADD_FAILURE() << "cannot run node: " << cmd;
-        return {};
-    }
-    std::string out;
-    char buf[4096];
-    std::size_t n;
-    while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) out.append(buf, n);
-    const int status = ::pclose(p);
-    const int code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    const auto [code, out] = run_node(script, file);
     if (code == 127) {
         ADD_FAILURE() << "node (Node.js) is not installed: run scripts/setup. Output: " << out;
         return {};
@@ -161,15 +163,7 @@ TEST_F(GltfExport, ThreeJsLoadsTheMeshTargetsAndAnimation) {
     const fs::path file = dir_ / "three.glb";
     write_glb(file, face);
     const fs::path script = fs::path(facestation_test_source_dir()) / "scripts" / "load-gltf-three.mjs";
-    const std::string cmd = "node '" + script.string() + "' '" + file.string() + "' 2>&1";
-    FILE* p = ::popen(cmd.c_str(), "r");
-    ASSERT_NE(p, nullptr) << cmd;
-    std::string out;
-    char buf[4096];
-    std::size_t n;
-    while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) out.append(buf, n);
-    const int status = ::pclose(p);
-    const int code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    const auto [code, out] = run_node(script, file);
     ASSERT_NE(code, 127) << "node (Node.js) is not installed: run scripts/setup. " << out;
     ASSERT_NE(code, 3) << "three.js is not installed: run scripts/setup. " << out;
     ASSERT_EQ(code, 0) << out;

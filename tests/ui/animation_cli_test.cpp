@@ -19,6 +19,7 @@
 #include <map>
 #include <sstream>
 
+#include "../cli_run.h"
 #include "../source_dir.h"
 #include "facestation/core/mesh_io.h"
 #include "facestation/storage/catalogue.h"
@@ -29,32 +30,9 @@ namespace {
 namespace fs = std::filesystem;
 using Matrix3f = Eigen::Matrix<float, Eigen::Dynamic, 3, Eigen::RowMajor>;
 
-std::string slurp(const fs::path& p) {
-    std::ifstream in(p, std::ios::binary);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
-}
-
-struct CliRun {
-    int status = -1;
-    std::string out, err;
-    // The last non-empty line of stderr: where the one-line error is (progress lines come before it).
-    std::string last_err_line() const {
-        std::istringstream in(err);
-        std::string line, last;
-        while (std::getline(in, line))
-            if (!line.empty()) last = line;
-        return last;
-    }
-};
-
-// Runs a shell command, returning its exit status and output.
-CliRun run_shell(const fs::path& dir, const std::string& cmd) {
-    const auto out = dir / "stdout.txt", err = dir / "stderr.txt";
-    const int rc = std::system((cmd + " >'" + out.string() + "' 2>'" + err.string() + "'").c_str());
-    return {WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, slurp(out), slurp(err)};
-}
+using testing::CliRun;
+using testing::run_shell;
+using testing::slurp;
 
 // One person, enrolled and processed once for the whole suite. ctest runs every test in its own
 // process, so "once" is kept across processes: the catalogue lives in the build tree beside this binary,
