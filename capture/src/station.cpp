@@ -171,10 +171,12 @@ void EnrolmentStation::check_devices() {
     progress.step = "device check";
     const auto identity = devices_.scanner->identify();
     devices_.scanner->configure(options_.scanner);
+    device_serials_["scanner"] = identity.serial;
     progress.fraction = 0.33;
     progress.message = "scanner " + identity.model + " (" + identity.serial + ") ready";
     events_.emit(progress);
     const auto lights = devices_.lights->info();
+    device_serials_["lights"] = lights.serial;
     devices_.lights->set_levels(options_.idle_levels, options_.fade_s);
     sleep_scaled(0.5, options_.time_scale);  // filaments settle before the photometer is read
     const auto health = devices_.lights->lamp_health();
@@ -186,6 +188,7 @@ void EnrolmentStation::check_devices() {
     events_.emit(progress);
     devices_.camera->start();
     (void)devices_.camera->grab(2000);
+    device_serials_["camera"] = devices_.camera->name();
     progress.fraction = 1.0;
     progress.message = "camera " + devices_.camera->name() + " streaming";
     events_.emit(progress);
@@ -250,10 +253,10 @@ void EnrolmentStation::capture_current_pose() {
 
     // Judge it while the person is still seated.
     processing::PoseScan scan{pose, range_of(images.range), colour_of(images.colour), {}};
-    const processing::ScanMesh raw = mesh_from_range_image(scan.range, &*scan.colour, options_.pipeline.mesh);
+    processing::ScanMesh raw = mesh_from_range_image(scan.range, &*scan.colour, options_.pipeline.mesh);
     const PlacedLandmarks landmarks = placer_(pose, attempt, raw);
     scan.landmarks = landmarks.positions;
-    processing::CorrespondedScan corresponded = processing::correspond_scan(scan, options_.pipeline);
+    processing::CorrespondedScan corresponded = processing::correspond_scan(scan, std::move(raw), options_.pipeline);
     processing::QualityReport quality = corresponded.quality;
     if (pose != "neutral") {
         if (const auto* n = neutral()) {
@@ -267,8 +270,7 @@ void EnrolmentStation::capture_current_pose() {
     c.session = session_;
     c.pose = pose;
     c.attempt = attempt;
-    const auto identity = devices_.scanner->identify();
-    c.device_serials = {{"scanner", identity.serial}, {"lights", devices_.lights->info().serial}, {"camera", devices_.camera->name()}};
+    c.device_serials = device_serials_;
     c.settings_json = settings_json(options_.scanner, options_.capture_levels);
     for (const auto& check : quality.checks) c.quality[check.name] = check.value;
     c.verdict = passed ? storage::CaptureVerdict::kAccepted : storage::CaptureVerdict::kRejected;
@@ -314,7 +316,10 @@ StationSummary EnrolmentStation::run() {
     summary_.session = session_;
     if (!subject_.valid()) throw_error(ErrorCode::kInvalidArgument, "station: begin() or resume() first");
     if (enrolment_.step() == EnrolmentStep::kDeviceCheck) check_devices();
-    else if (enrolment_.step() == EnrolmentStep::kPose) {
+    else if (enrolment_.step() == EnrolmentStep::kPose) {  // resumed past the device check
+        device_serials_ = {{"scanner", devices_.scanner->identify().serial},
+                           {"lights", devices_.lights->info().serial},
+                           {"camera", devices_.camera->name()}};
         devices_.scanner->configure(options_.scanner);
         devices_.camera->start();
     }

@@ -25,15 +25,22 @@ StageTimes& StageTimes::operator+=(const StageTimes& o) {
 }
 
 CorrespondedScan correspond_scan(const PoseScan& scan, const PipelineOptions& options) {
+    const auto start = std::chrono::steady_clock::now();
+    ScanMesh raw = mesh_from_range_image(scan.range, scan.colour ? &*scan.colour : nullptr, options.mesh);
+    const double mesh_ms = ms_since(start);
+    CorrespondedScan out = correspond_scan(scan, std::move(raw), options);
+    out.times.mesh_ms = mesh_ms;
+    return out;
+}
+
+CorrespondedScan correspond_scan(const PoseScan& scan, ScanMesh raw, const PipelineOptions& options) {
     if (scan.landmarks.rows() != BaseFace::kLandmarkCount)
         throw_error(ErrorCode::kInvalidArgument, "pipeline: " + scan.pose + " has " + std::to_string(scan.landmarks.rows()) +
                                                      " landmarks, the base face needs 48");
     CorrespondedScan out;
     out.pose = scan.pose;
-    auto start = std::chrono::steady_clock::now();
-    out.raw = mesh_from_range_image(scan.range, scan.colour ? &*scan.colour : nullptr, options.mesh);
-    out.times.mesh_ms = ms_since(start);
-    start = std::chrono::steady_clock::now();
+    out.raw = std::move(raw);
+    const auto start = std::chrono::steady_clock::now();
     out.correspondence = correspond(out.raw.mesh, scan.landmarks, options.correspondence);
     out.times.correspondence_ms = ms_since(start);
     out.quality = check_scan(scan.range, out.raw, out.correspondence, options.quality);

@@ -14,6 +14,7 @@
 
 #include <filesystem>
 #include <functional>
+#include <map>
 #include <optional>
 #include <string>
 #include <vector>
@@ -108,6 +109,7 @@ private:
     storage::SubjectId subject_{};
     storage::SessionId session_{};
     std::optional<processing::CorrespondedScan> neutral_;
+    std::map<std::string, std::string> device_serials_;  // read once at the device check, stored with every capture
     StationSummary summary_;
 };
 

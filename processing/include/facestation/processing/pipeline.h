@@ -73,6 +73,8 @@ struct SubjectResult {
 // Throws Error(kInvalidArgument) for a landmark count other than 48, kCorrupt for a range image with no
 // face in it, and what correspond() throws.
 CorrespondedScan correspond_scan(const PoseScan& scan, const PipelineOptions& options = {});
+// The same on a raw mesh already made from scan.range (the station makes it first, for the landmarks).
+CorrespondedScan correspond_scan(const PoseScan& scan, ScanMesh raw, const PipelineOptions& options = {});
 
 // Aligns `expression` to `neutral` (both from correspond_scan) and differences them.
 PoseResult relate_to_neutral(const CorrespondedScan& expression, const CorrespondedScan& neutral,
