@@ -57,6 +57,14 @@ std::string_view to_string(Provenance v) {
     return "own";
 }
 std::string_view to_string(ModelKind v) { return v == ModelKind::kPca ? "pca" : "average_face"; }
+std::string_view to_string(SubjectKind v) {
+    switch (v) {
+        case SubjectKind::kScanned: return "scanned";
+        case SubjectKind::kReconstructed: return "reconstructed";
+        case SubjectKind::kArtificial: return "artificial";
+    }
+    return "scanned";
+}
 std::string_view to_string(JobState v) {
     switch (v) {
         case JobState::kQueued: return "queued";
@@ -81,6 +89,7 @@ constexpr CaptureVerdict kVerdicts[] = {CaptureVerdict::kPending, CaptureVerdict
 constexpr LandmarkSource kSources[] = {LandmarkSource::kManual, LandmarkSource::kAuto, LandmarkSource::kSimulated};
 constexpr Provenance kProvenances[] = {Provenance::kOwn, Provenance::kBase, Provenance::kTransfer};
 constexpr ModelKind kModelKinds[] = {ModelKind::kAverageFace, ModelKind::kPca};
+constexpr SubjectKind kSubjectKinds[] = {SubjectKind::kScanned, SubjectKind::kReconstructed, SubjectKind::kArtificial};
 constexpr JobState kJobStates[] = {JobState::kQueued, JobState::kRunning, JobState::kDone, JobState::kFailed};
 
 std::string random_pseudonym() {
@@ -101,8 +110,10 @@ nlohmann::json parse_json(const std::string& text, const char* what) {
 }
 
 Subject read_subject(const Statement& st) {
-    // columns: id, pseudonym, display_name, created_ms
-    return Subject{SubjectId(st.int64(0)), st.text(1), st.optional_text(2), st.int64(3)};
+    // columns: id, pseudonym, display_name, created_ms, kind, provenance (the statement cache is keyed by
+    // the SQL literal's address, so every query spells them out)
+    return Subject{SubjectId(st.int64(0)), st.text(1), st.optional_text(2), st.int64(3),
+                   parse_enum(st.text(4), kSubjectKinds, "subject kind"), st.text(5)};
 }
 
 constexpr const char* kSelectCapture =
@@ -251,26 +262,32 @@ SubjectId Catalogue::add_subject(const NewSubject& s) {
     } else if (find_subject(pseudonym)) {
         throw_error(ErrorCode::kInvalidArgument, "subject " + pseudonym + " already exists");
     }
-    db.prepare("INSERT INTO subjects(pseudonym, display_name, created_ms) VALUES (?, ?, ?)")
+    if (!nlohmann::json::parse(s.provenance_json, nullptr, /*allow_exceptions=*/false).is_object())
+        throw_error(ErrorCode::kInvalidArgument, "a subject's provenance must be a JSON object");
+    db.prepare("INSERT INTO subjects(pseudonym, display_name, created_ms, kind, provenance) VALUES (?, ?, ?, ?, ?)")
         .bind(1, pseudonym)
         .bind(2, s.display_name)
         .bind(3, now_ms())
+        .bind(4, to_string(s.kind))
+        .bind(5, s.provenance_json)
         .run();
     const SubjectId id(db.last_insert_rowid());
-    impl_->audit("subject.create", "subject", id.value);
+    impl_->audit("subject.create", "subject", id.value, nlohmann::json{{"kind", to_string(s.kind)}}.dump());
     tx.commit();
     return id;
 }
 
 std::optional<Subject> Catalogue::find_subject(SubjectId id) const {
-    auto st = impl_->db->prepare("SELECT id, pseudonym, display_name, created_ms FROM subjects WHERE id = ?");
+    auto st = impl_->db->prepare(
+        "SELECT id, pseudonym, display_name, created_ms, kind, provenance FROM subjects WHERE id = ?");
     st.bind(1, id.value);
     if (!st.step()) return std::nullopt;
     return read_subject(st);
 }
 
 std::optional<Subject> Catalogue::find_subject(const std::string& pseudonym) const {
-    auto st = impl_->db->prepare("SELECT id, pseudonym, display_name, created_ms FROM subjects WHERE pseudonym = ?");
+    auto st = impl_->db->prepare(
+        "SELECT id, pseudonym, display_name, created_ms, kind, provenance FROM subjects WHERE pseudonym = ?");
     st.bind(1, pseudonym);
     if (!st.step()) return std::nullopt;
     return read_subject(st);
@@ -291,7 +308,7 @@ Subject Catalogue::resolve_subject(const std::string& key) const {
 
 std::vector<Subject> Catalogue::subjects(const SubjectQuery& q) const {
     auto st = impl_->db->prepare(
-        "SELECT id, pseudonym, display_name, created_ms FROM subjects "
+        "SELECT id, pseudonym, display_name, created_ms, kind, provenance FROM subjects "
         "WHERE ?1 = '' OR instr(lower(pseudonym), lower(?1)) > 0 OR instr(lower(coalesce(display_name, '')), "
         "lower(?1)) > 0 "
         "ORDER BY id LIMIT ?2 OFFSET ?3");
@@ -752,11 +769,13 @@ ModelId Catalogue::add_model(const NewModel& m) {
     impl_->require_writable();
     auto& db = *impl_->db;
     auto tx = impl_->write();
-    db.prepare("INSERT INTO models(kind, name, created_ms, blob) VALUES (?,?,?,?)")
+    db.prepare("INSERT INTO models(kind, name, created_ms, blob, purpose, format_version) VALUES (?,?,?,?,?,?)")
         .bind(1, to_string(m.kind))
         .bind(2, m.name)
         .bind(3, now_ms())
         .bind_blob(4, m.blob)
+        .bind(5, m.purpose)
+        .bind(6, m.format_version)
         .run();
     const ModelId id(db.last_insert_rowid());
     for (SubjectId s : m.training_set) {
@@ -776,10 +795,13 @@ std::vector<ModelInfo> Catalogue::models() const {
     auto tx = impl_->read();
     std::vector<ModelInfo> out;
     {
-        auto st = db.prepare("SELECT id, kind, name, created_ms, stale FROM models ORDER BY id");
+        auto st = db.prepare(
+            "SELECT id, kind, name, created_ms, stale, purpose, format_version FROM models ORDER BY id");
         while (st.step())
             out.push_back(ModelInfo{ModelId(st.int64(0)),
                                     parse_enum(st.text(1), kModelKinds, "model kind"),
+                                    st.text(5),
+                                    static_cast<int>(st.int64(6)),
                                     st.text(2),
                                     st.int64(3),
                                     st.int64(4) != 0,

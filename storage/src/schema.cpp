@@ -1,6 +1,7 @@
 // Migrations of the catalogue schema. Version 1 is the first released schema (subjects to
 // displacement matrices); version 2 adds provenance to displacement matrices, models, the job
-// queue and the audit log. Never edit a released step: add the next one.
+// queue and the audit log; version 3 the kind of a subject and the purpose of a model. Never edit
+// a released step: add the next one.
 #include "schema.h"
 
 #include <string>
@@ -140,11 +141,21 @@ CREATE TABLE audit_log(
   detail TEXT NOT NULL DEFAULT '{}');
 )sql";
 
+// Version 3: where a subject's face came from (scanned, reconstructed from a photo, artificial) and
+// what a model is for, with the format version of its blob.
+constexpr const char* kVersion3 = R"sql(
+ALTER TABLE subjects ADD COLUMN kind TEXT NOT NULL DEFAULT 'scanned'
+  CHECK(kind IN ('scanned','reconstructed','artificial'));
+ALTER TABLE subjects ADD COLUMN provenance TEXT NOT NULL DEFAULT '{}';
+ALTER TABLE models ADD COLUMN purpose TEXT NOT NULL DEFAULT '';
+ALTER TABLE models ADD COLUMN format_version INTEGER NOT NULL DEFAULT 1;
+)sql";
+
 struct Step {
     int version;
     const char* sql;
 };
-constexpr Step kSteps[] = {{1, kVersion1}, {2, kVersion2}};
+constexpr Step kSteps[] = {{1, kVersion1}, {2, kVersion2}, {3, kVersion3}};
 
 }  // namespace
 

@@ -47,6 +47,20 @@ TEST_F(CatalogueTest, SubjectsGetUniquePseudonymsAndAreSearchable) {
     EXPECT_ERROR_CODE(cat_.resolve_subject("nobody"), ErrorCode::kNotFound);
 }
 
+TEST_F(CatalogueTest, SubjectsKeepTheirKindAndProvenance) {
+    const SubjectId scanned = cat_.add_subject({});
+    const SubjectId photo = cat_.add_subject(
+        {"", {}, SubjectKind::kReconstructed, R"({"photo_sha256":"ab12","method":"landmark-fit"})"});
+    EXPECT_EQ(cat_.subject(scanned).kind, SubjectKind::kScanned);
+    EXPECT_EQ(cat_.subject(scanned).provenance_json, "{}");
+    EXPECT_EQ(cat_.subject(photo).kind, SubjectKind::kReconstructed);
+    EXPECT_EQ(cat_.subject(photo).provenance_json, R"({"photo_sha256":"ab12","method":"landmark-fit"})");
+    EXPECT_EQ(cat_.subjects()[1].kind, SubjectKind::kReconstructed);
+    EXPECT_ERROR_CODE(cat_.add_subject({"", {}, SubjectKind::kArtificial, "[1,2]"}), ErrorCode::kInvalidArgument);
+    EXPECT_ERROR_CODE(cat_.add_subject({"", {}, SubjectKind::kArtificial, "{oops"}), ErrorCode::kInvalidArgument);
+    EXPECT_EQ(cat_.subjects().size(), 2u);  // nothing stored by the refused ones
+}
+
 TEST_F(CatalogueTest, ConsentIsRecordedAndWithdrawn) {
     const SubjectId s = cat_.add_subject({});
     const ConsentId c = cat_.record_consent(s, {"capture", "research"}, "op-anna");
@@ -168,6 +182,11 @@ TEST_F(CatalogueTest, ModelsRememberTheirTrainingSet) {
     EXPECT_EQ(models[0].training_set, (std::vector<SubjectId>{a, b}));
     EXPECT_FALSE(models[0].stale);
     EXPECT_EQ(cat_.model_blob(m), "model-bytes");
+    EXPECT_EQ(models[0].purpose, "");
+    EXPECT_EQ(models[0].format_version, 1);
+    cat_.add_model({ModelKind::kPca, "recon", "v2-bytes", {a}, "reconstruction", 2});
+    EXPECT_EQ(cat_.models()[1].purpose, "reconstruction");
+    EXPECT_EQ(cat_.models()[1].format_version, 2);
 }
 
 TEST_F(CatalogueTest, JobQueueClaimsOldestFirstAndCountsAttempts) {

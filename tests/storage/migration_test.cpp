@@ -31,6 +31,24 @@ void insert_v1_displacements(const std::filesystem::path& dir, SubjectId s, Capt
     sqlite3_close(db);
 }
 
+// Subjects gained kind and provenance columns in version 3: the version-1 subject, its consent and
+// its session as a version-1 build wrote them.
+void insert_v1_subject(const std::filesystem::path& dir) {
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open((dir / "catalogue.db").c_str(), &db), SQLITE_OK);
+    EXPECT_EQ(sqlite3_exec(db,
+                           "INSERT INTO subjects(id, pseudonym, display_name, created_ms) "
+                           "VALUES (1, 'S-OLD00001', 'Old Timer', 1);"
+                           "INSERT INTO consents(subject_id, purposes, given_ms, operator) "
+                           "VALUES (1, '[\"capture\"]', 1, 'op');"
+                           "INSERT INTO sessions(id, subject_id, station, operator, mode, state, started_ms) "
+                           "VALUES (1, 1, 'station-1', 'op', 'kiosk', 'open', 1);",
+                           nullptr, nullptr, nullptr),
+              SQLITE_OK)
+        << sqlite3_errmsg(db);
+    sqlite3_close(db);
+}
+
 void set_user_version(const std::filesystem::path& dir, int version) {
     sqlite3* db = nullptr;
     ASSERT_EQ(sqlite3_open((dir / "catalogue.db").c_str(), &db), SQLITE_OK);
@@ -48,9 +66,9 @@ TEST(CatalogueMigration, UpgradesAVersion1CatalogueWithData) {
         v1.schema_version = 1;
         Catalogue old(dir.path(), v1);
         ASSERT_EQ(old.schema_version(), 1);
-        s = old.add_subject({"S-OLD00001", std::string("Old Timer")});
-        old.record_consent(s, {"capture"}, "op");
-        const SessionId session = old.open_session({s, "station-1", "op", SessionMode::kKiosk, {}});
+        insert_v1_subject(dir.path());
+        s = SubjectId(1);
+        const SessionId session(1);
         c = old.add_capture(synthetic_capture(session, "neutral", 1, 11));
         old.add_landmarks({{}, c, LandmarkSource::kSimulated, "sim", 0, landmark_names(), random_landmarks(3)});
         old.put_mesh(c, 4, grid_mesh(4));
@@ -58,8 +76,10 @@ TEST(CatalogueMigration, UpgradesAVersion1CatalogueWithData) {
     insert_v1_displacements(dir.path(), s, c, random_displacements(12));
 
     Catalogue cat(dir.path());
-    EXPECT_EQ(cat.schema_version(), 2);
+    EXPECT_EQ(cat.schema_version(), kSchemaVersion);
     EXPECT_EQ(*cat.subject(s).display_name, "Old Timer");
+    EXPECT_EQ(cat.subject(s).kind, SubjectKind::kScanned);  // every subject before version 3 was scanned
+    EXPECT_EQ(cat.subject(s).provenance_json, "{}");
     EXPECT_EQ(cat.consents(s).size(), 1u);
     EXPECT_EQ(cat.captures(cat.sessions(s)[0].id)[0].files.size(), 1u);
     EXPECT_TRUE(cat.landmarks(c)[0].positions == random_landmarks(3));

@@ -6,6 +6,7 @@
 #include <map>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "facestation/core/mesh.h"
@@ -17,16 +18,32 @@ namespace facestation::storage {
 using TimeMs = std::int64_t;
 TimeMs now_ms();
 
+// Where a subject's face came from: scanned at a station, reconstructed from one photograph, or an
+// artificial head (the viseme set of the speech feature). Transfer and export treat them alike.
+enum class SubjectKind { kScanned, kReconstructed, kArtificial };
+
 struct Subject {
     SubjectId id;
     std::string pseudonym;                    // unique, pseudonymous ("S-4K7Q2M"), never a real name
     std::optional<std::string> display_name;  // personal data: erased with the subject
     TimeMs created_ms = 0;
+    SubjectKind kind = SubjectKind::kScanned;
+    std::string provenance_json = "{}";  // how a non-scanned face was made (photo hash, method, model, ...)
 };
 
 struct NewSubject {
+    // A constructor rather than an aggregate so that {pseudonym, name} still reads as a scanned
+    // subject without -Wmissing-field-initializers at every call site.
+    NewSubject(std::string pseudonym_ = {}, std::optional<std::string> display_name_ = {},
+               SubjectKind kind_ = SubjectKind::kScanned, std::string provenance_json_ = "{}")
+        : pseudonym(std::move(pseudonym_)),
+          display_name(std::move(display_name_)),
+          kind(kind_),
+          provenance_json(std::move(provenance_json_)) {}
     std::string pseudonym;  // empty: the catalogue generates one
     std::optional<std::string> display_name;
+    SubjectKind kind = SubjectKind::kScanned;
+    std::string provenance_json = "{}";  // must be a JSON object
 };
 
 struct ConsentRecord {
@@ -133,15 +150,28 @@ struct StoredDisplacements {
 enum class ModelKind { kAverageFace, kPca };
 
 struct NewModel {
+    // A constructor for the same reason as NewSubject's: purpose and format version are optional.
+    NewModel(ModelKind kind_ = ModelKind::kAverageFace, std::string name_ = {}, std::string blob_ = {},
+             std::vector<SubjectId> training_set_ = {}, std::string purpose_ = {}, int format_version_ = 1)
+        : kind(kind_),
+          name(std::move(name_)),
+          blob(std::move(blob_)),
+          training_set(std::move(training_set_)),
+          purpose(std::move(purpose_)),
+          format_version(format_version_) {}
     ModelKind kind = ModelKind::kAverageFace;
     std::string name;
     std::string blob;  // the model's own serialisation (opaque to storage)
     std::vector<SubjectId> training_set;
+    std::string purpose;     // what the model is for: "reconstruction", "landmarks", ... ("" for none)
+    int format_version = 1;  // of the blob's serialisation, checked by its reader
 };
 
 struct ModelInfo {
     ModelId id;
     ModelKind kind = ModelKind::kAverageFace;
+    std::string purpose;
+    int format_version = 1;
     std::string name;
     TimeMs created_ms = 0;
     bool stale = false;  // a training subject was erased since it was built
@@ -178,6 +208,7 @@ std::string_view to_string(CaptureVerdict v);
 std::string_view to_string(LandmarkSource v);
 std::string_view to_string(Provenance v);
 std::string_view to_string(ModelKind v);
+std::string_view to_string(SubjectKind v);
 std::string_view to_string(JobState v);
 
 }  // namespace facestation::storage
