@@ -14,6 +14,17 @@ configure_file(${CMAKE_CURRENT_SOURCE_DIR}/src/expression_motion_data.h.in
                ${CMAKE_CURRENT_BINARY_DIR}/generated/expression_motion_data.h @ONLY)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS data/expression_motion.txt)
 
+# The speech tables (speech.h, visemes.h), compiled in like the base face.
+file(READ ${CMAKE_CURRENT_SOURCE_DIR}/data/phonemes_en.txt FACESTATION_PHONEMES_EN)
+file(READ ${CMAKE_CURRENT_SOURCE_DIR}/data/phonemes_pt.txt FACESTATION_PHONEMES_PT)
+file(READ ${CMAKE_CURRENT_SOURCE_DIR}/data/viseme_recipes.json FACESTATION_VISEME_RECIPES)
+configure_file(${CMAKE_CURRENT_SOURCE_DIR}/src/speech_data.h.in
+               ${CMAKE_CURRENT_BINARY_DIR}/generated/speech_data.h @ONLY)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS data/phonemes_en.txt data/phonemes_pt.txt data/viseme_recipes.json)
+# libespeak-ng (Debian libespeak-ng-dev) for text to speech with phoneme events (speech_synthesis.cpp).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(ESPEAK_NG REQUIRED IMPORTED_TARGET espeak-ng)
+
 # PCL only for ICP (and only the components used); it is confined to src/rigid_alignment.cpp.
 find_package(PCL 1.12 REQUIRED COMPONENTS common kdtree search registration)
 # tinygltf (Debian's shared build) for the .glb export only; OpenCV for colour maps and the lines of the
@@ -39,6 +50,9 @@ add_library(facestation_processing
   src/caricature.cpp
   src/gltf_export.cpp
   src/mesh_render.cpp
+  src/speech.cpp
+  src/speech_synthesis.cpp
+  src/visemes.cpp
 )
 add_library(facestation::processing ALIAS facestation_processing)
 target_include_directories(facestation_processing
@@ -47,7 +61,7 @@ target_include_directories(facestation_processing
 target_link_libraries(facestation_processing
   PUBLIC facestation::core Eigen3::Eigen
   PRIVATE OpenMeshCore OpenMeshTools embree nlohmann_json::nlohmann_json Threads::Threads ${PCL_LIBRARIES}
-          TinyGLTF::TinyGLTF opencv_core opencv_imgproc opencv_imgcodecs)
+          TinyGLTF::TinyGLTF PkgConfig::ESPEAK_NG opencv_core opencv_imgproc opencv_imgcodecs)
 # OpenMesh's headers trip -Wpedantic/-Wextra; they are system headers to us.
 get_target_property(_om_inc OpenMeshCore INTERFACE_INCLUDE_DIRECTORIES)
 if(_om_inc)

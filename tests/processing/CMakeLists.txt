@@ -23,3 +23,6 @@ target_compile_definitions(processing_tests PRIVATE _USE_MATH_DEFINES)
 add_executable(expression_motion_tool expression_motion_tool.cpp)
 target_link_libraries(expression_motion_tool PRIVATE facestation::processing facestation::sim)
 facestation_warnings(expression_motion_tool)
+# Speech: phoneme tables, timeline, the artificial viseme head (one binary: the head is built once).
+facestation_test(speech_tests speech_test.cpp)
+target_link_libraries(speech_tests PRIVATE facestation::processing facestation::sim)
