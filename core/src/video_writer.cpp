@@ -88,13 +88,22 @@ VideoWriter::VideoWriter(std::filesystem::path path, int width, int height, cons
     std::ostringstream fps;
     fps.precision(10);
     fps << options.fps;
-    const std::vector<std::string> args = {
+    std::vector<std::string> args = {
         options.ffmpeg, "-hide_banner", "-loglevel", "error", "-y",
         "-f", "rawvideo", "-pix_fmt", "rgb24", "-s", std::to_string(width) + "x" + std::to_string(height),
-        "-r", fps.str(), "-i", "pipe:0", "-an",
-        "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2",
-        "-c:v", "libx264", "-preset", options.preset, "-crf", std::to_string(options.crf), "-pix_fmt", "yuv420p",
-        "-movflags", "+faststart", "-f", "mp4", temp_path_.string()};
+        "-r", fps.str(), "-i", "pipe:0"};
+    if (options.audio.empty()) {
+        args.emplace_back("-an");
+    } else {
+        // Both streams start at 0, so the audio is in sync with frame 0; AAC from ffmpeg's native encoder.
+        for (const char* a : {"-i", options.audio.c_str(), "-map", "0:v:0", "-map", "1:a:0", "-c:a", "aac", "-b:a"}) args.emplace_back(a);
+        args.push_back(std::to_string(options.audio_kbps) + "k");
+    }
+    for (const std::string& a : {std::string("-vf"), std::string("pad=ceil(iw/2)*2:ceil(ih/2)*2"), std::string("-c:v"), std::string("libx264"),
+                                 std::string("-preset"), options.preset, std::string("-crf"), std::to_string(options.crf), std::string("-pix_fmt"),
+                                 std::string("yuv420p"), std::string("-movflags"), std::string("+faststart"), std::string("-f"), std::string("mp4"),
+                                 temp_path_.string()})
+        args.push_back(a);
     std::vector<char*> argv;
     for (const auto& a : args) argv.push_back(const_cast<char*>(a.c_str()));
     argv.push_back(nullptr);

@@ -145,8 +145,9 @@ SubjectFace load_subject_neutral(const storage::Catalogue& catalogue, const std:
 
 std::vector<storage::Subject> processed_subjects(const storage::Catalogue& catalogue) {
     std::vector<storage::Subject> out;
+    // Artificial sets (the viseme head) are bases for speech, not people to average or animate.
     for (auto& s : catalogue.subjects())
-        if (!catalogue.displacements(s.id).empty()) out.push_back(std::move(s));
+        if (s.kind != storage::SubjectKind::kArtificial && !catalogue.displacements(s.id).empty()) out.push_back(std::move(s));
     return out;
 }
 
@@ -284,13 +285,14 @@ ColourImage render_face(const Mesh& topology, const Positions& V, const Colours&
 }
 
 void write_video(const fs::path& path, const Mesh& topology, const PoseBasis& basis, const Colours& colours, const FrameWeights& frames,
-                 double fps, RenderSize size) {
+                 double fps, RenderSize size, const fs::path& audio) {
     if (frames.weights.rows() < 1) throw_error(ErrorCode::kInvalidArgument, "an animation needs at least one frame");
     const auto packed = processing::pack_poses(basis);
     const auto box = framing_box(basis);
     VideoOptions vo;
     vo.fps = fps;
     vo.preset = "veryfast";  // the renders dominate; a slower preset would only shrink a small file
+    vo.audio = audio;
     VideoWriter writer(path, size.width, size.height, vo);
     Positions V;
     for (Eigen::Index f = 0; f < frames.weights.rows(); ++f) {

@@ -89,8 +89,10 @@ ColourImage render_face(const Mesh& topology, const Positions& V, const Colours&
                         RenderSize size = {}, const processing::LineSegments& lines = {});
 
 // Renders every frame (neutral + weights row * M) into an H.264 MP4 (VideoWriter).
+// With `audio` (a WAV file), its track is muxed in as AAC, in sync from frame 0.
 void write_video(const std::filesystem::path& path, const Mesh& topology, const processing::PoseBasis& basis,
-                 const Colours& colours, const FrameWeights& frames, double fps, RenderSize size = {});
+                 const Colours& colours, const FrameWeights& frames, double fps, RenderSize size = {},
+                 const std::filesystem::path& audio = {});
 
 // Tiles of equal size in a grid of `columns`, row-major, with a gap of background between them.
 ColourImage tile_grid(const std::vector<ColourImage>& tiles, int columns, int gap_px = 4);

@@ -1,5 +1,5 @@
 // Writing an animation as an H.264 MP4 by piping raw RGB frames to the ffmpeg program (Debian package
-// ffmpeg; libx264, yuv420p so every player plays it). The video appears at its path only when finish()
+// ffmpeg; libx264, yuv420p so every player plays it), optionally with an audio file muxed in as AAC. The video appears at its path only when finish()
 // succeeds: ffmpeg writes a temporary file beside it, renamed into place at the end.
 //
 // Not thread-safe: one thread feeds one writer.
@@ -18,6 +18,10 @@ struct VideoOptions {
     int crf = 18;                      // x264 constant rate factor: 0 lossless .. 51 worst; 18 looks lossless
     std::string preset = "medium";     // x264 speed/size trade-off ("ultrafast" .. "veryslow")
     std::string ffmpeg = "ffmpeg";     // program name (looked up on PATH) or path
+    // An audio file (WAV, ...) to mux in as an AAC track starting with the first frame; empty: no audio.
+    // The video keeps its own length (frames / fps); write enough frames to cover the audio.
+    std::filesystem::path audio;
+    int audio_kbps = 128;
 };
 
 class VideoWriter {

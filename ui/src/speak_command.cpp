@@ -1,0 +1,185 @@
+// `facestation speak`: a catalogue subject says typed text (FACTS.md 1.6). espeak-ng synthesises the
+// audio and times the phonemes, the tables map them to visemes, the artificial set's visemes and eyes
+// closed are transferred to the subject's neutral, and the speech timeline (coarticulation, a held
+// expression from the subject's own matrices, blinks) drives the face: MP4 with the audio, .glb with
+// morph-target animation (audio beside it), the timeline as JSON, or the WAV alone.
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <iostream>
+#include <iterator>
+#include <nlohmann/json.hpp>
+#include <unistd.h>
+
+#include "animation_io.h"
+#include "facestation/core/atomic_file.h"
+#include "facestation/core/error.h"
+#include "facestation/processing/speech.h"
+#include "facestation/processing/transfer.h"
+#include "facestation/ui/cli_support.h"
+#include "viseme_store.h"
+
+namespace facestation::ui {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using processing::PoseBasis;
+
+struct SpeakArgs {
+    std::string data, subject, text, text_file, lang = "en", voice, expression, out, visemes = kVisemeSetName;
+    double fps = 30.0;
+    int rate = 160;
+    unsigned blink_seed = 1;
+    bool no_blinks = false, json = false;
+};
+
+std::string read_text(const SpeakArgs& a) {
+    if (!a.text.empty() && !a.text_file.empty()) throw_error(ErrorCode::kInvalidArgument, "give --text or --text-file, not both");
+    if (a.text == "-") return std::string(std::istreambuf_iterator<char>(std::cin), std::istreambuf_iterator<char>());
+    if (!a.text_file.empty()) {
+        std::ifstream in(a.text_file, std::ios::binary);
+        if (!in) throw_error(ErrorCode::kNotFound, "cannot read --text-file " + a.text_file);
+        return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+    }
+    if (a.text.empty()) throw_error(ErrorCode::kInvalidArgument, "give the words: --text \"...\", --text-file FILE, or --text - for standard input");
+    return a.text;
+}
+
+void run_speak(const SpeakArgs& a) {
+    const auto start = std::chrono::steady_clock::now();
+    // Every check comes before anything is written.
+    const fs::path out(a.out);
+    const std::string kind = output_kind(out);
+    if (kind != "mp4" && kind != "glb" && kind != "json" && kind != "wav")
+        throw_error(ErrorCode::kInvalidArgument, "--out " + a.out + ": the file must end in .mp4, .glb, .json or .wav");
+    if (!(a.fps > 0.0 && a.fps <= 120.0)) throw_error(ErrorCode::kInvalidArgument, "--fps must be in (0, 120]");
+    const auto language = processing::parse_language(a.lang);
+    const std::string text = read_text(a);
+    const auto expression = processing::parse_pose_weights(a.expression);
+
+    const auto catalogue = open_catalogue_read_only(data_dir_or_default(a.data));
+    progress("loading " + a.subject, a.json);
+    const bool textured = kind == "mp4" || kind == "glb";
+    const auto subject = catalogue.resolve_subject(a.subject);
+    if (subject.kind == storage::SubjectKind::kArtificial)
+        throw_error(ErrorCode::kInvalidArgument, "subject " + subject.pseudonym + " is an artificial viseme set, not a face to animate");
+    // The subject's own matrices give the expression; without an expression its neutral is enough.
+    const SubjectFace face = expression.empty() ? load_subject_neutral(catalogue, subject.pseudonym, textured)
+                                                : load_subject_face(catalogue, subject, textured);
+    const SubjectFace visemes = load_viseme_set(catalogue, a.visemes);
+
+    progress("synthesising speech (" + std::string(processing::language_code(language)) + ")", a.json);
+    processing::SpeechOptions so;
+    so.language = language;
+    so.voice = a.voice;
+    so.words_per_minute = a.rate;
+    const auto speech = processing::synthesise_speech(text, so);
+    const auto segments = processing::viseme_segments(speech.phonemes, processing::phoneme_table(language), speech.duration_s());
+
+    processing::SpeechTimelineOptions to;
+    to.fps = a.fps;
+    to.expression = expression;
+    to.blinks = !a.no_blinks;
+    to.blink_seed = a.blink_seed;
+    const auto timeline = processing::speech_timeline(segments.segments, speech.duration_s(), to);
+
+    // The basis the timeline drives: the transferred visemes and eyes closed, then the expression poses.
+    const auto transferred = processing::transfer_poses(visemes.basis, face.mesh.V).target;
+    PoseBasis basis;
+    basis.neutral = face.mesh.V;
+    for (const auto& pose : timeline.poses) {
+        const auto* from = &transferred;
+        if (std::find(transferred.names.begin(), transferred.names.end(), pose) == transferred.names.end()) from = &face.basis;
+        basis.names.push_back(pose);
+        basis.displacements.push_back(from->displacements[static_cast<std::size_t>(processing::pose_index(*from, pose))]);
+    }
+    processing::validate_pose_basis(basis);
+    FrameWeights frames{timeline.times_s, timeline.weights};
+
+    if (out.has_parent_path()) fs::create_directories(out.parent_path());
+    progress("writing " + out.string() + " (" + std::to_string(timeline.weights.rows()) + " frames)", a.json);
+    fs::path audio_file;
+    if (kind == "json") {
+        write_file_atomically(out, processing::speech_timeline_json(timeline, speech.phonemes));
+    } else if (kind == "wav") {
+        processing::write_wav(out, speech.sample_rate, speech.samples);
+    } else if (kind == "mp4") {
+        // The WAV goes to a temporary file beside the video for ffmpeg, removed afterwards.
+        const fs::path tmp = out.parent_path() / ("." + out.filename().string() + "." + std::to_string(::getpid()) + ".wav");
+        processing::write_wav(tmp, speech.sample_rate, speech.samples);
+        try {
+            write_video(out, face.mesh, basis, texture_colours(face.mesh, face.texture), frames, a.fps, {}, tmp);
+        } catch (...) {
+            std::error_code ec;
+            fs::remove(tmp, ec);
+            throw;
+        }
+        std::error_code ec;
+        fs::remove(tmp, ec);
+    } else {
+        auto g = gltf_face(face.mesh, basis, face.texture);
+        g.animations.push_back(to_gltf_animation(frames, "speech"));
+        processing::write_glb(out, g);
+        // The audio beside it: glTF 2.0 has no audio; a player starts both together.
+        audio_file = out;
+        audio_file.replace_extension(".wav");
+        try {
+            processing::write_wav(audio_file, speech.sample_rate, speech.samples);
+        } catch (...) {
+            std::error_code ec;
+            fs::remove(out, ec);
+            throw;
+        }
+    }
+    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    int visemes_shown = 0;
+    for (const auto& s : segments.segments) visemes_shown += s.viseme > 0;
+    json r = {{"subject", face.subject.pseudonym},
+              {"out", out.string()},
+              {"format", kind},
+              {"language", processing::language_code(language)},
+              {"voice", speech.voice},
+              {"duration_s", speech.duration_s()},
+              {"sample_rate", speech.sample_rate},
+              {"fps", a.fps},
+              {"frames", timeline.weights.rows()},
+              {"phonemes", speech.phonemes.size()},
+              {"viseme_segments", visemes_shown},
+              {"blinks", timeline.blinks.size()},
+              {"unmapped_phonemes", segments.unmapped},
+              {"elapsed_s", elapsed},
+              {"real_time_factor", speech.duration_s() > 0 ? elapsed / speech.duration_s() : 0.0}};
+    if (!audio_file.empty()) r["audio"] = audio_file.string();
+    if (a.json) std::cout << r.dump() << std::endl;
+    else
+        std::cout << "wrote " << out.string() << " (" << face.subject.pseudonym << " says " << speech.duration_s() << " s, "
+                  << timeline.weights.rows() << " frames" << (audio_file.empty() ? "" : ", audio in " + audio_file.string()) << ")" << std::endl;
+}
+
+void add_speak_command(CLI::App& app, int& exit_status) {
+    auto a = std::make_shared<SpeakArgs>();
+    auto* cmd = app.add_subcommand("speak",
+                                   "A subject says typed text: espeak-ng speech, visemes from the artificial set transferred to the "
+                                   "subject, coarticulation, an expression and blinks; .mp4 (H.264 + AAC), .glb (+ .wav beside it), "
+                                   ".json timeline or .wav");
+    cmd->add_option("--data", a->data, "data directory (default: $FACESTATION_DATA, else the XDG data folder)");
+    cmd->add_option("--subject", a->subject, "pseudonym or id")->required();
+    cmd->add_option("--text", a->text, "the words to say ('-': read them from standard input)");
+    cmd->add_option("--text-file", a->text_file, "read the words from this UTF-8 file");
+    cmd->add_option("--lang", a->lang, "en or pt")->capture_default_str();
+    cmd->add_option("--voice", a->voice, "espeak-ng voice (default: en-us for en, pt-br for pt; e.g. en, pt)");
+    cmd->add_option("--expression", a->expression, "expression held while speaking, from the subject's own poses: joy=0.4[,surprise=0.2]");
+    cmd->add_option("--fps", a->fps, "frames per second")->capture_default_str();
+    cmd->add_option("--rate", a->rate, "speech rate, words per minute (80..450)")->capture_default_str();
+    cmd->add_option("--visemes", a->visemes, "the viseme set to use (facestation visemes list)")->capture_default_str();
+    cmd->add_flag("--no-blinks", a->no_blinks, "no automatic blinks");
+    cmd->add_option("--blink-seed", a->blink_seed, "seed of the blink times")->capture_default_str();
+    cmd->add_option("--out", a->out, "output: talk.mp4, talk.glb (talk.wav beside it), talk.json or talk.wav")->required();
+    cmd->add_flag("--json", a->json, "one JSON object describing what was written");
+    cmd->callback([a, &exit_status] { exit_status = run_reporting_errors(a->json, [&] { run_speak(*a); }); });
+}
+const bool kSpeakRegistered = register_command(add_speak_command);
+
+}  // namespace
+}  // namespace facestation::ui

@@ -1,0 +1,186 @@
+// `facestation visemes build|list`: the artificial viseme head (FACTS.md 1.6) made from the face model,
+// corresponded, and stored in the catalogue as a base of kind artificial; and the sets stored.
+#include <iostream>
+#include <nlohmann/json.hpp>
+
+#include "animation_io.h"
+#include "facestation/core/error.h"
+#include "facestation/core/image_io.h"
+#include "facestation/processing/base_face.h"
+#include "facestation/processing/face_model.h"
+#include "facestation/processing/speech.h"
+#include "facestation/sim/ict_landmarks.h"
+#include "facestation/storage/data_dir.h"
+#include "facestation/ui/cli_support.h"
+#include "viseme_store.h"
+
+namespace facestation::ui {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+StoredVisemeSet build_and_store_viseme_set(storage::Catalogue& catalogue, const std::string& name, int target_vertices, bool quiet) {
+    if (const auto existing = catalogue.find_subject(name); existing && existing->kind != storage::SubjectKind::kArtificial)
+        throw_error(ErrorCode::kInvalidArgument, "subject " + name + " exists and is not an artificial viseme set: choose another --name");
+    progress("loading the face model", quiet);
+    const auto& model = processing::default_face_model();
+    processing::ArtificialHeadOptions ho;
+    ho.target_vertices = target_vertices;
+    progress("decimating the face region to " + std::to_string(target_vertices) + " vertices and making " +
+                 std::to_string(ho.recipes.size()) + " poses",
+             quiet);
+    // The landmark vertices are known exactly on the model (the paper's operator clicked them on the
+    // FaceGen heads); the decimation keeps them.
+    const auto& ids = sim::ict_landmark_vertices();
+    const auto head = processing::build_artificial_head(model, std::vector<int>(ids.begin(), ids.end()), ho);
+    progress("subdividing and projecting every pose", quiet);
+    StoredVisemeSet out;
+    out.set = processing::correspond_artificial_head(head);
+
+    json provenance = {{"method", "ICT face region decimated with OpenMesh (quadric), poses from viseme_recipes.json"},
+                       {"head_vertices", out.set.head_vertices},
+                       {"head_triangles", out.set.head_triangles},
+                       {"poses", out.set.basis.names}};
+    catalogue.write_batch([&] {
+        auto subject = catalogue.find_subject(name);
+        if (!subject) {
+            storage::NewSubject s(name, std::nullopt, storage::SubjectKind::kArtificial, provenance.dump());
+            subject = catalogue.subject(catalogue.add_subject(s));
+        }
+        storage::NewSession ns;
+        ns.subject = subject->id;
+        ns.station = "visemes build";
+        ns.operator_name = "facestation";
+        const auto session = catalogue.open_session(ns);
+        storage::NewCapture c;
+        c.session = session;
+        c.pose = "neutral";
+        c.verdict = storage::CaptureVerdict::kAccepted;
+        c.verdict_reason = "artificial";
+        c.settings_json = provenance.dump();
+        const auto capture = catalogue.add_capture(c);
+        catalogue.put_mesh(capture, 4, out.set.neutral);
+        catalogue.set_session_state(session, storage::SessionState::kCompleted);
+        for (std::size_t k = 0; k < out.set.basis.names.size(); ++k) {
+            storage::NewDisplacements d;
+            d.subject = subject->id;
+            d.pose = out.set.basis.names[k];
+            d.capture = capture;
+            d.provenance = storage::Provenance::kOwn;
+            d.provenance_detail = json{{"neutral_capture", capture.value}, {"artificial", true}}.dump();
+            d.D = out.set.basis.displacements[k].cast<float>();
+            catalogue.put_displacements(d);
+        }
+        out.subject = *subject;
+    });
+    return out;
+}
+
+SubjectFace load_viseme_set(const storage::Catalogue& catalogue, const std::string& name) {
+    const auto subject = catalogue.find_subject(name);
+    if (!subject) throw_error(ErrorCode::kNotFound, "no viseme set " + name + " in the catalogue: run `facestation visemes build` first");
+    if (subject->kind != storage::SubjectKind::kArtificial)
+        throw_error(ErrorCode::kInvalidArgument, "subject " + name + " is not an artificial viseme set");
+    auto face = load_subject_face(catalogue, *subject, false);
+    for (int v = 1; v < processing::kVisemeCount; ++v)
+        if (std::find(face.basis.names.begin(), face.basis.names.end(), processing::viseme_pose(v)) == face.basis.names.end())
+            throw_error(ErrorCode::kCorrupt, "viseme set " + name + " lacks " + processing::viseme_pose(v) + ": rebuild it (facestation visemes build)");
+    return face;
+}
+
+namespace {
+
+double lip_gap(const Positions& V) {
+    const auto& bf = processing::base_face();
+    return (V.row(*bf.index_of("lip_inner_upper_mid")) - V.row(*bf.index_of("lip_inner_lower_mid"))).norm();
+}
+double lip_width(const Positions& V) {
+    const auto& bf = processing::base_face();
+    return (V.row(*bf.index_of("lip_inner_corner_l")) - V.row(*bf.index_of("lip_inner_corner_r"))).norm();
+}
+
+struct BuildArgs {
+    std::string data, name = kVisemeSetName, sheet;
+    int vertices = 6000;
+    bool json = false;
+};
+
+void run_build(const BuildArgs& a) {
+    if (a.vertices < 500 || a.vertices > 9000) throw_error(ErrorCode::kInvalidArgument, "--vertices must be in 500..9000");
+    if (a.name.empty()) throw_error(ErrorCode::kInvalidArgument, "--name is empty");
+    if (!a.sheet.empty() && output_kind(a.sheet) != "png") throw_error(ErrorCode::kInvalidArgument, "--sheet must end in .png");
+    storage::CatalogueOptions o;
+    o.create = true;
+    storage::Catalogue catalogue(data_dir_or_default(a.data), o);
+    const auto stored = build_and_store_viseme_set(catalogue, a.name, a.vertices, a.json);
+    const auto& b = stored.set.basis;
+    json poses = json::array();
+    for (std::size_t k = 0; k < b.names.size(); ++k) {
+        const Positions V = b.neutral + b.displacements[k];
+        poses.push_back({{"pose", b.names[k]}, {"max_displacement_mm", b.displacements[k].rowwise().norm().maxCoeff()},
+                         {"inner_lip_gap_mm", lip_gap(V)}, {"inner_lip_width_mm", lip_width(V)}});
+    }
+    if (!a.sheet.empty()) {
+        // The neutral and every pose of the corresponded head, for tuning the recipes by eye.
+        Mesh topo = stored.set.neutral;
+        const auto box = framing_box(b);
+        std::vector<ColourImage> tiles{render_face(topo, b.neutral, {}, box, {240, 300})};
+        for (std::size_t k = 0; k < b.names.size(); ++k) tiles.push_back(render_face(topo, b.neutral + b.displacements[k], {}, box, {240, 300}));
+        if (fs::path(a.sheet).has_parent_path()) fs::create_directories(fs::path(a.sheet).parent_path());
+        write_png(a.sheet, tile_grid(tiles, 8));
+    }
+    const json r = {{"name", stored.subject.pseudonym}, {"subject_id", stored.subject.id.value}, {"head_vertices", stored.set.head_vertices},
+                    {"head_triangles", stored.set.head_triangles}, {"corresponded_vertices", b.neutral.rows()},
+                    {"neutral_inner_lip_gap_mm", lip_gap(b.neutral)}, {"poses", poses}};
+    if (a.json) std::cout << r.dump() << std::endl;
+    else
+        std::cout << "stored viseme set " << stored.subject.pseudonym << ": head of " << stored.set.head_vertices << " vertices -> "
+                  << b.neutral.rows() << " corresponded, " << b.names.size() << " poses" << std::endl;
+}
+
+struct ListArgs {
+    std::string data;
+    bool json = false;
+};
+
+void run_list(const ListArgs& a) {
+    const auto catalogue = open_catalogue_read_only(data_dir_or_default(a.data));
+    json sets = json::array();
+    for (const auto& s : catalogue.subjects()) {
+        if (s.kind != storage::SubjectKind::kArtificial) continue;
+        std::vector<std::string> poses;
+        for (const auto& d : catalogue.displacements(s.id)) poses.push_back(d.pose);
+        sets.push_back({{"name", s.pseudonym}, {"subject_id", s.id.value}, {"poses", poses},
+                        {"provenance", json::parse(s.provenance_json, nullptr, false)}});
+    }
+    if (a.json) {
+        std::cout << json{{"sets", sets}}.dump() << std::endl;
+        return;
+    }
+    if (sets.empty()) std::cout << "no viseme sets (run `facestation visemes build`)" << std::endl;
+    for (const auto& s : sets) std::cout << s["name"].get<std::string>() << "  " << s["poses"].size() << " poses" << std::endl;
+}
+
+void add_visemes_command(CLI::App& app, int& exit_status) {
+    auto* cmd = app.add_subcommand("visemes", "The artificial viseme head: build it from the face model into the catalogue, list the sets");
+    cmd->require_subcommand(1);
+    auto b = std::make_shared<BuildArgs>();
+    auto* build = cmd->add_subcommand("build",
+                                      "Decimate the face model's face region (OpenMesh), make the 14 visemes and eyes closed from its "
+                                      "expression shapes, correspond every pose and store the displacement matrices");
+    build->add_option("--data", b->data, "data directory (default: $FACESTATION_DATA, else the XDG data folder)");
+    build->add_option("--name", b->name, "pseudonym of the set")->capture_default_str();
+    build->add_option("--vertices", b->vertices, "vertices of the decimated head")->capture_default_str();
+    build->add_option("--sheet", b->sheet, "also render the neutral and every pose into this PNG");
+    build->add_flag("--json", b->json, "one JSON object describing the set");
+    build->callback([b, &exit_status] { exit_status = run_reporting_errors(b->json, [&] { run_build(*b); }); });
+    auto l = std::make_shared<ListArgs>();
+    auto* list = cmd->add_subcommand("list", "The viseme sets in the catalogue");
+    list->add_option("--data", l->data, "data directory (default: $FACESTATION_DATA, else the XDG data folder)");
+    list->add_flag("--json", l->json, "JSON output");
+    list->callback([l, &exit_status] { exit_status = run_reporting_errors(l->json, [&] { run_list(*l); }); });
+}
+const bool kVisemesRegistered = register_command(add_visemes_command);
+
+}  // namespace
+}  // namespace facestation::ui
