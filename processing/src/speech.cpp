@@ -139,7 +139,9 @@ namespace {
 
 double dominance_at(const VisemeSegment& s, const Dominance& d, double t, double cutoff, double cap) {
     const double dist = t < s.start_s ? s.start_s - t : (t > s.end_s ? t - s.end_s : 0.0);
-    if (dist > cutoff) return 0.0;
+    // Beyond where it has fallen to 1 % (ln 100 / theta) a segment no longer shows: exactly 0 from there,
+    // so a frame blends only the two or three segments around it.
+    if (dist > std::min(cutoff, 4.605 / d.theta)) return 0.0;
     if (dist == 0.0) return d.alpha;
     return std::min(d.alpha, cap) * std::exp(-d.theta * dist);
 }
@@ -252,6 +254,33 @@ SpeechTimeline speech_timeline(const std::vector<VisemeSegment>& segments, doubl
             tl.weights(f, kVisemeCount + static_cast<Eigen::Index>(e)) = o.expression[e].weight * ramp;
     }
     return tl;
+}
+
+void blend_active_into(const PackedPoses& poses, const Eigen::VectorXd& weights, Positions& out) {
+    const Eigen::Index n = poses.neutral.size();
+    out.resize(poses.neutral.rows(), 3);
+    Eigen::Index active[64];
+    float w[64];
+    int m = 0;
+    for (Eigen::Index k = 0; k < weights.size(); ++k)
+        if (weights(k) != 0.0) {
+            if (m == 64) {  // more than 64 poses at once: the dense product is as good
+                blend_into(poses, weights, out);
+                return;
+            }
+            active[m] = k;
+            w[m++] = static_cast<float>(weights(k));
+        }
+    // Blocks small enough for the float sum to stay in L1 (as blend_into does).
+    constexpr Eigen::Index kBlock = 1536;
+    Eigen::Matrix<float, kBlock, 1> sum;
+    for (Eigen::Index b = 0; b < n; b += kBlock) {
+        const Eigen::Index len = std::min(kBlock, n - b);
+        sum.head(len).setZero();
+        for (int j = 0; j < m; ++j) sum.head(len) += w[j] * poses.displacements.col(active[j]).segment(b, len);
+        Eigen::Map<Eigen::VectorXd>(out.data() + b, len) =
+            Eigen::Map<const Eigen::VectorXd>(poses.neutral.data() + b, len) + sum.head(len).cast<double>();
+    }
 }
 
 std::string speech_timeline_json(const SpeechTimeline& tl, const std::vector<PhonemeEvent>& phonemes) {

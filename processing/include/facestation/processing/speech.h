@@ -95,7 +95,8 @@ SegmentResult viseme_segments(const std::vector<PhonemeEvent>& phonemes, const P
 
 // Coarticulation in the manner of Cohen & Massaro (1993): every segment s has a dominance
 //   D_s(t) = alpha_s                              inside the segment,
-//   D_s(t) = min(alpha_s, alpha_c) * exp(-theta_s * d(t))   at distance d (s) outside it, 0 beyond cutoff,
+//   D_s(t) = min(alpha_s, alpha_c) * exp(-theta_s * d(t))   at distance d (s) outside it, 0 beyond the
+//                                                          cutoff or where it falls under 1 % of alpha,
 // with c the segment being spoken at t, and each viseme's weight is the dominance-weighted share of the
 // segments showing it:
 //   w_v(t) = sum_{s: viseme v} D_s(t) / sum_s D_s(t)    (silence segments pull towards the neutral).
@@ -158,6 +159,11 @@ SpeechTimeline speech_timeline(const std::vector<VisemeSegment>& segments, doubl
                                const SpeechTimelineOptions& options = {});
 // The viseme weights alone at time t (what speech_timeline() samples), for tests and benchmarks.
 Eigen::VectorXd viseme_weights_at(const std::vector<VisemeSegment>& segments, double t_s, const SpeechTimelineOptions& options);
+
+// out = N + sum_k weights(k) M_k like blend_into(PackedPoses), reading only the poses whose weight is not
+// 0: a speech frame has two or three visemes active of 15+ poses, so this streams a fifth of the bytes.
+// All-zero weights give the neutral exactly.
+void blend_active_into(const PackedPoses& poses, const Eigen::VectorXd& weights, Positions& out);
 
 // JSON of the timeline: {"fps", "duration_s", "poses", "segments": [{"viseme", "name", "start_s",
 // "end_s", "phonemes"}], "blinks": [...], "frames": [{"t", "visemes": {...}, "expression": {...},
