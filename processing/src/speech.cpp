@@ -76,6 +76,17 @@ const PhonemeTable& phoneme_table(Language language) {
     return language == Language::kEnglish ? en : pt;
 }
 
+const PhonemeTable& phoneme_table(Language language, std::string_view voice) {
+    static const PhonemeTable non_rhotic = [] {
+        PhonemeTable t = phoneme_table(Language::kEnglish);
+        t.viseme["3"] = 11;
+        return t;
+    }();
+    const bool rhotic = voice.empty() || voice == "en-us" || voice.rfind("en-us", 0) == 0;
+    if (language == Language::kEnglish && !rhotic && voice.rfind("en", 0) == 0) return non_rhotic;
+    return phoneme_table(language);
+}
+
 SegmentResult viseme_segments(const std::vector<PhonemeEvent>& phonemes, const PhonemeTable& table, double duration_s) {
     SegmentResult r;
     std::set<std::string> unmapped;

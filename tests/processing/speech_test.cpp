@@ -62,7 +62,7 @@ TEST(SpeechPhonemes, EveryPhonemeOfEveryVoiceIsMapped) {
     for (const Case c : {Case{Language::kEnglish, "en-us", &kEnglish}, Case{Language::kEnglish, "en", &kEnglish},
                          Case{Language::kPortuguese, "pt-br", &kPortuguese}, Case{Language::kPortuguese, "pt", &kPortuguese}}) {
         std::set<std::string> seen, unmapped;
-        const auto& table = phoneme_table(c.lang);
+        const auto& table = phoneme_table(c.lang, c.voice);
         for (const auto& s : *c.text) {
             const auto speech = synthesise_speech(s, {c.lang, c.voice});
             ASSERT_GT(speech.phonemes.size(), 5u) << s;
@@ -103,6 +103,9 @@ TEST(SpeechPhonemes, BadInputIsRefused) {
     EXPECT_THROW(parse_phoneme_table("1 p b\n2 p\n", Language::kEnglish), Error);
     EXPECT_THROW(parse_phoneme_table("x p\n", Language::kEnglish), Error);
     EXPECT_EQ(parse_phoneme_table("# c\n1 p t#\n", Language::kEnglish).viseme.at("t#"), 1);
+    // LETTER is an r-coloured vowel in en-us, a schwa in British en.
+    EXPECT_EQ(phoneme_table(Language::kEnglish, "en-us").viseme.at("3"), 9);
+    EXPECT_EQ(phoneme_table(Language::kEnglish, "en").viseme.at("3"), 11);
 }
 
 TEST(SpeechPhonemes, WavHeaderDescribesTheSamples) {

@@ -75,7 +75,7 @@ void run_speak(const SpeakArgs& a) {
     so.voice = a.voice;
     so.words_per_minute = a.rate;
     const auto speech = processing::synthesise_speech(text, so);
-    const auto segments = processing::viseme_segments(speech.phonemes, processing::phoneme_table(language), speech.duration_s());
+    const auto segments = processing::viseme_segments(speech.phonemes, processing::phoneme_table(language, speech.voice), speech.duration_s());
 
     processing::SpeechTimelineOptions to;
     to.fps = a.fps;

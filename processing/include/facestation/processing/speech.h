@@ -45,6 +45,9 @@ struct PhonemeTable {
 };
 // The compiled-in table of a language (parsed once from its data file).
 const PhonemeTable& phoneme_table(Language language);
+// The table for a voice: as phoneme_table(), except that non-rhotic English voices (every en voice but
+// en-us) show '3' (LETTER, a schwa there) as viseme 11 instead of 9 (FACTS.md 6.3).
+const PhonemeTable& phoneme_table(Language language, std::string_view voice);
 // Parses a table file: "# comment", "N phoneme ...", "ignore phoneme ...". Throws Error(kInvalidArgument)
 // naming the line for a viseme number outside 0..14, a phoneme listed twice or a malformed line.
 PhonemeTable parse_phoneme_table(std::string_view text, Language language);
