@@ -96,6 +96,37 @@ TEST_F(VideoWriterTest, WritesH264Mp4WithEveryFrame) {
     EXPECT_EQ(s.value("avg_frame_rate", ""), "12/1");
 }
 
+TEST_F(VideoWriterTest, MuxesAnAudioFileAsAacFromTheFirstFrame) {
+    // A 1 s tone made by ffmpeg itself, outside the test's folder count.
+    const fs::path wav = dir_.parent_path() / (dir_.filename().string() + "-tone.wav");
+    ASSERT_EQ(std::system(("ffmpeg -v error -y -f lavfi -i sine=frequency=440:duration=1 -ar 22050 '" + wav.string() + "'").c_str()), 0);
+    const fs::path file = dir_ / "talk.mp4";
+    VideoOptions opt;
+    opt.fps = 10;
+    opt.preset = "ultrafast";
+    opt.audio = wav;
+    {
+        VideoWriter w(file, 64, 48, opt);
+        for (int t = 0; t < 10; ++t) w.write(frame(64, 48, t));
+        w.finish();
+    }
+    fs::remove(wav);
+    EXPECT_EQ(probe(file).value("nb_read_frames", ""), "10");
+    const std::string cmd = "ffprobe -v error -select_streams a:0 -show_entries stream=codec_name,start_time,duration -of json '" +
+                            file.string() + "'";
+    FILE* p = ::popen(cmd.c_str(), "r");
+    ASSERT_NE(p, nullptr);
+    std::string out;
+    char buf[512];
+    while (const std::size_t n = std::fread(buf, 1, sizeof buf, p)) out.append(buf, n);
+    ::pclose(p);
+    const auto streams = nlohmann::json::parse(out, nullptr, false)["streams"];
+    ASSERT_EQ(streams.size(), 1u) << out;
+    EXPECT_EQ(streams[0].value("codec_name", ""), "aac");
+    EXPECT_NEAR(std::stod(streams[0].value("duration", "0")), 1.0, 0.05);
+    EXPECT_NEAR(std::stod(streams[0].value("start_time", "1")), 0.0, 0.03);
+}
+
 TEST_F(VideoWriterTest, PadsOddSizesToEven) {
     const fs::path file = dir_ / "odd.mp4";
     VideoOptions opt;
