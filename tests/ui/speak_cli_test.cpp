@@ -1,7 +1,8 @@
 // `facestation speak` and `facestation visemes build|list` as users run them, on one simulated person
 // enrolled once and the viseme set built once: the timeline JSON has a frame per 1/fps over the audio,
 // the WAV holds the audio the JSON times, the MP4 carries H.264 video and AAC audio of the same length,
-// the .glb animates its morph targets over the audio's duration with the WAV beside it, text comes from
+// the .glb animates its morph targets over the audio's duration with the WAV beside it (and passes the
+// Khronos validator), text comes from
 // standard input with --text -, and bad input fails with one line and writes nothing.
 #include <gtest/gtest.h>
 #include <fcntl.h>
@@ -16,6 +17,7 @@
 #include <sstream>
 
 #include "../cli_run.h"
+#include "../source_dir.h"
 #include "facestation/storage/catalogue.h"
 
 namespace facestation {
@@ -176,6 +178,12 @@ TEST_F(SpeakCli, GlbAnimatesOverTheAudioWithTheWavBesideIt) {
     const int input = g["animations"][0]["samplers"][0]["input"];
     const double t_max = g["accessors"][input]["max"][0];
     EXPECT_NEAR(t_max, res["duration_s"].get<double>(), 1.0 / 30 + 1e-6);
+    // The Khronos validator (scripts/validate-gltf.mjs; node and the npm package come from scripts/setup).
+    const fs::path script = fs::path(facestation_test_source_dir()) / "scripts" / "validate-gltf.mjs";
+    const auto v = run_shell(dir_, "node '" + script.string() + "' '" + out.string() + "'");
+    ASSERT_TRUE(v.status == 0 || v.status == 1) << "validate-gltf.mjs exit " << v.status << " (run scripts/setup): " << v.err;
+    const auto report = nlohmann::json::parse(v.out, nullptr, false);
+    EXPECT_EQ(report["issues"]["numErrors"], 0) << report.dump(1);
 }
 
 TEST_F(SpeakCli, BadInputFailsWithOneLineAndWritesNothing) {

@@ -127,7 +127,8 @@ struct Blink {
 // Mov. Disord. 12(6):1028-1034, 1997) and a coefficient of variation of 0.6 (blink intervals are
 // long-tailed), no interval under 0.4 s; durations after the lid-movement figures of VanderWerf et al.,
 // J. Neurophysiol. 89:2784-2796, 2003 (down phase faster than the up phase; a whole blink of about
-// 300 ms). Deterministic in `seed`.
+// 300 ms). Both sets of figures are as recalled from those papers (not re-checked here; FACTS.md 6.5
+// gives 15-20 per minute and 100-300 ms as estimates). Deterministic in `seed`.
 std::vector<Blink> schedule_blinks(double duration_s, std::uint64_t seed, double blinks_per_minute = 26.0);
 // The eyes-closed weight of a set of blinks at t (0 open .. 1 closed; eased closing and opening).
 double blink_weight(const std::vector<Blink>& blinks, double t_s);
