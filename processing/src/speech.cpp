@@ -54,6 +54,15 @@ PhonemeTable parse_phoneme_table(std::string_view text, Language language) {
             while (ls >> p) t.ignored.push_back(p);
             continue;
         }
+        if (head == "split") {
+            int v2 = -1;
+            while (ls >> p) {
+                if (!(ls >> v2) || v2 < 0 || v2 >= kVisemeCount)
+                    throw_error(ErrorCode::kInvalidArgument, where + ": split " + p + " needs a viseme number 0..14");
+                if (!t.second.emplace(p, v2).second) throw_error(ErrorCode::kInvalidArgument, where + ": split '" + p + "' listed twice");
+            }
+            continue;
+        }
         int v = -1;
         try {
             std::size_t used = 0;
@@ -104,8 +113,15 @@ SegmentResult viseme_segments(const std::vector<PhonemeEvent>& phonemes, const P
         if (it == table.viseme.end()) unmapped.insert(e.phoneme);
         else v = it->second;
         m.push_back({v, std::clamp(e.t_s, 0.0, duration_s), e.phoneme});
-        previous = v;
+        if (const auto s2 = table.second.find(e.phoneme); s2 != table.second.end()) m.push_back({s2->second, -1.0, e.phoneme + "(2)"});
+        previous = m.back().viseme;
     }
+    // A diphthong's second half starts midway to the next phoneme (or to the end of the audio).
+    for (std::size_t i = 0; i < m.size(); ++i)
+        if (m[i].t < 0.0) {
+            const double next = i + 1 < m.size() ? m[i + 1].t : duration_s;
+            m[i].t = 0.5 * (m[i - 1].t + std::max(next, m[i - 1].t));
+        }
     // Silence from the start of the audio to the first phoneme.
     if (m.empty() || m.front().t > 0.0) m.insert(m.begin(), {0, 0.0, "_"});
     for (std::size_t i = 0; i < m.size(); ++i) {

@@ -103,6 +103,13 @@ TEST(SpeechPhonemes, BadInputIsRefused) {
     EXPECT_THROW(parse_phoneme_table("1 p b\n2 p\n", Language::kEnglish), Error);
     EXPECT_THROW(parse_phoneme_table("x p\n", Language::kEnglish), Error);
     EXPECT_EQ(parse_phoneme_table("# c\n1 p t#\n", Language::kEnglish).viseme.at("t#"), 1);
+    EXPECT_THROW(parse_phoneme_table("10 aI\nsplit aI 99\n", Language::kEnglish), Error);
+    // A diphthong shows its second element from halfway.
+    const auto seg = viseme_segments({{"_", 0.0}, {"oU", 0.2}, {"_", 0.4}}, phoneme_table(Language::kEnglish), 0.6).segments;
+    ASSERT_EQ(seg.size(), 4u);
+    EXPECT_EQ(seg[1].viseme, 13);
+    EXPECT_EQ(seg[2].viseme, 14);
+    EXPECT_DOUBLE_EQ(seg[2].start_s, 0.3);
     // LETTER is an r-coloured vowel in en-us, a schwa in British en.
     EXPECT_EQ(phoneme_table(Language::kEnglish, "en-us").viseme.at("3"), 9);
     EXPECT_EQ(phoneme_table(Language::kEnglish, "en").viseme.at("3"), 11);
@@ -149,6 +156,8 @@ TEST(SpeechTimelineTest, VisemeOnsetsFollowThePhonemeTimesWithinOneFrame) {
                 const auto& g = seg.segments[i];
                 // Segments of three frames or more: shorter ones are swallowed by coarticulation by design.
                 if (g.end_s - g.start_s < 3.0 / o.fps) continue;
+                // A diphthong's second half starts at a derived time, not at an engine event.
+                if (g.phonemes.substr(0, g.phonemes.find(' ')).find("(2)") != std::string::npos) continue;
                 // Search from the previous segment's start; when the viseme already shows there, the short
                 // segment between two of the same viseme was swallowed (coarticulation) and has no onset.
                 const auto from = static_cast<Eigen::Index>(std::ceil(seg.segments[i - 1].start_s * o.fps - 1e-9));

@@ -42,13 +42,15 @@ struct PhonemeTable {
     Language language = Language::kEnglish;
     std::map<std::string, int, std::less<>> viseme;  // phoneme mnemonic -> viseme number
     std::vector<std::string> ignored;                 // marks that are not segments (';')
+    std::map<std::string, int, std::less<>> second;   // diphthong -> viseme of its second half (FACTS.md 6.3)
 };
 // The compiled-in table of a language (parsed once from its data file).
 const PhonemeTable& phoneme_table(Language language);
 // The table for a voice: as phoneme_table(), except that non-rhotic English voices (every en voice but
 // en-us) show '3' (LETTER, a schwa there) as viseme 11 instead of 9 (FACTS.md 6.3).
 const PhonemeTable& phoneme_table(Language language, std::string_view voice);
-// Parses a table file: "# comment", "N phoneme ...", "ignore phoneme ...". Throws Error(kInvalidArgument)
+// Parses a table file: "# comment", "N phoneme ...", "ignore phoneme ...", "split phoneme N ..." (pairs:
+// the diphthong shows viseme N over the second half of its duration). Throws Error(kInvalidArgument)
 // naming the line for a viseme number outside 0..14, a phoneme listed twice or a malformed line.
 PhonemeTable parse_phoneme_table(std::string_view text, Language language);
 
@@ -93,7 +95,8 @@ struct SegmentResult {
     std::vector<std::string> unmapped;      // phonemes the table does not know (each once); they hold the previous viseme
 };
 // Segments from the engine's events: each phoneme lasts until the next one starts (the last until
-// `duration_s`). Ignored marks are skipped.
+// `duration_s`); a diphthong with a "split" entry shows its second element from halfway. Ignored marks
+// are skipped.
 SegmentResult viseme_segments(const std::vector<PhonemeEvent>& phonemes, const PhonemeTable& table, double duration_s);
 
 // Coarticulation in the manner of Cohen & Massaro (1993): every segment s has a dominance
