@@ -122,6 +122,12 @@ TEST_F(SpeakCli, TimelineJsonHasAFramePerStepOverTheAudio) {
     }
     EXPECT_TRUE(pp && aa);
     EXPECT_NEAR(tl["frames"][tl["frames"].size() / 2]["expression"]["joy"].get<double>(), 0.4, 1e-9);
+    // The same words from a file give the same timeline.
+    std::ofstream(dir_ / "words.txt") << "Please buy me a map of old Rome.";
+    const auto out2 = dir_ / "file.json";
+    const auto r2 = cli(speak("--text-file " + (dir_ / "words.txt").string() + " --fps 25 --expression joy=0.4 --out " + out2.string()));
+    ASSERT_EQ(r2.status, 0) << r2.err;
+    EXPECT_EQ(nlohmann::json::parse(slurp(out2))["frames"], tl["frames"]);
 }
 
 TEST_F(SpeakCli, WavFromStandardInputHoldsTheTimedAudio) {
@@ -197,6 +203,9 @@ TEST_F(SpeakCli, BadInputFailsWithOneLineAndWritesNothing) {
         {speak("--text hello --visemes NOPE --out " + out.string()), "visemes build"},
         {speak("--text hello --out " + (dir_ / "bad.txt").string()), ".mp4"},
         {speak("--text hello --fps 0 --out " + out.string()), "--fps"},
+        {speak("--text-file " + (dir_ / "missing.txt").string() + " --out " + out.string()), "missing.txt"},
+        {speak("--text hello --text-file " + (dir_ / "missing.txt").string() + " --out " + out.string()), "not both"},
+        {speak("--out " + out.string()), "--text"},
     };
     for (const auto& [args, needle] : cases) {
         const auto r = cli(args);
