@@ -919,6 +919,14 @@ std::vector<Job> Catalogue::jobs() const {
     return out;
 }
 
+void Catalogue::record_action(const std::string& action, const std::string& target_kind, std::int64_t target_id,
+                              const std::string& detail_json) {
+    impl_->require_writable();
+    auto tx = impl_->write();
+    impl_->audit(action.c_str(), target_kind.c_str(), target_id, detail_json);
+    tx.commit();
+}
+
 std::vector<AuditEntry> Catalogue::audit_log(int limit) const {
     std::vector<AuditEntry> out;
     if (impl_->schema_version < 2) return out;

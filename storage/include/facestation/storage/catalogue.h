@@ -171,6 +171,10 @@ public:
     std::vector<Job> jobs() const;
 
     std::vector<AuditEntry> audit_log(int limit = 100) const;  // newest first
+    // An action the catalogue does not see itself (an operator's login, override, export, ...), in the
+    // audit log under this handle's actor. detail_json: ids and counts only, never a secret.
+    void record_action(const std::string& action, const std::string& target_kind, std::int64_t target_id,
+                       const std::string& detail_json = "{}");
 
     // --- operations (catalogue_maintenance.cpp)
     // integrity_check, foreign_key_check, every blob's header and checksum, every referenced file's

@@ -1,0 +1,61 @@
+// `facestation serve` (issue 11): the station in the browser. One HTTP server (cpp-httplib, Debian's
+// libcpp-httplib: a maintained, threaded HTTP/1.1 library small enough to audit, enough for a
+// loopback station; Boost.Beast would add an async framework we do not need) serving the front end
+// (ui/web, plain ES modules, three.js from .tools/node_modules: nothing from the network), a JSON API,
+// the workflow's events as Server-Sent Events, and the camera preview as MJPEG. It drives one
+// enrolment at a time (the kiosk's or the operator's) and a processing worker.
+//
+// Security (web_security.h, operator_accounts.h): every /api route but the login, the kiosk's start
+// and the status needs a session; a kiosk session reaches only its own subject's enrolment; every
+// POST needs the session's CSRF token in X-CSRF-Token and a JSON body; every operator action is in
+// the catalogue's audit log; passwords, tokens and cookies are never logged.
+#pragma once
+
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace facestation::server {
+
+struct ServerOptions {
+    std::filesystem::path data_dir;
+    std::filesystem::path web_root;       // ui/web
+    std::filesystem::path modules_root;   // .tools/node_modules (three)
+    std::filesystem::path consent_file;   // JSON {"en": "...", "pt": "..."}; empty: <web_root>/kiosk/consent.json
+    std::string bind = "127.0.0.1";
+    int port = 8080;                      // 0: any free port
+    bool kiosk = false;                   // the kiosk screen may start enrolments
+    bool sim = false;                     // the simulated station (the only one there is here)
+    double time_scale = 0.02;             // simulated device seconds -> real seconds
+    int countdown_s = 3;
+    std::uint64_t subject_seed = 1;       // the first simulated person; the next enrolment takes the next
+    std::vector<std::string> sim_retakes; // poses whose first attempt the simulated person spoils (moves)
+    double operator_wait_s = 30.0;        // how long a pose out of attempts waits for the console, then accepted anyway
+    bool process = true;                  // run queued processing jobs
+    int login_max_failures = 5;
+    int login_lockout_s = 300;
+    int preview_fps = 25;
+};
+
+class StationServer {
+public:
+    explicit StationServer(ServerOptions options);
+    ~StationServer();
+    StationServer(const StationServer&) = delete;
+    StationServer& operator=(const StationServer&) = delete;
+
+    // Binds (throws Error(kIo) when the address cannot be bound) and returns the port.
+    int bind();
+    // Serves until stop() (from another thread or a signal handler's thread).
+    void listen();
+    void stop();
+
+    struct Impl;
+
+private:
+    std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace facestation::server

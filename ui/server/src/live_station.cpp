@@ -1,0 +1,385 @@
+// LiveStation and PreviewHub (live_station.h): the simulated station driven from the browser.
+#include "live_station.h"
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "facestation/capture/processing_jobs.h"
+#include "facestation/core/error.h"
+#include "facestation/drivers/device_factory.h"
+#include "facestation/drivers/sim_camera.h"
+#include "facestation/processing/face_model.h"
+#include "facestation/sim/simulated_operator.h"
+#include "facestation/sim/simulated_subject.h"
+#include "facestation/storage/catalogue.h"
+
+namespace facestation::server {
+
+// ---------------------------------------------------------------- preview
+
+PreviewHub::PreviewHub(int fps) : fps_(std::max(1, fps)) {}
+PreviewHub::~PreviewHub() { stop(); }
+
+void PreviewHub::start() {
+    thread_ = std::thread([this] { run(); });
+    scene_thread_ = std::thread([this] { refresh_scene(); });
+}
+
+void PreviewHub::stop() {
+    stopping_ = true;
+    cv_.notify_all();
+    if (thread_.joinable()) thread_.join();
+    if (scene_thread_.joinable()) scene_thread_.join();
+}
+
+void PreviewHub::set_subject(std::shared_ptr<sim::SimulatedSubject> subject) {
+    std::lock_guard lock(mutex_);
+    subject_ = std::move(subject);
+}
+
+void PreviewHub::watch(int delta) { watchers_ += delta; }
+
+std::uint64_t PreviewHub::frames() const {
+    std::lock_guard lock(mutex_);
+    return seq_;
+}
+
+std::uint64_t PreviewHub::next_frame(std::uint64_t after, std::chrono::milliseconds wait, std::string& jpeg) {
+    std::unique_lock lock(mutex_);
+    cv_.wait_for(lock, wait, [&] { return stopping_ || seq_ > after; });
+    if (seq_ <= after) return 0;
+    jpeg = jpeg_;
+    return seq_;
+}
+
+// The simulated camera renders the person with the full scanner physics (a fraction of a second a
+// picture), far slower than a camera's 25-30 frames per second. The scene it sees is therefore
+// refreshed here in the background a few times a second, and the camera (sim_camera.h: wire format,
+// frame pacing) and the JPEG encoding run at the full rate on the latest scene, as with a real camera
+// whose subject moves slowly.
+void PreviewHub::refresh_scene() {
+    const drivers::FrameSource empty_rest = drivers::make_synthetic_head_source();
+    drivers::FrameRequest request;
+    request.config.mode = drivers::ScanMode::kFast;
+    request.lamp_levels = {1.0, 1.0};
+    std::shared_ptr<sim::SimulatedSubject> shown;
+    bool first = true;
+    while (!stopping_) {
+        std::shared_ptr<sim::SimulatedSubject> subject;
+        {
+            std::lock_guard lock(mutex_);
+            subject = subject_;
+        }
+        if (first || (watchers_ > 0 && subject) || subject != shown) {
+            try {
+                auto images = std::make_shared<drivers::ScanImages>(
+                    subject ? drivers::make_sim_subject_camera_source(subject)(request) : empty_rest(request));
+                std::lock_guard lock(mutex_);
+                scene_ = std::move(images);
+                shown = subject;
+                first = false;
+            } catch (const std::exception& e) {
+                std::fprintf(stderr, "facestation serve: preview scene: %s\n", e.what());
+            }
+        }
+        for (int i = 0; i < 10 && !stopping_; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(40));
+    }
+}
+
+void PreviewHub::run() {
+    drivers::SimCameraOptions co;
+    co.frame_rate_hz = fps_;
+    co.source = [this](const drivers::FrameRequest&) {
+        for (;;) {
+            {
+                std::lock_guard lock(mutex_);
+                if (scene_) return *scene_;
+            }
+            if (stopping_) throw_error(ErrorCode::kCancelled, "preview stopped");
+            std::this_thread::sleep_for(std::chrono::milliseconds(20));
+        }
+    };
+    auto camera = drivers::make_sim_camera(co);
+    camera->start({drivers::PixelFormat::kMjpeg, 640, 480});
+    const std::vector<int> jpeg_params{cv::IMWRITE_JPEG_QUALITY, 80};
+    while (!stopping_) {
+        if (watchers_ <= 0) {
+            std::this_thread::sleep_for(std::chrono::milliseconds(20));
+            continue;
+        }
+        try {
+            const auto frame = camera->grab(1000);
+            const cv::Mat bgr(frame.height, frame.width, CV_8UC3, const_cast<std::uint8_t*>(frame.bgr.data()));
+            std::vector<std::uint8_t> buf;
+            cv::imencode(".jpg", bgr, buf, jpeg_params);
+            std::lock_guard lock(mutex_);
+            jpeg_.assign(buf.begin(), buf.end());
+            ++seq_;
+            cv_.notify_all();
+        } catch (const Error& e) {
+            if (e.code() != ErrorCode::kCancelled) std::fprintf(stderr, "facestation serve: preview: %s\n", e.what());
+        }
+    }
+}
+
+// ---------------------------------------------------------------- live enrolment
+
+LiveStation::LiveStation(const ServerOptions& options, EventHub& hub, PreviewHub& preview)
+    : options_(options), hub_(hub), preview_(preview) {
+    devices_ = {{"scanner", "not checked"}, {"lamps", "not checked"}, {"camera", "not checked"}};
+    processing_events_.subscribe([this](const capture::Event& e) {
+        const std::int64_t subject = e.detail.value("subject", std::int64_t{0});
+        hub_.publish(capture::to_json(e), subject, true);
+    });
+    worker_ = std::thread([this] { processing_loop(); });
+}
+
+LiveStation::~LiveStation() { shutdown(); }
+
+void LiveStation::shutdown() {
+    {
+        std::lock_guard lock(mutex_);
+        stopping_ = true;
+        abort_requested_ = true;
+        cv_.notify_all();
+    }
+    {
+        std::lock_guard lock(job_mutex_);
+        kicked_ = true;
+        job_cv_.notify_all();
+    }
+    if (thread_.joinable()) thread_.join();
+    if (worker_.joinable()) worker_.join();
+}
+
+bool LiveStation::running() const {
+    std::lock_guard lock(mutex_);
+    return running_;
+}
+
+std::int64_t LiveStation::subject() const {
+    std::lock_guard lock(mutex_);
+    return subject_;
+}
+
+nlohmann::json LiveStation::status() const {
+    std::lock_guard lock(mutex_);
+    nlohmann::json j = state_;
+    j["running"] = running_;
+    j["awaiting_operator"] = awaiting_;
+    j["subject"] = subject_;
+    j["faults"] = nlohmann::json::array();
+    for (const auto& f : faults_) j["faults"].push_back(f);
+    j["devices"] = devices_;
+    return j;
+}
+
+void LiveStation::start(std::int64_t subject, bool kiosk, const std::string& operator_name, const std::vector<std::string>& purposes) {
+    std::lock_guard lock(mutex_);
+    if (running_) throw_error(ErrorCode::kBusy, "an enrolment is running already (subject " + std::to_string(subject_) + ")");
+    if (stopping_) throw_error(ErrorCode::kCancelled, "the server is stopping");
+    if (thread_.joinable()) thread_.join();  // the previous one has ended
+    running_ = true;
+    awaiting_ = false;
+    abort_requested_ = false;
+    decision_.reset();
+    subject_ = subject;
+    state_ = {{"step", "consent"}, {"pose", ""}, {"mode", kiosk ? "kiosk" : "operator"}, {"poses", nlohmann::json::object()}};
+    thread_ = std::thread([this, subject, kiosk, operator_name, purposes] { run_enrolment(subject, kiosk, operator_name, purposes); });
+}
+
+void LiveStation::decide(LiveDecision decision) {
+    std::lock_guard lock(mutex_);
+    if (!running_) throw_error(ErrorCode::kInvalidArgument, "no enrolment is running");
+    if (decision == LiveDecision::kAbort) {
+        abort_requested_ = true;
+    } else if (!awaiting_) {
+        throw_error(ErrorCode::kInvalidArgument, "no pose is waiting for the operator (it has attempts left)");
+    }
+    decision_ = decision;
+    cv_.notify_all();
+}
+
+void LiveStation::on_event(const capture::Event& e, std::int64_t subject) {
+    {
+        std::lock_guard lock(mutex_);
+        if (e.kind == capture::EventKind::kState) {
+            state_["step"] = e.step;
+            state_["pose"] = e.pose;
+        }
+        if (e.kind == capture::EventKind::kPrompt) state_["attempt"] = e.attempt;
+        if (e.kind == capture::EventKind::kQuality) {
+            auto& p = state_["poses"][e.pose];
+            p["attempts"] = e.attempt;
+            p["passed"] = e.passed;
+            p["capture"] = e.detail.value("capture", std::int64_t{0});
+            p["message"] = e.message;
+        }
+        if (e.kind == capture::EventKind::kProgress && e.step == "device check") {
+            const auto space = e.message.find(' ');
+            if (space != std::string::npos) devices_[e.message.substr(0, space)] = e.message;
+        }
+        if (e.kind == capture::EventKind::kError) {
+            faults_.push_back(capture::to_json(e));
+            if (faults_.size() > 20) faults_.pop_front();
+        }
+    }
+    hub_.publish(capture::to_json(e), subject, true);
+}
+
+void LiveStation::run_enrolment(std::int64_t subject_id, bool kiosk, std::string operator_name, std::vector<std::string> purposes) {
+    const std::uint64_t seed = options_.subject_seed + enrolments_++;
+    std::shared_ptr<sim::SimulatedSubject> person;
+    try {
+        const auto& model = processing::default_face_model();
+        person = std::make_shared<sim::SimulatedSubject>(model, seed);
+        // The same person spoiling an attempt on purpose (the forced retakes of --sim-retake): they
+        // move during the sweep, so the checks must send them back.
+        sim::SubjectScript moving;
+        moving.force = sim::Behaviour::kMoves;
+        auto twin = std::make_shared<sim::SimulatedSubject>(model, seed, moving);
+        auto last = std::make_shared<std::shared_ptr<sim::SimulatedSubject>>(person);
+        auto scans = std::make_shared<std::map<std::string, int>>();
+        const std::set<std::string> retakes(options_.sim_retakes.begin(), options_.sim_retakes.end());
+        const auto still_source = drivers::make_sim_subject_source(person);
+        const auto moving_source = drivers::make_sim_subject_source(twin);
+        drivers::SimStationOptions so;
+        so.time_scale = options_.time_scale;
+        so.source = [=](const drivers::FrameRequest& r) {
+            const std::string pose = person->pose();
+            const bool spoil = ++(*scans)[pose] == 1 && retakes.count(pose) > 0;
+            *last = spoil ? twin : person;
+            return spoil ? moving_source(r) : still_source(r);
+        };
+        so.camera_source = drivers::make_sim_subject_camera_source(person);
+        drivers::DeviceOptions devices;
+        devices.backend = drivers::Backend::kSim;
+        devices.station = drivers::make_sim_station(std::move(so));
+        auto scanner = drivers::make_range_scanner(devices);
+        auto lights = drivers::make_light_rig(devices);
+        auto camera = drivers::make_camera(devices);
+        preview_.set_subject(person);
+
+        capture::EventBus local;
+        local.subscribe([person, twin](const capture::Event& e) {
+            if (e.kind == capture::EventKind::kPrompt) {
+                person->take_pose(e.pose);
+                twin->take_pose(e.pose);
+            }
+        });
+        local.subscribe([this, subject_id](const capture::Event& e) { on_event(e, subject_id); });
+
+        storage::CatalogueOptions co;
+        co.actor = kiosk ? "kiosk" : "operator:" + operator_name;
+        storage::Catalogue catalogue(options_.data_dir, co);
+
+        capture::StationOptions so2;
+        so2.time_scale = options_.time_scale;
+        so2.countdown_s = options_.countdown_s;
+        so2.operator_name = kiosk ? "kiosk" : operator_name;
+        so2.mode = kiosk ? storage::SessionMode::kKiosk : storage::SessionMode::kOperator;
+        so2.state_path = options_.data_dir / ("serve-enrolment-" + std::to_string(subject_id) + ".json");
+        std::filesystem::remove(so2.state_path);
+        // The simulated operator clicks the landmarks on the scan just taken (there is no person at
+        // the console to click them during a kiosk enrolment; the landmark editor corrects them later).
+        auto placer = [this, last](const std::string& pose, int attempt, const processing::ScanMesh& raw) {
+            {
+                std::lock_guard lock(mutex_);
+                if (abort_requested_) throw_error(ErrorCode::kCancelled, "the operator aborted the enrolment");
+            }
+            const auto history = (*last)->history();
+            if (history.empty()) throw_error(ErrorCode::kInternal, "simulated operator: no scan to click on");
+            sim::OperatorOptions clicks;
+            clicks.click_sigma_mm = 1.0;
+            clicks.seed = (*last)->person().seed * 1000003u + std::hash<std::string>{}(pose) + static_cast<std::uint64_t>(attempt);
+            capture::PlacedLandmarks placed;
+            placed.positions = sim::place_landmarks(raw.mesh, history.back().truth.landmarks, clicks).landmarks;
+            placed.source = storage::LandmarkSource::kSimulated;
+            placed.author = "simulated operator";
+            return placed;
+        };
+        // A pose out of attempts waits for the console; nobody deciding within operator_wait_s keeps
+        // the last attempt (accept anyway), as run_sim_enrolment's simulated operator does.
+        auto policy = [this, subject_id](const capture::PoseRecord& record) {
+            std::unique_lock lock(mutex_);
+            awaiting_ = true;
+            decision_.reset();
+            nlohmann::json j{{"event", "awaiting_operator"}, {"pose", record.pose}, {"attempt", record.attempts},
+                             {"message", record.pose + ": out of attempts; accept anyway, skip or abort"}};
+            hub_.publish(j, subject_id, true);
+            cv_.wait_for(lock, std::chrono::duration<double>(options_.operator_wait_s), [&] { return decision_.has_value() || abort_requested_; });
+            awaiting_ = false;
+            const auto d = abort_requested_ ? LiveDecision::kAbort : decision_.value_or(LiveDecision::kAcceptAnyway);
+            decision_.reset();
+            return d == LiveDecision::kAbort  ? capture::OperatorDecision::kAbort
+                   : d == LiveDecision::kSkip ? capture::OperatorDecision::kSkip
+                                              : capture::OperatorDecision::kAcceptAnyway;
+        };
+        capture::EnrolmentStation station(catalogue, {scanner.get(), lights.get(), camera.get()}, so2, local, placer, policy);
+        station.begin(storage::SubjectId(subject_id), purposes);
+        capture::StationSummary summary;
+        try {
+            summary = station.run();
+        } catch (const Error& e) {
+            if (e.code() != ErrorCode::kCancelled) throw;
+            for (const auto& s : catalogue.sessions(storage::SubjectId(subject_id)))
+                if (s.state == storage::SessionState::kOpen) catalogue.set_session_state(s.id, storage::SessionState::kAborted);
+            summary.step = capture::EnrolmentStep::kAborted;
+            capture::Event ev{capture::EventKind::kOperator};
+            ev.message = "operator aborted the enrolment";
+            ev.step = "abort";
+            on_event(ev, subject_id);
+        }
+        std::filesystem::remove(so2.state_path);
+        nlohmann::json done{{"event", "enrolment_finished"},
+                            {"step", capture::enrolment_step_name(summary.step)},
+                            {"captures", summary.captures},
+                            {"retakes", summary.retakes},
+                            {"rejections", summary.rejection_reasons}};
+        {
+            std::lock_guard lock(mutex_);
+            state_["summary"] = done;
+        }
+        hub_.publish(done, subject_id, true);
+        if (summary.step == capture::EnrolmentStep::kProcessingQueued) kick_processing();
+    } catch (const std::exception& ex) {
+        capture::Event ev{capture::EventKind::kError};
+        ev.message = ex.what();
+        on_event(ev, subject_id);
+        hub_.publish({{"event", "enrolment_finished"}, {"step", "failed"}, {"message", ex.what()}}, subject_id, true);
+    }
+    preview_.set_subject(nullptr);
+    std::lock_guard lock(mutex_);
+    running_ = false;
+}
+
+void LiveStation::kick_processing() {
+    std::lock_guard lock(job_mutex_);
+    kicked_ = true;
+    job_cv_.notify_all();
+}
+
+void LiveStation::processing_loop() {
+    for (;;) {
+        {
+            std::unique_lock lock(job_mutex_);
+            job_cv_.wait_for(lock, std::chrono::seconds(5), [&] { return kicked_; });
+            kicked_ = false;
+        }
+        {
+            std::lock_guard lock(mutex_);
+            if (stopping_) return;
+        }
+        if (!options_.process) continue;
+        try {
+            capture::JobRunOptions jo;
+            jo.workers = 1;  // the other core serves the station
+            jo.events = &processing_events_;
+            (void)capture::run_processing_jobs(options_.data_dir, jo);
+        } catch (const std::exception& e) {
+            std::fprintf(stderr, "facestation serve: processing: %s\n", e.what());
+        }
+    }
+}
+
+}  // namespace facestation::server

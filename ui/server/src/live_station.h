@@ -1,0 +1,104 @@
+// Internal to the server: the one enrolment the station runs at a time (the kiosk's or the operator's),
+// on the simulated station, with the console's overrides; the processing worker; the camera preview.
+#pragma once
+
+#include <atomic>
+#include <condition_variable>
+#include <deque>
+#include <filesystem>
+#include <memory>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <set>
+#include <string>
+#include <thread>
+
+#include "facestation/capture/events.h"
+#include "facestation/capture/station.h"
+#include "facestation/drivers/frame_source.h"
+#include "facestation/server/event_hub.h"
+#include "facestation/server/station_server.h"
+
+namespace facestation::sim {
+class SimulatedSubject;
+}
+
+namespace facestation::server {
+
+// JPEG frames of the camera preview, produced only while someone watches.
+class PreviewHub {
+public:
+    explicit PreviewHub(int fps);
+    ~PreviewHub();
+    void start();
+    void stop();
+    // The person in front of the simulated camera (nullptr: nobody; an empty head rest is shown).
+    void set_subject(std::shared_ptr<sim::SimulatedSubject> subject);
+    // Waits up to `wait` for a frame newer than `after`; returns its sequence number (0: none).
+    std::uint64_t next_frame(std::uint64_t after, std::chrono::milliseconds wait, std::string& jpeg);
+    void watch(int delta);  // a client starts (+1) or stops (-1) watching
+    std::uint64_t frames() const;
+
+private:
+    void run();
+    void refresh_scene();
+    int fps_;
+    std::atomic<bool> stopping_{false};
+    std::atomic<int> watchers_{0};
+    mutable std::mutex mutex_;
+    std::condition_variable cv_;
+    std::string jpeg_;
+    std::uint64_t seq_ = 0;
+    std::shared_ptr<sim::SimulatedSubject> subject_;
+    std::shared_ptr<drivers::ScanImages> scene_;  // the picture the simulated camera sees now
+    std::thread thread_, scene_thread_;
+};
+
+enum class LiveDecision { kAcceptAnyway, kSkip, kAbort };
+
+class LiveStation {
+public:
+    LiveStation(const ServerOptions& options, EventHub& hub, PreviewHub& preview);
+    ~LiveStation();
+
+    // Starts the enrolment of `subject` (consent for `purposes` recorded by the station). Throws
+    // Error(kBusy) while another runs.
+    void start(std::int64_t subject, bool kiosk, const std::string& operator_name, const std::vector<std::string>& purposes);
+    // An override from the console. Throws Error(kInvalidArgument) when there is nothing to decide
+    // (accept anyway / skip need a pose out of attempts; abort needs a running enrolment).
+    void decide(LiveDecision decision);
+    nlohmann::json status() const;
+    bool running() const;
+    std::int64_t subject() const;
+    // Processing: run queued jobs now.
+    void kick_processing();
+    void shutdown();
+
+private:
+    void run_enrolment(std::int64_t subject, bool kiosk, std::string operator_name, std::vector<std::string> purposes);
+    void processing_loop();
+    void on_event(const capture::Event& e, std::int64_t subject);
+
+    const ServerOptions& options_;
+    EventHub& hub_;
+    PreviewHub& preview_;
+    mutable std::mutex mutex_;
+    std::condition_variable cv_;
+    bool running_ = false, awaiting_ = false, abort_requested_ = false, stopping_ = false;
+    std::optional<LiveDecision> decision_;
+    std::int64_t subject_ = 0;
+    std::uint64_t enrolments_ = 0;
+    nlohmann::json state_ = nlohmann::json::object();
+    std::deque<nlohmann::json> faults_;
+    std::map<std::string, std::string> devices_;
+    std::thread thread_;
+    // processing worker
+    std::mutex job_mutex_;
+    std::condition_variable job_cv_;
+    bool kicked_ = false;
+    std::thread worker_;
+    capture::EventBus processing_events_;
+};
+
+}  // namespace facestation::server

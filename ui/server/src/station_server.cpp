@@ -1,0 +1,722 @@
+// StationServer (station_server.h): the routes, the access rules and the streams.
+#include "facestation/server/station_server.h"
+
+#include <fstream>
+#include <regex>
+#include <sstream>
+
+#include "../../src/animation_io.h"
+#include "facestation/capture/processing_jobs.h"
+#include "facestation/capture/station.h"
+#include "facestation/core/error.h"
+#include "facestation/core/image_io.h"
+#include "facestation/processing/base_face.h"
+#include "facestation/processing/face_model.h"
+#include "facestation/processing/gltf_export.h"
+#include "facestation/processing/mesh_render.h"
+#include "facestation/processing/scan_mesh.h"
+#include "facestation/server/operator_accounts.h"
+#include "facestation/server/web_security.h"
+#include "facestation/sim/expression_recipes.h"
+#include "facestation/sim/person.h"
+#include "facestation/sim/resampled_face.h"
+#include "facestation/storage/subject_archive.h"
+#include "live_station.h"
+
+// Last: httplib pulls in <resolv.h>, whose `_res` macro breaks Eigen's headers.
+#include <httplib.h>
+
+namespace facestation::server {
+
+namespace {
+
+using json = nlohmann::json;
+constexpr const char* kCookie = "fs_session";
+
+// An API failure: status, stable code, message for a person.
+struct HttpError {
+    int status;
+    std::string code;
+    std::string message;
+};
+[[noreturn]] void fail(int status, const std::string& code, const std::string& message) { throw HttpError{status, code, message}; }
+
+void send_json(httplib::Response& res, const json& body, int status = 200) {
+    res.status = status;
+    res.set_header("Cache-Control", "no-store");
+    res.set_content(body.dump(), "application/json");
+}
+
+int status_of(ErrorCode code) {
+    switch (code) {
+        case ErrorCode::kNotFound: return 404;
+        case ErrorCode::kInvalidArgument: return 400;
+        case ErrorCode::kBusy: return 409;
+        case ErrorCode::kUnsupported: return 501;
+        default: return 500;
+    }
+}
+
+std::string cookie_value(const httplib::Request& req, const std::string& name) {
+    const std::string header = req.get_header_value("Cookie");
+    std::size_t pos = 0;
+    while (pos < header.size()) {
+        while (pos < header.size() && (header[pos] == ' ' || header[pos] == ';')) ++pos;
+        const auto end = header.find(';', pos);
+        const std::string item = header.substr(pos, end == std::string::npos ? std::string::npos : end - pos);
+        const auto eq = item.find('=');
+        if (eq != std::string::npos && item.substr(0, eq) == name) return item.substr(eq + 1);
+        if (end == std::string::npos) break;
+        pos = end + 1;
+    }
+    return {};
+}
+
+std::string read_text_file(const std::filesystem::path& path) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw_error(ErrorCode::kNotFound, "cannot read " + path.string());
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+}
+
+json subject_json(const storage::Subject& s) {
+    return {{"id", s.id.value}, {"pseudonym", s.pseudonym}, {"display_name", s.display_name.value_or("")}, {"created_ms", s.created_ms}};
+}
+
+json capture_json(const storage::Capture& c) {
+    json files = json::array();
+    for (const auto& f : c.files) files.push_back({{"role", f.role}, {"kind", f.kind}, {"size", f.size}});
+    return {{"id", c.id.value},       {"session", c.session.value},       {"pose", c.pose},
+            {"attempt", c.attempt},   {"verdict", storage::to_string(c.verdict)}, {"reason", c.verdict_reason},
+            {"quality", c.quality},   {"captured_ms", c.captured_ms},     {"files", files}};
+}
+
+json job_json(const storage::Job& j) {
+    return {{"id", j.id.value},
+            {"kind", j.kind},
+            {"subject", j.subject ? j.subject->value : 0},
+            {"state", storage::to_string(j.state)},
+            {"attempts", j.attempts},
+            {"error", j.last_error},
+            {"created_ms", j.created_ms},
+            {"updated_ms", j.updated_ms}};
+}
+
+// The access a request has: who, and its session token.
+struct Caller {
+    WebSession session;
+    std::string token;
+    bool is_operator() const { return session.kind == SessionKind::kOperator; }
+};
+
+}  // namespace
+
+struct StationServer::Impl {
+    explicit Impl(ServerOptions o)
+        : options(std::move(o)),
+          accounts(OperatorAccounts::file_in(options.data_dir)),
+          limiter(options.login_max_failures, std::chrono::minutes(15), std::chrono::seconds(options.login_lockout_s)),
+          preview(options.preview_fps),
+          live(options, hub, preview) {}
+
+    ServerOptions options;
+    httplib::Server http;
+    EventHub hub;
+    SessionStore sessions;
+    OperatorAccounts accounts;
+    LoginLimiter limiter;
+    PreviewHub preview;
+    LiveStation live;
+    std::mutex cache_mutex;
+    std::map<std::string, std::string> example_pngs;
+    std::map<std::int64_t, std::string> scan_glbs;
+    std::atomic<bool> stopping{false};
+
+    // A catalogue connection for this request (one per thread, catalogue.h), writing the audit log
+    // under the caller's name.
+    storage::Catalogue catalogue(const Caller& caller) const {
+        storage::CatalogueOptions co;
+        co.actor = caller.is_operator() ? "operator:" + caller.session.operator_name : "kiosk";
+        return storage::Catalogue(options.data_dir, co);
+    }
+
+    Caller require_session(const httplib::Request& req) {
+        const std::string token = cookie_value(req, kCookie);
+        auto s = sessions.find(token);
+        if (!s) fail(401, "unauthenticated", "log in first");
+        return {*s, token};
+    }
+
+    // State-changing requests: a JSON body and the session's CSRF token in X-CSRF-Token.
+    void require_csrf(const httplib::Request& req, const Caller& caller) {
+        if (!tokens_equal(req.get_header_value("X-CSRF-Token"), caller.session.csrf))
+            fail(403, "csrf", "missing or wrong CSRF token: reload the page");
+    }
+
+    Caller require_operator(const httplib::Request& req) {
+        Caller c = require_session(req);
+        if (!c.is_operator()) fail(403, "forbidden", "operators only");
+        return c;
+    }
+
+    // A subject the caller may see: any for an operator, only its own for a kiosk.
+    void require_subject_access(const Caller& caller, std::int64_t subject) {
+        if (!caller.is_operator() && (caller.session.subject == 0 || caller.session.subject != subject))
+            fail(403, "forbidden", "a kiosk sees only its own enrolment");
+    }
+
+    static json body_json(const httplib::Request& req) {
+        const auto type = req.get_header_value("Content-Type");
+        if (type.rfind("application/json", 0) != 0) fail(415, "content_type", "send the request body as application/json");
+        try {
+            json j = json::parse(req.body);
+            if (!j.is_object()) fail(400, "bad_request", "the body must be a JSON object");
+            return j;
+        } catch (const json::parse_error& e) {
+            fail(400, "bad_json", std::string("malformed JSON: ") + e.what());
+        }
+    }
+
+    void audit(const Caller& caller, const std::string& action, const std::string& kind, std::int64_t id, const json& detail = json::object()) {
+        auto cat = catalogue(caller);
+        cat.record_action(action, kind, id, detail.dump());
+    }
+
+    std::string example_png(const std::string& pose) {
+        std::lock_guard lock(cache_mutex);
+        auto it = example_pngs.find(pose);
+        if (it != example_pngs.end()) return it->second;
+        const auto p = sim::parse_pose(pose);
+        if (!p) fail(404, "not_found", "no pose \"" + pose + "\"");
+        // An average face (identity weights 0) making the pose as person 0 makes it: the example the
+        // prompt shows, rendered from the face model.
+        const auto& model = processing::default_face_model();
+        const sim::Person person = sim::make_person(model, 0);
+        const auto variation = sim::scan_variation(model, person, *p, 0);
+        const Mesh face = sim::face_area(model, Eigen::VectorXd::Zero(person.identity_weights.size()), variation.expression_weights);
+        processing::RenderOptions ro;
+        ro.width = 320;
+        ro.height = 400;
+        ro.background = {246, 246, 248};
+        const std::string png = encode_png(processing::render_mesh(face, ro));
+        example_pngs[pose] = png;
+        return png;
+    }
+
+    std::string scan_glb(const storage::Catalogue& cat, const storage::Capture& c) {
+        {
+            std::lock_guard lock(cache_mutex);
+            auto it = scan_glbs.find(c.id.value);
+            if (it != scan_glbs.end()) return it->second;
+        }
+        const RangeImage range = capture::capture_range_image(cat, c);
+        const ColourImage colour = capture::capture_colour_image(cat, c);
+        processing::GltfFace face;
+        face.neutral = processing::mesh_from_range_image(range, &colour).mesh;
+        if (face.neutral.uv.rows() == face.neutral.V.rows()) face.texture = colour;
+        std::string glb = processing::encode_glb(face);
+        std::lock_guard lock(cache_mutex);
+        if (scan_glbs.size() > 32) scan_glbs.erase(scan_glbs.begin());
+        scan_glbs[c.id.value] = glb;
+        return glb;
+    }
+
+    static std::string subject_glb(const storage::Catalogue& cat, const storage::Subject& s) {
+        // The exporter's file (the demo's face.glb): morph target per pose, texture, every pose in turn.
+        const auto face = ui::load_subject_face(cat, s, true);
+        auto g = ui::gltf_face(face.mesh, face.basis, face.texture);
+        g.animations.push_back(ui::to_gltf_animation(ui::timeline_frames(face.basis, ui::demo_timeline(face.basis.names), 30.0), "every pose in turn"));
+        return processing::encode_glb(g);
+    }
+
+    json consent_texts() const {
+        const auto file = options.consent_file.empty() ? options.web_root / "kiosk" / "consent.json" : options.consent_file;
+        try {
+            return json::parse(read_text_file(file));
+        } catch (const json::parse_error&) {
+            throw_error(ErrorCode::kCorrupt, file.string() + ": not JSON");
+        }
+    }
+
+    void routes();
+    void get(const std::string& pattern, std::function<void(const httplib::Request&, httplib::Response&)> h);
+    void post(const std::string& pattern, std::function<void(const httplib::Request&, httplib::Response&)> h);
+};
+
+namespace {
+
+// Every handler's failures become a JSON error with a status; nothing reaches httplib's default page.
+httplib::Server::Handler guarded(std::function<void(const httplib::Request&, httplib::Response&)> h) {
+    return [h = std::move(h)](const httplib::Request& req, httplib::Response& res) {
+        try {
+            h(req, res);
+        } catch (const HttpError& e) {
+            send_json(res, {{"error", {{"code", e.code}, {"message", e.message}}}}, e.status);
+        } catch (const Error& e) {
+            send_json(res, {{"error", {{"code", std::string(error_code_name(e.code()))}, {"message", e.what()}}}}, status_of(e.code()));
+        } catch (const json::exception& e) {
+            send_json(res, {{"error", {{"code", "bad_request"}, {"message", std::string("bad request: ") + e.what()}}}}, 400);
+        } catch (const std::exception& e) {
+            send_json(res, {{"error", {{"code", "internal"}, {"message", e.what()}}}}, 500);
+        }
+    };
+}
+
+std::int64_t id_at(const httplib::Request& req, int k) { return std::stoll(req.matches[k].str()); }
+
+}  // namespace
+
+void StationServer::Impl::get(const std::string& pattern, std::function<void(const httplib::Request&, httplib::Response&)> h) {
+    http.Get(pattern, guarded(std::move(h)));
+}
+void StationServer::Impl::post(const std::string& pattern, std::function<void(const httplib::Request&, httplib::Response&)> h) {
+    http.Post(pattern, guarded(std::move(h)));
+}
+
+void StationServer::Impl::routes() {
+    http.set_default_headers({{"Content-Security-Policy",
+                               "default-src 'self'; img-src 'self' blob: data:; connect-src 'self'; style-src 'self' 'unsafe-inline'; "
+                               "script-src 'self' 'unsafe-inline'; frame-ancestors 'none'"},
+                              {"X-Content-Type-Options", "nosniff"},
+                              {"Referrer-Policy", "no-referrer"}});
+    http.set_file_extension_and_mimetype_mapping("mjs", "text/javascript");
+    http.set_file_extension_and_mimetype_mapping("glb", "model/gltf-binary");
+    if (!http.set_mount_point("/app", options.web_root.string()))
+        throw_error(ErrorCode::kNotFound, "the front end is not in " + options.web_root.string());
+    if (!http.set_mount_point("/vendor/three", (options.modules_root / "three").string()))
+        throw_error(ErrorCode::kNotFound, "three.js is not in " + (options.modules_root / "three").string() + ": run scripts/setup");
+
+    http.Get("/", [this](const httplib::Request&, httplib::Response& res) {
+        res.set_redirect(options.kiosk ? "/app/kiosk/index.html" : "/app/console/index.html");
+    });
+
+    // ------------------------------------------------------------ sessions
+    post("/api/login", [this](const httplib::Request& req, httplib::Response& res) {
+        const json body = body_json(req);
+        const std::string name = body.at("name").get<std::string>();
+        const std::string password = body.at("password").get<std::string>();
+        const std::string by_name = "name:" + name, by_address = "addr:" + req.remote_addr;
+        const int wait = std::max(limiter.retry_after_s(by_name), limiter.retry_after_s(by_address));
+        if (wait > 0) {
+            res.set_header("Retry-After", std::to_string(wait));
+            fail(429, "rate_limited", "too many failed logins: try again in " + std::to_string(wait) + " s");
+        }
+        Caller who{{SessionKind::kOperator, name, 0, "", {}}, ""};
+        if (!accounts.verify(name, password)) {
+            limiter.failed(by_name);
+            limiter.failed(by_address);
+            {
+                storage::CatalogueOptions co;
+                co.actor = "server";
+                storage::Catalogue(options.data_dir, co).record_action("operator.login_failed", "operator", 0, json{{"name_length", name.size()}}.dump());
+            }
+            fail(401, "unauthenticated", "wrong name or password");
+        }
+        limiter.succeeded(by_name);
+        limiter.succeeded(by_address);
+        const std::string token = sessions.create({SessionKind::kOperator, name, 0, "", {}});
+        const auto s = sessions.find(token);
+        audit(who, "operator.login", "operator", 0);
+        res.set_header("Set-Cookie", std::string(kCookie) + "=" + token + "; Path=/; HttpOnly; SameSite=Strict");
+        send_json(res, {{"operator", name}, {"csrf", s->csrf}});
+    });
+    post("/api/logout", [this](const httplib::Request& req, httplib::Response& res) {
+        const Caller c = require_session(req);
+        require_csrf(req, c);
+        if (c.is_operator()) audit(c, "operator.logout", "operator", 0);
+        sessions.remove(c.token);
+        res.set_header("Set-Cookie", std::string(kCookie) + "=; Path=/; HttpOnly; SameSite=Strict; Max-Age=0");
+        send_json(res, {{"ok", true}});
+    });
+    get("/api/me", [this](const httplib::Request& req, httplib::Response& res) {
+        const Caller c = require_session(req);
+        send_json(res, {{"kind", c.is_operator() ? "operator" : "kiosk"},
+                        {"operator", c.session.operator_name},
+                        {"subject", c.session.subject},
+                        {"csrf", c.session.csrf}});
+    });
+
+    // ------------------------------------------------------------ kiosk
+    post("/api/kiosk/start", [this](const httplib::Request& req, httplib::Response& res) {
+        if (!options.kiosk) fail(403, "forbidden", "this station is not in kiosk mode (serve --kiosk)");
+        (void)body_json(req);
+        const std::string token = sessions.create({SessionKind::kKiosk, "", 0, "", {}});
+        const auto s = sessions.find(token);
+        json poses = json::array();
+        for (const auto& pose : capture::EnrolmentPlan{}.poses) {
+            const auto p = capture::prompt_for(pose);
+            poses.push_back({{"pose", pose}, {"en", p.english}, {"pt", p.portuguese}});
+        }
+        res.set_header("Set-Cookie", std::string(kCookie) + "=" + token + "; Path=/; HttpOnly; SameSite=Strict");
+        send_json(res, {{"csrf", s->csrf}, {"consent", consent_texts()}, {"poses", poses}, {"busy", live.running()}});
+    });
+    post("/api/kiosk/consent", [this](const httplib::Request& req, httplib::Response& res) {
+        const Caller c = require_session(req);
+        require_csrf(req, c);
+        if (c.is_operator()) fail(403, "forbidden", "consent is given at the kiosk");
+        if (c.session.subject != 0) fail(409, "conflict", "this kiosk session has its enrolment already");
+        const json body = body_json(req);
+        if (!body.value("accepted", false)) fail(400, "bad_request", "consent was not given: nothing is captured");
+        if (live.running()) fail(409, "busy", "the station is busy with another enrolment");
+        auto cat = catalogue(c);
+        const auto id = cat.add_subject({});
+        const std::uint64_t from = hub.last_seq();
+        sessions.bind_subject(c.token, id.value);
+        live.start(id.value, true, "kiosk", {"capture", "research"});
+        send_json(res, {{"subject", id.value}, {"pseudonym", cat.subject(id).pseudonym}, {"events_after", from}});
+    });
+    get("/api/kiosk/enrolment", [this](const httplib::Request& req, httplib::Response& res) {
+        const Caller c = require_session(req);
+        if (c.session.subject == 0) fail(404, "not_found", "no enrolment yet: give consent first");
+        json j{{"subject", c.session.subject}};
+        if (live.subject() == c.session.subject) j["live"] = live.status();
+        j["live"].erase("faults");
+        send_json(res, j);
+    });
+
+    // ------------------------------------------------------------ station
+    get("/api/status", [this](const httplib::Request& req, httplib::Response& res) {
+        const Caller c = require_operator(req);
+        (void)c;
+        json j{{"station", "station-1"}, {"kiosk", options.kiosk}, {"sim", options.sim}, {"live", live.status()},
+               {"preview_frames", preview.frames()}, {"last_event", hub.last_seq()}};
+        send_json(res, j);
+    });
+    get("/api/events", [this](const httplib::Request& req, httplib::Response& res) {
+        const Caller c = require_session(req);
+        std::uint64_t after = hub.last_seq();
+        if (req.has_param("after")) after = std::stoull(req.get_param_value("after"));
+        if (req.has_header("Last-Event-ID")) after = std::stoull(req.get_header_value("Last-Event-ID"));
+        const bool op = c.is_operator();
+        const std::string token = c.token;
+        res.set_header("Cache-Control", "no-store");
+        res.set_header("X-Accel-Buffering", "no");
+        res.set_chunked_content_provider("text/event-stream", [this, after, op, token](std::size_t, httplib::DataSink& sink) mutable {
+            if (stopping) return false;
+            // A kiosk's subject is read each time: it is bound at consent.
+            std::int64_t kiosk_subject = 0;
+            if (!op) {
+                const auto s = sessions.find(token);
+                if (!s) return false;
+                kiosk_subject = s->subject;
+            }
+            bool gap = false;
+            const auto events = hub.since(after, std::chrono::seconds(10), gap);
+            std::string out;
+            if (gap) out += "event: gap\ndata: {}\n\n";
+            for (const auto& e : events) {
+                after = e.seq;
+                if (!op && (!e.kiosk_visible || e.subject != kiosk_subject)) continue;
+                out += "id: " + std::to_string(e.seq) + "\ndata: " + e.data + "\n\n";
+            }
+            if (out.empty()) out = ": keep-alive\n\n";
+            return sink.write(out.data(), out.size());
+        });
+    });
+    get("/api/preview.mjpg", [this](const httplib::Request& req, httplib::Response& res) {
+        const Caller c = require_session(req);
+        // Nothing of the person is shown before they consent.
+        if (!c.is_operator() && c.session.subject == 0) fail(403, "forbidden", "the camera is off until consent is given");
+        preview.watch(+1);
+        auto last = std::make_shared<std::uint64_t>(0);
+        res.set_header("Cache-Control", "no-store");
+        res.set_chunked_content_provider(
+            "multipart/x-mixed-replace; boundary=fsframe",
+            [this, last](std::size_t, httplib::DataSink& sink) {
+                if (stopping) return false;
+                std::string jpeg;
+                const auto seq = preview.next_frame(*last, std::chrono::seconds(2), jpeg);
+                if (seq == 0) return true;
+                *last = seq;
+                std::string part = "--fsframe\r\nContent-Type: image/jpeg\r\nContent-Length: " + std::to_string(jpeg.size()) +
+                                   "\r\nX-Frame: " + std::to_string(seq) + "\r\n\r\n";
+                part += jpeg;
+                part += "\r\n";
+                return sink.write(part.data(), part.size());
+            },
+            [this](bool) { preview.watch(-1); });
+    });
+    get("/api/preview.jpg", [this](const httplib::Request& req, httplib::Response& res) {
+        const Caller c = require_session(req);
+        if (!c.is_operator() && c.session.subject == 0) fail(403, "forbidden", "the camera is off until consent is given");
+        preview.watch(+1);
+        std::string jpeg;
+        const auto seq = preview.next_frame(0, std::chrono::seconds(3), jpeg);
+        preview.watch(-1);
+        if (seq == 0) fail(503, "unavailable", "no preview frame");
+        res.set_header("Cache-Control", "no-store");
+        res.set_content(jpeg, "image/jpeg");
+    });
+    get(R"(/api/examples/([a-z_]+)\.png)", [this](const httplib::Request& req, httplib::Response& res) {
+        (void)require_session(req);
+        res.set_header("Cache-Control", "max-age=3600");
+        res.set_content(example_png(req.matches[1].str()), "image/png");
+    });
+    get("/api/base-face", [this](const httplib::Request& req, httplib::Response& res) {
+        (void)require_operator(req);
+        const auto& b = processing::base_face();
+        json lm = json::array(), tri = json::array();
+        for (const auto& l : b.landmarks) lm.push_back({{"name", l.name}, {"description", l.description}});
+        for (Eigen::Index t = 0; t < b.triangles.rows(); ++t) tri.push_back({b.triangles(t, 0), b.triangles(t, 1), b.triangles(t, 2)});
+        send_json(res, {{"landmarks", lm}, {"triangles", tri}});
+    });
+
+    // ------------------------------------------------------------ live session (console)
+    post("/api/live/start", [this](const httplib::Request& req, httplib::Response& res) {
+        const Caller c = require_operator(req);
+        require_csrf(req, c);
+        const json body = body_json(req);
+        auto cat = catalogue(c);
+        storage::SubjectId id;
+        if (body.contains("subject")) id = cat.subject(storage::SubjectId(body.at("subject").get<std::int64_t>())).id;
+        else id = cat.add_subject({});
+        const std::uint64_t from = hub.last_seq();
+        live.start(id.value, false, c.session.operator_name, {"capture", "research"});
+        audit(c, "operator.live_start", "subject", id.value);
+        send_json(res, {{"subject", id.value}, {"events_after", from}});
+    });
+    post("/api/live/decision", [this](const httplib::Request& req, httplib::Response& res) {
+        const Caller c = require_operator(req);
+        require_csrf(req, c);
+        const json body = body_json(req);
+        const std::string d = body.at("decision").get<std::string>();
+        LiveDecision decision;
+        if (d == "accept_anyway") decision = LiveDecision::kAcceptAnyway;
+        else if (d == "skip") decision = LiveDecision::kSkip;
+        else if (d == "abort") decision = LiveDecision::kAbort;
+        else fail(400, "bad_request", "decision must be accept_anyway, skip or abort");
+        live.decide(decision);
+        audit(c, "operator.decision", "subject", live.subject(), {{"decision", d}});
+        send_json(res, {{"ok", true}});
+    });
+
+    // ------------------------------------------------------------ catalogue
+    get("/api/subjects", [this](const httplib::Request& req, httplib::Response& res) {
+        const Caller c = require_operator(req);
+        const std::string q = req.get_param_value("q");
+        auto cat = catalogue(c);
+        json out = json::array();
+        for (const auto& s : cat.subjects()) {
+            const std::string name = s.display_name.value_or("");
+            if (!q.empty() && s.pseudonym.find(q) == std::string::npos && name.find(q) == std::string::npos &&
+                std::to_string(s.id.value) != q)
+                continue;
+            json j = subject_json(s);
+            j["processed"] = !cat.displacements(s.id).empty();
+            out.push_back(j);
+        }
+        send_json(res, {{"subjects", out}});
+    });
+    get(R"(/api/subjects/(\d+))", [this](const httplib::Request& req, httplib::Response& res) {
+        const Caller c = require_operator(req);
+        auto cat = catalogue(c);
+        const auto s = cat.subject(storage::SubjectId(id_at(req, 1)));
+        json j = subject_json(s);
+        j["captures"] = json::array();
+        for (const auto& cap : cat.subject_captures(s.id)) {
+            json cj = capture_json(cap);
+            cj["landmark_sets"] = cat.landmarks(cap.id).size();
+            j["captures"].push_back(cj);
+        }
+        j["consents"] = json::array();
+        for (const auto& k : cat.consents(s.id))
+            j["consents"].push_back({{"id", k.id.value}, {"purposes", k.purposes}, {"given_ms", k.given_ms}, {"operator", k.operator_name},
+                                     {"withdrawn_ms", k.withdrawn_ms ? *k.withdrawn_ms : 0}});
+        j["sessions"] = json::array();
+        for (const auto& ss : cat.sessions(s.id))
+            j["sessions"].push_back({{"id", ss.id.value}, {"mode", storage::to_string(ss.mode)}, {"state", storage::to_string(ss.state)},
+                                     {"started_ms", ss.started_ms}, {"operator", ss.operator_name}});
+        j["poses"] = json::array();
+        std::int64_t newest = 0;
+        for (const auto& d : cat.displacements(s.id)) {
+            j["poses"].push_back(d.pose);
+            newest = std::max(newest, d.created_ms);
+        }
+        j["result_ms"] = newest;
+        j["audit"] = json::array();
+        std::set<std::int64_t> mine{s.id.value};
+        for (const auto& cap : cat.subject_captures(s.id)) mine.insert(cap.id.value);
+        for (const auto& a : cat.audit_log(2000)) {
+            const bool about = (a.target_kind == "subject" && a.target_id == s.id.value) ||
+                               (a.target_kind == "capture" && mine.count(a.target_id) && a.target_id != s.id.value);
+            if (about)
+                j["audit"].push_back({{"time_ms", a.time_ms}, {"actor", a.actor}, {"action", a.action}, {"target", a.target_kind},
+                                      {"target_id", a.target_id}, {"detail", a.detail_json}});
+        }
+        audit(c, "operator.view_subject", "subject", s.id.value);
+        send_json(res, j);
+    });
+    get("/api/audit", [this](const httplib::Request& req, httplib::Response& res) {
+        const Caller c = require_operator(req);
+        auto cat = catalogue(c);
+        json out = json::array();
+        for (const auto& a : cat.audit_log(200))
+            out.push_back({{"id", a.id}, {"time_ms", a.time_ms}, {"actor", a.actor}, {"action", a.action}, {"target", a.target_kind},
+                           {"target_id", a.target_id}, {"detail", a.detail_json}});
+        send_json(res, {{"audit", out}});
+    });
+    get("/api/jobs", [this](const httplib::Request& req, httplib::Response& res) {
+        const Caller c = require_operator(req);
+        auto cat = catalogue(c);
+        json out = json::array();
+        for (const auto& j : cat.jobs()) out.push_back(job_json(j));
+        send_json(res, {{"jobs", out}});
+    });
+    get(R"(/api/captures/(\d+)/scan\.glb)", [this](const httplib::Request& req, httplib::Response& res) {
+        const Caller c = require_session(req);
+        auto cat = catalogue(c);
+        const auto cap = cat.capture(storage::CaptureId(id_at(req, 1)));
+        require_subject_access(c, cap.subject.value);
+        res.set_content(scan_glb(cat, cap), "model/gltf-binary");
+    });
+    get(R"(/api/captures/(\d+)/colour\.png)", [this](const httplib::Request& req, httplib::Response& res) {
+        const Caller c = require_operator(req);
+        auto cat = catalogue(c);
+        const auto cap = cat.capture(storage::CaptureId(id_at(req, 1)));
+        res.set_content(encode_png(capture::capture_colour_image(cat, cap)), "image/png");
+    });
+    get(R"(/api/captures/(\d+)/landmarks)", [this](const httplib::Request& req, httplib::Response& res) {
+        const Caller c = require_operator(req);
+        auto cat = catalogue(c);
+        const auto cap = cat.capture(storage::CaptureId(id_at(req, 1)));
+        const auto sets = cat.landmarks(cap.id);
+        if (sets.empty()) fail(404, "not_found", "capture " + std::to_string(cap.id.value) + " has no landmarks");
+        const auto& s = sets.back();
+        json pos = json::array();
+        for (Eigen::Index i = 0; i < s.positions.rows(); ++i) pos.push_back({s.positions(i, 0), s.positions(i, 1), s.positions(i, 2)});
+        send_json(res, {{"set", s.id.value}, {"sets", sets.size()}, {"source", storage::to_string(s.source)}, {"author", s.author},
+                        {"names", s.names}, {"positions", pos}});
+    });
+    post(R"(/api/captures/(\d+)/landmarks)", [this](const httplib::Request& req, httplib::Response& res) {
+        const Caller c = require_operator(req);
+        require_csrf(req, c);
+        const json body = body_json(req);
+        auto cat = catalogue(c);
+        const auto cap = cat.capture(storage::CaptureId(id_at(req, 1)));
+        const auto& pos = body.at("positions");
+        const auto& base = processing::base_face();
+        if (!pos.is_array() || pos.size() != static_cast<std::size_t>(processing::BaseFace::kLandmarkCount))
+            fail(400, "bad_request", "positions must be 48 [x, y, z] points in mm");
+        storage::LandmarkSet set;
+        set.capture = cap.id;
+        set.source = storage::LandmarkSource::kManual;
+        set.author = c.session.operator_name;
+        set.positions.resize(48, 3);
+        for (int i = 0; i < 48; ++i) {
+            set.names.push_back(base.landmarks[static_cast<std::size_t>(i)].name);
+            for (int k = 0; k < 3; ++k) {
+                const double v = pos.at(static_cast<std::size_t>(i)).at(static_cast<std::size_t>(k)).get<double>();
+                if (!std::isfinite(v) || std::abs(v) > 5000) fail(400, "bad_request", "a landmark coordinate is out of range");
+                set.positions(i, k) = v;
+            }
+        }
+        std::int64_t set_id = 0, job_id = 0;
+        cat.write_batch([&] {
+            set_id = cat.add_landmarks(set).value;
+            job_id = cat.enqueue_job(capture::kProcessSubjectJob, cap.subject, std::nullopt).value;
+        });
+        audit(c, "operator.landmarks_edit", "capture", cap.id.value, {{"set", set_id}, {"job", job_id}, {"moved", body.value("moved", 0)}});
+        live.kick_processing();
+        send_json(res, {{"set", set_id}, {"job", job_id}});
+    });
+    post(R"(/api/subjects/(\d+)/reprocess)", [this](const httplib::Request& req, httplib::Response& res) {
+        const Caller c = require_operator(req);
+        require_csrf(req, c);
+        (void)body_json(req);
+        auto cat = catalogue(c);
+        const auto s = cat.subject(storage::SubjectId(id_at(req, 1)));
+        const auto job = cat.enqueue_job(capture::kProcessSubjectJob, s.id, std::nullopt);
+        audit(c, "operator.reprocess", "subject", s.id.value, {{"job", job.value}});
+        live.kick_processing();
+        send_json(res, {{"job", job.value}});
+    });
+    get(R"(/api/subjects/(\d+)/face\.glb)", [this](const httplib::Request& req, httplib::Response& res) {
+        const Caller c = require_session(req);
+        const std::int64_t id = id_at(req, 1);
+        require_subject_access(c, id);
+        auto cat = catalogue(c);
+        const auto s = cat.subject(storage::SubjectId(id));
+        res.set_header("Cache-Control", "no-store");
+        res.set_content(subject_glb(cat, s), "model/gltf-binary");
+    });
+    post(R"(/api/subjects/(\d+)/export)", [this](const httplib::Request& req, httplib::Response& res) {
+        const Caller c = require_operator(req);
+        require_csrf(req, c);
+        const json body = body_json(req);
+        auto cat = catalogue(c);
+        const auto s = cat.subject(storage::SubjectId(id_at(req, 1)));
+        if (body.value("confirm", std::string()) != s.pseudonym)
+            fail(400, "confirmation", "type the subject's pseudonym " + s.pseudonym + " to confirm the export");
+        const auto folder = options.data_dir / "exports" / (s.pseudonym + "-" + std::to_string(storage::now_ms()));
+        (void)storage::export_subject(cat, s.id, folder);
+        audit(c, "operator.export", "subject", s.id.value);
+        json files = json::array();
+        for (const auto& e : std::filesystem::recursive_directory_iterator(folder))
+            if (e.is_regular_file()) files.push_back(std::filesystem::relative(e.path(), folder).string());
+        send_json(res, {{"folder", folder.string()}, {"files", files}});
+    });
+    post(R"(/api/subjects/(\d+)/erase)", [this](const httplib::Request& req, httplib::Response& res) {
+        const Caller c = require_operator(req);
+        require_csrf(req, c);
+        const json body = body_json(req);
+        auto cat = catalogue(c);
+        const auto s = cat.subject(storage::SubjectId(id_at(req, 1)));
+        if (body.value("confirm", std::string()) != s.pseudonym)
+            fail(400, "confirmation", "type the subject's pseudonym " + s.pseudonym + " to confirm the erasure");
+        if (live.running() && live.subject() == s.id.value) fail(409, "busy", "the subject is being enrolled: abort first");
+        (void)cat.erase_subject(s.id);
+        {
+            std::lock_guard lock(cache_mutex);
+            scan_glbs.clear();
+        }
+        audit(c, "operator.erase", "subject", s.id.value);
+        send_json(res, {{"erased", s.id.value}});
+    });
+}
+
+StationServer::StationServer(ServerOptions options) : impl_(std::make_unique<Impl>(std::move(options))) {
+    auto& h = impl_->http;
+    // One thread per open stream (20 event and 5 preview clients in the load test) plus the API.
+    h.new_task_queue = [] { return new httplib::ThreadPool(64); };
+    h.set_payload_max_length(4 << 20);
+    h.set_keep_alive_max_count(100);
+    h.set_read_timeout(10);
+    h.set_write_timeout(5);
+    h.set_exception_handler([](const httplib::Request&, httplib::Response& res, std::exception_ptr) {
+        send_json(res, {{"error", {{"code", "internal"}, {"message", "internal error"}}}}, 500);
+    });
+    // One line per request: method, path (no query: it may carry nothing secret, but keep it short),
+    // status. No cookie, token or body is logged.
+    h.set_logger([](const httplib::Request& req, const httplib::Response& res) {
+        if (req.path.rfind("/api/", 0) == 0 && req.path != "/api/events" && req.path != "/api/preview.mjpg")
+            std::fprintf(stderr, "facestation serve: %s %s %d\n", req.method.c_str(), req.path.c_str(), res.status);
+    });
+    impl_->routes();
+}
+
+StationServer::~StationServer() {
+    stop();
+    impl_->live.shutdown();
+    impl_->preview.stop();
+}
+
+int StationServer::bind() {
+    auto& o = impl_->options;
+    int port = o.port;
+    if (port == 0) port = impl_->http.bind_to_any_port(o.bind);
+    else if (!impl_->http.bind_to_port(o.bind, port)) port = -1;
+    if (port <= 0) throw_error(ErrorCode::kIo, "cannot listen on " + o.bind + ":" + std::to_string(o.port));
+    impl_->preview.start();
+    return port;
+}
+
+void StationServer::listen() { impl_->http.listen_after_bind(); }
+
+void StationServer::stop() {
+    impl_->stopping = true;
+    impl_->hub.close();
+    impl_->http.stop();
+}
+
+}  // namespace facestation::server
