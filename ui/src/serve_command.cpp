@@ -16,7 +16,7 @@ namespace {
 struct ServeArgs {
     std::string data, bind = "127.0.0.1", web, modules, consent;
     int port = 8080;
-    bool kiosk = false, sim = false, no_process = false;
+    bool kiosk = false, sim = false, no_process = false, sim_still = false;
     double time_scale = 0.2, operator_wait_s = 30.0;
     int countdown_s = 3;
     std::uint64_t subject_seed = 1;
@@ -48,6 +48,7 @@ void run(const ServeArgs& a) {
     o.countdown_s = a.countdown_s;
     o.subject_seed = a.subject_seed;
     o.sim_retakes = a.sim_retake;
+    o.sim_still = a.sim_still;
     o.operator_wait_s = a.operator_wait_s;
     o.process = !a.no_process;
 
@@ -89,6 +90,7 @@ void add_serve_command(CLI::App& app, int& exit_status) {
     cmd->add_option("--countdown", a->countdown_s, "countdown before each scan, device seconds")->capture_default_str();
     cmd->add_option("--subject-seed", a->subject_seed, "the first simulated person")->capture_default_str();
     cmd->add_option("--sim-retake", a->sim_retake, "poses whose first attempt the simulated person spoils by moving (a forced retake)");
+    cmd->add_flag("--sim-still", a->sim_still, "the simulated person never moves, blinks or under-acts unless --sim-retake says so");
     cmd->add_option("--operator-wait", a->operator_wait_s, "seconds a pose out of attempts waits for the console before it is accepted anyway")
         ->capture_default_str();
     cmd->add_flag("--no-process", a->no_process, "leave processing jobs queued");

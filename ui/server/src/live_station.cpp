@@ -82,7 +82,7 @@ void PreviewHub::refresh_scene() {
                 std::fprintf(stderr, "facestation serve: preview scene: %s\n", e.what());
             }
         }
-        for (int i = 0; i < 10 && !stopping_; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(40));
+        for (int i = 0; i < 25 && !stopping_; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(40));
     }
 }
 
@@ -232,7 +232,9 @@ void LiveStation::run_enrolment(std::int64_t subject_id, bool kiosk, std::string
     std::shared_ptr<sim::SimulatedSubject> person;
     try {
         const auto& model = processing::default_face_model();
-        person = std::make_shared<sim::SimulatedSubject>(model, seed);
+        sim::SubjectScript script;
+        if (options_.sim_still) script.move_rate = script.blink_rate = script.under_act_rate = 0.0;
+        person = std::make_shared<sim::SimulatedSubject>(model, seed, script);
         // The same person spoiling an attempt on purpose (the forced retakes of --sim-retake): they
         // move during the sweep, so the checks must send them back.
         sim::SubjectScript moving;
@@ -343,6 +345,7 @@ void LiveStation::run_enrolment(std::int64_t subject_id, bool kiosk, std::string
         hub_.publish(done, subject_id, true);
         if (summary.step == capture::EnrolmentStep::kProcessingQueued) kick_processing();
     } catch (const std::exception& ex) {
+        std::fprintf(stderr, "facestation serve: enrolment of subject %lld failed: %s\n", static_cast<long long>(subject_id), ex.what());
         capture::Event ev{capture::EventKind::kError};
         ev.message = ex.what();
         on_event(ev, subject_id);

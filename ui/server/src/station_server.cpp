@@ -276,7 +276,7 @@ void StationServer::Impl::post(const std::string& pattern, std::function<void(co
 
 void StationServer::Impl::routes() {
     http.set_default_headers({{"Content-Security-Policy",
-                               "default-src 'self'; img-src 'self' blob: data:; connect-src 'self'; style-src 'self' 'unsafe-inline'; "
+                               "default-src 'self'; img-src 'self' blob: data:; connect-src 'self' blob: data:; style-src 'self' 'unsafe-inline'; "
                                "script-src 'self' 'unsafe-inline'; frame-ancestors 'none'"},
                               {"X-Content-Type-Options", "nosniff"},
                               {"Referrer-Policy", "no-referrer"}});
