@@ -1,6 +1,8 @@
 // LiveStation and PreviewHub (live_station.h): the simulated station driven from the browser.
 #include "live_station.h"
 
+#include <malloc.h>
+
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -352,6 +354,11 @@ void LiveStation::run_enrolment(std::int64_t subject_id, bool kiosk, std::string
         hub_.publish({{"event", "enrolment_finished"}, {"step", "failed"}, {"message", ex.what()}}, subject_id, true);
     }
     preview_.set_subject(nullptr);
+    person.reset();
+    // An enrolment frees a few hundred MB (scans, meshes, the person's textures) on this thread's and
+    // the devices' malloc arenas; give it back to the system now, or a station's resident memory
+    // would climb with every person by what glibc keeps cached.
+    malloc_trim(0);
     std::lock_guard lock(mutex_);
     running_ = false;
 }
