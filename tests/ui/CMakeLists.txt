@@ -5,6 +5,10 @@ target_link_libraries(ui_cli_tests PRIVATE facestation::storage nlohmann_json::n
 facestation_test(speak_cli_tests speak_cli_test.cpp)
 target_link_libraries(speak_cli_tests PRIVATE facestation::storage nlohmann_json::nlohmann_json)
 
+# The web server's parts (issue 11) without HTTP.
+facestation_test(ui_server_tests server_test.cpp)
+target_link_libraries(ui_server_tests PRIVATE facestation::ui)
+
 # The station in the browser (issue 11): node scripts against `facestation serve` on a free loopback
 # port; the browser tests drive Debian's Chromium with playwright-core from .tools/ and fail (never
 # skip) when either is missing. Screenshots and figures go to <build>/test-artifacts/ui.

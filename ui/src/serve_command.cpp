@@ -89,7 +89,7 @@ void add_serve_command(CLI::App& app, int& exit_status) {
     cmd->add_option("--time-scale", a->time_scale, "real seconds per simulated device second")->capture_default_str();
     cmd->add_option("--countdown", a->countdown_s, "countdown before each scan, device seconds")->capture_default_str();
     cmd->add_option("--subject-seed", a->subject_seed, "the first simulated person")->capture_default_str();
-    cmd->add_option("--sim-retake", a->sim_retake, "poses whose first attempt the simulated person spoils by moving (a forced retake)");
+    cmd->add_option("--sim-retake", a->sim_retake, "poses whose first attempt the simulated person spoils by blinking (a forced retake)");
     cmd->add_flag("--sim-still", a->sim_still, "the simulated person never moves, blinks or under-acts unless --sim-retake says so");
     cmd->add_option("--operator-wait", a->operator_wait_s, "seconds a pose out of attempts waits for the console before it is accepted anyway")
         ->capture_default_str();

@@ -1,5 +1,5 @@
 // End to end in headless Chromium: one person enrolled at the kiosk of the simulated station, with a
-// forced retake (the simulated person moves during the first neutral sweep), from consent to their
+// forced retake (the simulated person blinks during the first neutral sweep), from consent to their
 // own animated face. Screenshots of each screen go to --out; the engine-to-browser latency of the
 // events the page received is written to --out/kiosk-latency.json.
 import fs from 'node:fs';
@@ -36,9 +36,9 @@ try {
   await page.waitForFunction(() => document.getElementById('example').naturalWidth > 0, null, { timeout: 30000 });
   await shot('2-pose');
   // The forced retake: the neutral's first attempt is rejected with a plain-language reason.
-  await page.waitForSelector('#verdict.retake', { timeout: 60000 });
+  await page.waitForFunction(() => (document.body.dataset.rejected || '').split(' ').includes('neutral#1'), null, { timeout: 60000 });
   const reason = await page.textContent('#verdict');
-  check(/again/.test(reason) && reason.length > 25, `the retake reason is not plain language: "${reason}"`);
+  check(/again/.test(reason) && /eyes open/.test(reason), `the retake reason is not the plain-language blink reason: "${reason}"`);
   await page.waitForFunction(() => +(document.body.dataset.scans || 0) >= 1, null, { timeout: 30000 });
   await shot('3-retake');
   await page.waitForFunction(() => document.getElementById('progress-count')?.textContent.startsWith('3 /'), null, { timeout: 60000 });

@@ -238,9 +238,10 @@ void LiveStation::run_enrolment(std::int64_t subject_id, bool kiosk, std::string
         if (options_.sim_still) script.move_rate = script.blink_rate = script.under_act_rate = 0.0;
         person = std::make_shared<sim::SimulatedSubject>(model, seed, script);
         // The same person spoiling an attempt on purpose (the forced retakes of --sim-retake): they
-        // move during the sweep, so the checks must send them back.
+        // blink during the sweep, which the eye check always catches (moving is caught only when
+        // it shifts the stable regions past their limit, not on every neutral).
         sim::SubjectScript moving;
-        moving.force = sim::Behaviour::kMoves;
+        moving.force = sim::Behaviour::kBlinks;
         auto twin = std::make_shared<sim::SimulatedSubject>(model, seed, moving);
         auto last = std::make_shared<std::shared_ptr<sim::SimulatedSubject>>(person);
         auto scans = std::make_shared<std::map<std::string, int>>();

@@ -11,6 +11,8 @@
 #include "facestation/core/error.h"
 #include "facestation/core/image_io.h"
 #include "facestation/processing/base_face.h"
+#include "facestation/processing/caricature.h"
+#include "facestation/processing/transfer.h"
 #include "facestation/processing/face_model.h"
 #include "facestation/processing/gltf_export.h"
 #include "facestation/processing/mesh_render.h"
@@ -222,11 +224,25 @@ struct StationServer::Impl {
         return glb;
     }
 
-    static std::string subject_glb(const storage::Catalogue& cat, const storage::Subject& s) {
-        // The exporter's file (the demo's face.glb): morph target per pose, texture, every pose in turn.
-        const auto face = ui::load_subject_face(cat, s, true);
-        auto g = ui::gltf_face(face.mesh, face.basis, face.texture);
-        g.animations.push_back(ui::to_gltf_animation(ui::timeline_frames(face.basis, ui::demo_timeline(face.basis.names), 30.0), "every pose in turn"));
+    // The exporter's file (the demo's face.glb, `facestation export`): morph target per pose, texture,
+    // every pose in turn. With `transfer_from`, the poses are another subject's transferred onto this
+    // one's neutral (`facestation transfer`); with caricature != 1, the neutral is exaggerated away from
+    // the average of every processed subject (`facestation caricature`), the poses kept.
+    static std::string subject_glb(const storage::Catalogue& cat, const storage::Subject& s, std::int64_t transfer_from, double caricature) {
+        ui::SubjectFace face = transfer_from ? ui::load_subject_neutral(cat, s.pseudonym, true) : ui::load_subject_face(cat, s, true);
+        processing::PoseBasis basis = face.basis;
+        if (transfer_from) {
+            const auto base = ui::load_subject_face(cat, cat.subject(storage::SubjectId(transfer_from)), false);
+            basis = processing::transfer_poses(base.basis, face.mesh.V).target;
+        }
+        if (caricature != 1.0) {
+            std::vector<Positions> neutrals;
+            for (const auto& p : ui::processed_subjects(cat)) neutrals.push_back(ui::load_subject_neutral(cat, p.pseudonym, false).mesh.V);
+            if (neutrals.size() < 2) fail(409, "conflict", "a caricature needs at least two processed subjects for the average face");
+            basis.neutral = processing::caricature(basis.neutral, processing::average_face(neutrals), caricature);
+        }
+        auto g = ui::gltf_face(face.mesh, basis, face.texture);
+        g.animations.push_back(ui::to_gltf_animation(ui::timeline_frames(basis, ui::demo_timeline(basis.names), 30.0), "every pose in turn"));
         return processing::encode_glb(g);
     }
 
@@ -637,8 +653,12 @@ void StationServer::Impl::routes() {
         require_subject_access(c, id);
         auto cat = catalogue(c);
         const auto s = cat.subject(storage::SubjectId(id));
+        const std::int64_t from = req.has_param("transfer_from") ? std::stoll(req.get_param_value("transfer_from")) : 0;
+        const double k = req.has_param("caricature") ? std::stod(req.get_param_value("caricature")) : 1.0;
+        if ((from || k != 1.0) && !c.is_operator()) fail(403, "forbidden", "operators only");
+        if (!(k >= 0.0 && k <= 3.0)) fail(400, "bad_request", "caricature must be in [0, 3]");
         res.set_header("Cache-Control", "no-store");
-        res.set_content(subject_glb(cat, s), "model/gltf-binary");
+        res.set_content(subject_glb(cat, s, from, k), "model/gltf-binary");
     });
     post(R"(/api/subjects/(\d+)/export)", [this](const httplib::Request& req, httplib::Response& res) {
         const Caller c = require_operator(req);

@@ -150,6 +150,25 @@ async function openEditor(capture) {
     drawBase();
     drawList();
   };
+  const img = $('editor-colour');
+  img.onclick = (ev) => {
+    const r = img.getBoundingClientRect();
+    const u = (ev.clientX - r.left) / r.width, v = (ev.clientY - r.top) / r.height;
+    const g = editor.mesh.geometry, uv = g.attributes.uv, pos = g.attributes.position;
+    if (!uv) return;
+    let best = -1, bestD = Infinity;
+    for (let k = 0; k < uv.count; ++k) {
+      const d = (uv.getX(k) - u) ** 2 + (uv.getY(k) - v) ** 2;
+      if (d < bestD) { bestD = d; best = k; }
+    }
+    if (best < 0 || bestD > 0.02 ** 2) return;  // a pixel the scan did not see
+    points[selected].set(pos.getX(best), pos.getY(best), pos.getZ(best)).applyMatrix4(editor.mesh.matrixWorld);
+    moved.add(selected);
+    $('editor-message').textContent = `${moved.size} moved`;
+    document.body.dataset.moved = moved.size;
+    drawBase();
+    drawList();
+  };
   $('editor-save').onclick = async () => {
     try {
       const r = await api(`/api/captures/${capture.id}/landmarks`, {
@@ -171,14 +190,26 @@ async function fillViewerSubjects() {
   const r = await api('/api/subjects');
   const sel = $('viewer-subject');
   const keep = sel.value;
-  sel.replaceChildren(...r.subjects.filter((s) => s.processed).map((s) => el('option', { value: s.id }, s.pseudonym)));
+  const processed = r.subjects.filter((s) => s.processed);
+  sel.replaceChildren(...processed.map((s) => el('option', { value: s.id }, s.pseudonym)));
   if (keep) sel.value = keep;
+  const from = $('viewer-from');
+  const keepFrom = from.value;
+  from.replaceChildren(el('option', { value: '' }, 'own'), ...processed.map((s) => el('option', { value: s.id }, s.pseudonym)));
+  from.value = keepFrom;
 }
 
 async function loadViewer(id) {
   if (!viewer) viewer = new GlbViewer($('viewer-view'));
   $('viewer-message').textContent = 'loading...';
-  await viewer.load(`/api/subjects/${id}/face.glb`);
+  const q = new URLSearchParams();
+  if ($('viewer-from').value && $('viewer-from').value !== String(id)) q.set('transfer_from', $('viewer-from').value);
+  if (+$('viewer-caricature').value !== 1) q.set('caricature', $('viewer-caricature').value);
+  try {
+    const res = await fetch(`/api/subjects/${id}/face.glb?${q}`);
+    if (!res.ok) throw new Error((await res.json()).error.message);
+    await viewer.load(URL.createObjectURL(await res.blob()));
+  } catch (e) { $('viewer-message').textContent = e.message; return; }
   const mesh = viewer.mesh;
   const names = Object.keys(mesh.morphTargetDictionary);
   const weights = names.map(() => 0);
@@ -229,6 +260,7 @@ async function main() {
   $('view-result').onclick = () => { tab('viewer'); fillViewerSubjects().then(() => { $('viewer-subject').value = subject.id; loadViewer(subject.id); }); };
   $('viewer-load').onclick = () => loadViewer($('viewer-subject').value);
   $('viewer-play').onclick = () => viewer?.play();
+  $('viewer-caricature').oninput = () => { $('viewer-k').textContent = (+$('viewer-caricature').value).toFixed(1); };
   $('reprocess').onclick = () => subjectAction('reprocess');
   $('export').onclick = () => subjectAction('export');
   $('erase').onclick = () => subjectAction('erase');

@@ -15,7 +15,7 @@ const T = {
 // The checks' reasons (processing/capture_quality.h) in Portuguese, by their English words.
 const REASONS_PT = [
   [/hold still/i, 'fique quieto durante a digitalização'], [/move closer/i, 'aproxime-se'], [/move back/i, 'afaste-se um pouco'],
-  [/open your eyes/i, 'mantenha os olhos abertos'], [/close your eyes/i, 'feche os olhos'],
+  [/eyes open/i, 'mantenha os olhos abertos durante a digitalização'], [/close your eyes/i, 'feche os olhos'],
   [/stronger|more/i, 'faça a expressão com mais intensidade'], [/centre|center/i, 'centre o rosto no guia'],
 ];
 

@@ -31,7 +31,7 @@ struct ServerOptions {
     double time_scale = 0.02;             // simulated device seconds -> real seconds
     int countdown_s = 3;
     std::uint64_t subject_seed = 1;       // the first simulated person; the next enrolment takes the next
-    std::vector<std::string> sim_retakes; // poses whose first attempt the simulated person spoils (moves)
+    std::vector<std::string> sim_retakes; // poses whose first attempt the simulated person spoils (blinks)
     bool sim_still = false;               // the simulated person spoils nothing else (deterministic tests)
     double operator_wait_s = 30.0;        // how long a pose out of attempts waits for the console, then accepted anyway
     bool process = true;                  // run queued processing jobs
