@@ -6,6 +6,7 @@ import fs from 'node:fs';
 import { args, startServer, launchBrowser, check, fail } from './harness.mjs';
 
 const a = args();
+fs.rmSync(path.join(a.out, 'console-failure.png'), { force: true });  // from an earlier failed run
 const server = await startServer(a.cli, ['--time-scale', '0.1', '--sim-still'], { operator: true });
 const browser = await launchBrowser();
 const errors = [];

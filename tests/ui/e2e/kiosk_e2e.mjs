@@ -7,6 +7,7 @@ import path from 'node:path';
 import { args, startServer, launchBrowser, percentile, check, fail } from './harness.mjs';
 
 const a = args();
+fs.rmSync(path.join(a.out, 'kiosk-failure.png'), { force: true });  // from an earlier failed run
 const server = await startServer(a.cli, ['--kiosk', '--time-scale', '0.1', '--sim-still', '--sim-retake', 'neutral']);
 const browser = await launchBrowser();
 const errors = [];
