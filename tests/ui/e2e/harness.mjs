@@ -67,10 +67,14 @@ export async function startServer(cli, extra = [], { operator = false } = {}) {
   return {
     url, dataDir, child, stderr: () => err,
     stop: async () => {
-      if (child.exitCode !== null) return child.exitCode;
-      const done = new Promise((r) => child.on('exit', r));
-      child.kill('SIGTERM');
-      return done;
+      let code = child.exitCode;
+      if (code === null) {
+        const done = new Promise((r) => child.on('exit', r));
+        child.kill('SIGTERM');
+        code = await done;
+      }
+      fs.rmSync(dataDir, { recursive: true, force: true });
+      return code;
     },
   };
 }
