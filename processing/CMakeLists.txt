@@ -31,6 +31,9 @@ find_package(PCL 1.12 REQUIRED COMPONENTS common kdtree search registration)
 # renders (gltf_export.cpp, mesh_render.cpp).
 find_package(TinyGLTF REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgcodecs imgproc)
+# CHOLMOD (Debian's SuiteSparse) as the second sparse factorisation of the non-rigid refinement.
+find_path(FACESTATION_CHOLMOD_INCLUDE cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
+find_library(FACESTATION_CHOLMOD_LIBRARY cholmod REQUIRED)
 
 add_library(facestation_processing
   src/base_face.cpp
@@ -53,6 +56,7 @@ add_library(facestation_processing
   src/speech.cpp
   src/speech_synthesis.cpp
   src/visemes.cpp
+  src/nonrigid_refinement.cpp
 )
 add_library(facestation::processing ALIAS facestation_processing)
 target_include_directories(facestation_processing
@@ -61,13 +65,14 @@ target_include_directories(facestation_processing
 target_link_libraries(facestation_processing
   PUBLIC facestation::core Eigen3::Eigen
   PRIVATE OpenMeshCore OpenMeshTools embree nlohmann_json::nlohmann_json Threads::Threads ${PCL_LIBRARIES}
-          TinyGLTF::TinyGLTF PkgConfig::ESPEAK_NG opencv_core opencv_imgproc opencv_imgcodecs)
+          TinyGLTF::TinyGLTF PkgConfig::ESPEAK_NG opencv_core opencv_imgproc opencv_imgcodecs
+          ${FACESTATION_CHOLMOD_LIBRARY})
 # OpenMesh's headers trip -Wpedantic/-Wextra; they are system headers to us.
 get_target_property(_om_inc OpenMeshCore INTERFACE_INCLUDE_DIRECTORIES)
 if(_om_inc)
   target_include_directories(facestation_processing SYSTEM PRIVATE ${_om_inc})
 endif()
-target_include_directories(facestation_processing SYSTEM PRIVATE ${PCL_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS})
+target_include_directories(facestation_processing SYSTEM PRIVATE ${PCL_INCLUDE_DIRS} ${OpenCV_INCLUDE_DIRS} ${FACESTATION_CHOLMOD_INCLUDE})
 target_compile_definitions(facestation_processing PRIVATE _USE_MATH_DEFINES ${PCL_DEFINITIONS})
 facestation_warnings(facestation_processing)
 # GCC 12 reports a false -Warray-bounds inside Eigen's vectorised Umeyama as PCL instantiates it.

@@ -21,6 +21,7 @@ StageTimes& StageTimes::operator+=(const StageTimes& o) {
     correspondence_ms += o.correspondence_ms;
     alignment_ms += o.alignment_ms;
     displacement_ms += o.displacement_ms;
+    refinement_ms += o.refinement_ms;
     return *this;
 }
 
@@ -50,6 +51,21 @@ CorrespondedScan correspond_scan(const PoseScan& scan, ScanMesh raw, const Pipel
         out.quality.checks.insert(out.quality.checks.end(), eyes.checks.begin(), eyes.checks.end());
     }
     return out;
+}
+
+void refine_correspondence(CorrespondedScan& expression, const CorrespondedScan& neutral, const PipelineOptions& options) {
+    if (options.refine == RefineMethod::kNone || expression.pose == "neutral") return;
+    if (options.refine != RefineMethod::kNicp)
+        throw_error(ErrorCode::kUnsupported, "refinement \"" + std::string(refine_method_name(options.refine)) +
+                                                 "\" is not implemented yet (use none or nicp)");
+    const auto start = std::chrono::steady_clock::now();
+    const SurfaceQuery scan(expression.raw.mesh.V, expression.raw.mesh.F);
+    NonrigidResult r = refine_nonrigid(neutral.correspondence.mesh.V, neutral.correspondence.mesh.F, expression.correspondence,
+                                       scan, options.nonrigid);
+    expression.correspondence.mesh.V = r.V;
+    expression.correspondence.fallback = r.kept;
+    expression.refinement = std::move(r);
+    expression.times.refinement_ms = ms_since(start);
 }
 
 PoseResult relate_to_neutral(const CorrespondedScan& expression, const CorrespondedScan& neutral, const PipelineOptions& options) {
@@ -83,6 +99,7 @@ SubjectResult process_subject(const std::vector<PoseScan>& scans, const Pipeline
     for (const auto& s : scans) {
         if (s.pose == "neutral") continue;
         out.scans.push_back(correspond_scan(s, options));
+        refine_correspondence(out.scans.back(), out.neutral, options);
         out.poses.push_back(relate_to_neutral(out.scans.back(), out.neutral, options));
         out.times += out.scans.back().times;
         out.times += out.poses.back().times;

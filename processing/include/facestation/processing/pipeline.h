@@ -14,6 +14,7 @@
 #include "facestation/core/range_image.h"
 #include "facestation/processing/capture_quality.h"
 #include "facestation/processing/correspondence.h"
+#include "facestation/processing/nonrigid_refinement.h"
 #include "facestation/processing/pose_alignment.h"
 #include "facestation/processing/scan_mesh.h"
 
@@ -24,6 +25,10 @@ struct PipelineOptions {
     CorrespondenceOptions correspondence;
     PoseAlignmentOptions alignment;
     QualityOptions quality;
+    // The refinement of each expression's correspondence against the neutral (nonrigid_refinement.h).
+    // kFlow and kBoth are not implemented yet (Error(kUnsupported)).
+    RefineMethod refine = RefineMethod::kNone;
+    NonrigidOptions nonrigid;
 };
 
 // What one capture contributes: its range image (colour optional) and its 48 landmarks (scanner frame).
@@ -40,7 +45,8 @@ struct StageTimes {
     double correspondence_ms = 0.0;
     double alignment_ms = 0.0;
     double displacement_ms = 0.0;
-    double total_ms() const { return mesh_ms + correspondence_ms + alignment_ms + displacement_ms; }
+    double refinement_ms = 0.0;
+    double total_ms() const { return mesh_ms + correspondence_ms + refinement_ms + alignment_ms + displacement_ms; }
     StageTimes& operator+=(const StageTimes& other);
 };
 
@@ -51,6 +57,9 @@ struct CorrespondedScan {
     CorrespondenceResult correspondence;
     QualityReport quality;  // check_scan + check_eyes (an expression adds the neutral checks later)
     StageTimes times;
+    // Set by refine_correspondence: correspondence.mesh.V is then the refined mesh and
+    // correspondence.fallback flags the vertices that kept their bare positions.
+    std::optional<NonrigidResult> refinement;
 };
 
 // An expression related to the neutral.
@@ -76,11 +85,16 @@ CorrespondedScan correspond_scan(const PoseScan& scan, const PipelineOptions& op
 // The same on a raw mesh already made from scan.range (the station makes it first, for the landmarks).
 CorrespondedScan correspond_scan(const PoseScan& scan, ScanMesh raw, const PipelineOptions& options = {});
 
+// Refines an expression's correspondence against the subject's corresponded neutral with
+// options.refine (nothing for kNone or for the neutral itself). Throws what refine_nonrigid throws, and
+// Error(kUnsupported) for kFlow and kBoth.
+void refine_correspondence(CorrespondedScan& expression, const CorrespondedScan& neutral, const PipelineOptions& options = {});
+
 // Aligns `expression` to `neutral` (both from correspond_scan) and differences them.
 PoseResult relate_to_neutral(const CorrespondedScan& expression, const CorrespondedScan& neutral,
                              const PipelineOptions& options = {});
 
-// The whole subject. Exactly one scan must have pose "neutral" (Error(kInvalidArgument) otherwise).
+// The whole subject (each expression refined by options.refine before alignment). Exactly one scan must have pose "neutral" (Error(kInvalidArgument) otherwise).
 SubjectResult process_subject(const std::vector<PoseScan>& scans, const PipelineOptions& options = {});
 
 }  // namespace facestation::processing
