@@ -22,6 +22,8 @@ nlohmann::json quality_json(const processing::QualityReport& q) {
     return j;
 }
 
+nlohmann::json stats_json(const DistanceStats& s) { return {{"mean", s.mean}, {"p95", s.p95}, {"max", s.max}, {"count", s.count}}; }
+
 }  // namespace
 
 SubjectProcessing process_subject_in_catalogue(storage::Catalogue& catalogue, storage::SubjectId subject,
@@ -67,8 +69,27 @@ SubjectProcessing process_subject_in_catalogue(storage::Catalogue& catalogue, st
             nlohmann::json transform = nlohmann::json::array();
             for (int r = 0; r < 4; ++r)
                 for (int col = 0; col < 4; ++col) transform.push_back(T(r, col));
+            const auto& scan = result.scans[i];
+            nlohmann::json refinement{{"method", processing::refine_method_name(scan.refinement ? options.refine : processing::RefineMethod::kNone)}};
+            if (scan.refinement) {
+                const auto& r = *scan.refinement;
+                const auto& n = options.nonrigid;
+                refinement["parameters"] = {{"stiffness", n.stiffness},           {"iterations_per_level", n.iterations_per_level},
+                                            {"gamma", n.gamma},                   {"landmark_weight", n.landmark_weight},
+                                            {"landmark_decay", n.landmark_decay}, {"prior_weight", n.prior_weight},
+                                            {"max_distance_mm", n.max_distance_mm}, {"max_normal_angle_deg", n.max_normal_angle_deg},
+                                            {"robust_scale_mm", n.robust_scale_mm}, {"snap_to_scan", n.snap_to_scan}};
+                refinement["residuals"] = {{"data_mm", stats_json(r.data_mm)},
+                                           {"landmark_mm", stats_json(r.landmark_mm)},
+                                           {"moved_mm", stats_json(r.moved_mm)},
+                                           {"kept_vertices", r.kept_count},
+                                           {"iterations", r.iterations}};
+                refinement["ms"] = scan.times.refinement_ms;
+            }
             const nlohmann::json detail{
-                {"method", "base mesh + 2 linear + 2 Loop subdivisions with normal projection; stable-region ICP"},
+                {"method", scan.refinement ? "base mesh + 2 linear + 2 Loop subdivisions with normal projection; non-rigid ICP refinement; stable-region ICP"
+                                           : "base mesh + 2 linear + 2 Loop subdivisions with normal projection; stable-region ICP"},
+                {"refinement", refinement},
                 {"neutral_capture", capture_of[0].value},
                 {"alignment",
                  {{"mask", options.alignment.mask == processing::AlignmentMask::kStableRegions ? "stable_regions" : "whole_face"},

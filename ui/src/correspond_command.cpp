@@ -9,6 +9,7 @@
 #include "facestation/processing/correspondence.h"
 #include "facestation/processing/face_model.h"
 #include "facestation/processing/landmark_file.h"
+#include "facestation/processing/nonrigid_refinement.h"
 #include "facestation/sim/resampled_face.h"
 #include "facestation/ui/cli_support.h"
 
@@ -18,6 +19,7 @@ namespace {
 
 struct CorrespondArgs {
     std::string scan, landmarks, out;
+    std::string refine = "none", neutral;  // the refinement and its template (the subject's corresponded neutral)
     int levels = 4;
     bool demo = false, json = false;
     std::uint64_t seed = 1;
@@ -42,6 +44,12 @@ void run(const CorrespondArgs& a) {
     processing::CorrespondenceOptions options;
     options.levels = a.levels;
     if (a.levels < 0 || a.levels > 4) throw_error(ErrorCode::kInvalidArgument, "--levels must be between 0 and 4");
+    const auto refine = processing::parse_refine_method(a.refine);
+    if (!refine) throw_error(ErrorCode::kInvalidArgument, "--refine takes none, nicp, flow or both, not \"" + a.refine + "\"");
+    if (*refine == processing::RefineMethod::kFlow || *refine == processing::RefineMethod::kBoth)
+        throw_error(ErrorCode::kUnsupported, "--refine " + a.refine + " is not implemented yet (use none or nicp)");
+    if (*refine != processing::RefineMethod::kNone && (a.demo || a.neutral.empty()))
+        throw_error(ErrorCode::kInvalidArgument, "--refine " + a.refine + " needs --neutral (the subject's corresponded neutral) and a --scan");
     if (a.demo) {
         progress("loading the face model", a.json);
         const auto& model = processing::default_face_model();
@@ -75,13 +83,40 @@ void run(const CorrespondArgs& a) {
         throw_error(ErrorCode::kInvalidArgument, "correspond needs --scan, --landmarks and --out (or --demo)");
     const Mesh scan = read_mesh(a.scan);
     const auto landmarks = processing::read_landmarks(a.landmarks);
+    std::optional<Mesh> neutral;
+    if (*refine != processing::RefineMethod::kNone) {
+        neutral = read_mesh(a.neutral);
+        if (neutral->V.rows() != processing::kTableOne[4].vertices || a.levels != 4)
+            throw_error(ErrorCode::kInvalidArgument, "--neutral must be a corresponded neutral of " + std::to_string(processing::kTableOne[4].vertices) +
+                                                         " vertices (the output of correspond on the neutral scan) and --levels 4; " +
+                                                         a.neutral + " has " + std::to_string(neutral->V.rows()));
+    }
     const auto t0 = std::chrono::steady_clock::now();
-    const auto result = processing::correspond(scan, landmarks, options);
+    const processing::SurfaceQuery query(scan.V, scan.F);
+    auto result = processing::correspond(query, landmarks, options);
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::optional<processing::NonrigidResult> refined;
+    if (neutral) {
+        refined = processing::refine_nonrigid(neutral->V, neutral->F, result, query);
+        result.mesh.V = refined->V;
+    }
     write_ply(a.out, result.mesh);
-    if (a.json) std::cout << report_json(result, seconds).dump() << std::endl;
-    else {
+    if (a.json) {
+        auto j = report_json(result, seconds);
+        j["refine"] = {{"method", a.refine}};
+        if (refined)
+            j["refine"].update({{"data_mm", to_json(refined->data_mm)},
+                                {"landmark_mm", to_json(refined->landmark_mm)},
+                                {"moved_mm", to_json(refined->moved_mm)},
+                                {"kept_vertices", refined->kept_count},
+                                {"seconds", refined->total_ms / 1000.0}});
+        std::cout << j.dump() << std::endl;
+    } else {
         print_table(result);
+        if (refined)
+            std::printf("refined (%s): moved %.3f mean / %.3f max mm, point-to-plane residual %.3f mm, %d vertices kept (holes), %.0f ms\n",
+                        a.refine.c_str(), refined->moved_mm.mean, refined->moved_mm.max, refined->data_mm.mean, refined->kept_count,
+                        refined->total_ms);
         std::printf("wrote %s (%.1f ms)\n", a.out.c_str(), seconds * 1000.0);
     }
 }
@@ -97,6 +132,9 @@ void add_correspond_command(CLI::App& app, int& exit_status) {
     cmd->add_option("--landmarks", args->landmarks, "landmark file: {\"units\":\"mm\",\"landmarks\":[{\"name\":..,\"position\":[x,y,z]}]}");
     cmd->add_option("--out", args->out, "output mesh (.ply); with --demo optional");
     cmd->add_option("--levels", args->levels, "subdivision levels after the base mesh (0-4)")->capture_default_str();
+    cmd->add_option("--refine", args->refine, "refine an expression against its neutral: none or nicp (non-rigid ICP); flow and both are not built yet")
+        ->capture_default_str();
+    cmd->add_option("--neutral", args->neutral, "with --refine: the subject's corresponded neutral (.ply from correspond)");
     cmd->add_flag("--demo", args->demo, "no input: make a face from the model, resample it like a scan, correspond it");
     cmd->add_option("--seed", args->seed, "random identity for --demo")->capture_default_str();
     cmd->add_flag("--json", args->json, "print one JSON object with the figures");

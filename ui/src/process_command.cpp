@@ -5,6 +5,7 @@
 
 #include "facestation/capture/processing_jobs.h"
 #include "facestation/core/error.h"
+#include "facestation/storage/catalogue.h"
 #include "facestation/storage/data_dir.h"
 #include "facestation/ui/cli_support.h"
 
@@ -14,6 +15,8 @@ namespace {
 struct ProcessArgs {
     std::string data;
     int workers = 2;
+    std::string refine = "none";
+    std::vector<std::string> reprocess;  // subject codes to queue again first
     bool json = false;
 };
 
@@ -22,8 +25,21 @@ void run(const ProcessArgs& a) {
     const auto dir = a.data.empty() ? storage::default_data_dir() : std::filesystem::path(a.data);
     capture::EventBus events;
     if (!a.json) events.subscribe([](const capture::Event& e) { progress(e.message); });
+    const auto refine = processing::parse_refine_method(a.refine);
+    if (!refine) throw_error(ErrorCode::kInvalidArgument, "--refine takes none, nicp, flow or both, not \"" + a.refine + "\"");
+    if (*refine == processing::RefineMethod::kFlow || *refine == processing::RefineMethod::kBoth)
+        throw_error(ErrorCode::kUnsupported, "--refine " + a.refine + " is not implemented yet (use none or nicp)");
+    if (!a.reprocess.empty()) {
+        storage::Catalogue catalogue(dir);
+        for (const auto& code : a.reprocess) {
+            const auto subject = catalogue.find_subject(code);
+            if (!subject) throw_error(ErrorCode::kNotFound, "no subject " + code);
+            catalogue.enqueue_job(capture::kProcessSubjectJob, subject->id, std::nullopt);
+        }
+    }
     capture::JobRunOptions o;
     o.workers = a.workers;
+    o.pipeline.refine = *refine;
     o.events = &events;
     const auto outcomes = capture::run_processing_jobs(dir, o);
     int failed = 0;
@@ -43,6 +59,9 @@ void add_process_command(CLI::App& app, int& exit_status) {
     auto* cmd = app.add_subcommand("process", "Run the queued processing jobs (correspondence, alignment, displacement matrices)");
     cmd->add_option("--data", args->data, "data directory (default: $FACESTATION_DATA, else the XDG data folder)");
     cmd->add_option("--workers", args->workers, "parallel workers")->capture_default_str();
+    cmd->add_option("--refine", args->refine, "refine each expression's correspondence: none or nicp (non-rigid ICP against the neutral)")
+        ->capture_default_str();
+    cmd->add_option("--reprocess", args->reprocess, "subject code(s) to queue again first (with or without --refine)");
     cmd->add_flag("--json", args->json, "one JSON object with the jobs run");
     cmd->callback([args, &exit_status] { exit_status = run_reporting_errors(args->json, [&] { run(*args); }); });
 }

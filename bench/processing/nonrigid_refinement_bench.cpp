@@ -1,0 +1,72 @@
+// Non-rigid refinement of one expression scan (joy) against its corresponded neutral, beside the bare
+// correspondence of the same scan (BVH + four levels) in the same run, with each sparse backend:
+// conjugate gradients (the default), Eigen's SimplicialLDLT and CHOLMOD's supernodal LLT.
+// Run: build/bench/processing/processing_bench --benchmark_filter='Refine|BareCorrespondence'
+#include <benchmark/benchmark.h>
+
+#include "facestation/processing/correspondence.h"
+#include "facestation/processing/face_model.h"
+#include "facestation/processing/nonrigid_refinement.h"
+#include "facestation/sim/person_scan.h"
+
+using namespace facestation;
+using namespace facestation::processing;
+
+namespace {
+
+struct Pair {
+    sim::PersonScan neutral, joy;
+    CorrespondenceResult neutral_corr, joy_corr;
+};
+
+const Pair& pair() {
+    static const Pair p = [] {
+        const auto& model = default_face_model();
+        const sim::Person person = sim::make_person(model, 2);
+        const sim::AlbedoTexture albedo = sim::paint_albedo(model, person);
+        Pair out{sim::scan_person(model, person, albedo, sim::Pose::kNeutral, 0), sim::scan_person(model, person, albedo, sim::Pose::kJoy, 0),
+                 {}, {}};
+        CorrespondenceOptions o;
+        o.max_landmark_distance_mm = 15.0;  // the true jaw landmarks can lie just off the scan
+        out.neutral_corr = correspond(out.neutral.scan.scan.raw, out.neutral.truth.landmarks, o);
+        out.joy_corr = correspond(out.joy.scan.scan.raw, out.joy.truth.landmarks, o);
+        return out;
+    }();
+    return p;
+}
+
+void BM_BareCorrespondence(benchmark::State& state) {
+    const Pair& p = pair();
+    CorrespondenceOptions o;
+    o.max_landmark_distance_mm = 15.0;
+    for (auto _ : state) {
+        const SurfaceQuery scan(p.joy.scan.scan.raw.V, p.joy.scan.scan.raw.F);
+        benchmark::DoNotOptimize(correspond(scan, p.joy.truth.landmarks, o));
+    }
+}
+BENCHMARK(BM_BareCorrespondence)->Unit(benchmark::kMillisecond);
+
+void BM_Refine(benchmark::State& state) {
+    const Pair& p = pair();
+    NonrigidOptions o;
+    o.solver = static_cast<SparseSolver>(state.range(0));
+    const SurfaceQuery scan(p.joy.scan.scan.raw.V, p.joy.scan.scan.raw.F);
+    double factorise = 0.0;
+    for (auto _ : state) {
+        const NonrigidResult r = refine_nonrigid(p.neutral_corr.mesh.V, p.neutral_corr.mesh.F, p.joy_corr, scan, o);
+        factorise = r.factorise_ms;
+        benchmark::DoNotOptimize(r.V.data());
+    }
+    state.counters["solve_ms"] = factorise;
+    state.SetLabel(state.range(0) == static_cast<int>(SparseSolver::kConjugateGradient) ? "conjugate gradients"
+                   : state.range(0) == static_cast<int>(SparseSolver::kSimplicialLdlt) ? "SimplicialLDLT"
+                                                                                         : "CHOLMOD supernodal");
+}
+BENCHMARK(BM_Refine)
+    ->Arg(static_cast<int>(SparseSolver::kConjugateGradient))
+    ->Arg(static_cast<int>(SparseSolver::kSimplicialLdlt))
+    ->Arg(static_cast<int>(SparseSolver::kCholmodSupernodal))
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(2);
+
+}  // namespace
