@@ -56,9 +56,11 @@ struct NonrigidOptions {
     // points jump across a rolled lip) and was 0.002-0.006 mm worse; unsnapped vertices lie within the
     // point-to-plane residual (data_mm, about 0.1-0.2 mm) of the scan.
     bool snap_to_scan = false;
-    // Conjugate gradients warm-started from the previous level's transforms: on the 38,592 x 38,592
-    // system (9,648 vertices) one Cholesky factorisation took 0.95 s (SimplicialLDLT, 5.0 M non-zeros
-    // in L) or 1.2 s (CHOLMOD supernodal on Debian's reference BLAS), CG about 0.1 s for the same result.
+    // Conjugate gradients warm-started from the previous solve: on the 38,592 x 38,592 system (9,648
+    // vertices) one Cholesky factorisation took 0.95 s (SimplicialLDLT, 5.0 M non-zeros in L) or 1.2 s
+    // (CHOLMOD supernodal on Debian's reference BLAS); a whole refinement took 0.97 s of CPU with CG,
+    // 4.7 s with SimplicialLDLT and 4.4 s with CHOLMOD, for the same result (processing_bench).
+    // Tolerance 1e-4 takes 0.15 s but lost the per-expression win on joy and anger.
     SparseSolver solver = SparseSolver::kConjugateGradient;
     double cg_tolerance = 1e-6;  // relative residual
 };
