@@ -34,6 +34,9 @@ find_package(OpenCV REQUIRED COMPONENTS core imgcodecs imgproc)
 # CHOLMOD (Debian's SuiteSparse) as the second sparse factorisation of the non-rigid refinement.
 find_path(FACESTATION_CHOLMOD_INCLUDE cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
 find_library(FACESTATION_CHOLMOD_LIBRARY cholmod REQUIRED)
+# dlib (libdlib-dev) for the automatic 2D landmarks only (src/face_landmarks_2d.cpp). Its CMake package,
+# not its pkg-config file (whose libraries land before the objects on the link line).
+find_package(dlib REQUIRED)
 
 add_library(facestation_processing
   src/base_face.cpp
@@ -57,6 +60,10 @@ add_library(facestation_processing
   src/speech_synthesis.cpp
   src/visemes.cpp
   src/nonrigid_refinement.cpp
+  src/pca.cpp
+  src/landmarks_2d.cpp
+  src/reconstruction.cpp
+  src/face_landmarks_2d.cpp
 )
 add_library(facestation::processing ALIAS facestation_processing)
 target_include_directories(facestation_processing
@@ -67,6 +74,7 @@ target_link_libraries(facestation_processing
   PRIVATE OpenMeshCore OpenMeshTools embree nlohmann_json::nlohmann_json Threads::Threads ${PCL_LIBRARIES}
           TinyGLTF::TinyGLTF PkgConfig::ESPEAK_NG opencv_core opencv_imgproc opencv_imgcodecs
           ${FACESTATION_CHOLMOD_LIBRARY})
+          TinyGLTF::TinyGLTF opencv_core opencv_imgproc opencv_imgcodecs dlib::dlib)
 # OpenMesh's headers trip -Wpedantic/-Wextra; they are system headers to us.
 get_target_property(_om_inc OpenMeshCore INTERFACE_INCLUDE_DIRECTORIES)
 if(_om_inc)

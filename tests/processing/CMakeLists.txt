@@ -13,6 +13,7 @@ facestation_test(processing_tests
   gltf_export_test.cpp
   mesh_render_test.cpp
   nonrigid_refinement_test.cpp
+  reconstruction_test.cpp
 )
 find_package(TinyGLTF REQUIRED)  # reading exported .glb files back
 target_link_libraries(processing_tests PRIVATE facestation::processing facestation::sim nlohmann_json::nlohmann_json OpenMeshCore OpenMeshTools

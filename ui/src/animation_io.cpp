@@ -159,6 +159,12 @@ std::vector<storage::Subject> processed_subjects(const storage::Catalogue& catal
 // which would quantise the uv to the range grid).
 void add_texture(const storage::Catalogue& catalogue, SubjectFace& face) {
     const auto capture = catalogue.capture(face.neutral_capture);
+    if (face.subject.kind == storage::SubjectKind::kReconstructed && face.mesh.uv.rows() == face.mesh.V.rows()) {
+        // A face reconstructed from a photo has no scan: its mesh carries uv into its stored texture
+        // (reconstruction_catalogue.h).
+        face.texture = capture::capture_colour_image(catalogue, capture);
+        return;
+    }
     const RangeImage range = capture::capture_range_image(catalogue, capture);
     ColourImage colour = capture::capture_colour_image(catalogue, capture);
     const processing::ScanMesh raw = processing::mesh_from_range_image(range, &colour);

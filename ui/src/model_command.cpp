@@ -1,0 +1,129 @@
+// `facestation model train | list`: models learned from the catalogue. `--kind reconstruction` (the
+// default, and so far the only kind) trains the photo-to-3D model of processing/reconstruction.h from
+// subjects' corresponded meshes and registered colour images; a later kind (`landmarks`) adds its own
+// branch in train() and its own purpose string.
+#include <chrono>
+#include <iostream>
+#include <memory>
+#include <sstream>
+
+#include "animation_io.h"
+#include "facestation/core/error.h"
+#include "facestation/ui/cli_support.h"
+#include "reconstruction_catalogue.h"
+
+namespace facestation::ui {
+namespace {
+
+using nlohmann::json;
+
+struct ModelArgs {
+    std::string kind = "reconstruction";
+    std::string subjects;
+    bool all = false;
+    std::string name;
+    std::string data;
+    int modes = 0;
+    bool json = false;
+};
+
+std::vector<storage::Subject> chosen_subjects(const storage::Catalogue& c, const ModelArgs& a) {
+    if (a.all == !a.subjects.empty()) throw_error(ErrorCode::kInvalidArgument, "give either --subjects ID,... or --all");
+    std::vector<storage::Subject> out;
+    if (a.all) {
+        for (auto& s : c.subjects())
+            if (s.kind == storage::SubjectKind::kScanned) {
+                bool usable = false;
+                for (const auto& cap : c.subject_captures(s.id)) {
+                    const auto levels = c.mesh_levels(cap.id);
+                    usable = usable || (cap.verdict == storage::CaptureVerdict::kAccepted && std::find(levels.begin(), levels.end(), 4) != levels.end());
+                }
+                if (usable) out.push_back(std::move(s));
+            }
+        return out;
+    }
+    std::stringstream ss(a.subjects);
+    std::string key;
+    while (std::getline(ss, key, ','))
+        if (!key.empty()) out.push_back(c.resolve_subject(key));
+    return out;
+}
+
+void train(const ModelArgs& a) {
+    if (a.kind != "reconstruction") throw_error(ErrorCode::kInvalidArgument, "unknown model kind \"" + a.kind + "\" (reconstruction)");
+    if (a.name.empty()) throw_error(ErrorCode::kInvalidArgument, "give the model a --name");
+    storage::Catalogue c(data_dir_or_default(a.data));
+    const auto subjects = chosen_subjects(c, a);
+    if (subjects.size() < 2)
+        throw_error(ErrorCode::kInvalidArgument, "a reconstruction model needs at least two subjects with corresponded meshes; " +
+                                                     std::to_string(subjects.size()) + " given");
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto set = training_set_from_catalogue(c, subjects, [&](const std::string& what) { progress(what, a.json); });
+    processing::ReconstructionTrainingOptions o;
+    o.geometry_modes = a.modes;
+    o.texture_modes = a.modes;
+    progress("training on " + std::to_string(set.faces.size()) + " faces of " + std::to_string(subjects.size()) + " subjects", a.json);
+    const auto model = processing::train_reconstruction_model(set.faces, set.F, o);
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const auto id = c.add_model(storage::NewModel(storage::ModelKind::kPca, a.name, processing::serialise_model(model), set.subjects,
+                                                  kReconstructionPurpose, processing::ReconstructionModel::kFormatVersion));
+    auto head = [](const Eigen::VectorXd& v, int n) {
+        std::vector<double> out;
+        for (int i = 0; i < std::min<int>(n, static_cast<int>(v.size())); ++i) out.push_back(v(i));
+        return out;
+    };
+    const json r{{"model", id.value},
+                 {"name", a.name},
+                 {"kind", a.kind},
+                 {"subjects", subjects.size()},
+                 {"faces", set.faces.size()},
+                 {"geometry_modes", model.geometry.modes()},
+                 {"texture_modes", model.texture.modes()},
+                 {"geometry_variance_explained", head(model.geometry.variance_explained, 10)},
+                 {"texture_variance_explained", head(model.texture.variance_explained, 10)},
+                 {"prior_weight", model.prior_weight},
+                 {"regression_ridge", model.regression_ridge},
+                 {"format_version", processing::ReconstructionModel::kFormatVersion},
+                 {"seconds", seconds}};
+    if (a.json) std::cout << r.dump() << std::endl;
+    else
+        std::cout << "model " << id.value << " \"" << a.name << "\": " << set.faces.size() << " faces of " << subjects.size() << " subjects, "
+                  << model.geometry.modes() << " geometry modes (first explains " << (model.geometry.variance_explained.size() ? 100 * model.geometry.variance_explained(0) : 0)
+                  << " %), prior weight " << model.prior_weight << " (validated), " << seconds << " s" << std::endl;
+}
+
+void list(const ModelArgs& a) {
+    const auto c = open_catalogue_read_only(data_dir_or_default(a.data));
+    json arr = json::array();
+    for (const auto& m : c.models()) {
+        arr.push_back({{"model", m.id.value}, {"name", m.name}, {"purpose", m.purpose}, {"format_version", m.format_version},
+                       {"subjects", m.training_set.size()}, {"stale", m.stale}});
+        if (!a.json)
+            std::cout << m.id.value << "  " << m.name << "  " << (m.purpose.empty() ? "-" : m.purpose) << "  " << m.training_set.size() << " subjects"
+                      << (m.stale ? "  (stale)" : "") << "\n";
+    }
+    if (a.json) std::cout << json{{"models", arr}}.dump() << std::endl;
+}
+
+void add_model_command(CLI::App& app, int& exit_status) {
+    auto a = std::make_shared<ModelArgs>();
+    auto* cmd = app.add_subcommand("model", "Models learned from the catalogue (reconstruction from a photo)");
+    cmd->require_subcommand(1);
+    auto* tr = cmd->add_subcommand("train", "Train a model from catalogue subjects and store it in the catalogue");
+    tr->add_option("--kind", a->kind, "what the model is for: reconstruction")->capture_default_str();
+    tr->add_option("--subjects", a->subjects, "comma-separated pseudonyms or ids");
+    tr->add_flag("--all", a->all, "every scanned subject with a corresponded mesh");
+    tr->add_option("--name", a->name, "model name (reconstruct --model NAME)")->required();
+    tr->add_option("--modes", a->modes, "geometry and texture modes to keep (default: all the faces support)");
+    tr->add_option("--data", a->data, "data directory (default: $FACESTATION_DATA, else the XDG data folder)");
+    tr->add_flag("--json", a->json, "one JSON object describing the model");
+    tr->callback([a, &exit_status] { exit_status = run_reporting_errors(a->json, [&] { train(*a); }); });
+    auto* ls = cmd->add_subcommand("list", "List the catalogue's models");
+    ls->add_option("--data", a->data, "data directory");
+    ls->add_flag("--json", a->json, "JSON output");
+    ls->callback([a, &exit_status] { exit_status = run_reporting_errors(a->json, [&] { list(*a); }); });
+}
+const bool kRegistered = register_command(add_model_command);
+
+}  // namespace
+}  // namespace facestation::ui
