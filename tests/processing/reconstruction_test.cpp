@@ -7,9 +7,12 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <filesystem>
 #include <random>
 
 #include "facestation/core/error.h"
+#include "facestation/core/image_io.h"
+#include "facestation/processing/face_landmarks_2d.h"
 #include "facestation/processing/rigid_alignment.h"
 #include "facestation/sim/reconstruction_data.h"
 #include "test_data.h"
@@ -254,6 +257,63 @@ TEST(Landmarks2D, RoundTripsThroughTheFile) {
     for (int l = 0; l < 48; l += 2) EXPECT_EQ(back.points.row(l), lm.points.row(l));
     EXPECT_THROW(processing::parse_landmarks_2d(R"({"image":{"width":640,"height":480},"landmarks":[{"name":"nose","x":1,"y":1}]})", "t"),
                  Error);
+}
+
+}  // namespace
+}  // namespace facestation
+
+// ---- automatic 2D landmarks (dlib) ----
+
+namespace facestation {
+namespace {
+
+double mean_pixel_distance(const processing::Landmarks2D& a, const processing::Landmarks2D& b, int& n) {
+    double sum = 0;
+    n = 0;
+    for (int l = 0; l < 48; ++l)
+        if (a.visible[static_cast<std::size_t>(l)] && b.visible[static_cast<std::size_t>(l)]) {
+            sum += (a.points.row(l) - b.points.row(l)).norm();
+            ++n;
+        }
+    return n ? sum / n : 0.0;
+}
+
+TEST(FaceLandmarks2D, DlibPointsLandNearTheTruthOnASimulatedPhoto) {
+    FACESTATION_REQUIRE_MODEL(face_model);
+    const auto photo = sim::simulated_photo(face_model, kFirstHeldOutSeed + 7);  // station size, 640 x 480
+    const auto d = processing::detect_landmarks_2d(photo.photo);
+    EXPECT_EQ(d.faces_found, 1);
+    EXPECT_EQ(d.landmarks.visible_count(), 35);
+    int n = 0, m = 0;
+    const double auto_px = mean_pixel_distance(d.landmarks, photo.exact, n);
+    const double operator_px = mean_pixel_distance(sim::operator_clicks_2d(photo.exact, 2.0, 4), photo.exact, m);
+    EXPECT_EQ(n, 35);
+    std::cout << "dlib vs truth: " << auto_px << " px mean over " << n << " landmarks (operator at 2 px sigma: " << operator_px << " px)\n";
+    // A rendered face is not the photographs dlib was trained on, and its jaw points sit on the outline:
+    // a few pixels, not tens, on a face about 240 px wide.
+    EXPECT_LT(auto_px, 12.0);
+}
+
+// The real photograph: scikit-image's astronaut (Eileen Collins, NASA; "No known copyright
+// restrictions, released into the public domain" in skimage/data/_fetchers.py), shipped by Debian's
+// python3-skimage at the path below (scripts/setup installs it).
+TEST(FaceLandmarks2D, FindsTheFaceInARealPortraitAndTheFitExplainsIt) {
+    FACESTATION_REQUIRE_MODEL(face_model);
+    const std::filesystem::path path = "/usr/lib/python3/dist-packages/skimage/data/astronaut.png";
+    ASSERT_TRUE(std::filesystem::exists(path)) << "install python3-skimage (scripts/setup)";
+    const ColourImage photo = read_png(path);
+    const auto d = processing::detect_landmarks_2d(photo);
+    EXPECT_EQ(d.faces_found, 1);
+    EXPECT_GT(d.box_width_px, 60.0);
+    // Her left eye (subject's left) appears on the image's right.
+    EXPECT_GT(d.landmarks.points(34, 0), d.landmarks.points(28, 0));
+    const auto& t = small(face_model);
+    processing::ReconstructionOptions o;
+    o.texture = false;
+    const auto r = processing::reconstruct_face(t.model, photo, d.landmarks, o);
+    EXPECT_FALSE(r.pinhole);  // unknown intrinsics: scaled orthographic
+    std::cout << "astronaut: box " << d.box_width_px << " px, fit residual " << r.residual_px << " px\n";
+    EXPECT_LT(r.residual_px, 0.04 * d.box_width_px);
 }
 
 }  // namespace
