@@ -1,9 +1,10 @@
-// PCA by the thin SVD of the centred sample matrix (pca.h). The samples are few (tens to hundreds of
-// faces) and long (29k geometry values), so the SVD of the N x N Gram matrix would do too; Eigen's
-// BDCSVD on N x dim is fast enough at these sizes (well under a second for 700 faces) and needs no care.
+// PCA through the N x N Gram matrix of the centred samples (pca.h): the samples are few (tens to
+// hundreds of faces) and long (29k geometry values), so the eigenvectors of X X^T (Eigen's
+// self-adjoint solver) give the basis as X^T v / sqrt(lambda) in a tenth of the time of a thin SVD of X
+// (measured 0.67 s for 70 faces with BDCSVD), which the cross-validated training runs a dozen times.
 #include "facestation/processing/pca.h"
 
-#include <Eigen/SVD>
+#include <Eigen/Eigenvalues>
 #include <string>
 
 #include "facestation/core/error.h"
@@ -26,16 +27,21 @@ PcaSpace fit_pca(const Eigen::MatrixXd& samples, int max_modes) {
     PcaSpace pca;
     pca.mean = samples.colwise().mean().transpose();
     const Eigen::MatrixXd centred = samples.rowwise() - pca.mean.transpose();
-    // Work on the transpose (dim x N) so that U holds the basis directly.
-    const Eigen::BDCSVD<Eigen::MatrixXd> svd(centred.transpose(), Eigen::ComputeThinU);
-    const Eigen::VectorXd s = svd.singularValues();
-    const double total = s.squaredNorm();
+    Eigen::MatrixXd gram = Eigen::MatrixXd::Zero(n, n);
+    gram.selfadjointView<Eigen::Lower>().rankUpdate(centred);
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(gram.selfadjointView<Eigen::Lower>());
+    // Eigenvalues come in increasing order; s = singular values of the centred samples, decreasing.
+    const Eigen::VectorXd lambda = eig.eigenvalues().reverse().cwiseMax(0.0);
+    const Eigen::MatrixXd V = eig.eigenvectors().rowwise().reverse();
+    const double total = lambda.sum();
     Eigen::Index k = max_modes > 0 ? max_modes : n - 1;
-    k = std::min<Eigen::Index>(k, s.size());
-    while (k > 0 && total > 0 && s(k - 1) * s(k - 1) < 1e-10 * total) --k;
-    pca.basis = svd.matrixU().leftCols(k);
-    pca.stddev = s.head(k) / std::sqrt(static_cast<double>(n - 1));
-    pca.variance_explained = total > 0 ? Eigen::VectorXd(s.head(k).array().square() / total) : Eigen::VectorXd::Zero(k);
+    k = std::min<Eigen::Index>(k, lambda.size());
+    while (k > 0 && total > 0 && lambda(k - 1) < 1e-10 * total) --k;
+    const Eigen::VectorXd s = lambda.head(k).cwiseSqrt();
+    pca.basis = centred.transpose() * V.leftCols(k);
+    for (Eigen::Index j = 0; j < k; ++j) pca.basis.col(j) /= s(j);
+    pca.stddev = s / std::sqrt(static_cast<double>(n - 1));
+    pca.variance_explained = total > 0 ? Eigen::VectorXd(lambda.head(k) / total) : Eigen::VectorXd::Zero(k);
     return pca;
 }
 

@@ -355,10 +355,14 @@ Positions posed_vertices(const Positions& V, const FitState& s) {
     return transformed(V, T);
 }
 
-// Mean per-vertex distance after rigid alignment of `estimate` onto `truth`.
+// Mean per-vertex distance after rigid alignment of `estimate` onto `truth`, on every 4th vertex
+// (validation only compares candidates; the subsample keeps training within its time budget).
 double aligned_error(const Positions& estimate, const Positions& truth) {
-    const Eigen::Isometry3d T = rigid_fit(estimate, truth);
-    return (transformed(estimate, T) - truth).rowwise().norm().mean();
+    const Eigen::Index n = (estimate.rows() + 3) / 4;
+    Positions a(n, 3), b(n, 3);
+    for (Eigen::Index i = 0; i < n; ++i) a.row(i) = estimate.row(4 * i), b.row(i) = truth.row(4 * i);
+    const Eigen::Isometry3d T = rigid_fit(a, b);
+    return (transformed(a, T) - b).rowwise().norm().mean();
 }
 
 // ---- texture normalisation ----
@@ -654,8 +658,9 @@ ReconstructionModel train_reconstruction_model(const std::vector<TrainingFace>& 
         }
         const auto cands = contour_candidates(gp, m.landmark_vertices);
         (void)cands;
-        // At most 12 held-out faces per fold keep the landmark-fit validation quick on big sets.
-        const std::size_t stride = std::max<std::size_t>(1, test.size() / 12);
+        // At most 6 held-out faces per fold keep the landmark-fit validation quick (30 fits per
+        // candidate weight over the 5 folds).
+        const std::size_t stride = std::max<std::size_t>(1, (test.size() + 5) / 6);
         for (std::size_t ti = 0; ti < test.size(); ++ti) {
             const auto i = test[ti];
             const Positions truth = aligned[static_cast<std::size_t>(i)];

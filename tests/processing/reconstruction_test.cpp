@@ -318,3 +318,27 @@ TEST(FaceLandmarks2D, FindsTheFaceInARealPortraitAndTheFitExplainsIt) {
 
 }  // namespace
 }  // namespace facestation
+
+namespace facestation {
+namespace {
+
+TEST(Pca, BasisIsOrthonormalAndSpansTheSamples) {
+    std::mt19937_64 rng(3);
+    std::normal_distribution<double> n01(0.0, 1.0);
+    Eigen::MatrixXd X(12, 300);
+    for (Eigen::Index i = 0; i < X.rows(); ++i)
+        for (Eigen::Index j = 0; j < X.cols(); ++j) X(i, j) = n01(rng) * (1.0 + static_cast<double>(j % 7));
+    const auto pca = processing::fit_pca(X);
+    EXPECT_EQ(pca.modes(), 11);
+    EXPECT_LT((pca.basis.transpose() * pca.basis - Eigen::MatrixXd::Identity(11, 11)).cwiseAbs().maxCoeff(), 1e-9);
+    for (Eigen::Index i = 0; i < X.rows(); ++i)
+        EXPECT_LT((pca.reconstruct(pca.project(X.row(i).transpose())) - X.row(i).transpose()).norm(), 1e-8);
+    // Variance per mode: the sample variance along it, in decreasing order.
+    const Eigen::VectorXd along = (X.rowwise() - pca.mean.transpose()) * pca.basis.col(0);
+    EXPECT_NEAR(pca.stddev(0), std::sqrt(along.squaredNorm() / 11.0), 1e-9);
+    for (int k = 1; k < pca.modes(); ++k) EXPECT_LE(pca.stddev(k), pca.stddev(k - 1));
+    EXPECT_THROW(processing::fit_pca(X, 12), Error);
+}
+
+}  // namespace
+}  // namespace facestation
