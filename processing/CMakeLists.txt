@@ -73,8 +73,7 @@ target_link_libraries(facestation_processing
   PUBLIC facestation::core Eigen3::Eigen
   PRIVATE OpenMeshCore OpenMeshTools embree nlohmann_json::nlohmann_json Threads::Threads ${PCL_LIBRARIES}
           TinyGLTF::TinyGLTF PkgConfig::ESPEAK_NG opencv_core opencv_imgproc opencv_imgcodecs
-          ${FACESTATION_CHOLMOD_LIBRARY})
-          TinyGLTF::TinyGLTF opencv_core opencv_imgproc opencv_imgcodecs dlib::dlib)
+          ${FACESTATION_CHOLMOD_LIBRARY} dlib::dlib)
 # OpenMesh's headers trip -Wpedantic/-Wextra; they are system headers to us.
 get_target_property(_om_inc OpenMeshCore INTERFACE_INCLUDE_DIRECTORIES)
 if(_om_inc)
