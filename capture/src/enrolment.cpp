@@ -72,7 +72,7 @@ Enrolment::Enrolment(EnrolmentPlan plan) : plan_(std::move(plan)) {
     for (const auto& pose : plan_.poses) {
         prompt_for(pose);  // throws for an unknown pose
         if (!seen.insert(pose).second) throw_error(ErrorCode::kInvalidArgument, "enrolment plan: pose \"" + pose + "\" appears twice");
-        poses_.push_back(PoseRecord{pose, PoseStatus::kPending, 0, {}, {}, false});
+        poses_.push_back(PoseRecord{pose, PoseStatus::kPending, 0, {}, {}, false, 0});
     }
 }
 
@@ -116,7 +116,8 @@ const PoseRecord& Enrolment::current() const {
 
 bool Enrolment::awaiting_operator() const {
     if (step_ != EnrolmentStep::kPose) return false;
-    return poses_[static_cast<std::size_t>(current_)].attempts >= plan_.max_attempts;
+    const PoseRecord& p = poses_[static_cast<std::size_t>(current_)];
+    return p.attempts >= plan_.max_attempts + p.extra_attempts;
 }
 
 void Enrolment::capture_assessed(bool passed, const std::string& reasons, const std::string& capture_id) {
@@ -146,6 +147,13 @@ void Enrolment::accept_anyway(const std::string& capture_id) {
     advance();
 }
 
+void Enrolment::retake() {
+    require(EnrolmentStep::kPose, "retake");
+    if (!awaiting_operator())
+        throw_error(ErrorCode::kInvalidArgument, "retake: " + current().pose + " still has attempts left");
+    ++poses_[static_cast<std::size_t>(current_)].extra_attempts;
+}
+
 void Enrolment::skip() {
     require(EnrolmentStep::kPose, "skip");
     poses_[static_cast<std::size_t>(current_)].status = PoseStatus::kSkipped;
@@ -157,7 +165,7 @@ void Enrolment::redo(const std::string& pose) {
         throw_error(ErrorCode::kInvalidArgument, "redo: the enrolment is at " + std::string(enrolment_step_name(step_)));
     for (std::size_t i = 0; i < poses_.size(); ++i)
         if (poses_[i].pose == pose) {
-            poses_[i] = PoseRecord{pose, PoseStatus::kPending, 0, {}, {}, false};
+            poses_[i] = PoseRecord{pose, PoseStatus::kPending, 0, {}, {}, false, 0};
             current_ = static_cast<int>(i);
             step_ = EnrolmentStep::kPose;
             return;
@@ -175,7 +183,8 @@ nlohmann::json Enrolment::to_json() const {
     nlohmann::json poses = nlohmann::json::array();
     for (const auto& p : poses_)
         poses.push_back({{"pose", p.pose}, {"status", status_name(p.status)}, {"attempts", p.attempts}, {"rejections", p.rejections},
-                         {"capture_id", p.capture_id}, {"accepted_by_operator", p.accepted_by_operator}});
+                         {"capture_id", p.capture_id}, {"accepted_by_operator", p.accepted_by_operator},
+                         {"extra_attempts", p.extra_attempts}});
     return {{"format", "facestation-enrolment"}, {"version", 1}, {"step", enrolment_step_name(step_)}, {"current", current_},
             {"max_attempts", plan_.max_attempts}, {"purposes", purposes_}, {"operator", operator_}, {"poses", poses}};
 }
@@ -210,6 +219,7 @@ Enrolment Enrolment::from_json(const nlohmann::json& j) {
             r.rejections = p.at("rejections").get<std::vector<std::string>>();
             r.capture_id = p.at("capture_id").get<std::string>();
             r.accepted_by_operator = p.at("accepted_by_operator").get<bool>();
+            r.extra_attempts = p.value("extra_attempts", 0);  // absent in states saved before retake existed
         }
         if (e.step_ == EnrolmentStep::kPose && (e.current_ < 0 || e.current_ >= static_cast<int>(e.poses_.size())))
             throw_error(ErrorCode::kCorrupt, "enrolment state: current pose out of range");

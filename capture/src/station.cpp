@@ -337,6 +337,10 @@ StationSummary EnrolmentStation::run() {
                     catalogue_.set_capture_verdict(storage::CaptureId(std::stoll(record.capture_id)), storage::CaptureVerdict::kAccepted,
                                                    "accepted by the operator: " + record.rejections.back());
                     break;
+                case OperatorDecision::kRetake:
+                    enrolment_.retake();
+                    e.message = "operator asked for another attempt at " + record.pose;
+                    break;
                 case OperatorDecision::kSkip:
                     enrolment_.skip();
                     e.message = "operator skipped " + record.pose;

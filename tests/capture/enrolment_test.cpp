@@ -87,6 +87,32 @@ TEST(Enrolment, RetakesUntilTheLimitThenTheOperatorDecides) {
     EXPECT_EQ(e.step(), EnrolmentStep::kProcessingQueued);
 }
 
+TEST(Enrolment, TheOperatorCanGrantAnotherAttemptOnceThePoseIsOutOfThem) {
+    EnrolmentPlan plan;
+    plan.poses = {"neutral", "joy"};
+    plan.max_attempts = 1;
+    Enrolment e(plan);
+    e.record_consent({"research"}, "op");
+    e.devices_ready();
+    EXPECT_EQ(code_of([&] { e.retake(); }), ErrorCode::kInvalidArgument);  // attempts left: nothing to grant
+    e.capture_assessed(false, "eyes closed", "c1");
+    ASSERT_TRUE(e.awaiting_operator());
+    e.retake();
+    EXPECT_FALSE(e.awaiting_operator());
+    EXPECT_EQ(e.current().pose, "neutral");
+    // The granted attempt survives a restart (the state file) like everything else.
+    const Enrolment resumed = Enrolment::from_json(e.to_json());
+    EXPECT_FALSE(resumed.awaiting_operator());
+    e.capture_assessed(false, "eyes closed", "c2");
+    EXPECT_TRUE(e.awaiting_operator());  // one attempt granted, one used
+    e.retake();
+    e.capture_assessed(true, "", "c3");
+    EXPECT_EQ(e.poses()[0].attempts, 3);
+    EXPECT_EQ(e.poses()[0].rejections.size(), 2u);  // the rejected attempts stay on record
+    EXPECT_FALSE(e.poses()[0].accepted_by_operator);
+    EXPECT_EQ(e.current().pose, "joy");
+}
+
 TEST(Enrolment, RedoAndAbort) {
     Enrolment e = started();
     e.capture_assessed(true, "", "n1");

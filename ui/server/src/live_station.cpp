@@ -310,15 +310,19 @@ void LiveStation::run_enrolment(std::int64_t subject_id, bool kiosk, std::string
             awaiting_ = true;
             decision_.reset();
             nlohmann::json j{{"event", "awaiting_operator"}, {"pose", record.pose}, {"attempt", record.attempts},
-                             {"message", record.pose + ": out of attempts; accept anyway, skip or abort"}};
+                             {"message", record.pose + ": out of attempts; accept anyway, retake, skip or abort"}};
             hub_.publish(j, subject_id, true);
             cv_.wait_for(lock, std::chrono::duration<double>(options_.operator_wait_s), [&] { return decision_.has_value() || abort_requested_; });
             awaiting_ = false;
             const auto d = abort_requested_ ? LiveDecision::kAbort : decision_.value_or(LiveDecision::kAcceptAnyway);
             decision_.reset();
-            return d == LiveDecision::kAbort  ? capture::OperatorDecision::kAbort
-                   : d == LiveDecision::kSkip ? capture::OperatorDecision::kSkip
-                                              : capture::OperatorDecision::kAcceptAnyway;
+            switch (d) {
+                case LiveDecision::kAbort: return capture::OperatorDecision::kAbort;
+                case LiveDecision::kSkip: return capture::OperatorDecision::kSkip;
+                case LiveDecision::kRetake: return capture::OperatorDecision::kRetake;
+                case LiveDecision::kAcceptAnyway: break;
+            }
+            return capture::OperatorDecision::kAcceptAnyway;
         };
         capture::EnrolmentStation station(catalogue, {scanner.get(), lights.get(), camera.get()}, so2, local, placer, policy);
         station.begin(storage::SubjectId(subject_id), purposes);

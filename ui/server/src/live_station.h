@@ -55,7 +55,7 @@ private:
     std::thread thread_, scene_thread_;
 };
 
-enum class LiveDecision { kAcceptAnyway, kSkip, kAbort };
+enum class LiveDecision { kAcceptAnyway, kRetake, kSkip, kAbort };
 
 class LiveStation {
 public:

@@ -499,9 +499,10 @@ void StationServer::Impl::routes() {
         const std::string d = body.at("decision").get<std::string>();
         LiveDecision decision;
         if (d == "accept_anyway") decision = LiveDecision::kAcceptAnyway;
+        else if (d == "retake") decision = LiveDecision::kRetake;
         else if (d == "skip") decision = LiveDecision::kSkip;
         else if (d == "abort") decision = LiveDecision::kAbort;
-        else fail(400, "bad_request", "decision must be accept_anyway, skip or abort");
+        else fail(400, "bad_request", "decision must be accept_anyway, retake, skip or abort");
         live.decide(decision);
         audit(c, "operator.decision", "subject", live.subject(), {{"decision", d}});
         send_json(res, {{"ok", true}});

@@ -254,6 +254,7 @@ async function main() {
   $('logout').onclick = async () => { await api('/api/logout', { method: 'POST', body: {} }); location.reload(); };
   $('live-start').onclick = () => live('start');
   $('live-accept').onclick = () => live('accept_anyway');
+  $('live-retake').onclick = () => live('retake');
   $('live-skip').onclick = () => live('skip');
   $('live-abort').onclick = () => live('abort');
   $('search-button').onclick = search;

@@ -31,6 +31,7 @@ struct PoseRecord {
     std::vector<std::string> rejections;  // the reasons of each rejected attempt, in order
     std::string capture_id;               // the accepted capture (catalogue id), empty otherwise
     bool accepted_by_operator = false;    // accepted although the checks rejected it
+    int extra_attempts = 0;               // granted by the operator beyond the plan's max_attempts
 };
 
 // What the person is asked to do, in the station's two languages.
@@ -72,9 +73,12 @@ public:
     bool awaiting_operator() const;
 
     // Operator overrides. accept_anyway: the last rejected capture of the current pose is accepted
-    // (needs a rejected attempt). skip: the current pose is left out. redo: an accepted or skipped
-    // pose becomes pending again and current. abort: the session ends; nothing accepted is lost.
+    // (needs a rejected attempt). retake: one more attempt at the current pose once it has used all
+    // its attempts (the rejected ones stay on record). skip: the current pose is left out. redo: an
+    // accepted or skipped pose becomes pending again and current. abort: the session ends; nothing
+    // accepted is lost.
     void accept_anyway(const std::string& capture_id);
+    void retake();
     void skip();
     void redo(const std::string& pose);
     void abort();

@@ -44,7 +44,7 @@ struct PlacedLandmarks {
 using LandmarkPlacer = std::function<PlacedLandmarks(const std::string& pose, int attempt, const processing::ScanMesh& raw)>;
 
 // What the operator decides once a pose has used all its attempts.
-enum class OperatorDecision { kAcceptAnyway, kSkip, kAbort };
+enum class OperatorDecision { kAcceptAnyway, kRetake, kSkip, kAbort };
 using OperatorPolicy = std::function<OperatorDecision(const PoseRecord& pose)>;
 
 struct StationOptions {
