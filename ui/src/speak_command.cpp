@@ -17,6 +17,7 @@
 #include "facestation/processing/speech.h"
 #include "facestation/processing/transfer.h"
 #include "facestation/ui/cli_support.h"
+#include "speech_render.h"
 #include "viseme_store.h"
 
 namespace facestation::ui {
@@ -53,49 +54,29 @@ void run_speak(const SpeakArgs& a) {
     const std::string kind = output_kind(out);
     if (kind != "mp4" && kind != "glb" && kind != "json" && kind != "wav")
         throw_error(ErrorCode::kInvalidArgument, "--out " + a.out + ": the file must end in .mp4, .glb, .json or .wav");
-    if (!(a.fps > 0.0 && a.fps <= 120.0)) throw_error(ErrorCode::kInvalidArgument, "--fps must be in (0, 120]");
+    SpeechRequest request;
+    request.subject = a.subject;
+    request.lang = a.lang;
+    request.fps = a.fps;  // checked (with the language) before the text is read from standard input
     const auto language = processing::parse_language(a.lang);
-    const std::string text = read_text(a);
-    const auto expression = processing::parse_pose_weights(a.expression);
-
+    if (!(a.fps > 0.0 && a.fps <= 120.0)) throw_error(ErrorCode::kInvalidArgument, "--fps must be in (0, 120]");
+    request.text = read_text(a);
+    (void)processing::parse_pose_weights(a.expression);
+    request.voice = a.voice;
+    request.expression = a.expression;
+    request.visemes = a.visemes;
+    request.rate = a.rate;
+    request.blink_seed = a.blink_seed;
+    request.blinks = !a.no_blinks;
+    request.textured = kind == "mp4" || kind == "glb";
     const auto catalogue = open_catalogue_read_only(data_dir_or_default(a.data));
-    progress("loading " + a.subject, a.json);
-    const bool textured = kind == "mp4" || kind == "glb";
-    const auto subject = catalogue.resolve_subject(a.subject);
-    if (subject.kind == storage::SubjectKind::kArtificial)
-        throw_error(ErrorCode::kInvalidArgument, "subject " + subject.pseudonym + " is an artificial viseme set, not a face to animate");
-    // The subject's own matrices give the expression; without an expression its neutral is enough.
-    const SubjectFace face = expression.empty() ? load_subject_neutral(catalogue, subject.pseudonym, textured)
-                                                : load_subject_face(catalogue, subject, textured);
-    const SubjectFace visemes = load_viseme_set(catalogue, a.visemes);
-
-    progress("synthesising speech (" + std::string(processing::language_code(language)) + ")", a.json);
-    processing::SpeechOptions so;
-    so.language = language;
-    so.voice = a.voice;
-    so.words_per_minute = a.rate;
-    const auto speech = processing::synthesise_speech(text, so);
-    const auto segments = processing::viseme_segments(speech.phonemes, processing::phoneme_table(language, speech.voice), speech.duration_s());
-
-    processing::SpeechTimelineOptions to;
-    to.fps = a.fps;
-    to.expression = expression;
-    to.blinks = !a.no_blinks;
-    to.blink_seed = a.blink_seed;
-    const auto timeline = processing::speech_timeline(segments.segments, speech.duration_s(), to);
-
-    // The basis the timeline drives: the transferred visemes and eyes closed, then the expression poses.
-    const auto transferred = processing::transfer_poses(visemes.basis, face.mesh.V).target;
-    PoseBasis basis;
-    basis.neutral = face.mesh.V;
-    for (const auto& pose : timeline.poses) {
-        const auto* from = &transferred;
-        if (std::find(transferred.names.begin(), transferred.names.end(), pose) == transferred.names.end()) from = &face.basis;
-        basis.names.push_back(pose);
-        basis.displacements.push_back(from->displacements[static_cast<std::size_t>(processing::pose_index(*from, pose))]);
-    }
-    processing::validate_pose_basis(basis);
-    FrameWeights frames{timeline.times_s, timeline.weights};
+    const PreparedSpeech prepared = prepare_speech(catalogue, request, a.json);
+    const auto& face = prepared.face;
+    const auto& basis = prepared.basis;
+    const auto& speech = prepared.speech;
+    const auto& segments = prepared.segments;
+    const auto& timeline = prepared.timeline;
+    const auto& frames = prepared.frames;
 
     if (out.has_parent_path()) fs::create_directories(out.parent_path());
     progress("writing " + out.string() + " (" + std::to_string(timeline.weights.rows()) + " frames)", a.json);
@@ -118,9 +99,7 @@ void run_speak(const SpeakArgs& a) {
         std::error_code ec;
         fs::remove(tmp, ec);
     } else {
-        auto g = gltf_face(face.mesh, basis, face.texture);
-        g.animations.push_back(to_gltf_animation(frames, "speech"));
-        processing::write_glb(out, g);
+        processing::write_glb(out, speech_gltf(prepared));
         // The audio beside it: glTF 2.0 has no audio; a player starts both together.
         audio_file = out;
         audio_file.replace_extension(".wav");

@@ -3,6 +3,7 @@
 // (which reprocesses), see the new result in the viewer, export, erase. Screenshots go to --out.
 import path from 'node:path';
 import fs from 'node:fs';
+import { execFileSync } from 'node:child_process';
 import { args, startServer, launchBrowser, check, fail } from './harness.mjs';
 
 const a = args();
@@ -79,6 +80,14 @@ try {
   await page.dispatchEvent('[data-pose="joy"]', 'input');
   await page.waitForTimeout(500);
   await shot('7-viewer');
+  // Speech in the viewer: the artificial viseme set is built beside the running server (another
+  // process on the same catalogue), then the subject says a sentence.
+  execFileSync(a.cli, ['visemes', 'build', '--data', server.dataDir], { stdio: 'ignore' });
+  await page.fill('#speak-text', 'Please buy me a map of old Rome.');
+  await page.click('#speak');
+  await page.waitForFunction(() => +document.body.dataset.speech > 30, null, { timeout: 60000 });
+  await page.waitForTimeout(800);
+  await shot('7b-speech');
 
   // Export and erase, each behind its confirmation.
   await page.click('nav [data-tab="catalogue"]');
@@ -94,10 +103,12 @@ try {
   await page.click('#erase');
   await page.waitForFunction(() => /erased/.test(document.getElementById('subject-message').textContent));
   await shot('9-erased');
-  const left = await page.evaluate(async () => (await (await fetch('/api/subjects')).json()).subjects.length);
-  check(left === 0, `${left} subjects left after the erasure`);
+  // The erased person is gone; the artificial viseme set built for the speech stays.
+  const left = await page.evaluate(async () => (await (await fetch('/api/subjects')).json()).subjects.map((s) => s.pseudonym));
+  check(!left.includes(pseudonym), `${pseudonym} is still listed after the erasure`);
+  check(left.length === 1 && left[0] === 'VISEMES-ICT', `subjects left after the erasure: ${left.join(', ')}`);
   const audit = await page.evaluate(async () => (await (await fetch('/api/audit')).json()).audit.map((e) => `${e.actor} ${e.action}`));
-  for (const act of ['operator.login', 'operator.live_start', 'operator.landmarks_edit', 'operator.export', 'operator.erase'])
+  for (const act of ['operator.login', 'operator.live_start', 'operator.landmarks_edit', 'operator.speak', 'operator.export', 'operator.erase'])
     check(audit.includes(`operator:alice ${act}`), `the audit log lacks ${act}`);
   check(errors.length === 0, `the page reported errors:\n${errors.join('\n')}`);
   console.log(`console e2e passed; screenshots in ${a.out}`);

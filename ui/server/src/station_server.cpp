@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "../../src/animation_io.h"
+#include "../../src/speech_render.h"
 #include "facestation/capture/processing_jobs.h"
 #include "facestation/capture/station.h"
 #include "facestation/core/error.h"
@@ -133,6 +134,11 @@ struct StationServer::Impl {
     std::mutex cache_mutex;
     std::map<std::string, std::string> example_pngs;
     std::map<std::int64_t, std::string> scan_glbs;
+    // The latest speech per subject for the viewer: its .glb (morph targets + the speech animation) and WAV.
+    struct Speech {
+        std::string glb, wav;
+    };
+    std::map<std::int64_t, Speech> speeches;
     std::atomic<bool> stopping{false};
 
     // A catalogue connection for this request (one per thread, catalogue.h), writing the audit log
@@ -661,6 +667,45 @@ void StationServer::Impl::routes() {
         res.set_header("Cache-Control", "no-store");
         res.set_content(subject_glb(cat, s, from, k), "model/gltf-binary");
     });
+    // Speech in the viewer (`facestation speak` in the browser): the subject says the typed text; the
+    // .glb and its WAV are kept until the next speech of that subject. The audit records the length of
+    // the text, not the words (they may be personal).
+    post(R"(/api/subjects/(\d+)/speak)", [this](const httplib::Request& req, httplib::Response& res) {
+        const Caller c = require_operator(req);
+        require_csrf(req, c);
+        const json body = body_json(req);
+        auto cat = catalogue(c);
+        const auto s = cat.subject(storage::SubjectId(id_at(req, 1)));
+        ui::SpeechRequest r;
+        r.subject = std::to_string(s.id.value);
+        r.text = body.at("text").get<std::string>();
+        r.lang = body.value("lang", std::string("en"));
+        if (r.text.size() > 2000) fail(400, "bad_request", "the text is too long (2,000 characters at most)");
+        const ui::PreparedSpeech prepared = ui::prepare_speech(cat, r, true);
+        Speech spoken{processing::encode_glb(ui::speech_gltf(prepared)),
+                      processing::wav_bytes(prepared.speech.sample_rate, prepared.speech.samples)};
+        {
+            std::lock_guard lock(cache_mutex);
+            speeches[s.id.value] = std::move(spoken);
+        }
+        audit(c, "operator.speak", "subject", s.id.value, {{"characters", r.text.size()}, {"lang", r.lang}});
+        const std::string base = "/api/subjects/" + std::to_string(s.id.value) + "/speech";
+        send_json(res, {{"glb", base + ".glb"},
+                        {"wav", base + ".wav"},
+                        {"duration_s", prepared.speech.duration_s()},
+                        {"frames", prepared.timeline.weights.rows()},
+                        {"poses", prepared.basis.names.size()}});
+    });
+    get(R"(/api/subjects/(\d+)/speech\.(glb|wav))", [this](const httplib::Request& req, httplib::Response& res) {
+        (void)require_operator(req);
+        const std::int64_t id = id_at(req, 1);
+        std::lock_guard lock(cache_mutex);
+        const auto it = speeches.find(id);
+        if (it == speeches.end()) fail(404, "not_found", "no speech for this subject yet: POST its /speak first");
+        res.set_header("Cache-Control", "no-store");
+        if (req.matches[2] == "glb") res.set_content(it->second.glb, "model/gltf-binary");
+        else res.set_content(it->second.wav, "audio/wav");
+    });
     post(R"(/api/subjects/(\d+)/export)", [this](const httplib::Request& req, httplib::Response& res) {
         const Caller c = require_operator(req);
         require_csrf(req, c);
@@ -690,6 +735,7 @@ void StationServer::Impl::routes() {
         {
             std::lock_guard lock(cache_mutex);
             scan_glbs.clear();
+            speeches.clear();
         }
         audit(c, "operator.erase", "subject", s.id.value);
         send_json(res, {{"erased", s.id.value}});

@@ -229,6 +229,22 @@ async function loadViewer(id) {
   document.body.dataset.viewer = names.length;
 }
 
+// The subject says the typed text (`facestation speak` on the server): the speech .glb replaces the
+// viewer's model and plays with its WAV.
+async function speak(id) {
+  if (!viewer) viewer = new GlbViewer($('viewer-view'));
+  $('speak-message').textContent = 'speaking...';
+  try {
+    const r = await api(`/api/subjects/${id}/speak`, { method: 'POST', body: { text: $('speak-text').value, lang: $('speak-lang').value } });
+    await viewer.load(r.glb);
+    $('viewer-sliders').replaceChildren(el('h4', {}, 'Speech'), el('p', {}, `${r.poses} visemes and poses, played with the audio`));
+    viewer.play();
+    new Audio(r.wav).play().catch(() => {});  // a browser may refuse sound before a gesture: the face still moves
+    $('speak-message').textContent = `${r.duration_s.toFixed(1)} s, ${r.frames} frames`;
+    document.body.dataset.speech = r.frames;
+  } catch (e) { $('speak-message').textContent = e.message; }
+}
+
 // ---------------------------------------------------------------- start
 async function enter(me) {
   setCsrf(me.csrf);
@@ -261,6 +277,7 @@ async function main() {
   $('view-result').onclick = () => { tab('viewer'); fillViewerSubjects().then(() => { $('viewer-subject').value = subject.id; loadViewer(subject.id); }); };
   $('viewer-load').onclick = () => loadViewer($('viewer-subject').value);
   $('viewer-play').onclick = () => viewer?.play();
+  $('speak').onclick = () => speak($('viewer-subject').value);
   $('viewer-caricature').oninput = () => { $('viewer-k').textContent = (+$('viewer-caricature').value).toFixed(1); };
   $('reprocess').onclick = () => subjectAction('reprocess');
   $('export').onclick = () => subjectAction('export');

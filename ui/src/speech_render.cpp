@@ -1,0 +1,64 @@
+// prepare_speech() and speech_gltf() (speech_render.h).
+#include "speech_render.h"
+
+#include <algorithm>
+
+#include "facestation/core/error.h"
+#include "facestation/processing/transfer.h"
+#include "facestation/ui/cli_support.h"
+
+namespace facestation::ui {
+
+PreparedSpeech prepare_speech(const storage::Catalogue& catalogue, const SpeechRequest& r, bool quiet) {
+    if (!(r.fps > 0.0 && r.fps <= 120.0)) throw_error(ErrorCode::kInvalidArgument, "--fps must be in (0, 120]");
+    const auto language = processing::parse_language(r.lang);
+    if (r.text.find_first_not_of(" \t\r\n") == std::string::npos)
+        throw_error(ErrorCode::kInvalidArgument, "the text to speak is empty");
+    const auto expression = processing::parse_pose_weights(r.expression);
+
+    progress("loading " + r.subject, quiet);
+    const auto subject = catalogue.resolve_subject(r.subject);
+    if (subject.kind == storage::SubjectKind::kArtificial)
+        throw_error(ErrorCode::kInvalidArgument, "subject " + subject.pseudonym + " is an artificial viseme set, not a face to animate");
+    PreparedSpeech p;
+    // The subject's own matrices give the expression; without an expression its neutral is enough.
+    p.face = expression.empty() ? load_subject_neutral(catalogue, subject.pseudonym, r.textured)
+                                : load_subject_face(catalogue, subject, r.textured);
+    const SubjectFace visemes = load_viseme_set(catalogue, r.visemes);
+
+    progress("synthesising speech (" + std::string(processing::language_code(language)) + ")", quiet);
+    processing::SpeechOptions so;
+    so.language = language;
+    so.voice = r.voice;
+    so.words_per_minute = r.rate;
+    p.speech = processing::synthesise_speech(r.text, so);
+    p.segments = processing::viseme_segments(p.speech.phonemes, processing::phoneme_table(language, p.speech.voice), p.speech.duration_s());
+
+    processing::SpeechTimelineOptions to;
+    to.fps = r.fps;
+    to.expression = expression;
+    to.blinks = r.blinks;
+    to.blink_seed = r.blink_seed;
+    p.timeline = processing::speech_timeline(p.segments.segments, p.speech.duration_s(), to);
+
+    // The basis the timeline drives: the transferred visemes and eyes closed, then the expression poses.
+    const auto transferred = processing::transfer_poses(visemes.basis, p.face.mesh.V).target;
+    p.basis.neutral = p.face.mesh.V;
+    for (const auto& pose : p.timeline.poses) {
+        const auto* from = &transferred;
+        if (std::find(transferred.names.begin(), transferred.names.end(), pose) == transferred.names.end()) from = &p.face.basis;
+        p.basis.names.push_back(pose);
+        p.basis.displacements.push_back(from->displacements[static_cast<std::size_t>(processing::pose_index(*from, pose))]);
+    }
+    processing::validate_pose_basis(p.basis);
+    p.frames = FrameWeights{p.timeline.times_s, p.timeline.weights};
+    return p;
+}
+
+processing::GltfFace speech_gltf(const PreparedSpeech& p) {
+    auto g = gltf_face(p.face.mesh, p.basis, p.face.texture);
+    g.animations.push_back(to_gltf_animation(p.frames, "speech"));
+    return g;
+}
+
+}  // namespace facestation::ui
