@@ -5,6 +5,7 @@
 #include <string>
 
 #include "facestation/core/error.h"
+#include "facestation/processing/rigid_alignment.h"
 
 namespace facestation::processing {
 
@@ -26,8 +27,7 @@ Positions caricature(const Positions& subject, const Positions& average, const E
     // The average goes to the subject (not the reverse) so the result stays in the subject's frame and
     // lines up with its scan and texture.
     const Eigen::Isometry3d T = fit_corresponded(average, subject, fit);
-    Positions a = average * T.linear().transpose();
-    a.rowwise() += T.translation().transpose();
+    const Positions a = transformed(T, average);
     return a + (alpha.asDiagonal() * (subject - a));
 }
 

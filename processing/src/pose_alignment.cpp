@@ -50,8 +50,7 @@ PoseAlignment align_pose_to_neutral(const Positions& expression, const Positions
     const auto landmarks = stable_landmarks();
     const Positions moving_lm = rows_of(expression, landmarks), fixed_lm = rows_of(neutral, landmarks);
     const Eigen::Isometry3d start = rigid_fit(moving_lm, fixed_lm);
-    out.landmark_fit_rms_mm = std::sqrt(((moving_lm * start.linear().transpose()).rowwise() + start.translation().transpose() - fixed_lm)
-                                            .rowwise().squaredNorm().mean());
+    out.landmark_fit_rms_mm = std::sqrt((transformed(start, moving_lm) - fixed_lm).rowwise().squaredNorm().mean());
     const std::vector<int> mask = alignment_mask(options, expression.rows());
     const Positions moving = rows_of(expression, mask);
     const IcpResult icp = options.method == IcpMethod::kRobust ? icp_point_to_plane_robust(moving, neutral_scan, start, options.robust_icp)
@@ -67,9 +66,7 @@ Positions displacement_matrix(const Positions& expression, const Positions& neut
     if (expression.rows() != neutral.rows())
         throw_error(ErrorCode::kInvalidArgument, "displacement matrix: " + std::to_string(expression.rows()) + " vs " +
                                                      std::to_string(neutral.rows()) + " vertices");
-    const Positions aligned = (expression * expression_to_neutral.linear().transpose()).rowwise() +
-                              expression_to_neutral.translation().transpose();
-    return aligned - neutral;
+    return transformed(expression_to_neutral, expression) - neutral;
 }
 
 }  // namespace facestation::processing

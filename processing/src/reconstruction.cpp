@@ -42,10 +42,6 @@ Eigen::VectorXd to_flat(const Positions& V) {
     return flat;
 }
 
-Positions transformed(const Positions& V, const Eigen::Isometry3d& T) {
-    return (V * T.linear().transpose()).rowwise() + T.translation().transpose();
-}
-
 // Bilinear colour of `image` at pixel position (x, y) (pixel centres at integers), clamped at the edges.
 Eigen::Vector3d sample(const ColourImage& image, double x, double y) {
     const double fx = std::clamp(x, 0.0, image.width - 1.0), fy = std::clamp(y, 0.0, image.height - 1.0);
@@ -348,11 +344,11 @@ Positions posed_vertices(const Positions& V, const FitState& s) {
         Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
         T.linear() = s.R;
         T.translation() = s.t;
-        return transformed(V, T);
+        return transformed(T, V);
     }
     Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
     T.linear() = s.R;
-    return transformed(V, T);
+    return transformed(T, V);
 }
 
 // Mean per-vertex distance after rigid alignment of `estimate` onto `truth`, on every 4th vertex
@@ -362,7 +358,7 @@ double aligned_error(const Positions& estimate, const Positions& truth) {
     Positions a(n, 3), b(n, 3);
     for (Eigen::Index i = 0; i < n; ++i) a.row(i) = estimate.row(4 * i), b.row(i) = truth.row(4 * i);
     const Eigen::Isometry3d T = rigid_fit(a, b);
-    return (transformed(a, T) - b).rowwise().norm().mean();
+    return (transformed(T, a) - b).rowwise().norm().mean();
 }
 
 // ---- texture normalisation ----
@@ -562,7 +558,7 @@ ReconstructionModel train_reconstruction_model(const std::vector<TrainingFace>& 
     for (int round = 0; round < 3; ++round) {
         Positions sum = Positions::Zero(nv, 3);
         for (std::size_t i = 0; i < faces.size(); ++i) {
-            aligned[i] = transformed(faces[i].V, rigid_fit(faces[i].V, ref));
+            aligned[i] = transformed(rigid_fit(faces[i].V, ref), faces[i].V);
             sum += aligned[i];
         }
         ref = sum / static_cast<double>(N);

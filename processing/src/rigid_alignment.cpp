@@ -22,6 +22,12 @@
 
 namespace facestation::processing {
 
+Positions transformed(const Eigen::Isometry3d& T, const Positions& V) {
+    Positions out = V * T.linear().transpose();
+    out.rowwise() += T.translation().transpose();
+    return out;
+}
+
 Eigen::Isometry3d rigid_fit(const Positions& moving, const Positions& fixed) {
     if (moving.rows() != fixed.rows() || moving.rows() < 3)
         throw_error(ErrorCode::kInvalidArgument, "rigid fit needs at least 3 pairs of points, got " +

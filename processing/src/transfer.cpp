@@ -21,13 +21,6 @@ Positions rows_of(const Positions& V, const std::vector<int>& ids) {
     return out;
 }
 
-// T applied to every row: rows are points.
-Positions transformed(const Eigen::Isometry3d& T, const Positions& V) {
-    Positions out = V * T.linear().transpose();
-    out.rowwise() += T.translation().transpose();
-    return out;
-}
-
 // The rotation of T applied to every row of a displacement matrix (vectors: no translation).
 Positions rotated(const Eigen::Matrix3d& R, const Positions& M) { return M * R.transpose(); }
 

@@ -81,7 +81,7 @@ void run(const ReconstructArgs& a) {
             throw_error(ErrorCode::kInvalidArgument, a.truth + ": " + std::to_string(truth.V.rows()) + " vertices, the reconstruction has " +
                                                          std::to_string(r.mesh.V.rows()));
         const Eigen::Isometry3d T = processing::rigid_fit(r.mesh.V, truth.V);
-        const Positions aligned = (r.mesh.V * T.linear().transpose()).rowwise() + T.translation().transpose();
+        const Positions aligned = processing::transformed(T, r.mesh.V);
         const Eigen::VectorXd e = (aligned - truth.V).rowwise().norm();
         result["error_mm"] = to_json(summarise(std::vector<double>(e.data(), e.data() + e.size())));
     }

@@ -15,6 +15,9 @@ namespace facestation::processing {
 // fewer than 3 pairs or mismatched sizes.
 Eigen::Isometry3d rigid_fit(const Positions& moving, const Positions& fixed);
 
+// T applied to every row of V (rows are points).
+Positions transformed(const Eigen::Isometry3d& T, const Positions& V);
+
 struct IcpOptions {
     int max_iterations = 50;
     double max_correspondence_mm = 4.0;   // pairs farther apart are ignored (outliers, holes)
