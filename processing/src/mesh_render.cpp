@@ -14,6 +14,7 @@
 
 #include "facestation/core/atomic_file.h"
 #include "facestation/core/error.h"
+#include "embree_device.h"
 
 namespace facestation::processing {
 
@@ -21,22 +22,11 @@ namespace {
 
 [[noreturn]] void bad(const std::string& what) { throw_error(ErrorCode::kInvalidArgument, "render: " + what); }
 
-// One Embree device for the renderer (devices own thread pools; Embree advises one per process and
-// per use, and this one only builds BVHs, so it does not compete with surface_query's).
-RTCDevice render_device() {
-    static RTCDevice device = [] {
-        RTCDevice d = rtcNewDevice("verbose=0");
-        if (!d) throw_error(ErrorCode::kInternal, "Embree: cannot create a device (error " + std::to_string(rtcGetDeviceError(nullptr)) + ")");
-        return d;
-    }();
-    return device;
-}
-
 // Owns an Embree scene for the duration of one render.
 class Bvh {
 public:
     Bvh(const Positions& V, const Triangles& F) {
-        RTCDevice device = render_device();
+        RTCDevice device = embree_device();
         scene_ = rtcNewScene(device);
         // Every frame of an animation is a new mesh, so build speed matters more than trace speed.
         rtcSetSceneBuildQuality(scene_, RTC_BUILD_QUALITY_LOW);

@@ -9,20 +9,11 @@
 #include <mutex>
 
 #include "facestation/core/error.h"
+#include "embree_device.h"
 
 namespace facestation::processing {
 
 namespace {
-
-// One Embree device per process: devices own thread pools, so sharing one is what Embree advises.
-RTCDevice shared_device() {
-    static RTCDevice device = [] {
-        RTCDevice d = rtcNewDevice("verbose=0");
-        if (!d) throw_error(ErrorCode::kInternal, "Embree: cannot create a device (error " + std::to_string(rtcGetDeviceError(nullptr)) + ")");
-        return d;
-    }();
-    return device;
-}
 
 // Closest point on triangle abc to p (Ericson, Real-Time Collision Detection, 5.1.5). Embree 3 has no
 // built-in closest-point primitive, only the traversal (rtcPointQuery) that calls this per candidate.
@@ -72,7 +63,7 @@ Eigen::Vector3d triangle_normal(const Positions& V, const Triangles& F, int f) {
 }  // namespace
 
 SurfaceQuery::SurfaceQuery(const Positions& V, const Triangles& F) : impl_(std::make_unique<Impl>()), V_(V), F_(F) {
-    RTCDevice device = shared_device();
+    RTCDevice device = embree_device();
     impl_->Vf = V.cast<float>();
     impl_->scene = rtcNewScene(device);
     rtcSetSceneFlags(impl_->scene, RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION);
