@@ -14,7 +14,7 @@
 
 #include "facestation/core/atomic_file.h"
 #include "facestation/core/error.h"
-#include "embree_device.h"
+#include "facestation/processing/embree_device.h"
 
 namespace facestation::processing {
 

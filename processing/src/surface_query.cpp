@@ -9,7 +9,7 @@
 #include <mutex>
 
 #include "facestation/core/error.h"
-#include "embree_device.h"
+#include "facestation/processing/embree_device.h"
 
 namespace facestation::processing {
 

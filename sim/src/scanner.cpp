@@ -3,6 +3,7 @@
 // own stream (derive_seed(seed, row)), so the bytes do not depend on the number of threads.
 #include "facestation/sim/scanner.h"
 
+#include "facestation/processing/embree_device.h"
 #include "facestation/processing/scan_mesh.h"
 
 #include <embree3/rtcore.h>
@@ -22,20 +23,11 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-RTCDevice sim_device() {
-    static RTCDevice device = [] {
-        RTCDevice d = rtcNewDevice("verbose=0");
-        if (!d) throw_error(ErrorCode::kInternal, "Embree: cannot create a device for the scanner simulation");
-        return d;
-    }();
-    return device;
-}
-
 // The target's BVH (model frame, float). Built once per scan, queried concurrently.
 class RayScene {
 public:
     RayScene(const Positions& V, const Triangles& F) {
-        RTCDevice device = sim_device();
+        RTCDevice device = processing::embree_device();
         scene_ = rtcNewScene(device);
         rtcSetSceneFlags(scene_, RTC_SCENE_FLAG_ROBUST);
         rtcSetSceneBuildQuality(scene_, RTC_BUILD_QUALITY_HIGH);

@@ -1,5 +1,5 @@
-// Internal to processing/: the one Embree device of the process. Devices own thread pools, so Embree
-// advises sharing one; the renderer (mesh_render.cpp) and the surface queries (surface_query.cpp) both
+// The one Embree device of the process. Devices own thread pools, so Embree
+// advises sharing one; the renderer, the surface queries and the simulated scanner all
 // take it from here. An inline function's static is one object across translation units.
 #pragma once
 
