@@ -121,8 +121,15 @@ TEST(Station, ResumesAfterSigkillWithoutLosingOrRepeatingCaptures) {
                     static_cast<char*>(nullptr));
             ::_exit(127);
         }
-        // Kill somewhere between the device check and the last pose.
-        std::this_thread::sleep_for(std::chrono::milliseconds(std::uniform_int_distribution<int>(2500, 9000)(rng)));
+        // Kill somewhere between the device check and the last pose. The clock starts when the station
+        // reports its device check (the enrolment has begun), not at fork: under load the start-up alone
+        // can take seconds, and a kill before the enrolment began tests nothing.
+        const auto started = std::chrono::steady_clock::now();
+        while (slurp(dir.path / "killed.txt").find("\"step\":\"device_check\"") == std::string::npos) {
+            ASSERT_LT(std::chrono::steady_clock::now() - started, std::chrono::seconds(60)) << "the station never started";
+            std::this_thread::sleep_for(std::chrono::milliseconds(20));
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(std::uniform_int_distribution<int>(0, 6500)(rng)));
         ::kill(0 - child, 0);  // (no process group: the shell and the station are killed below)
         const std::string pkill = "pkill -KILL -f 'enrol --sim --no-process --subject-seed 6 --json --data " + data + "'";
         (void)std::system(pkill.c_str());
