@@ -1,0 +1,193 @@
+// Migrations of the central catalogue (PostgreSQL 15), one per row of schema_migrations, like the
+// station's PRAGMA user_version steps (schema.cpp). The tables are the station's concepts
+// (schema_concepts.h) with the `station` that produced each row: a row's key is (station, its id on
+// that station), so rows from many stations never collide and an upload is idempotent by that key.
+// Content-addressed rows (raw_files) are keyed by their hash alone. Types: INTEGER -> bigint,
+// REAL -> double precision, TEXT -> text, BLOB -> bytea. Never edit a released step: add the next one.
+#include "central_schema.h"
+
+namespace facestation::storage::detail {
+
+namespace {
+
+// Version 1: the station's schema at its version 3, per station.
+constexpr const char* kCentral1 = R"sql(
+CREATE SEQUENCE central_ids;
+CREATE TABLE subjects(
+  station text NOT NULL,
+  id bigint NOT NULL,
+  pseudonym text NOT NULL,
+  display_name text,
+  created_ms bigint NOT NULL,
+  kind text NOT NULL DEFAULT 'scanned' CHECK(kind IN ('scanned','reconstructed','artificial')),
+  provenance text NOT NULL DEFAULT '{}',
+  PRIMARY KEY(station, id),
+  UNIQUE(station, pseudonym));
+CREATE TABLE consents(
+  station text NOT NULL,
+  id bigint NOT NULL,
+  subject_id bigint NOT NULL,
+  purposes text NOT NULL,
+  given_ms bigint NOT NULL,
+  operator text NOT NULL,
+  withdrawn_ms bigint,
+  withdrawn_by text,
+  PRIMARY KEY(station, id),
+  FOREIGN KEY(station, subject_id) REFERENCES subjects(station, id) ON DELETE CASCADE);
+CREATE INDEX consents_subject ON consents(station, subject_id);
+CREATE TABLE sessions(
+  id bigint NOT NULL,
+  subject_id bigint NOT NULL,
+  station text NOT NULL,
+  operator text NOT NULL,
+  mode text NOT NULL CHECK(mode IN ('kiosk','operator')),
+  state text NOT NULL CHECK(state IN ('open','completed','aborted')),
+  started_ms bigint NOT NULL,
+  ended_ms bigint,
+  PRIMARY KEY(station, id),
+  FOREIGN KEY(station, subject_id) REFERENCES subjects(station, id) ON DELETE CASCADE);
+CREATE INDEX sessions_subject ON sessions(station, subject_id);
+CREATE TABLE captures(
+  station text NOT NULL,
+  id bigint NOT NULL,
+  session_id bigint NOT NULL,
+  pose text NOT NULL,
+  attempt bigint NOT NULL,
+  device_serials text NOT NULL,
+  settings text NOT NULL,
+  captured_ms bigint NOT NULL,
+  quality text NOT NULL,
+  verdict text NOT NULL CHECK(verdict IN ('pending','accepted','rejected')),
+  verdict_reason text NOT NULL DEFAULT '',
+  PRIMARY KEY(station, id),
+  UNIQUE(station, session_id, pose, attempt),
+  FOREIGN KEY(station, session_id) REFERENCES sessions(station, id) ON DELETE CASCADE);
+CREATE TABLE raw_files(
+  sha256 text PRIMARY KEY CHECK(sha256 ~ '^[0-9a-f]{64}$'),
+  station text NOT NULL,
+  size bigint NOT NULL,
+  kind text NOT NULL,
+  created_ms bigint NOT NULL);
+CREATE TABLE capture_files(
+  station text NOT NULL,
+  capture_id bigint NOT NULL,
+  role text NOT NULL,
+  sha256 text NOT NULL REFERENCES raw_files(sha256),
+  PRIMARY KEY(station, capture_id, role),
+  FOREIGN KEY(station, capture_id) REFERENCES captures(station, id) ON DELETE CASCADE);
+CREATE INDEX capture_files_sha256 ON capture_files(sha256);
+CREATE TABLE landmark_sets(
+  station text NOT NULL,
+  id bigint NOT NULL,
+  capture_id bigint NOT NULL,
+  source text NOT NULL CHECK(source IN ('manual','auto','simulated')),
+  author text NOT NULL,
+  created_ms bigint NOT NULL,
+  PRIMARY KEY(station, id),
+  FOREIGN KEY(station, capture_id) REFERENCES captures(station, id) ON DELETE CASCADE);
+CREATE INDEX landmark_sets_capture ON landmark_sets(station, capture_id);
+CREATE TABLE landmarks(
+  station text NOT NULL,
+  set_id bigint NOT NULL,
+  idx bigint NOT NULL,
+  name text NOT NULL,
+  x double precision NOT NULL, y double precision NOT NULL, z double precision NOT NULL,
+  PRIMARY KEY(station, set_id, idx),
+  FOREIGN KEY(station, set_id) REFERENCES landmark_sets(station, id) ON DELETE CASCADE);
+CREATE TABLE mesh_topologies(
+  station text NOT NULL,
+  id bigint NOT NULL,
+  sha256 text NOT NULL,
+  triangle_count bigint NOT NULL,
+  blob bytea NOT NULL,
+  PRIMARY KEY(station, id),
+  UNIQUE(station, sha256));
+CREATE TABLE meshes(
+  station text NOT NULL,
+  id bigint NOT NULL,
+  capture_id bigint NOT NULL,
+  level bigint NOT NULL,
+  vertex_count bigint NOT NULL,
+  topology_id bigint NOT NULL,
+  vertices bytea NOT NULL,
+  created_ms bigint NOT NULL,
+  PRIMARY KEY(station, id),
+  UNIQUE(station, capture_id, level),
+  FOREIGN KEY(station, capture_id) REFERENCES captures(station, id) ON DELETE CASCADE,
+  FOREIGN KEY(station, topology_id) REFERENCES mesh_topologies(station, id));
+CREATE INDEX meshes_topology ON meshes(station, topology_id);
+CREATE TABLE displacements(
+  station text NOT NULL,
+  id bigint NOT NULL,
+  subject_id bigint NOT NULL,
+  pose text NOT NULL,
+  capture_id bigint,
+  rows bigint NOT NULL,
+  blob bytea NOT NULL,
+  created_ms bigint NOT NULL,
+  provenance text NOT NULL DEFAULT 'own' CHECK(provenance IN ('own','base','transfer')),
+  provenance_detail text NOT NULL DEFAULT '',
+  PRIMARY KEY(station, id),
+  UNIQUE(station, subject_id, pose),
+  FOREIGN KEY(station, subject_id) REFERENCES subjects(station, id) ON DELETE CASCADE,
+  -- PostgreSQL 15's column list: only capture_id becomes NULL, the station stays.
+  FOREIGN KEY(station, capture_id) REFERENCES captures(station, id) ON DELETE SET NULL (capture_id));
+CREATE INDEX displacements_capture ON displacements(station, capture_id);
+CREATE TABLE models(
+  station text NOT NULL,
+  id bigint NOT NULL,
+  kind text NOT NULL CHECK(kind IN ('average_face','pca')),
+  name text NOT NULL,
+  created_ms bigint NOT NULL,
+  stale bigint NOT NULL DEFAULT 0,
+  blob bytea NOT NULL,
+  purpose text NOT NULL DEFAULT '',
+  format_version bigint NOT NULL DEFAULT 1,
+  PRIMARY KEY(station, id));
+CREATE TABLE model_training_set(
+  station text NOT NULL,
+  model_id bigint NOT NULL,
+  subject_id bigint NOT NULL,
+  PRIMARY KEY(station, model_id, subject_id),
+  FOREIGN KEY(station, model_id) REFERENCES models(station, id) ON DELETE CASCADE,
+  FOREIGN KEY(station, subject_id) REFERENCES subjects(station, id) ON DELETE CASCADE);
+CREATE INDEX model_training_set_subject ON model_training_set(station, subject_id);
+CREATE TABLE jobs(
+  station text NOT NULL,
+  id bigint NOT NULL,
+  kind text NOT NULL,
+  subject_id bigint,
+  capture_id bigint,
+  state text NOT NULL CHECK(state IN ('queued','running','done','failed')),
+  attempts bigint NOT NULL DEFAULT 0,
+  last_error text NOT NULL DEFAULT '',
+  created_ms bigint NOT NULL,
+  updated_ms bigint NOT NULL,
+  PRIMARY KEY(station, id),
+  FOREIGN KEY(station, subject_id) REFERENCES subjects(station, id) ON DELETE CASCADE,
+  FOREIGN KEY(station, capture_id) REFERENCES captures(station, id) ON DELETE CASCADE);
+CREATE INDEX jobs_state ON jobs(state, station, id);
+CREATE INDEX jobs_subject ON jobs(station, subject_id);
+CREATE INDEX jobs_capture ON jobs(station, capture_id);
+-- The centre's own entries (migrations, later fleet-wide actions) take ids from central_ids under
+-- the station name 'central'.
+CREATE TABLE audit_log(
+  station text NOT NULL,
+  id bigint NOT NULL,
+  time_ms bigint NOT NULL,
+  actor text NOT NULL,
+  action text NOT NULL,
+  target_kind text NOT NULL,
+  target_id bigint NOT NULL,
+  detail text NOT NULL DEFAULT '{}',
+  PRIMARY KEY(station, id));
+)sql";
+
+constexpr CentralStep kSteps[] = {{1, kCentral1}};
+static_assert(sizeof(kSteps) / sizeof(kSteps[0]) == kCentralSchemaVersion, "one step per schema version");
+
+}  // namespace
+
+std::span<const CentralStep> central_steps() { return kSteps; }
+
+}  // namespace facestation::storage::detail

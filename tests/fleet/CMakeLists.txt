@@ -1,0 +1,18 @@
+# Fleet tests against a real PostgreSQL 15 server and a real Ceph cluster with its S3 gateway on
+# 127.0.0.1. The fixture fleet_cluster (tests/fleet/cluster, through scripts/fleet) starts both once for
+# all of them and always stops both by PID after; the tests share them one at a time (RESOURCE_LOCK),
+# since one stops the OSD. Not facestation_test(): the discovered tests need the fixture's properties.
+find_package(SQLite3 REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(PQXX REQUIRED IMPORTED_TARGET libpqxx)
+add_executable(fleet_tests schema_drift_test.cpp central_migration_test.cpp)
+target_link_libraries(fleet_tests PRIVATE GTest::gtest GTest::gtest_main facestation::storage SQLite::SQLite3
+                                          PkgConfig::PQXX Threads::Threads)
+facestation_warnings(fleet_tests)
+add_test(NAME fleet_cluster_up COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cluster up ${CMAKE_BINARY_DIR})
+set_tests_properties(fleet_cluster_up PROPERTIES FIXTURES_SETUP fleet_cluster TIMEOUT 240 RESOURCE_LOCK fleet_cluster)
+add_test(NAME fleet_cluster_down COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cluster down ${CMAKE_BINARY_DIR})
+set_tests_properties(fleet_cluster_down PROPERTIES FIXTURES_CLEANUP fleet_cluster TIMEOUT 120 RESOURCE_LOCK fleet_cluster)
+gtest_discover_tests(fleet_tests DISCOVERY_TIMEOUT 120 TEST_PREFIX "fleet." PROPERTIES
+  FIXTURES_REQUIRED fleet_cluster RESOURCE_LOCK fleet_cluster TIMEOUT 120
+  ENVIRONMENT "FACESTATION_FLEET_ENV=${CMAKE_BINARY_DIR}/fleet-cluster.env")

@@ -1,0 +1,88 @@
+// Shared set-up of the fleet tests: where the fixture's PostgreSQL server and S3 gateway are
+// (BUILD/fleet-cluster.env, written by tests/fleet/cluster), throw-away databases, and the object
+// store's configuration. Secrets are read from the cluster's files, never written anywhere.
+#pragma once
+
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <fstream>
+#include <map>
+#include <pqxx/pqxx>
+#include <string>
+
+#include "facestation/storage/object_store.h"
+
+namespace facestation::fleet_test {
+
+// KEY=VALUE lines of a file.
+inline std::map<std::string, std::string> read_env_file(const std::string& path) {
+    std::map<std::string, std::string> values;
+    std::ifstream in(path);
+    std::string line;
+    while (std::getline(in, line)) {
+        const auto eq = line.find('=');
+        if (eq != std::string::npos && !line.empty() && line[0] != '#') values[line.substr(0, eq)] = line.substr(eq + 1);
+    }
+    return values;
+}
+
+// The fixture's settings; fails the test when the fixture did not run (run through ctest).
+inline std::map<std::string, std::string> cluster() {
+    const char* path = std::getenv("FACESTATION_FLEET_ENV");
+    if (!path) ADD_FAILURE() << "FACESTATION_FLEET_ENV is not set: run the fleet tests through ctest (fixture fleet_cluster)";
+    auto values = read_env_file(path ? path : "");
+    if (values.empty()) ADD_FAILURE() << "no fleet cluster settings in " << (path ? path : "(unset)");
+    return values;
+}
+
+// The PostgreSQL server's URL (database `postgres`), with PGPASSFILE set for libpq.
+inline std::string pg_admin_url() {
+    const auto pg = read_env_file(cluster()["FACESTATION_PG_ENV"]);
+    setenv("PGPASSFILE", pg.at("PGPASSFILE").c_str(), 1);
+    return pg.at("FACESTATION_PG_URL");
+}
+
+// A fresh database for one test, dropped when it goes out of scope.
+class ScratchDatabase {
+public:
+    ScratchDatabase() {
+        static std::atomic<int> counter{0};
+        admin_url_ = pg_admin_url();
+        name_ = "fleet_test_" + std::to_string(getpid()) + "_" + std::to_string(counter++);
+        pqxx::connection admin(admin_url_);
+        pqxx::nontransaction tx(admin);
+        tx.exec("DROP DATABASE IF EXISTS " + name_);
+        tx.exec("CREATE DATABASE " + name_);
+        url_ = admin_url_.substr(0, admin_url_.rfind('/')) + "/" + name_;
+    }
+    ~ScratchDatabase() {
+        try {
+            pqxx::connection admin(admin_url_);
+            pqxx::nontransaction tx(admin);
+            tx.exec("DROP DATABASE IF EXISTS " + name_ + " WITH (FORCE)");
+        } catch (...) {
+        }
+    }
+    ScratchDatabase(const ScratchDatabase&) = delete;
+    ScratchDatabase& operator=(const ScratchDatabase&) = delete;
+    const std::string& url() const { return url_; }
+
+private:
+    std::string admin_url_, name_, url_;
+};
+
+// The object store of the fixture's gateway, with the credentials from its s3.env.
+inline storage::ObjectStoreConfig object_store_config(const std::string& bucket = "fleet-tests") {
+    const auto s3_env = cluster()["FACESTATION_S3_ENV"];
+    const auto s3 = read_env_file(s3_env);
+    storage::ObjectStoreConfig config;
+    config.endpoint = s3.at("FACESTATION_S3_URL");
+    config.bucket = bucket;
+    config.credentials = storage::s3_credentials_from(s3_env);
+    return config;
+}
+
+}  // namespace facestation::fleet_test
