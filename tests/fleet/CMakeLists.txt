@@ -5,7 +5,7 @@
 find_package(SQLite3 REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(PQXX REQUIRED IMPORTED_TARGET libpqxx)
-add_executable(fleet_tests schema_drift_test.cpp central_migration_test.cpp)
+add_executable(fleet_tests schema_drift_test.cpp central_migration_test.cpp object_store_test.cpp)
 target_link_libraries(fleet_tests PRIVATE GTest::gtest GTest::gtest_main facestation::storage SQLite::SQLite3
                                           PkgConfig::PQXX Threads::Threads)
 facestation_warnings(fleet_tests)
