@@ -16,3 +16,5 @@ set_tests_properties(fleet_cluster_down PROPERTIES FIXTURES_CLEANUP fleet_cluste
 gtest_discover_tests(fleet_tests DISCOVERY_TIMEOUT 120 TEST_PREFIX "fleet." PROPERTIES
   FIXTURES_REQUIRED fleet_cluster RESOURCE_LOCK fleet_cluster TIMEOUT 120
   ENVIRONMENT "FACESTATION_FLEET_ENV=${CMAKE_BINARY_DIR}/fleet-cluster.env")
+add_test(NAME fleet_scripts COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts_test.sh ${CMAKE_BINARY_DIR}/fleet-cluster.env)
+set_tests_properties(fleet_scripts PROPERTIES FIXTURES_REQUIRED fleet_cluster RESOURCE_LOCK fleet_cluster TIMEOUT 120)
