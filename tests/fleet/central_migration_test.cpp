@@ -1,6 +1,7 @@
 // The central catalogue's migrations on a real PostgreSQL 15 server: a fresh database, a rerun (a
 // no-op), concurrent first opens from several clients, a newer schema refused, and the keys that
 // make uploads from many stations idempotent.
+#include <cstdlib>
 #include <thread>
 #include <vector>
 
@@ -127,6 +128,27 @@ TEST(CentralMigration, RowsAreKeyedByStation) {
     EXPECT_THROW(tx.exec("INSERT INTO sessions(id, subject_id, station, operator, mode, state, started_ms) "
                          "VALUES (1, 1, 'east', 'op', 'kiosk', 'open', 0)"),
                  pqxx::foreign_key_violation);
+}
+
+// The centre restarted under a connected client: the handle reports kDisconnected (not a hang, not a
+// crash), a new handle works once the server is back, and committed rows survived.
+TEST(CentralMigration, ServerRestartIsDisconnectedThenRecovers) {
+    fleet_test::ScratchDatabase db;
+    auto central = CentralCatalogue::open(db.url());
+    {
+        pqxx::connection c(db.url());
+        pqxx::work tx(c);
+        tx.exec("INSERT INTO subjects(station, id, pseudonym, created_ms) VALUES ('north', 7, 'S-0007', 0)");
+        tx.commit();
+    }
+    auto settings = fleet_test::cluster();
+    const auto pg = "bash '" + settings["FACESTATION_FLEET_SCRIPTS"] + "/pg-ctl' '" + settings["FACESTATION_FLEET_DIR"] + "/pg' ";
+    ASSERT_EQ(std::system((pg + "stop").c_str()), 0);
+    const auto while_down = code_of([&] { central.schema_version(); });
+    ASSERT_EQ(std::system((pg + "start").c_str()), 0);
+    EXPECT_EQ(while_down, ErrorCode::kDisconnected);
+    EXPECT_EQ(CentralCatalogue::open(db.url()).schema_version(), kCentralSchemaVersion);
+    EXPECT_EQ(count(db.url(), "SELECT count(*) FROM subjects WHERE station = 'north' AND id = 7"), 1);
 }
 
 }  // namespace
