@@ -64,6 +64,8 @@ add_library(facestation_processing
   src/landmarks_2d.cpp
   src/reconstruction.cpp
   src/face_landmarks_2d.cpp
+  src/landmark_model.cpp
+  src/auto_landmarks.cpp
 )
 add_library(facestation::processing ALIAS facestation_processing)
 target_include_directories(facestation_processing

@@ -7,3 +7,7 @@ target_include_directories(processing_bench PRIVATE ${PROJECT_SOURCE_DIR}/tests/
 add_executable(reconstruction_eval reconstruction_eval.cpp)
 target_link_libraries(reconstruction_eval PRIVATE facestation::processing facestation::sim)
 facestation_warnings(reconstruction_eval)
+# The automatic landmarks' evaluation table: run by hand (minutes), never by ctest or CI.
+add_executable(landmarks_eval landmarks_eval.cpp)
+target_link_libraries(landmarks_eval PRIVATE facestation::processing facestation::sim)
+facestation_warnings(landmarks_eval)

@@ -1,0 +1,378 @@
+// Automatic landmarks (auto_landmarks.h): the catalogue-trained model fitted to a raw scan by
+// alternating robust point-to-plane rigid steps and regularised linear coefficient solves, seeded by
+// the scan's nose tip and dlib's points on the colour image, with a confidence per landmark.
+#include "facestation/processing/auto_landmarks.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+
+#include "facestation/core/error.h"
+#include "facestation/processing/base_face.h"
+#include "facestation/processing/face_landmarks_2d.h"
+#include "facestation/processing/rigid_alignment.h"
+#include "facestation/processing/surface_query.h"
+
+namespace facestation::processing {
+
+namespace {
+
+constexpr int kLandmarks = BaseFace::kLandmarkCount;
+
+std::string format_mm(double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.1f", v);
+    return buf;
+}
+
+double tukey(double u) {
+    if (std::abs(u) >= 1.0) return 0.0;
+    const double a = 1.0 - u * u;
+    return a * a;
+}
+
+// One model point paired with the scan.
+struct Pair {
+    Eigen::Vector3d p = Eigen::Vector3d::Zero();  // closest scan point
+    Eigen::Vector3d n = Eigen::Vector3d::Zero();  // its triangle's normal
+    double r = 0.0;                               // signed point-to-plane residual
+    double w = 0.0;                               // robust weight (0: no pair)
+    bool found = false;                           // a pair on the scan's surface (not its edge, not a far sheet)
+};
+
+// Pairs every point of Y (model surface in the scan frame, normals N) with the scan. A closest point
+// off to the side of the point (not along the normal) lies on the scan's edge: a hole, not a match.
+std::vector<Pair> pair_up(const SurfaceQuery& scan, const Positions& Y, const Positions& N, double max_pair_mm, double cutoff_mm) {
+    std::vector<Pair> pairs(static_cast<std::size_t>(Y.rows()));
+    for (Eigen::Index i = 0; i < Y.rows(); ++i) {
+        Pair& q = pairs[static_cast<std::size_t>(i)];
+        const Eigen::Vector3d y = Y.row(i).transpose();
+        const auto hit = scan.closest_point(y, max_pair_mm);
+        if (!hit) continue;
+        const Eigen::Vector3d d = y - hit->point;
+        const double r = hit->normal.dot(d);
+        const double tangential = (d - r * hit->normal).norm();
+        if (tangential > 1.0 + 0.1 * std::abs(r)) continue;
+        if (hit->normal.dot(N.row(i).transpose()) < 0.5) continue;  // more than 60 degrees apart: another sheet
+        q.p = hit->point;
+        q.n = hit->normal;
+        q.r = r;
+        q.found = true;
+        q.w = tukey(r / cutoff_mm);
+    }
+    return pairs;
+}
+
+// The scan's nose tip: the point nearest the scanner (largest z; the scanner looks along -z), taken as
+// the centroid of the nearest few so that one noisy sample does not decide it.
+Eigen::Vector3d nose_tip_of(const Positions& V) {
+    const Eigen::Index n = V.rows();
+    const Eigen::Index k = std::clamp<Eigen::Index>(n / 1000, 1, 20);
+    std::vector<Eigen::Index> ids(static_cast<std::size_t>(n));
+    for (Eigen::Index i = 0; i < n; ++i) ids[static_cast<std::size_t>(i)] = i;
+    std::partial_sort(ids.begin(), ids.begin() + k, ids.end(), [&](Eigen::Index a, Eigen::Index b) { return V(a, 2) > V(b, 2); });
+    Eigen::Vector3d c = Eigen::Vector3d::Zero();
+    for (Eigen::Index j = 0; j < k; ++j) c += V.row(ids[static_cast<std::size_t>(j)]).transpose();
+    return c / static_cast<double>(k);
+}
+
+// A half-size copy (2 x 2 box filter): dlib's HOG detector costs in proportion to the pixels and finds
+// a face of 120 pixels as well as one of 240.
+ColourImage half_size(const ColourImage& in) {
+    ColourImage out;
+    out.width = in.width / 2;
+    out.height = in.height / 2;
+    out.rgb.resize(static_cast<std::size_t>(out.width) * static_cast<std::size_t>(out.height) * 3);
+    for (int r = 0; r < out.height; ++r)
+        for (int c = 0; c < out.width; ++c)
+            for (int ch = 0; ch < 3; ++ch) {
+                auto at = [&](int rr, int cc) {
+                    return static_cast<int>(in.rgb[(static_cast<std::size_t>(rr) * static_cast<std::size_t>(in.width) + static_cast<std::size_t>(cc)) * 3 +
+                                                   static_cast<std::size_t>(ch)]);
+                };
+                const int s = at(2 * r, 2 * c) + at(2 * r + 1, 2 * c) + at(2 * r, 2 * c + 1) + at(2 * r + 1, 2 * c + 1);
+                out.rgb[(static_cast<std::size_t>(r) * static_cast<std::size_t>(out.width) + static_cast<std::size_t>(c)) * 3 +
+                        static_cast<std::size_t>(ch)] = static_cast<std::uint8_t>((s + 2) / 4);
+            }
+    return out;
+}
+
+// dlib's points on the colour image, lifted to the scan through the raw vertices' uv: the vertex whose
+// pixel is nearest (within 2 pixels) gives the 3D point. Returns 48 rows, NaN where there is none.
+Positions lifted_dlib_landmarks(const ScanMesh& raw, const ColourImage& colour) {
+    Positions out = Positions::Constant(kLandmarks, 3, std::numeric_limits<double>::quiet_NaN());
+    if (raw.mesh.uv.rows() != raw.mesh.V.rows() || colour.width < 64) return out;
+    const bool half = colour.width > 400;
+    DetectedLandmarks det;
+    try {
+        det = detect_landmarks_2d(half ? half_size(colour) : colour);
+    } catch (const Error& e) {
+        if (e.code() == ErrorCode::kNotFound) return out;  // no face on the photo: geometry alone
+        throw;
+    }
+    const double s = half ? 2.0 : 1.0;
+    // Raw vertex pixels in the colour image, bucketed on a 4-pixel grid.
+    const int cell = 4, gw = colour.width / cell + 1, gh = colour.height / cell + 1;
+    std::vector<std::vector<int>> grid(static_cast<std::size_t>(gw * gh));
+    Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor> px(raw.mesh.V.rows(), 2);
+    for (Eigen::Index v = 0; v < raw.mesh.V.rows(); ++v) {
+        px(v, 0) = raw.mesh.uv(v, 0) * colour.width - 0.5;
+        px(v, 1) = (1.0 - raw.mesh.uv(v, 1)) * colour.height - 0.5;
+        const int gx = std::clamp(static_cast<int>(px(v, 0) / cell), 0, gw - 1), gy = std::clamp(static_cast<int>(px(v, 1) / cell), 0, gh - 1);
+        grid[static_cast<std::size_t>(gy * gw + gx)].push_back(static_cast<int>(v));
+    }
+    for (int l = 0; l < kLandmarks; ++l) {
+        if (!det.landmarks.visible[static_cast<std::size_t>(l)] || det.landmarks.contour[static_cast<std::size_t>(l)]) continue;
+        const Eigen::Vector2d q = det.landmarks.points.row(l).transpose() * s + Eigen::Vector2d::Constant(s > 1 ? 0.5 : 0.0);
+        const int gx = static_cast<int>(q.x() / cell), gy = static_cast<int>(q.y() / cell);
+        double best = 4.0;  // 2 pixels, squared
+        int best_v = -1;
+        for (int y = gy - 1; y <= gy + 1; ++y)
+            for (int x = gx - 1; x <= gx + 1; ++x) {
+                if (x < 0 || y < 0 || x >= gw || y >= gh) continue;
+                for (int v : grid[static_cast<std::size_t>(y * gw + x)]) {
+                    const double d = (px.row(v).transpose() - q).squaredNorm();
+                    if (d < best) best = d, best_v = v;
+                }
+            }
+        if (best_v >= 0) out.row(l) = raw.mesh.V.row(best_v);
+    }
+    return out;
+}
+
+// Rigid fit of the model's landmarks to the lifted points, dropping the worst third once.
+std::optional<Eigen::Isometry3d> pose_from_points(const Positions& model_landmarks, const Positions& lifted) {
+    std::vector<int> ids;
+    for (int l = 0; l < kLandmarks; ++l)
+        if (!std::isnan(lifted(l, 0))) ids.push_back(l);
+    if (ids.size() < 8) return std::nullopt;
+    auto fit = [&](const std::vector<int>& use) {
+        Positions a(static_cast<Eigen::Index>(use.size()), 3), b(a.rows(), 3);
+        for (std::size_t k = 0; k < use.size(); ++k) a.row(static_cast<Eigen::Index>(k)) = model_landmarks.row(use[k]), b.row(static_cast<Eigen::Index>(k)) = lifted.row(use[k]);
+        return rigid_fit(a, b);
+    };
+    Eigen::Isometry3d T = fit(ids);
+    std::vector<double> d;
+    for (int l : ids) d.push_back((T * model_landmarks.row(l).transpose() - lifted.row(l).transpose()).norm());
+    std::vector<double> sorted = d;
+    std::sort(sorted.begin(), sorted.end());
+    const double keep_below = sorted[sorted.size() * 2 / 3];
+    std::vector<int> kept;
+    for (std::size_t k = 0; k < ids.size(); ++k)
+        if (d[k] <= keep_below) kept.push_back(ids[k]);
+    if (kept.size() >= 6) T = fit(kept);
+    return T;
+}
+
+// Left-multiplies T by a small rigid update (omega, tau) linearised about `centre`.
+Eigen::Isometry3d apply_update(const Eigen::Isometry3d& T, const Eigen::Matrix<double, 6, 1>& x, const Eigen::Vector3d& centre) {
+    const Eigen::Vector3d omega = x.head<3>();
+    const double angle = omega.norm();
+    Eigen::Isometry3d D = Eigen::Isometry3d::Identity();
+    if (angle > 0) D.linear() = Eigen::AngleAxisd(angle, omega / angle).toRotationMatrix();
+    D.translation() = centre - D.linear() * centre + x.tail<3>();
+    return D * T;
+}
+
+struct Fit {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    Eigen::VectorXd c;  // shape then expression coefficients
+};
+
+}  // namespace
+
+AutoLandmarks place_landmarks_automatically(const LandmarkModel& model, const ScanMesh& raw, const ColourImage* colour,
+                                            const AutoLandmarkOptions& options) {
+    const auto t0 = std::chrono::steady_clock::now();
+    if (options.min_training_subjects < 2 || options.iterations < 0 || options.regularisation < 0 || options.max_pair_mm <= 0 ||
+        options.min_cutoff_mm <= 0 || options.review_below < 0 || options.review_below > 1)
+        throw_error(ErrorCode::kInvalidArgument, "automatic landmarks: bad options");
+    if (model.subjects() < options.min_training_subjects)
+        throw_error(ErrorCode::kInvalidArgument, "automatic landmarks: model has " + std::to_string(model.subjects()) +
+                                                     " subjects, needs >= " + std::to_string(options.min_training_subjects));
+    const Eigen::Index nv = static_cast<Eigen::Index>(model.vertices.size());
+    if (nv < kLandmarks || model.shape.dimension() != 3 * nv || model.triangles.rows() == 0)
+        throw_error(ErrorCode::kInvalidArgument, "automatic landmarks: the model is inconsistent");
+    const Mesh& scan = raw.mesh;
+    if (scan.V.rows() < 500 || scan.F.rows() < 500) throw_error(ErrorCode::kNotFound, "automatic landmarks: no face in the scan (too few points)");
+    const Eigen::Vector3d extent = scan.V.colwise().maxCoeff() - scan.V.colwise().minCoeff();
+    if (extent.x() < 60 || extent.y() < 60)
+        throw_error(ErrorCode::kNotFound, "automatic landmarks: no face in the scan (it spans " + format_mm(extent.x()) + " x " +
+                                              format_mm(extent.y()) + " mm)");
+
+    const SurfaceQuery query(scan.V, scan.F);
+    const int ks = model.shape.modes(), ke = model.expression.modes(), k = ks + ke;
+    Eigen::MatrixXd B(3 * nv, k);
+    B << model.shape.basis, model.expression.basis;
+    Eigen::VectorXd sigma(k);
+    sigma << model.shape.stddev, model.expression.stddev;
+    const Eigen::VectorXd mean = model.shape.mean;
+    auto surface = [&](const Eigen::VectorXd& c) {
+        const Eigen::VectorXd x = mean + B * c;
+        Positions P(nv, 3);
+        for (Eigen::Index i = 0; i < nv; ++i) P.row(i) = x.segment<3>(3 * i).transpose();
+        return P;
+    };
+    const int nose = *base_face().index_of("nose_tip");
+
+    // Initial pose: the model's mean nose tip on the scan's, frontal (the training scans' pose); dlib's
+    // points, when found, decide the rotation.
+    AutoLandmarks out;
+    Fit fit;
+    fit.c = Eigen::VectorXd::Zero(k);
+    const Positions mean_surface = surface(fit.c);
+    const Eigen::Vector3d tip = nose_tip_of(scan.V);
+    fit.T.translation() = tip - mean_surface.row(nose).transpose();
+    Positions lifted = Positions::Constant(kLandmarks, 3, std::numeric_limits<double>::quiet_NaN());
+    if (colour && options.use_colour) {
+        lifted = lifted_dlib_landmarks(raw, *colour);
+        if (const auto T = pose_from_points(mean_surface.topRows(kLandmarks), lifted)) {
+            // Trust it only where it agrees with the geometry: the nose within 25 mm, the turn plausible.
+            const Eigen::Vector3d moved_tip = *T * mean_surface.row(nose).transpose();
+            if ((moved_tip - tip).norm() < 25.0 && rotation_angle_deg(*T) < 60.0) {
+                fit.T = *T;
+                out.used_colour = true;
+            }
+        }
+    }
+    std::vector<int> lifted_ids;
+    for (int l = 0; l < kLandmarks; ++l)
+        if (out.used_colour && !std::isnan(lifted(l, 0))) lifted_ids.push_back(l);
+    const double lm_weight = options.landmark_2d_sigma_mm > 0 ? 1.0 / (options.landmark_2d_sigma_mm * options.landmark_2d_sigma_mm) : 0.0;
+
+    std::vector<Pair> pairs;
+    for (int it = 0; it < options.iterations; ++it) {
+        const double cutoff = std::max(options.min_cutoff_mm, 10.0 * std::pow(0.75, it));
+        const double max_pair = std::max(3.0 * options.min_cutoff_mm, options.max_pair_mm * std::pow(0.85, it));
+        // Rigid step (Gauss-Newton on the point-to-plane residuals, about the model's centroid).
+        Positions X = surface(fit.c);
+        Positions Y = transformed(fit.T, X);
+        pairs = pair_up(query, Y, vertex_normals(Y, model.triangles), max_pair, cutoff);
+        const Eigen::Vector3d centre = Y.colwise().mean().transpose();
+        Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
+        Eigen::Matrix<double, 6, 1> g = Eigen::Matrix<double, 6, 1>::Zero();
+        for (Eigen::Index i = 0; i < nv; ++i) {
+            const Pair& q = pairs[static_cast<std::size_t>(i)];
+            if (q.w <= 0) continue;
+            Eigen::Matrix<double, 6, 1> J;
+            J << (Y.row(i).transpose() - centre).cross(q.n), q.n;
+            H += q.w * J * J.transpose();
+            g += q.w * J * q.r;
+        }
+        for (int l : lifted_ids) {
+            const Eigen::Vector3d y = Y.row(l).transpose(), e = y - lifted.row(l).transpose();
+            for (int a = 0; a < 3; ++a) {
+                const Eigen::Vector3d u = Eigen::Vector3d::Unit(a);
+                Eigen::Matrix<double, 6, 1> J;
+                J << (y - centre).cross(u), u;
+                H += lm_weight * J * J.transpose();
+                g += lm_weight * J * e(a);
+            }
+        }
+        if (H.trace() <= 0) break;
+        fit.T = apply_update(fit.T, -H.ldlt().solve(g), centre);
+
+        if (!options.fit_coefficients) continue;
+        // Coefficient step: a linear least-squares problem in the model frame with Tikhonov weight
+        // regularisation / sigma_k^2 (a MAP estimate with 1 mm residual noise).
+        Y = transformed(fit.T, X);
+        pairs = pair_up(query, Y, vertex_normals(Y, model.triangles), max_pair, cutoff);
+        const Eigen::Matrix3d Rt = fit.T.linear().transpose();
+        const Eigen::Isometry3d Tinv = fit.T.inverse();
+        Eigen::MatrixXd A = Eigen::MatrixXd::Zero(k, k);
+        Eigen::VectorXd b = Eigen::VectorXd::Zero(k);
+        Eigen::RowVectorXd a(k);
+        for (Eigen::Index i = 0; i < nv; ++i) {
+            const Pair& q = pairs[static_cast<std::size_t>(i)];
+            if (q.w <= 0) continue;
+            const Eigen::Vector3d n = Rt * q.n, p = Tinv * q.p;
+            a = n.transpose() * B.middleRows(3 * i, 3);
+            const double rhs = n.dot(p - mean.segment<3>(3 * i));
+            A.noalias() += q.w * a.transpose() * a;
+            b += q.w * rhs * a.transpose();
+        }
+        for (int l : lifted_ids) {
+            const Eigen::Vector3d p = Tinv * Eigen::Vector3d(lifted.row(l).transpose());
+            const auto Bl = B.middleRows(3 * l, 3);
+            A.noalias() += lm_weight * Bl.transpose() * Bl;
+            b += lm_weight * Bl.transpose() * (p - mean.segment<3>(3 * l));
+        }
+        for (int j = 0; j < k; ++j) A(j, j) += options.regularisation / (sigma(j) * sigma(j));
+        fit.c = A.ldlt().solve(b);
+    }
+
+    // Final pairing for the figures.
+    const Positions X = surface(fit.c);
+    const Positions Y = transformed(fit.T, X);
+    pairs = pair_up(query, Y, vertex_normals(Y, model.triangles), 3.0 * options.min_cutoff_mm, 2.0 * options.min_cutoff_mm);
+    double sw = 0, swr = 0;
+    int found = 0, inliers = 0;
+    for (const Pair& q : pairs) {
+        found += q.found;
+        inliers += q.w > 0;
+        sw += q.w;
+        swr += q.w * q.r * q.r;
+    }
+    out.residual_mm = sw > 0 ? std::sqrt(swr / sw) : 0.0;
+    out.coverage = static_cast<double>(found) / static_cast<double>(nv);
+    out.pose = fit.T;
+    out.head_turn_deg = rotation_angle_deg(fit.T);
+    // A face-like scan lets the model settle on most of it; a plane or a ball leaves the nose and the eye
+    // sockets without a match.
+    if (static_cast<double>(inliers) < 0.3 * static_cast<double>(nv))
+        throw_error(ErrorCode::kNotFound, "automatic landmarks: no face in the scan (the face model matched " +
+                                              std::to_string(100 * inliers / nv) + "% of its points)");
+
+    // Landmarks on the scan's surface, with their confidence from the fit around them.
+    out.positions.resize(kLandmarks, 3);
+    out.confidence.assign(kLandmarks, 0.0);
+    const Positions mean_shape = surface(Eigen::VectorXd::Zero(k));
+    const double pose_factor =
+        out.head_turn_deg <= options.max_head_turn_deg ? 1.0 : std::exp(-std::pow((out.head_turn_deg - options.max_head_turn_deg) / 10.0, 2));
+    int low = 0;
+    for (int l = 0; l < kLandmarks; ++l) {
+        const Eigen::Vector3d y = Y.row(l).transpose();
+        const auto hit = query.closest_point(y, 10.0);
+        out.positions.row(l) = hit ? hit->point.transpose() : y.transpose();
+        const double snap = hit ? hit->t : 10.0;
+        int near = 0, matched = 0;
+        double r2 = 0, w = 0;
+        for (Eigen::Index i = 0; i < nv; ++i) {
+            if ((mean_shape.row(i) - mean_shape.row(l)).squaredNorm() > 20.0 * 20.0) continue;
+            ++near;
+            const Pair& q = pairs[static_cast<std::size_t>(i)];
+            if (q.w > 0) ++matched, r2 += q.w * q.r * q.r, w += q.w;
+        }
+        const double cover = near > 0 ? static_cast<double>(matched) / near : 0.0;
+        const double res = w > 0 ? std::sqrt(r2 / w) : 10.0;
+        const double conf = cover * cover * std::exp(-std::pow(res / 2.0, 2)) * std::exp(-std::pow(snap / 3.0, 2)) * pose_factor;
+        out.confidence[static_cast<std::size_t>(l)] = std::clamp(conf, 0.0, 1.0);
+        low += conf < 0.3;
+    }
+    double sum = 0;
+    for (double c : out.confidence) sum += c;
+    out.overall_confidence = sum / kLandmarks;
+
+    if (out.head_turn_deg > options.max_head_turn_deg) out.review_reasons.push_back("head turned " + format_mm(out.head_turn_deg) + " deg");
+    // Coverage per side of the face (model frame +x is the subject's left).
+    for (int side = 0; side < 2; ++side) {
+        int n = 0, m = 0;
+        for (Eigen::Index i = 0; i < nv; ++i) {
+            const double x = mean_shape(i, 0) - mean_shape(nose, 0);
+            if (side == 0 ? x < 25.0 : x > -25.0) continue;
+            ++n;
+            m += pairs[static_cast<std::size_t>(i)].w > 0;
+        }
+        if (n > 0 && m < 0.6 * n) out.review_reasons.push_back(std::string(side == 0 ? "left" : "right") + " side of the face missing");
+    }
+    if (out.residual_mm > 2.0) out.review_reasons.push_back("fit residual " + format_mm(out.residual_mm) + " mm");
+    if (low > 4) out.review_reasons.push_back(std::to_string(low) + " landmarks with low confidence");
+    if (out.overall_confidence < options.review_below)
+        out.review_reasons.push_back("overall confidence " + format_mm(100 * out.overall_confidence) + "%");
+    out.needs_review = !out.review_reasons.empty();
+    out.milliseconds = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    return out;
+}
+
+}  // namespace facestation::processing
