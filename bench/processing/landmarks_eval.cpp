@@ -12,6 +12,7 @@
 //
 // Prints Markdown tables on stdout and progress and timings on stderr.
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <map>
@@ -80,6 +81,9 @@ int main(int argc, char** argv) {
     std::string test_pose = "joy", mode = "fast";
     int held_out = 8, colour_width = 320;
     bool per_landmark = true;
+    processing::AutoLandmarkOptions fit_options;
+    std::uint64_t first_held_out = 5000;
+    bool default_people = false;
     for (int i = 1; i + 1 < argc; i += 2) {
         const std::string a = argv[i], v = argv[i + 1];
         if (a == "--sizes") sizes = split(v);
@@ -89,6 +93,15 @@ int main(int argc, char** argv) {
         else if (a == "--train-poses") train_poses = split(v);
         else if (a == "--test-pose") test_pose = v;
         else if (a == "--per-landmark") per_landmark = v != "0";
+        // Fit settings, for choosing them by measurement.
+        else if (a == "--iterations") fit_options.iterations = std::stoi(v);
+        else if (a == "--regularisation") fit_options.regularisation = std::stod(v);
+        else if (a == "--landmark-sigma") fit_options.landmark_2d_sigma_mm = std::stod(v);
+        else if (a == "--colour") fit_options.use_colour = v != "0";
+        else if (a == "--min-cutoff") fit_options.min_cutoff_mm = std::stod(v);
+        // Held-out people from this seed, drawn like the training people (an in-distribution check).
+        else if (a == "--first-held-out") first_held_out = std::stoull(v);
+        else if (a == "--default-people") default_people = v != "0";
         else {
             std::cerr << "unknown option " << a << "\n";
             return 2;
@@ -104,7 +117,7 @@ int main(int argc, char** argv) {
 
     // Held-out people: seeds far from the training seeds (1..100), drawn with more variation.
     auto t0 = std::chrono::steady_clock::now();
-    const sim::PersonOptions people = sim::held_out_people();
+    const sim::PersonOptions people = default_people ? sim::PersonOptions{} : sim::held_out_people();
     struct Held {
         sim::LandmarkTestScan neutral, expression;
         Positions operator_neutral, operator_expression, operator_corresponded_neutral, operator_corresponded_expression;
@@ -114,7 +127,7 @@ int main(int argc, char** argv) {
     Method op;
     op.name = "operator (1 mm clicks)";
     for (int h = 0; h < held_out; ++h) {
-        const sim::Person person = sim::make_person(face_model, 5000 + static_cast<std::uint64_t>(h), people);
+        const sim::Person person = sim::make_person(face_model, first_held_out + static_cast<std::uint64_t>(h), people);
         sim::AlbedoOptions ao;
         if (colour_width < 640) ao.face_size = 512, ao.head_size = 256;
         const sim::AlbedoTexture albedo = sim::paint_albedo(face_model, person, ao);
@@ -150,12 +163,12 @@ int main(int argc, char** argv) {
         const auto model = processing::train_landmark_model(training);
         std::cerr << "trained on " << size << " people (" << training.size() << " faces, " << model.shape.modes() << " + "
                   << model.expression.modes() << " modes) in " << seconds_since(t0) << " s\n";
-        Method automatic, naive;
+        Method automatic, naive, dlib_lifted;
         automatic.name = "automatic";
         naive.name = "mean shape at initial pose";
         for (const Held& x : held) {
             for (Method* m : {&automatic, &naive}) {
-                processing::AutoLandmarkOptions o;
+                processing::AutoLandmarkOptions o = fit_options;
                 o.min_training_subjects = std::min(o.min_training_subjects, size);
                 if (m == &naive) o.iterations = 0;
                 std::vector<Positions> lm;
@@ -163,6 +176,11 @@ int main(int argc, char** argv) {
                     try {
                         const auto r = processing::place_landmarks_automatically(model, s->raw, &s->scan.scan.scan.colour, o);
                         add_errors(*m, r.positions, s->scan.truth.landmarks);
+                        if (m == &automatic && r.used_colour)
+                            for (int l = 0; l < 48; ++l)
+                                if (!std::isnan(r.colour_landmarks(l, 0)))
+                                    dlib_lifted.per_landmark[static_cast<std::size_t>(l)].push_back(
+                                        (r.colour_landmarks.row(l) - s->scan.truth.landmarks.row(l)).norm());
                         m->confidence.push_back(r.overall_confidence);
                         m->review += r.needs_review;
                         m->ms += r.milliseconds;
@@ -199,12 +217,13 @@ int main(int argc, char** argv) {
         std::fflush(stdout);
         last["automatic"] = automatic;
         last["naive"] = naive;
+        last["dlib"] = dlib_lifted;
     }
     if (per_landmark && !last.empty()) {
-        std::printf("\nPer landmark, largest training set (mm: mean / p95 / max)\n\n| landmark | automatic | mean shape at initial pose | operator |\n|---|---|---|---|\n");
+        std::printf("\nPer landmark, largest training set (mm: mean / p95 / max)\n\n| landmark | automatic | mean shape at initial pose | operator | dlib lifted |\n|---|---|---|---|---|\n");
         for (int l = 0; l < 48; ++l) {
             std::printf("| %s |", processing::base_face().landmarks[static_cast<std::size_t>(l)].name.c_str());
-            for (const Method* m : {&last["automatic"], &last["naive"], &op}) {
+            for (const Method* m : {&last["automatic"], &last["naive"], &op, &last["dlib"]}) {
                 const auto s = summarise(m->per_landmark[static_cast<std::size_t>(l)]);
                 std::printf(" %.2f / %.2f / %.2f |", s.mean, s.p95, s.max);
             }

@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 
 #include "facestation/core/error.h"
 #include "facestation/processing/base_face.h"
@@ -201,7 +202,12 @@ AutoLandmarks place_landmarks_automatically(const LandmarkModel& model, const Sc
         throw_error(ErrorCode::kNotFound, "automatic landmarks: no face in the scan (it spans " + format_mm(extent.x()) + " x " +
                                               format_mm(extent.y()) + " mm)");
 
+    auto stamp = [&](const char* what) {
+        if (std::getenv("FS_LM_DEBUG"))
+            std::fprintf(stderr, "  %s %.1f ms\n", what, std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    };
     const SurfaceQuery query(scan.V, scan.F);
+    stamp("bvh");
     const int ks = model.shape.modes(), ke = model.expression.modes(), k = ks + ke;
     Eigen::MatrixXd B(3 * nv, k);
     B << model.shape.basis, model.expression.basis;
@@ -233,9 +239,11 @@ AutoLandmarks place_landmarks_automatically(const LandmarkModel& model, const Sc
             if ((moved_tip - tip).norm() < 25.0 && rotation_angle_deg(*T) < 60.0) {
                 fit.T = *T;
                 out.used_colour = true;
+                out.colour_landmarks = lifted;
             }
         }
     }
+    stamp("initial");
     std::vector<int> lifted_ids;
     for (int l = 0; l < kLandmarks; ++l)
         if (out.used_colour && !std::isnan(lifted(l, 0))) lifted_ids.push_back(l);
@@ -302,6 +310,7 @@ AutoLandmarks place_landmarks_automatically(const LandmarkModel& model, const Sc
         fit.c = A.ldlt().solve(b);
     }
 
+    stamp("fit");
     // Final pairing for the figures.
     const Positions X = surface(fit.c);
     const Positions Y = transformed(fit.T, X);
@@ -333,9 +342,11 @@ AutoLandmarks place_landmarks_automatically(const LandmarkModel& model, const Sc
     int low = 0;
     for (int l = 0; l < kLandmarks; ++l) {
         const Eigen::Vector3d y = Y.row(l).transpose();
-        const auto hit = query.closest_point(y, 10.0);
+        // Always on the scan (correspondence needs its landmarks there); how far it had to move is part
+        // of its confidence.
+        const auto hit = query.closest_point(y);
         out.positions.row(l) = hit ? hit->point.transpose() : y.transpose();
-        const double snap = hit ? hit->t : 10.0;
+        const double snap = hit ? (hit->point - y).norm() : 1e9;
         int near = 0, matched = 0;
         double r2 = 0, w = 0;
         for (Eigen::Index i = 0; i < nv; ++i) {

@@ -90,6 +90,7 @@ struct AutoLandmarks {
     double head_turn_deg = 0.0;       // rotation of `pose` from the training faces' mean pose
     double coverage = 0.0;            // fraction of the model's surface points that found the scan
     bool used_colour = false;         // dlib found the face on the colour image and seeded the pose
+    Positions colour_landmarks;       // 48 x 3: dlib's points lifted to the scan (NaN where none), when used
 };
 
 // Throws Error(kInvalidArgument) for a model with too few subjects or bad options, Error(kNotFound)
