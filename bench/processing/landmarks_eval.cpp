@@ -13,6 +13,7 @@
 // Prints Markdown tables on stdout and progress and timings on stderr.
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <cstdio>
 #include <iostream>
 #include <map>
@@ -26,6 +27,7 @@
 #include "facestation/processing/base_face.h"
 #include "facestation/processing/face_model.h"
 #include "facestation/processing/pipeline.h"
+#include "facestation/processing/rigid_alignment.h"
 #include "facestation/sim/albedo.h"
 #include "facestation/sim/correspondence_eval.h"
 #include "facestation/sim/landmark_data.h"
@@ -176,6 +178,14 @@ int main(int argc, char** argv) {
                     try {
                         const auto r = processing::place_landmarks_automatically(model, s->raw, &s->scan.scan.scan.colour, o);
                         add_errors(*m, r.positions, s->scan.truth.landmarks);
+                        if (std::getenv("FS_LM_DEBUG")) {
+                            const Eigen::Isometry3d T = processing::rigid_fit(r.positions, s->scan.truth.landmarks);
+                            const Eigen::VectorXd before = (r.positions - s->scan.truth.landmarks).rowwise().norm();
+                            const Eigen::VectorXd after = (processing::transformed(T, r.positions) - s->scan.truth.landmarks).rowwise().norm();
+                            std::fprintf(stderr, "%s %s: mean %.2f mm, after the best rigid motion %.2f mm (%.2f deg, %.2f mm)\n", m->name.c_str(),
+                                         s == &x.neutral ? "neutral" : "expression", before.mean(), after.mean(), processing::rotation_angle_deg(T),
+                                         T.translation().norm());
+                        }
                         if (m == &automatic && r.used_colour)
                             for (int l = 0; l < 48; ++l)
                                 if (!std::isnan(r.colour_landmarks(l, 0)))
