@@ -101,6 +101,8 @@ int main(int argc, char** argv) {
         else if (a == "--landmark-sigma") fit_options.landmark_2d_sigma_mm = std::stod(v);
         else if (a == "--colour") fit_options.use_colour = v != "0";
         else if (a == "--min-cutoff") fit_options.min_cutoff_mm = std::stod(v);
+        else if (a == "--refine-radius") fit_options.refine_radius_mm = std::stod(v);
+        else if (a == "--refine-prior") fit_options.refine_prior = std::stod(v);
         // Held-out people from this seed, drawn like the training people (an in-distribution check).
         else if (a == "--first-held-out") first_held_out = std::stoull(v);
         else if (a == "--default-people") default_people = v != "0";

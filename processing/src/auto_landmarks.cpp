@@ -243,48 +243,74 @@ AutoLandmarks place_landmarks_automatically(const LandmarkModel& model, const Sc
             }
         }
     }
-    stamp("initial");
     std::vector<int> lifted_ids;
     for (int l = 0; l < kLandmarks; ++l)
         if (out.used_colour && !std::isnan(lifted(l, 0))) lifted_ids.push_back(l);
     const double lm_weight = options.landmark_2d_sigma_mm > 0 ? 1.0 / (options.landmark_2d_sigma_mm * options.landmark_2d_sigma_mm) : 0.0;
 
-    std::vector<Pair> pairs;
-    for (int it = 0; it < options.iterations; ++it) {
-        const double cutoff = std::max(options.min_cutoff_mm, 10.0 * std::pow(0.75, it));
-        const double max_pair = std::max(3.0 * options.min_cutoff_mm, options.max_pair_mm * std::pow(0.85, it));
-        // Rigid step (Gauss-Newton on the point-to-plane residuals, about the model's centroid).
-        Positions X = surface(fit.c);
-        Positions Y = transformed(fit.T, X);
-        pairs = pair_up(query, Y, vertex_normals(Y, model.triangles), max_pair, cutoff);
+    // One Gauss-Newton step of the rigid pose on the point-to-plane residuals (about the centroid of
+    // the model points, for conditioning), with the lifted dlib points as 3D pairs. Returns the pairs
+    // it used.
+    auto rigid_step = [&](const Positions& X, Eigen::Isometry3d& T, double max_pair, double cutoff, bool with_points) {
+        const Positions Y = transformed(T, X);
+        std::vector<Pair> used = pair_up(query, Y, vertex_normals(Y, model.triangles), max_pair, cutoff);
         const Eigen::Vector3d centre = Y.colwise().mean().transpose();
         Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
         Eigen::Matrix<double, 6, 1> g = Eigen::Matrix<double, 6, 1>::Zero();
         for (Eigen::Index i = 0; i < nv; ++i) {
-            const Pair& q = pairs[static_cast<std::size_t>(i)];
+            const Pair& q = used[static_cast<std::size_t>(i)];
             if (q.w <= 0) continue;
             Eigen::Matrix<double, 6, 1> J;
             J << (Y.row(i).transpose() - centre).cross(q.n), q.n;
             H += q.w * J * J.transpose();
             g += q.w * J * q.r;
         }
-        for (int l : lifted_ids) {
-            const Eigen::Vector3d y = Y.row(l).transpose(), e = y - lifted.row(l).transpose();
-            for (int a = 0; a < 3; ++a) {
-                const Eigen::Vector3d u = Eigen::Vector3d::Unit(a);
-                Eigen::Matrix<double, 6, 1> J;
-                J << (y - centre).cross(u), u;
-                H += lm_weight * J * J.transpose();
-                g += lm_weight * J * e(a);
+        if (with_points)
+            for (int l : lifted_ids) {
+                const Eigen::Vector3d y = Y.row(l).transpose(), e = y - lifted.row(l).transpose();
+                for (int a = 0; a < 3; ++a) {
+                    const Eigen::Vector3d u = Eigen::Vector3d::Unit(a);
+                    Eigen::Matrix<double, 6, 1> J;
+                    J << (y - centre).cross(u), u;
+                    H += lm_weight * J * J.transpose();
+                    g += lm_weight * J * e(a);
+                }
             }
-        }
-        if (H.trace() <= 0) break;
-        fit.T = apply_update(fit.T, -H.ldlt().solve(g), centre);
+        if (H.trace() > 0) T = apply_update(T, -H.ldlt().solve(g), centre);
+        return used;
+    };
+
+    // Without dlib's pose, a coarse search over head turns and nods about the scan's nose tip: each
+    // candidate gets a few rigid steps and the one that matches most of the model wins.
+    if (!out.used_colour && options.iterations > 0) {
+        const Eigen::Isometry3d frontal = fit.T;
+        double best = -1;
+        for (double yaw : {-30.0, -15.0, 0.0, 15.0, 30.0})
+            for (double pitch : {-10.0, 0.0, 10.0}) {
+                Eigen::Isometry3d T = Eigen::Translation3d(tip) *
+                                      Eigen::AngleAxisd(yaw * 3.14159265358979323846 / 180.0, Eigen::Vector3d::UnitY()) *
+                                      Eigen::AngleAxisd(pitch * 3.14159265358979323846 / 180.0, Eigen::Vector3d::UnitX()) *
+                                      Eigen::Translation3d(-tip) * frontal;
+                std::vector<Pair> used;
+                for (int it = 0; it < 4; ++it) used = rigid_step(mean_surface, T, options.max_pair_mm, 10.0 * std::pow(0.75, it), false);
+                double score = 0;
+                for (const Pair& q : used) score += q.w;
+                if (score > best) best = score, fit.T = T;
+            }
+    }
+    stamp("initial");
+
+    std::vector<Pair> pairs;
+    for (int it = 0; it < options.iterations; ++it) {
+        const double cutoff = std::max(options.min_cutoff_mm, 10.0 * std::pow(0.75, it));
+        const double max_pair = std::max(3.0 * options.min_cutoff_mm, options.max_pair_mm * std::pow(0.85, it));
+        const Positions X = surface(fit.c);
+        rigid_step(X, fit.T, max_pair, cutoff, true);
 
         if (!options.fit_coefficients) continue;
         // Coefficient step: a linear least-squares problem in the model frame with Tikhonov weight
         // regularisation / sigma_k^2 (a MAP estimate with 1 mm residual noise).
-        Y = transformed(fit.T, X);
+        const Positions Y = transformed(fit.T, X);
         pairs = pair_up(query, Y, vertex_normals(Y, model.triangles), max_pair, cutoff);
         const Eigen::Matrix3d Rt = fit.T.linear().transpose();
         const Eigen::Isometry3d Tinv = fit.T.inverse();
@@ -333,6 +359,37 @@ AutoLandmarks place_landmarks_automatically(const LandmarkModel& model, const Sc
         throw_error(ErrorCode::kNotFound, "automatic landmarks: no face in the scan (the face model matched " +
                                               std::to_string(100 * inliers / nv) + "% of its points)");
 
+    // Local refinement of each landmark: its patch of the fitted surface translated onto the scan.
+    Positions refined = Y.topRows(kLandmarks);
+    if (options.refine_radius_mm > 0 && options.refine_iterations > 0) {
+        const Positions N = vertex_normals(Y, model.triangles);
+        const double r2 = options.refine_radius_mm * options.refine_radius_mm;
+        for (int l = 0; l < kLandmarks; ++l) {
+            std::vector<Eigen::Index> patch;
+            for (Eigen::Index i = 0; i < nv; ++i)
+                if ((Y.row(i) - Y.row(l)).squaredNorm() <= r2) patch.push_back(i);
+            Eigen::Vector3d delta = Eigen::Vector3d::Zero();
+            for (int it = 0; it < options.refine_iterations; ++it) {
+                Eigen::Matrix3d H = options.refine_prior * Eigen::Matrix3d::Identity();
+                Eigen::Vector3d g = options.refine_prior * delta;
+                for (Eigen::Index i : patch) {
+                    const Eigen::Vector3d y = Y.row(i).transpose() + delta;
+                    const auto hit = query.closest_point(y, 3.0 * options.min_cutoff_mm);
+                    if (!hit || hit->normal.dot(N.row(i).transpose()) < 0.5) continue;
+                    const Eigen::Vector3d d = y - hit->point;
+                    const double r = hit->normal.dot(d);
+                    if ((d - r * hit->normal).norm() > 1.0 + 0.1 * std::abs(r)) continue;
+                    const double w = tukey(r / (2.0 * options.min_cutoff_mm));
+                    H += w * hit->normal * hit->normal.transpose();
+                    g += w * hit->normal * r;
+                }
+                delta -= H.ldlt().solve(g);
+                if (delta.norm() > options.max_refine_mm) delta *= options.max_refine_mm / delta.norm();
+            }
+            refined.row(l) += delta.transpose();
+        }
+    }
+
     // Landmarks on the scan's surface, with their confidence from the fit around them.
     out.positions.resize(kLandmarks, 3);
     out.confidence.assign(kLandmarks, 0.0);
@@ -341,7 +398,7 @@ AutoLandmarks place_landmarks_automatically(const LandmarkModel& model, const Sc
         out.head_turn_deg <= options.max_head_turn_deg ? 1.0 : std::exp(-std::pow((out.head_turn_deg - options.max_head_turn_deg) / 10.0, 2));
     int low = 0;
     for (int l = 0; l < kLandmarks; ++l) {
-        const Eigen::Vector3d y = Y.row(l).transpose();
+        const Eigen::Vector3d y = refined.row(l).transpose();
         // Always on the scan (correspondence needs its landmarks there); how far it had to move is part
         // of its confidence.
         const auto hit = query.closest_point(y);

@@ -70,10 +70,17 @@ struct AutoLandmarkOptions {
     // Chosen by measurement (README, "Automatic landmarks"):
     int iterations = 15;              // alternating rigid + coefficient steps (0: the initial pose with the mean shape)
     bool fit_coefficients = true;     // false: rigid steps only, the mean shape (a baseline)
-    double regularisation = 1.0;      // Tikhonov weight on sum (c_k / sigma_k)^2, in mm^2 of point-to-plane residual
+    double regularisation = 10.0;     // Tikhonov weight on sum (c_k / sigma_k)^2, in mm^2 of point-to-plane residual
     double max_pair_mm = 12.0;        // closest-point pairs farther apart are ignored (holes, the scan's edge)
     double min_cutoff_mm = 1.5;       // the robust (Tukey) cut-off shrinks to this
     double landmark_2d_sigma_mm = 4.0;  // weight of the dlib points lifted to 3D in the fit (0: off)
+    // Local refinement: the fitted surface patch around each landmark (this radius) translated by robust
+    // point-to-plane steps onto the scan, so that its curvature (nose, eye sockets, lips) locks on where
+    // the model's shape could not follow the person; the prior keeps flat patches from sliding.
+    double refine_radius_mm = 15.0;   // 0: off
+    int refine_iterations = 5;
+    double refine_prior = 2.0;        // Tikhonov weight on the patch's move, in units of one full-weight pair
+    double max_refine_mm = 5.0;
     double max_head_turn_deg = 20.0;  // a head turned further from the training faces' pose needs review
 };
 
