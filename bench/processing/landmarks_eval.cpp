@@ -54,6 +54,7 @@ struct Method {
     std::vector<std::vector<double>> per_landmark = std::vector<std::vector<double>>(48);
     std::vector<double> all, correspondence;
     std::vector<double> confidence;
+    std::vector<double> error_confident, error_unsure;  // per landmark, split at confidence 0.5
     int review = 0, failed = 0;
     double ms = 0;
     int runs = 0;
@@ -194,6 +195,9 @@ int main(int argc, char** argv) {
                                     dlib_lifted.per_landmark[static_cast<std::size_t>(l)].push_back(
                                         (r.colour_landmarks.row(l) - s->scan.truth.landmarks.row(l)).norm());
                         m->confidence.push_back(r.overall_confidence);
+                        for (int l = 0; l < 48; ++l)
+                            (r.confidence[static_cast<std::size_t>(l)] >= 0.5 ? m->error_confident : m->error_unsure)
+                                .push_back((r.positions.row(l) - s->scan.truth.landmarks.row(l)).norm());
                         m->review += r.needs_review;
                         m->ms += r.milliseconds;
                         ++m->runs;
@@ -227,6 +231,9 @@ int main(int argc, char** argv) {
                         is_op || m->runs == 0 ? "-" : std::to_string(static_cast<int>(m->ms / m->runs)).c_str());
         }
         std::fflush(stdout);
+        std::cerr << "confidence check, " << size << " people: landmarks with confidence >= 0.5: " << automatic.error_confident.size()
+                  << ", mean error " << summarise(automatic.error_confident).mean << " mm; below: " << automatic.error_unsure.size()
+                  << ", mean error " << summarise(automatic.error_unsure).mean << " mm\n";
         last["automatic"] = automatic;
         last["naive"] = naive;
         last["dlib"] = dlib_lifted;

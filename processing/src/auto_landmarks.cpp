@@ -355,7 +355,8 @@ AutoLandmarks place_landmarks_automatically(const LandmarkModel& model, const Sc
     out.head_turn_deg = rotation_angle_deg(fit.T);
     // A face-like scan lets the model settle on most of it; a plane or a ball leaves the nose and the eye
     // sockets without a match.
-    if (static_cast<double>(inliers) < 0.3 * static_cast<double>(nv))
+    // (Not for iterations = 0, the unfitted baseline, which may start far off.)
+    if (options.iterations > 0 && static_cast<double>(inliers) < 0.3 * static_cast<double>(nv))
         throw_error(ErrorCode::kNotFound, "automatic landmarks: no face in the scan (the face model matched " +
                                               std::to_string(100 * inliers / nv) + "% of its points)");
 
@@ -435,10 +436,14 @@ AutoLandmarks place_landmarks_automatically(const LandmarkModel& model, const Sc
         if (n > 0 && m < 0.6 * n) out.review_reasons.push_back(std::string(side == 0 ? "left" : "right") + " side of the face missing");
     }
     if (out.residual_mm > 2.0) out.review_reasons.push_back("fit residual " + format_mm(out.residual_mm) + " mm");
-    if (low > 4) out.review_reasons.push_back(std::to_string(low) + " landmarks with low confidence");
+    // Border landmarks (jaw angles, temples) often lie where the scan thins out; a quarter of them unsure
+    // is a bad fit.
+    if (low > kLandmarks / 4) out.review_reasons.push_back(std::to_string(low) + " landmarks with low confidence");
     if (out.overall_confidence < options.review_below)
         out.review_reasons.push_back("overall confidence " + format_mm(100 * out.overall_confidence) + "%");
     out.needs_review = !out.review_reasons.empty();
+    if (std::getenv("FS_LM_DEBUG"))
+        for (const auto& r : out.review_reasons) std::fprintf(stderr, "  review: %s\n", r.c_str());
     out.milliseconds = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     return out;
 }

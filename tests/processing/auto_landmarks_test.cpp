@@ -155,6 +155,10 @@ TEST(AutoLandmarks, TurnedHeadAndHalfAFaceGetLowConfidence) {
     const auto halved = processing::place_landmarks_automatically(model, half, &frontal.scan.scan.scan.colour);
     EXPECT_TRUE(halved.needs_review);
     EXPECT_LT(halved.overall_confidence, 0.5);
+    std::printf("overall confidence: frontal %.2f, turned 30 deg %.2f (fit turn %.1f deg), half a face %.2f\n", straight.overall_confidence,
+                turned.overall_confidence, turned.head_turn_deg, halved.overall_confidence);
+    for (const auto* r : {&turned, &halved})
+        for (const auto& reason : r->review_reasons) std::printf("  review: %s\n", reason.c_str());
     // The landmarks on the missing side are the unconfident ones.
     double missing = 0, kept = 0;
     int nm = 0, nk = 0;
