@@ -305,13 +305,13 @@ AutoLandmarks place_landmarks_automatically(const LandmarkModel& model, const Sc
         const double cutoff = std::max(options.min_cutoff_mm, 10.0 * std::pow(0.75, it));
         const double max_pair = std::max(3.0 * options.min_cutoff_mm, options.max_pair_mm * std::pow(0.85, it));
         const Positions X = surface(fit.c);
-        rigid_step(X, fit.T, max_pair, cutoff, true);
+        pairs = rigid_step(X, fit.T, max_pair, cutoff, true);
 
         if (!options.fit_coefficients) continue;
         // Coefficient step: a linear least-squares problem in the model frame with Tikhonov weight
         // regularisation / sigma_k^2 (a MAP estimate with 1 mm residual noise).
-        const Positions Y = transformed(fit.T, X);
-        pairs = pair_up(query, Y, vertex_normals(Y, model.triangles), max_pair, cutoff);
+        // The rigid step's pairs serve again (its move is small against the pairs' tangent planes): half
+        // the closest-point queries.
         const Eigen::Matrix3d Rt = fit.T.linear().transpose();
         const Eigen::Isometry3d Tinv = fit.T.inverse();
         Eigen::MatrixXd A = Eigen::MatrixXd::Zero(k, k);
