@@ -280,23 +280,24 @@ AutoLandmarks place_landmarks_automatically(const LandmarkModel& model, const Sc
         return used;
     };
 
-    // Without dlib's pose, a coarse search over head turns and nods about the scan's nose tip: each
-    // candidate gets a few rigid steps and the one that matches most of the model wins.
+    // Without dlib's pose, a coarse search over head turns about the scan's nose tip, then nods about the
+    // best turn: each candidate gets three rigid steps and the one that matches most of the model wins.
     if (!out.used_colour && options.iterations > 0) {
         const Eigen::Isometry3d frontal = fit.T;
-        double best = -1;
-        for (double yaw : {-30.0, -15.0, 0.0, 15.0, 30.0})
-            for (double pitch : {-10.0, 0.0, 10.0}) {
-                Eigen::Isometry3d T = Eigen::Translation3d(tip) *
-                                      Eigen::AngleAxisd(yaw * 3.14159265358979323846 / 180.0, Eigen::Vector3d::UnitY()) *
-                                      Eigen::AngleAxisd(pitch * 3.14159265358979323846 / 180.0, Eigen::Vector3d::UnitX()) *
-                                      Eigen::Translation3d(-tip) * frontal;
-                std::vector<Pair> used;
-                for (int it = 0; it < 4; ++it) used = rigid_step(mean_surface, T, options.max_pair_mm, 10.0 * std::pow(0.75, it), false);
-                double score = 0;
-                for (const Pair& q : used) score += q.w;
-                if (score > best) best = score, fit.T = T;
-            }
+        constexpr double kDeg = 3.14159265358979323846 / 180.0;
+        double best = -1, best_yaw = 0;
+        auto consider = [&](double yaw, double pitch) {
+            Eigen::Isometry3d T = Eigen::Translation3d(tip) * Eigen::AngleAxisd(yaw * kDeg, Eigen::Vector3d::UnitY()) *
+                                  Eigen::AngleAxisd(pitch * kDeg, Eigen::Vector3d::UnitX()) * Eigen::Translation3d(-tip) * frontal;
+            std::vector<Pair> used;
+            for (int it = 0; it < 3; ++it) used = rigid_step(mean_surface, T, options.max_pair_mm, 10.0 * std::pow(0.75, it), false);
+            double score = 0;
+            for (const Pair& q : used) score += q.w;
+            if (score > best) best = score, best_yaw = yaw, fit.T = T;
+        };
+        for (double yaw : {-30.0, -15.0, 0.0, 15.0, 30.0}) consider(yaw, 0.0);
+        const double yaw = best_yaw;
+        for (double pitch : {-10.0, 10.0}) consider(yaw, pitch);
     }
     stamp("initial");
 
