@@ -7,7 +7,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 
 #include "facestation/core/error.h"
 #include "facestation/processing/base_face.h"
@@ -202,12 +201,7 @@ AutoLandmarks place_landmarks_automatically(const LandmarkModel& model, const Sc
         throw_error(ErrorCode::kNotFound, "automatic landmarks: no face in the scan (it spans " + format_mm(extent.x()) + " x " +
                                               format_mm(extent.y()) + " mm)");
 
-    auto stamp = [&](const char* what) {
-        if (std::getenv("FS_LM_DEBUG"))
-            std::fprintf(stderr, "  %s %.1f ms\n", what, std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
-    };
     const SurfaceQuery query(scan.V, scan.F);
-    stamp("bvh");
     const int ks = model.shape.modes(), ke = model.expression.modes(), k = ks + ke;
     Eigen::MatrixXd B(3 * nv, k);
     B << model.shape.basis, model.expression.basis;
@@ -299,7 +293,6 @@ AutoLandmarks place_landmarks_automatically(const LandmarkModel& model, const Sc
         const double yaw = best_yaw;
         for (double pitch : {-10.0, 10.0}) consider(yaw, pitch);
     }
-    stamp("initial");
 
     std::vector<Pair> pairs;
     for (int it = 0; it < options.iterations; ++it) {
@@ -337,7 +330,6 @@ AutoLandmarks place_landmarks_automatically(const LandmarkModel& model, const Sc
         fit.c = A.ldlt().solve(b);
     }
 
-    stamp("fit");
     // Final pairing for the figures.
     const Positions X = surface(fit.c);
     const Positions Y = transformed(fit.T, X);
@@ -443,8 +435,6 @@ AutoLandmarks place_landmarks_automatically(const LandmarkModel& model, const Sc
     if (out.overall_confidence < options.review_below)
         out.review_reasons.push_back("overall confidence " + format_mm(100 * out.overall_confidence) + "%");
     out.needs_review = !out.review_reasons.empty();
-    if (std::getenv("FS_LM_DEBUG"))
-        for (const auto& r : out.review_reasons) std::fprintf(stderr, "  review: %s\n", r.c_str());
     out.milliseconds = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     return out;
 }
