@@ -153,8 +153,6 @@ LandmarkModel train_landmark_model(const std::vector<LandmarkTrainingFace>& face
     std::vector<std::size_t> neutrals, expressions;
     for (std::size_t i = 0; i < faces.size(); ++i) {
         const auto& f = faces[i];
-        if (std::find(m.training_subjects.begin(), m.training_subjects.end(), f.subject) == m.training_subjects.end())
-            m.training_subjects.push_back(f.subject);
         if (f.pose == "neutral") {
             neutrals.push_back(i);
             neutral_of.emplace(f.subject, i);
@@ -163,7 +161,11 @@ LandmarkModel train_landmark_model(const std::vector<LandmarkTrainingFace>& face
     if (neutral_of.size() < 2)
         throw_error(ErrorCode::kInvalidArgument, "landmark model: needs neutral faces of at least two subjects, has " +
                                                      std::to_string(neutral_of.size()));
-    // An expression without its subject's neutral has no displacement to contribute; it is not counted.
+    // A subject counts once its neutral is in (first-seen order); an expression without its subject's
+    // neutral has no displacement to contribute and is not counted.
+    for (const auto& f : faces)
+        if (neutral_of.count(f.subject) && std::find(m.training_subjects.begin(), m.training_subjects.end(), f.subject) == m.training_subjects.end())
+            m.training_subjects.push_back(f.subject);
     for (std::size_t i = 0; i < faces.size(); ++i)
         if (faces[i].pose != "neutral" && neutral_of.count(faces[i].subject)) expressions.push_back(i);
     m.training_faces = static_cast<int>(neutrals.size() + expressions.size());
