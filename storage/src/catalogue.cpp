@@ -48,6 +48,14 @@ std::string_view to_string(LandmarkSource v) {
     }
     return "auto";
 }
+std::string_view to_string(LandmarkReview v) {
+    switch (v) {
+        case LandmarkReview::kNone: return "none";
+        case LandmarkReview::kNeeded: return "needed";
+        case LandmarkReview::kReviewed: return "reviewed";
+    }
+    return "none";
+}
 std::string_view to_string(Provenance v) {
     switch (v) {
         case Provenance::kOwn: return "own";
@@ -87,6 +95,7 @@ constexpr SessionMode kModes[] = {SessionMode::kKiosk, SessionMode::kOperator};
 constexpr SessionState kStates[] = {SessionState::kOpen, SessionState::kCompleted, SessionState::kAborted};
 constexpr CaptureVerdict kVerdicts[] = {CaptureVerdict::kPending, CaptureVerdict::kAccepted, CaptureVerdict::kRejected};
 constexpr LandmarkSource kSources[] = {LandmarkSource::kManual, LandmarkSource::kAuto, LandmarkSource::kSimulated};
+constexpr LandmarkReview kReviews[] = {LandmarkReview::kNone, LandmarkReview::kNeeded, LandmarkReview::kReviewed};
 constexpr Provenance kProvenances[] = {Provenance::kOwn, Provenance::kBase, Provenance::kTransfer};
 constexpr ModelKind kModelKinds[] = {ModelKind::kAverageFace, ModelKind::kPca};
 constexpr SubjectKind kSubjectKinds[] = {SubjectKind::kScanned, SubjectKind::kReconstructed, SubjectKind::kArtificial};
@@ -574,6 +583,20 @@ LandmarkSetId Catalogue::add_landmarks(const LandmarkSet& set) {
         throw_error(ErrorCode::kInvalidArgument, "landmark set: " + std::to_string(set.names.size()) + " names for " +
                                                      std::to_string(set.positions.rows()) + " positions");
     if (!set.positions.allFinite()) throw_error(ErrorCode::kInvalidArgument, "landmark set: non-finite position");
+    if (!set.confidence.empty() && set.confidence.size() != set.names.size())
+        throw_error(ErrorCode::kInvalidArgument, "landmark set: " + std::to_string(set.confidence.size()) + " confidences for " +
+                                                     std::to_string(set.names.size()) + " landmarks");
+    auto in_unit = [](double c) { return c >= 0.0 && c <= 1.0; };  // false for NaN too
+    for (double c : set.confidence)
+        if (!in_unit(c)) throw_error(ErrorCode::kInvalidArgument, "landmark set: confidence " + std::to_string(c) + " outside [0, 1]");
+    if (set.overall_confidence && !in_unit(*set.overall_confidence))
+        throw_error(ErrorCode::kInvalidArgument, "landmark set: overall confidence outside [0, 1]");
+    const bool fit_fields = set.model || !set.confidence.empty() || set.overall_confidence || set.review != LandmarkReview::kNone ||
+                            !set.review_reasons.empty();
+    const bool v4 = impl_->schema_version >= 4;
+    if (fit_fields && !v4)
+        throw_error(ErrorCode::kInvalidArgument, "landmark set: this catalogue (schema " + std::to_string(impl_->schema_version) +
+                                                     ") keeps no model, confidence or review; open it writable to upgrade");
     auto& db = *impl_->db;
     auto tx = impl_->write();
     {
@@ -581,25 +604,63 @@ LandmarkSetId Catalogue::add_landmarks(const LandmarkSet& set) {
         st.bind(1, set.capture.value);
         if (!st.step()) throw_error(ErrorCode::kNotFound, "unknown capture " + std::to_string(set.capture.value));
     }
-    db.prepare("INSERT INTO landmark_sets(capture_id, source, author, created_ms) VALUES (?,?,?,?)")
-        .bind(1, set.capture.value)
-        .bind(2, to_string(set.source))
-        .bind(3, set.author)
-        .bind(4, set.created_ms ? set.created_ms : now_ms())
-        .run();
+    if (set.model) {
+        auto st = db.prepare("SELECT 1 FROM models WHERE id = ?");
+        st.bind(1, set.model->value);
+        if (!st.step()) throw_error(ErrorCode::kNotFound, "unknown model " + std::to_string(set.model->value));
+    }
+    if (v4) {
+        std::optional<std::int64_t> model;
+        if (set.model) model = set.model->value;
+        db.prepare("INSERT INTO landmark_sets(capture_id, source, author, created_ms, model_id, overall_confidence, review, review_reasons) "
+                   "VALUES (?,?,?,?,?,?,?,?)")
+            .bind(1, set.capture.value)
+            .bind(2, to_string(set.source))
+            .bind(3, set.author)
+            .bind(4, set.created_ms ? set.created_ms : now_ms())
+            .bind(5, model)
+            .bind(6, set.overall_confidence)
+            .bind(7, to_string(set.review))
+            .bind(8, set.review_reasons)
+            .run();
+    } else {
+        db.prepare("INSERT INTO landmark_sets(capture_id, source, author, created_ms) VALUES (?,?,?,?)")
+            .bind(1, set.capture.value)
+            .bind(2, to_string(set.source))
+            .bind(3, set.author)
+            .bind(4, set.created_ms ? set.created_ms : now_ms())
+            .run();
+    }
     const LandmarkSetId id(db.last_insert_rowid());
     for (std::size_t i = 0; i < set.names.size(); ++i) {
         const auto r = static_cast<Eigen::Index>(i);
-        db.prepare("INSERT INTO landmarks(set_id, idx, name, x, y, z) VALUES (?,?,?,?,?,?)")
-            .bind(1, id.value)
-            .bind(2, static_cast<std::int64_t>(i))
-            .bind(3, set.names[i])
-            .bind(4, set.positions(r, 0))
-            .bind(5, set.positions(r, 1))
-            .bind(6, set.positions(r, 2))
-            .run();
+        if (v4) {
+            std::optional<double> confidence;
+            if (!set.confidence.empty()) confidence = set.confidence[i];
+            db.prepare("INSERT INTO landmarks(set_id, idx, name, x, y, z, confidence) VALUES (?,?,?,?,?,?,?)")
+                .bind(1, id.value)
+                .bind(2, static_cast<std::int64_t>(i))
+                .bind(3, set.names[i])
+                .bind(4, set.positions(r, 0))
+                .bind(5, set.positions(r, 1))
+                .bind(6, set.positions(r, 2))
+                .bind(7, confidence)
+                .run();
+        } else {
+            db.prepare("INSERT INTO landmarks(set_id, idx, name, x, y, z) VALUES (?,?,?,?,?,?)")
+                .bind(1, id.value)
+                .bind(2, static_cast<std::int64_t>(i))
+                .bind(3, set.names[i])
+                .bind(4, set.positions(r, 0))
+                .bind(5, set.positions(r, 1))
+                .bind(6, set.positions(r, 2))
+                .run();
+        }
     }
-    impl_->audit("landmarks.add", "capture", set.capture.value, nlohmann::json{{"set", id.value}}.dump());
+    nlohmann::json detail{{"set", id.value}};
+    if (set.model) detail["model"] = set.model->value;
+    if (set.review != LandmarkReview::kNone) detail["review"] = to_string(set.review);
+    impl_->audit("landmarks.add", "capture", set.capture.value, detail.dump());
     tx.commit();
     return id;
 }
@@ -607,10 +668,12 @@ LandmarkSetId Catalogue::add_landmarks(const LandmarkSet& set) {
 std::vector<LandmarkSet> Catalogue::landmarks(CaptureId capture_id) const {
     auto& db = *impl_->db;
     auto tx = impl_->read();
+    const bool v4 = impl_->schema_version >= 4;
     std::vector<LandmarkSet> out;
     {
-        auto st =
-            db.prepare("SELECT id, source, author, created_ms FROM landmark_sets WHERE capture_id = ? ORDER BY id");
+        auto st = db.prepare(v4 ? "SELECT id, source, author, created_ms, model_id, overall_confidence, review, review_reasons "
+                                  "FROM landmark_sets WHERE capture_id = ? ORDER BY id"
+                                : "SELECT id, source, author, created_ms FROM landmark_sets WHERE capture_id = ? ORDER BY id");
         st.bind(1, capture_id.value);
         while (st.step()) {
             LandmarkSet s;
@@ -619,22 +682,66 @@ std::vector<LandmarkSet> Catalogue::landmarks(CaptureId capture_id) const {
             s.source = parse_enum(st.text(1), kSources, "landmark source");
             s.author = st.text(2);
             s.created_ms = st.int64(3);
+            if (v4) {
+                if (const auto m = st.optional_int64(4)) s.model = ModelId(*m);
+                if (!st.is_null(5)) s.overall_confidence = st.real(5);
+                s.review = parse_enum(st.text(6), kReviews, "landmark review");
+                s.review_reasons = st.text(7);
+            }
             out.push_back(std::move(s));
         }
     }
     for (auto& s : out) {
-        auto st = db.prepare("SELECT name, x, y, z FROM landmarks WHERE set_id = ? ORDER BY idx");
+        auto st = db.prepare(v4 ? "SELECT name, x, y, z, confidence FROM landmarks WHERE set_id = ? ORDER BY idx"
+                                : "SELECT name, x, y, z FROM landmarks WHERE set_id = ? ORDER BY idx");
         st.bind(1, s.id.value);
         std::vector<std::array<double, 3>> rows;
+        bool any_confidence = false;
         while (st.step()) {
             s.names.push_back(st.text(0));
             rows.push_back({st.real(1), st.real(2), st.real(3)});
+            const bool has = v4 && !st.is_null(4);
+            any_confidence = any_confidence || has;
+            s.confidence.push_back(has ? st.real(4) : 0.0);
         }
+        if (!any_confidence) s.confidence.clear();
         s.positions.resize(static_cast<Eigen::Index>(rows.size()), 3);
         for (std::size_t i = 0; i < rows.size(); ++i)
             for (int k = 0; k < 3; ++k)
                 s.positions(static_cast<Eigen::Index>(i), k) = rows[i][static_cast<std::size_t>(k)];
     }
+    tx.commit();
+    return out;
+}
+
+void Catalogue::set_landmark_review(LandmarkSetId set, LandmarkReview review) {
+    impl_->require_writable();
+    if (impl_->schema_version < 4)
+        throw_error(ErrorCode::kInvalidArgument, "landmark review: this catalogue (schema " + std::to_string(impl_->schema_version) +
+                                                     ") keeps no review state");
+    auto& db = *impl_->db;
+    auto tx = impl_->write();
+    std::int64_t capture = 0;
+    {
+        auto st = db.prepare("SELECT capture_id FROM landmark_sets WHERE id = ?");
+        st.bind(1, set.value);
+        if (!st.step()) throw_error(ErrorCode::kNotFound, "unknown landmark set " + std::to_string(set.value));
+        capture = st.int64(0);
+    }
+    db.prepare("UPDATE landmark_sets SET review = ? WHERE id = ?").bind(1, to_string(review)).bind(2, set.value).run();
+    impl_->audit("landmarks.review", "capture", capture, nlohmann::json{{"set", set.value}, {"review", to_string(review)}}.dump());
+    tx.commit();
+}
+
+std::vector<CaptureId> Catalogue::captures_needing_landmark_review() const {
+    std::vector<CaptureId> out;
+    if (impl_->schema_version < 4) return out;
+    auto& db = *impl_->db;
+    auto tx = impl_->read();
+    auto st = db.prepare(
+        "SELECT s.capture_id FROM landmark_sets s WHERE s.review = 'needed' "
+        "AND s.id = (SELECT max(id) FROM landmark_sets WHERE capture_id = s.capture_id) ORDER BY s.capture_id");
+    while (st.step()) out.emplace_back(st.int64(0));
     tx.commit();
     return out;
 }

@@ -1,7 +1,8 @@
 // Migrations of the catalogue schema. Version 1 is the first released schema (subjects to
 // displacement matrices); version 2 adds provenance to displacement matrices, models, the job
-// queue and the audit log; version 3 the kind of a subject and the purpose of a model. Never edit
-// a released step: add the next one.
+// queue and the audit log; version 3 the kind of a subject and the purpose of a model; version 4
+// what an automatic landmark fit adds to a landmark set (its model, confidences, review state).
+// Never edit a released step: add the next one.
 #include "schema.h"
 
 #include <string>
@@ -151,11 +152,24 @@ ALTER TABLE models ADD COLUMN purpose TEXT NOT NULL DEFAULT '';
 ALTER TABLE models ADD COLUMN format_version INTEGER NOT NULL DEFAULT 1;
 )sql";
 
+// Version 4: automatic landmarks (issue 12). A set placed by a landmarks model names it (SET NULL when
+// the model row goes: the positions stay valid), keeps the fit's confidences and whether an operator
+// must review, or has reviewed, it. Sets written before have no confidences and need no review.
+constexpr const char* kVersion4 = R"sql(
+ALTER TABLE landmark_sets ADD COLUMN model_id INTEGER REFERENCES models(id) ON DELETE SET NULL;
+ALTER TABLE landmark_sets ADD COLUMN overall_confidence REAL;
+ALTER TABLE landmark_sets ADD COLUMN review TEXT NOT NULL DEFAULT 'none'
+  CHECK(review IN ('none','needed','reviewed'));
+ALTER TABLE landmark_sets ADD COLUMN review_reasons TEXT NOT NULL DEFAULT '';
+CREATE INDEX landmark_sets_model ON landmark_sets(model_id);
+ALTER TABLE landmarks ADD COLUMN confidence REAL;
+)sql";
+
 struct Step {
     int version;
     const char* sql;
 };
-constexpr Step kSteps[] = {{1, kVersion1}, {2, kVersion2}, {3, kVersion3}};
+constexpr Step kSteps[] = {{1, kVersion1}, {2, kVersion2}, {3, kVersion3}, {4, kVersion4}};
 
 }  // namespace
 

@@ -67,7 +67,9 @@ std::string landmark_text(const LandmarkSet& s) {
     json lms = json::array();
     for (std::size_t i = 0; i < s.names.size(); ++i) {
         const auto r = static_cast<Eigen::Index>(i);
-        lms.push_back({{"name", s.names[i]}, {"position", {s.positions(r, 0), s.positions(r, 1), s.positions(r, 2)}}});
+        json l{{"name", s.names[i]}, {"position", {s.positions(r, 0), s.positions(r, 1), s.positions(r, 2)}}};
+        if (!s.confidence.empty()) l["confidence"] = s.confidence[i];
+        lms.push_back(std::move(l));
     }
     return json{{"units", "mm"}, {"landmarks", lms}}.dump(2);
 }
@@ -112,12 +114,17 @@ ExportReport export_subject(const Catalogue& catalogue, SubjectId subject_id, co
                      {"kind", f.kind},
                      {"path", w.put(dir + safe_name(f.role) + "." + safe_name(f.kind), catalogue.read_raw_file(f))}});
             int k = 0;
-            for (const auto& l : catalogue.landmarks(c.id))
-                landmarks.push_back(
-                    {{"source", to_string(l.source)},
-                     {"author", l.author},
-                     {"created_ms", l.created_ms},
-                     {"path", w.put(dir + "landmarks_" + std::to_string(++k) + ".json", landmark_text(l))}});
+            for (const auto& l : catalogue.landmarks(c.id)) {
+                json entry{{"source", to_string(l.source)},
+                           {"author", l.author},
+                           {"created_ms", l.created_ms},
+                           {"path", w.put(dir + "landmarks_" + std::to_string(++k) + ".json", landmark_text(l))}};
+                // The model id is this catalogue's own and does not travel; the fit's figures do.
+                if (l.review != LandmarkReview::kNone) entry["review"] = to_string(l.review);
+                if (!l.review_reasons.empty()) entry["review_reasons"] = l.review_reasons;
+                if (l.overall_confidence) entry["overall_confidence"] = *l.overall_confidence;
+                landmarks.push_back(std::move(entry));
+            }
             for (int level : catalogue.mesh_levels(c.id)) {
                 const Mesh m = *catalogue.mesh(c.id, level);
                 const std::string rel = dir + "mesh_level" + std::to_string(level) + ".ply";
@@ -254,10 +261,16 @@ SubjectId import_subject(Catalogue& catalogue, const fs::path& folder) {
                         set.source = enum_from(l.at("source"), kSources, "landmark source");
                         set.author = l.at("author");
                         set.created_ms = l.at("created_ms");
+                        static constexpr LandmarkReview kReviews[] = {LandmarkReview::kNone, LandmarkReview::kNeeded,
+                                                                      LandmarkReview::kReviewed};
+                        if (l.contains("review")) set.review = enum_from(l.at("review"), kReviews, "landmark review");
+                        set.review_reasons = l.value("review_reasons", std::string());
+                        if (l.contains("overall_confidence")) set.overall_confidence = l.at("overall_confidence").get<double>();
                         const auto& rows = lj.at("landmarks");
                         set.positions.resize(static_cast<Eigen::Index>(rows.size()), 3);
                         for (std::size_t i = 0; i < rows.size(); ++i) {
                             set.names.push_back(rows[i].at("name"));
+                            if (rows[i].contains("confidence")) set.confidence.push_back(rows[i].at("confidence").get<double>());
                             for (int k = 0; k < 3; ++k)
                                 set.positions(static_cast<Eigen::Index>(i), k) =
                                     rows[i].at("position").at(static_cast<std::size_t>(k));

@@ -1,5 +1,6 @@
 // Schema migrations: a catalogue of the first schema version, with data in it, is upgraded in
-// place without losing anything; a catalogue from a newer build is refused.
+// place without losing anything, as is a version-3 one to the landmark fits of version 4; a catalogue
+// from a newer build is refused.
 #include <sqlite3.h>
 
 #include "test_support.h"
@@ -92,6 +93,83 @@ TEST(CatalogueMigration, UpgradesAVersion1CatalogueWithData) {
     // and the new tables work
     cat.enqueue_job("correspond", s, c);
     EXPECT_EQ(cat.jobs().size(), 1u);
+    const auto report = cat.check();
+    EXPECT_TRUE(report.ok()) << (report.errors.empty() ? "" : report.errors[0]);
+}
+
+// Version 4 (automatic landmarks): a version-3 catalogue's landmark sets come through unchanged (no
+// model, no confidences, no review asked), the new columns then hold an automatic fit, its model is a
+// foreign key that `check` verifies, and a version-3 handle refuses what it cannot store.
+TEST(CatalogueMigration, UpgradesAVersion3CatalogueToLandmarkFits) {
+    TempDir dir;
+    CaptureId c;
+    ModelId model;
+    {
+        CatalogueOptions v3 = create_options();
+        v3.schema_version = 3;
+        Catalogue old(dir.path(), v3);
+        ASSERT_EQ(old.schema_version(), 3);
+        const SubjectId s = old.add_subject({});
+        const SessionId session = old.open_session({s, "station-1", "op", SessionMode::kOperator, std::nullopt});
+        c = old.add_capture(synthetic_capture(session, "neutral", 1, 21));
+        old.add_landmarks({{}, c, LandmarkSource::kManual, "op-anna", 0, landmark_names(), random_landmarks(5)});
+        model = old.add_model(NewModel(ModelKind::kPca, "lm", "blob", {s}, "landmarks", 1));
+        LandmarkSet fit{{}, c, LandmarkSource::kAuto, "auto", 0, landmark_names(), random_landmarks(6)};
+        fit.model = model;
+        try {
+            old.add_landmarks(fit);
+            FAIL() << "a version-3 catalogue stored a model id";
+        } catch (const Error& e) {
+            EXPECT_EQ(e.code(), ErrorCode::kInvalidArgument) << e.what();
+        }
+        EXPECT_TRUE(old.captures_needing_landmark_review().empty());
+    }
+    Catalogue cat(dir.path());
+    EXPECT_EQ(cat.schema_version(), 4);
+    auto sets = cat.landmarks(c);
+    ASSERT_EQ(sets.size(), 1u);
+    EXPECT_EQ(sets[0].source, LandmarkSource::kManual);
+    EXPECT_FALSE(sets[0].model.has_value());
+    EXPECT_TRUE(sets[0].confidence.empty());
+    EXPECT_FALSE(sets[0].overall_confidence.has_value());
+    EXPECT_EQ(sets[0].review, LandmarkReview::kNone);
+    EXPECT_TRUE(sets[0].positions == random_landmarks(5));
+    EXPECT_TRUE(cat.captures_needing_landmark_review().empty());
+
+    LandmarkSet fit{{}, c, LandmarkSource::kAuto, "landmarks model lm", 0, landmark_names(), random_landmarks(6)};
+    fit.model = model;
+    for (int i = 0; i < 48; ++i) fit.confidence.push_back(i / 47.0);
+    fit.overall_confidence = 0.31;
+    fit.review = LandmarkReview::kNeeded;
+    fit.review_reasons = "left cheek missing";
+    const LandmarkSetId fit_id = cat.add_landmarks(fit);
+    sets = cat.landmarks(c);
+    ASSERT_EQ(sets.size(), 2u);
+    EXPECT_EQ(sets[1].model, model);
+    ASSERT_EQ(sets[1].confidence.size(), 48u);
+    EXPECT_DOUBLE_EQ(sets[1].confidence[47], 1.0);
+    EXPECT_DOUBLE_EQ(sets[1].confidence[10], 10 / 47.0);
+    EXPECT_DOUBLE_EQ(*sets[1].overall_confidence, 0.31);
+    EXPECT_EQ(sets[1].review, LandmarkReview::kNeeded);
+    EXPECT_EQ(sets[1].review_reasons, "left cheek missing");
+    ASSERT_EQ(cat.captures_needing_landmark_review().size(), 1u);
+    EXPECT_EQ(cat.captures_needing_landmark_review()[0], c);
+    cat.set_landmark_review(fit_id, LandmarkReview::kReviewed);
+    EXPECT_EQ(cat.landmarks(c)[1].review, LandmarkReview::kReviewed);
+    EXPECT_TRUE(cat.captures_needing_landmark_review().empty());
+
+    // Bad fits are refused: an unknown model, a confidence per landmark that is not, one outside [0, 1].
+    LandmarkSet bad = fit;
+    bad.model = ModelId(model.value + 100);
+    EXPECT_THROW(cat.add_landmarks(bad), Error);
+    bad = fit;
+    bad.confidence.pop_back();
+    EXPECT_THROW(cat.add_landmarks(bad), Error);
+    bad = fit;
+    bad.confidence[3] = 1.5;
+    EXPECT_THROW(cat.add_landmarks(bad), Error);
+    EXPECT_EQ(cat.landmarks(c).size(), 2u);
+    EXPECT_EQ(cat.audit_log().front().action, "landmarks.review");  // newest first
     const auto report = cat.check();
     EXPECT_TRUE(report.ok()) << (report.errors.empty() ? "" : report.errors[0]);
 }

@@ -31,7 +31,7 @@
 
 namespace facestation::storage {
 
-inline constexpr int kSchemaVersion = 3;
+inline constexpr int kSchemaVersion = 4;
 
 // The database file operations fault injection can fail (database, WAL and journals alike).
 enum class DatabaseStep { kWrite, kSync, kTruncate };
@@ -144,8 +144,15 @@ public:
     std::string read_raw_file(const RawFileRef& file) const;
 
     // --- landmarks, meshes, displacement matrices
+    // Throws Error(kInvalidArgument) for names, positions and confidences that disagree in count, a
+    // confidence outside [0, 1], or a model/confidence/review on a catalogue older than version 4;
+    // kNotFound for an unknown capture or model.
     LandmarkSetId add_landmarks(const LandmarkSet& set);
     std::vector<LandmarkSet> landmarks(CaptureId capture) const;  // oldest first
+    // An operator confirmed a set as it is (kReviewed), or asks for a review (kNeeded). kNotFound.
+    void set_landmark_review(LandmarkSetId set, LandmarkReview review);
+    // Captures whose newest landmark set waits for an operator's review, oldest first.
+    std::vector<CaptureId> captures_needing_landmark_review() const;
 
     // The mesh of a capture at a subdivision level (replacing one stored before).
     void put_mesh(CaptureId capture, int level, const Mesh& mesh);

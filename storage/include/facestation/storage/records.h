@@ -116,6 +116,12 @@ struct Capture {
 
 enum class LandmarkSource { kManual, kAuto, kSimulated };
 
+// Whether somebody looked at a set: kNone (nobody was asked: an operator's or the simulator's set, or
+// an automatic one the fit was sure of), kNeeded (an automatic fit below its confidence threshold,
+// waiting for an operator), kReviewed (an operator confirmed or corrected it). Only sets placed by a
+// person or reviewed by one train the landmarks model, so that it never learns its own mistakes.
+enum class LandmarkReview { kNone, kNeeded, kReviewed };
+
 struct LandmarkSet {
     LandmarkSetId id;  // ignored by add_landmarks
     CaptureId capture;
@@ -124,6 +130,12 @@ struct LandmarkSet {
     TimeMs created_ms = 0;           // 0: now
     std::vector<std::string> names;  // one per row of positions (storage does not know the base face)
     Positions positions;             // #L x 3, mm
+    // Since schema version 4 (defaults keep the older brace-initialised call sites valid):
+    std::optional<ModelId> model = {};                 // the landmarks model that placed an automatic set
+    std::vector<double> confidence = {};               // per row of positions, [0, 1]; empty: not measured
+    std::optional<double> overall_confidence = {};     // [0, 1], the fit's own
+    LandmarkReview review = LandmarkReview::kNone;
+    std::string review_reasons = {};                   // why a review is needed, "; "-separated
 };
 
 enum class Provenance { kOwn, kBase, kTransfer };
@@ -206,6 +218,7 @@ std::string_view to_string(SessionMode v);
 std::string_view to_string(SessionState v);
 std::string_view to_string(CaptureVerdict v);
 std::string_view to_string(LandmarkSource v);
+std::string_view to_string(LandmarkReview v);
 std::string_view to_string(Provenance v);
 std::string_view to_string(ModelKind v);
 std::string_view to_string(SubjectKind v);
