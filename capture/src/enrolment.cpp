@@ -53,6 +53,7 @@ std::string_view enrolment_step_name(EnrolmentStep step) {
         case EnrolmentStep::kConsent: return "consent";
         case EnrolmentStep::kDeviceCheck: return "device_check";
         case EnrolmentStep::kPose: return "pose";
+        case EnrolmentStep::kLandmarkReview: return "landmark_review";
         case EnrolmentStep::kProcessingQueued: return "processing_queued";
         case EnrolmentStep::kAborted: return "aborted";
     }
@@ -65,6 +66,11 @@ Prompt prompt_for(const std::string& pose) {
     return it->second;
 }
 
+Prompt landmark_review_prompt(const std::string& pose) {
+    return Prompt{pose, "Please stay seated for a moment: the operator is checking your scan.",
+                  "Por favor, permaneça sentado por um momento: o operador está conferindo o seu escaneamento.", "review/landmarks"};
+}
+
 Enrolment::Enrolment(EnrolmentPlan plan) : plan_(std::move(plan)) {
     if (plan_.poses.empty()) throw_error(ErrorCode::kInvalidArgument, "enrolment plan: no poses");
     if (plan_.max_attempts < 1) throw_error(ErrorCode::kInvalidArgument, "enrolment plan: max_attempts must be at least 1");
@@ -72,7 +78,7 @@ Enrolment::Enrolment(EnrolmentPlan plan) : plan_(std::move(plan)) {
     for (const auto& pose : plan_.poses) {
         prompt_for(pose);  // throws for an unknown pose
         if (!seen.insert(pose).second) throw_error(ErrorCode::kInvalidArgument, "enrolment plan: pose \"" + pose + "\" appears twice");
-        poses_.push_back(PoseRecord{pose, PoseStatus::kPending, 0, {}, {}, false, 0});
+        poses_.push_back(PoseRecord{pose, PoseStatus::kPending, 0, {}, {}, false, 0, 0, false, {}});
     }
 }
 
@@ -110,7 +116,7 @@ void Enrolment::advance() {
 }
 
 const PoseRecord& Enrolment::current() const {
-    require(EnrolmentStep::kPose, "current pose");
+    if (step_ != EnrolmentStep::kLandmarkReview) require(EnrolmentStep::kPose, "current pose");
     return poses_[static_cast<std::size_t>(current_)];
 }
 
@@ -135,6 +141,29 @@ void Enrolment::capture_assessed(bool passed, const std::string& reasons, const 
         p.rejections.push_back(reasons.empty() ? std::string("rejected") : reasons);
         p.capture_id = capture_id;  // the latest rejected capture, for accept_anyway
     }
+}
+
+void Enrolment::landmarks_need_review(const std::string& reasons) {
+    require(EnrolmentStep::kPose, "landmark review");
+    if (awaiting_operator())
+        throw_error(ErrorCode::kInvalidArgument, "landmark review: " + current().pose + " used all its attempts; the operator decides first");
+    PoseRecord& p = poses_[static_cast<std::size_t>(current_)];
+    p.review_reasons = reasons.empty() ? std::string("low confidence") : reasons;
+    step_ = EnrolmentStep::kLandmarkReview;
+}
+
+void Enrolment::landmarks_reviewed() {
+    require(EnrolmentStep::kLandmarkReview, "landmarks reviewed");
+    PoseRecord& p = poses_[static_cast<std::size_t>(current_)];
+    ++p.landmark_reviews;
+    p.review_pending = false;
+    step_ = EnrolmentStep::kPose;
+}
+
+void Enrolment::review_deferred() {
+    require(EnrolmentStep::kLandmarkReview, "review deferred");
+    poses_[static_cast<std::size_t>(current_)].review_pending = true;
+    step_ = EnrolmentStep::kPose;
 }
 
 void Enrolment::accept_anyway(const std::string& capture_id) {
@@ -165,7 +194,7 @@ void Enrolment::redo(const std::string& pose) {
         throw_error(ErrorCode::kInvalidArgument, "redo: the enrolment is at " + std::string(enrolment_step_name(step_)));
     for (std::size_t i = 0; i < poses_.size(); ++i)
         if (poses_[i].pose == pose) {
-            poses_[i] = PoseRecord{pose, PoseStatus::kPending, 0, {}, {}, false, 0};
+            poses_[i] = PoseRecord{pose, PoseStatus::kPending, 0, {}, {}, false, 0, 0, false, {}};
             current_ = static_cast<int>(i);
             step_ = EnrolmentStep::kPose;
             return;
@@ -184,7 +213,8 @@ nlohmann::json Enrolment::to_json() const {
     for (const auto& p : poses_)
         poses.push_back({{"pose", p.pose}, {"status", status_name(p.status)}, {"attempts", p.attempts}, {"rejections", p.rejections},
                          {"capture_id", p.capture_id}, {"accepted_by_operator", p.accepted_by_operator},
-                         {"extra_attempts", p.extra_attempts}});
+                         {"extra_attempts", p.extra_attempts}, {"landmark_reviews", p.landmark_reviews},
+                         {"review_pending", p.review_pending}, {"review_reasons", p.review_reasons}});
     return {{"format", "facestation-enrolment"}, {"version", 1}, {"step", enrolment_step_name(step_)}, {"current", current_},
             {"max_attempts", plan_.max_attempts}, {"purposes", purposes_}, {"operator", operator_}, {"poses", poses}};
 }
@@ -200,8 +230,8 @@ Enrolment Enrolment::from_json(const nlohmann::json& j) {
         Enrolment e(plan);
         const std::string step = j.at("step").get<std::string>();
         bool known = false;
-        for (const auto s : {EnrolmentStep::kConsent, EnrolmentStep::kDeviceCheck, EnrolmentStep::kPose, EnrolmentStep::kProcessingQueued,
-                             EnrolmentStep::kAborted})
+        for (const auto s : {EnrolmentStep::kConsent, EnrolmentStep::kDeviceCheck, EnrolmentStep::kPose, EnrolmentStep::kLandmarkReview,
+                             EnrolmentStep::kProcessingQueued, EnrolmentStep::kAborted})
             if (enrolment_step_name(s) == step) {
                 e.step_ = s;
                 known = true;
@@ -220,7 +250,13 @@ Enrolment Enrolment::from_json(const nlohmann::json& j) {
             r.capture_id = p.at("capture_id").get<std::string>();
             r.accepted_by_operator = p.at("accepted_by_operator").get<bool>();
             r.extra_attempts = p.value("extra_attempts", 0);  // absent in states saved before retake existed
+            r.landmark_reviews = p.value("landmark_reviews", 0);  // absent before automatic landmarks
+            r.review_pending = p.value("review_pending", false);
+            r.review_reasons = p.value("review_reasons", std::string());
         }
+        // A crash while the landmarks waited for review: that scan was never stored, so the pose is
+        // taken again (the person is still there, or the enrolment is resumed with them).
+        if (e.step_ == EnrolmentStep::kLandmarkReview) e.step_ = EnrolmentStep::kPose;
         if (e.step_ == EnrolmentStep::kPose && (e.current_ < 0 || e.current_ >= static_cast<int>(e.poses_.size())))
             throw_error(ErrorCode::kCorrupt, "enrolment state: current pose out of range");
         if (e.step_ == EnrolmentStep::kPose) e.advance();  // resume at the first pose not yet accepted

@@ -16,6 +16,7 @@ std::string_view event_kind_name(EventKind kind) {
         case EventKind::kOperator: return "operator";
         case EventKind::kError: return "error";
         case EventKind::kProcessing: return "processing";
+        case EventKind::kLandmarkReview: return "landmark_review";
     }
     return "?";
 }

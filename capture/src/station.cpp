@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <fstream>
 #include <sstream>
 #include <thread>
@@ -70,6 +71,12 @@ const storage::RawFileRef& file_of(const storage::Capture& capture, const std::s
     throw_error(ErrorCode::kNotFound, "capture " + std::to_string(capture.id.value) + " has no " + role + " file");
 }
 
+nlohmann::json confidences_json(const std::vector<double>& c) {
+    nlohmann::json out = nlohmann::json::array();
+    for (double v : c) out.push_back(std::round(v * 1000.0) / 1000.0);
+    return out;
+}
+
 }  // namespace
 
 RangeImage capture_range_image(const storage::Catalogue& catalogue, const storage::Capture& capture) {
@@ -111,10 +118,39 @@ void EnrolmentStation::save() const {
     write_file_atomically(options_.state_path, state.dump(1) + "\n");
 }
 
+std::optional<storage::ModelInfo> EnrolmentStation::landmark_model() const {
+    if (!landmark_model_) return std::nullopt;
+    return landmark_model_->info;
+}
+
+// Once per begin() or resume(): the model stays the same for the whole enrolment, even if one is
+// trained meanwhile, so that all of a person's captures are placed alike.
+void EnrolmentStation::choose_landmark_model() {
+    landmark_model_.reset();
+    if (options_.auto_landmarks == AutoLandmarkMode::kOff) return;
+    std::string why;
+    landmark_model_ = station_landmark_model(catalogue_, options_.auto_landmarks, options_.auto_landmarks_min_subjects,
+                                             options_.auto_landmarks_model, &why);
+    Event e{EventKind::kProgress};
+    e.step = "landmarks";
+    e.fraction = 1.0;
+    if (landmark_model_) {
+        e.message = "landmarks placed automatically by model \"" + landmark_model_->info.name + "\" (" +
+                    std::to_string(landmark_model_->model.training_subjects.size()) + " subjects)";
+        e.detail = {{"auto", true}, {"model", landmark_model_->info.id.value}, {"name", landmark_model_->info.name},
+                    {"subjects", landmark_model_->model.training_subjects.size()}};
+    } else {
+        e.message = "landmarks placed by the operator" + (why.empty() ? std::string() : ": " + why);
+        e.detail = {{"auto", false}};
+    }
+    events_.emit(e);
+}
+
 void EnrolmentStation::begin(storage::SubjectId subject, const std::vector<std::string>& purposes) {
     if (has_saved_state(options_.state_path))
         throw_error(ErrorCode::kInvalidArgument, "station: an enrolment is in progress (" + options_.state_path.string() + "); resume it");
     catalogue_.subject(subject);  // throws kNotFound
+    choose_landmark_model();      // before anything is recorded: a required model that is missing stops here
     enrolment_.record_consent(purposes, options_.operator_name);
     catalogue_.write_batch([&] {
         catalogue_.record_consent(subject, purposes, options_.operator_name);
@@ -141,6 +177,7 @@ void EnrolmentStation::resume() {
     } catch (const nlohmann::json::exception& e) {
         throw_error(ErrorCode::kCorrupt, options_.state_path.string() + ": " + e.what());
     }
+    choose_landmark_model();
     emit_state();
 }
 
@@ -211,6 +248,85 @@ const processing::CorrespondedScan* EnrolmentStation::neutral() {
     return nullptr;
 }
 
+void EnrolmentStation::fall_back(const std::string& pose, int attempt, const std::string& why, std::optional<storage::LandmarkSet>& fit_set) {
+    ++summary_.landmark_fallbacks;
+    if (fit_set && fit_set->review == storage::LandmarkReview::kNeeded) --summary_.reviews_pending;
+    if (fit_set) --summary_.auto_landmarks;  // the placer placed this capture's landmarks after all
+    if (fit_set) {
+        // Kept on record (what the model did on this scan), superseded by the placer's set.
+        fit_set->review = storage::LandmarkReview::kReviewed;
+        fit_set->review_reasons = join_reasons({fit_set->review_reasons, why});
+    }
+    Event e{EventKind::kLandmarkReview};
+    e.pose = pose;
+    e.attempt = attempt;
+    e.message = pose + ": automatic landmarks failed (" + why + "); the operator places them";
+    e.detail = {{"reviewer", "operator"}, {"reasons", nlohmann::json::array({why})}, {"fallback", true}};
+    events_.emit(e);
+}
+
+PlacedLandmarks EnrolmentStation::place_landmarks(const std::string& pose, int attempt, const processing::ScanMesh& raw,
+                                                  const ColourImage& colour, std::optional<storage::LandmarkSet>& fit_set) {
+    if (!landmark_model_) return placer_(pose, attempt, raw);
+    Event progress{EventKind::kProgress};
+    progress.pose = pose;
+    progress.attempt = attempt;
+    progress.step = "landmarks";
+    progress.message = "placing the landmarks (model \"" + landmark_model_->info.name + "\")";
+    events_.emit(progress);
+    processing::AutoLandmarkOptions o = options_.auto_landmark_fit;
+    o.min_training_subjects = options_.auto_landmarks_min_subjects;
+    processing::AutoLandmarks fit;
+    try {
+        fit = processing::place_landmarks_automatically(landmark_model_->model, raw, &colour, o);
+    } catch (const Error& e) {
+        // No face found (or a fit that cannot run): the person may have turned away; the placer decides.
+        if (e.code() != ErrorCode::kNotFound && e.code() != ErrorCode::kInvalidArgument) throw;
+        fall_back(pose, attempt, e.what(), fit_set);
+        return placer_(pose, attempt, raw);
+    }
+    ++summary_.auto_landmarks;
+    fit_set = landmark_set_from_fit(storage::CaptureId{}, fit, landmark_model_->info);
+    PlacedLandmarks placed;
+    placed.positions = fit.positions;
+    placed.source = storage::LandmarkSource::kAuto;
+    placed.author = fit_set->author;
+    if (!fit.needs_review) return placed;
+
+    const bool operator_reviews = options_.mode == storage::SessionMode::kOperator;
+    enrolment_.landmarks_need_review(fit_set->review_reasons);
+    save();
+    emit_state();
+    const Prompt prompt = landmark_review_prompt(pose);
+    Event e{EventKind::kLandmarkReview};
+    e.pose = pose;
+    e.attempt = attempt;
+    e.message = pose + ": landmarks need review (confidence " + std::to_string(static_cast<int>(std::lround(fit.overall_confidence * 100))) +
+                " %" + (fit.review_reasons.empty() ? std::string() : ": " + fit_set->review_reasons) + ")" +
+                (operator_reviews ? "; the operator corrects them" : "; kept for a later review");
+    e.detail = {{"reviewer", operator_reviews ? "operator" : "later"},
+                {"overall_confidence", fit.overall_confidence},
+                {"confidence", confidences_json(fit.confidence)},
+                {"reasons", fit.review_reasons},
+                {"model", landmark_model_->info.id.value},
+                {"english", prompt.english},
+                {"portuguese", prompt.portuguese}};
+    events_.emit(e);
+    if (!operator_reviews) {
+        enrolment_.review_deferred();
+        ++summary_.reviews_pending;
+        save();
+        return placed;
+    }
+    PlacedLandmarks corrected = placer_(pose, attempt, raw);
+    if (corrected.source == storage::LandmarkSource::kAuto) corrected.source = storage::LandmarkSource::kManual;
+    fit_set->review = storage::LandmarkReview::kReviewed;  // looked at and superseded by the correction
+    enrolment_.landmarks_reviewed();
+    ++summary_.landmark_reviews;
+    save();
+    return corrected;
+}
+
 void EnrolmentStation::capture_current_pose() {
     const PoseRecord& record = enrolment_.current();
     const std::string pose = record.pose;
@@ -254,9 +370,22 @@ void EnrolmentStation::capture_current_pose() {
     // Judge it while the person is still seated.
     processing::PoseScan scan{pose, range_of(images.range), colour_of(images.colour), {}};
     processing::ScanMesh raw = mesh_from_range_image(scan.range, &*scan.colour, options_.pipeline.mesh);
-    const PlacedLandmarks landmarks = placer_(pose, attempt, raw);
+    if (observer_) observer_(pose, attempt, raw);
+    std::optional<storage::LandmarkSet> fit_set;  // the automatic fit, stored before any correction
+    PlacedLandmarks landmarks = place_landmarks(pose, attempt, raw, *scan.colour, fit_set);
     scan.landmarks = landmarks.positions;
-    processing::CorrespondedScan corresponded = processing::correspond_scan(scan, std::move(raw), options_.pipeline);
+    std::optional<processing::CorrespondedScan> corresponded_or;
+    try {
+        corresponded_or = processing::correspond_scan(scan, fit_set ? raw : std::move(raw), options_.pipeline);
+    } catch (const Error& e) {
+        // An automatic fit whose landmarks do not even lie on the scan: the placer's turn.
+        if (!fit_set || landmarks.source != storage::LandmarkSource::kAuto || e.code() != ErrorCode::kInvalidArgument) throw;
+        fall_back(pose, attempt, std::string("its landmarks do not lie on the scan: ") + e.what(), fit_set);
+        landmarks = placer_(pose, attempt, raw);
+        scan.landmarks = landmarks.positions;
+        corresponded_or = processing::correspond_scan(scan, std::move(raw), options_.pipeline);
+    }
+    processing::CorrespondedScan corresponded = std::move(*corresponded_or);
     processing::QualityReport quality = corresponded.quality;
     if (pose != "neutral") {
         if (const auto* n = neutral()) {
@@ -281,14 +410,21 @@ void EnrolmentStation::capture_current_pose() {
     storage::CaptureId id;
     catalogue_.write_batch([&] {
         id = catalogue_.add_capture(c);
-        storage::LandmarkSet set;
-        set.capture = id;
-        set.source = landmarks.source;
-        set.author = landmarks.author;
-        const auto& face = processing::base_face();
-        for (const auto& l : face.landmarks) set.names.push_back(l.name);
-        set.positions = landmarks.positions;
-        catalogue_.add_landmarks(set);
+        if (fit_set) {
+            fit_set->capture = id;
+            catalogue_.add_landmarks(*fit_set);
+        }
+        if (landmarks.source != storage::LandmarkSource::kAuto) {  // the placer's set: the newest, so the one used
+            storage::LandmarkSet set;
+            set.capture = id;
+            set.source = landmarks.source;
+            set.author = landmarks.author;
+            const auto& face = processing::base_face();
+            for (const auto& l : face.landmarks) set.names.push_back(l.name);
+            set.positions = landmarks.positions;
+            if (fit_set) set.review = storage::LandmarkReview::kReviewed;  // an operator's correction of the fit
+            catalogue_.add_landmarks(set);
+        }
     });
     ++summary_.captures;
     if (!passed) {
@@ -373,6 +509,7 @@ StationSummary EnrolmentStation::run() {
     }
     devices_.camera->stop();
     summary_.step = enrolment_.step();
+    summary_.landmark_model = landmark_model();
     for (const auto& p : enrolment_.poses()) summary_.accepted += p.status == PoseStatus::kAccepted ? 1 : 0;
     return summary_;
 }

@@ -129,6 +129,39 @@ TEST(Enrolment, RedoAndAbort) {
     EXPECT_EQ(code_of([&] { e.capture_assessed(true, "", "x"); }), ErrorCode::kInvalidArgument);
 }
 
+TEST(Enrolment, LandmarksNeedReviewHoldsThePoseUntilReviewedOrDeferred) {
+    Enrolment e = started();
+    EXPECT_EQ(code_of([&] { e.landmarks_reviewed(); }), ErrorCode::kInvalidArgument);  // nothing to review
+    e.landmarks_need_review("left cheek missing");
+    EXPECT_EQ(e.step(), EnrolmentStep::kLandmarkReview);
+    EXPECT_EQ(enrolment_step_name(e.step()), "landmark_review");
+    EXPECT_TRUE(e.awaiting_landmark_review());
+    EXPECT_EQ(e.current().pose, "neutral");
+    EXPECT_EQ(e.current().review_reasons, "left cheek missing");
+    EXPECT_EQ(code_of([&] { e.capture_assessed(true, "", "1"); }), ErrorCode::kInvalidArgument);  // not before the review
+    // A crash while waiting: the scan was never stored, so the pose is taken again.
+    const Enrolment resumed = Enrolment::from_json(e.to_json());
+    EXPECT_EQ(resumed.step(), EnrolmentStep::kPose);
+    EXPECT_EQ(resumed.current().pose, "neutral");
+    EXPECT_EQ(resumed.current().attempts, 0);
+    e.landmarks_reviewed();
+    EXPECT_EQ(e.step(), EnrolmentStep::kPose);
+    EXPECT_EQ(e.current().landmark_reviews, 1);
+    e.capture_assessed(true, "", "1");
+    EXPECT_EQ(e.current().pose, "joy");
+    // At a kiosk: deferred, the pose goes on and says a review is pending; the state keeps it.
+    e.landmarks_need_review("");
+    e.review_deferred();
+    EXPECT_EQ(e.step(), EnrolmentStep::kPose);
+    EXPECT_TRUE(e.current().review_pending);
+    e.capture_assessed(true, "", "2");
+    const Enrolment again = Enrolment::from_json(e.to_json());
+    EXPECT_TRUE(again.poses()[1].review_pending);
+    EXPECT_EQ(again.poses()[0].landmark_reviews, 1);
+    EXPECT_EQ(prompt_for("neutral").pose, landmark_review_prompt("neutral").pose);
+    EXPECT_NE(landmark_review_prompt("joy").portuguese, landmark_review_prompt("joy").english);
+}
+
 TEST(Enrolment, RejectsBadPlansAndStates) {
     EnrolmentPlan dup;
     dup.poses = {"joy", "joy"};

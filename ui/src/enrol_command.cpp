@@ -1,6 +1,7 @@
 // `facestation enrol --sim`: one person enrolled at the simulated station, through the same workflow,
 // devices' bytes and checks as at a real one, with the events shown on the console; then processed.
 #include <iostream>
+#include <sstream>
 
 #include "console_events.h"
 #include "facestation/capture/processing_jobs.h"
@@ -19,7 +20,21 @@ struct EnrolArgs {
     double time_scale = 0.02;
     std::string truth;
     std::string behaviour = "scripted";
+    std::string poses, auto_landmarks = "auto", landmarks_model;
+    bool kiosk = false;
+    int auto_landmarks_min_subjects = 10;
+    double landmark_review_below = -1.0;
 };
+
+nlohmann::json landmarks_summary(const capture::StationSummary& s) {
+    nlohmann::json j{{"auto", s.landmark_model.has_value()},
+                     {"auto_placed", s.auto_landmarks},
+                     {"reviewed", s.landmark_reviews},
+                     {"reviews_pending", s.reviews_pending},
+                     {"fallbacks", s.landmark_fallbacks}};
+    if (s.landmark_model) j.update({{"model", s.landmark_model->id.value}, {"model_name", s.landmark_model->name}});
+    return j;
+}
 
 void run(const EnrolArgs& a) {
     if (!a.sim)
@@ -38,6 +53,20 @@ void run(const EnrolArgs& a) {
     o.subject_seed = a.subject_seed;
     o.time_scale = a.time_scale;
     o.resume = a.resume;
+    o.kiosk = a.kiosk;
+    const auto mode = capture::parse_auto_landmark_mode(a.auto_landmarks);
+    if (!mode) throw_error(ErrorCode::kInvalidArgument, "--auto-landmarks must be on, off or auto, not \"" + a.auto_landmarks + "\"");
+    o.auto_landmarks = *mode;
+    if (a.auto_landmarks_min_subjects < 2) throw_error(ErrorCode::kInvalidArgument, "--auto-landmarks-min-subjects must be at least 2");
+    o.auto_landmarks_min_subjects = a.auto_landmarks_min_subjects;
+    o.landmarks_model = a.landmarks_model;
+    if (a.landmark_review_below > 1.0) throw_error(ErrorCode::kInvalidArgument, "--landmark-review-below must be in [0, 1]");
+    o.landmark_review_below = a.landmark_review_below;
+    {
+        std::stringstream ss(a.poses);
+        for (std::string pose; std::getline(ss, pose, ',');)
+            if (!pose.empty()) o.poses.push_back(pose);
+    }
     if (a.behaviour != "scripted") {
         bool known = false;
         for (const auto b : {sim::Behaviour::kStill, sim::Behaviour::kMoves, sim::Behaviour::kBlinks, sim::Behaviour::kUnderActs})
@@ -65,12 +94,17 @@ void run(const EnrolArgs& a) {
                          {"captures", result.summary.captures},
                          {"retakes", result.summary.retakes},
                          {"rejections", result.summary.rejection_reasons},
+                         {"landmarks", landmarks_summary(result.summary)},
                          {"processed", !jobs.empty()}};
         std::cout << j.dump() << std::endl;
     } else {
         std::printf("enrolled %s (subject %lld): %d captures, %d retakes; %s\n", result.pseudonym.c_str(),
                     static_cast<long long>(result.summary.subject.value), result.summary.captures, result.summary.retakes,
-                    jobs.empty() ? "processing queued" : "processed: 7 displacement matrices stored");
+                    jobs.empty() ? "processing queued" : "processed: the displacement matrices are stored");
+        const auto& s = result.summary;
+        if (s.landmark_model)
+            std::printf("landmarks: %d placed by model \"%s\", %d corrected by the operator, %d left for review, %d placed by the operator after a failed fit\n",
+                        s.auto_landmarks, s.landmark_model->name.c_str(), s.landmark_reviews, s.reviews_pending, s.landmark_fallbacks);
     }
 }
 
@@ -87,6 +121,15 @@ void add_enrol_command(CLI::App& app, int& exit_status) {
                     "the simulated person: scripted (sometimes moves, blinks or under-acts), or always still, moves, blinks, under-acts")
         ->capture_default_str();
     cmd->add_flag("--resume", args->resume, "continue the enrolment a killed run left in the data directory");
+    cmd->add_option("--poses", args->poses, "comma-separated poses of the plan (default: neutral, the six expressions, eyes_closed)");
+    cmd->add_flag("--kiosk", args->kiosk, "a kiosk session: landmarks that need review are kept flagged for the console, not corrected now");
+    cmd->add_option("--auto-landmarks", args->auto_landmarks,
+                    "place the landmarks with the catalogue's landmarks model: auto (when one with enough subjects is there), on (required), off")
+        ->capture_default_str();
+    cmd->add_option("--auto-landmarks-min-subjects", args->auto_landmarks_min_subjects, "use a landmarks model only when trained on this many subjects")
+        ->capture_default_str();
+    cmd->add_option("--landmarks-model", args->landmarks_model, "the landmarks model's name (default: the newest)");
+    cmd->add_option("--landmark-review-below", args->landmark_review_below, "ask for a review of fits whose confidence is below this (default: the fit's 0.5)");
     cmd->add_flag("--no-process", args->no_process, "leave the processing job queued");
     cmd->add_flag("--json", args->json, "every event as a JSON line, then a summary object");
     cmd->callback([args, &exit_status] { exit_status = run_reporting_errors(args->json, [&] { run(*args); }); });

@@ -1,13 +1,14 @@
 // `facestation model train | list`: models learned from the catalogue. `--kind reconstruction` (the
-// default, and so far the only kind) trains the photo-to-3D model of processing/reconstruction.h from
-// subjects' corresponded meshes and registered colour images; a later kind (`landmarks`) adds its own
-// branch in train() and its own purpose string.
+// default) trains the photo-to-3D model of processing/reconstruction.h from subjects' corresponded
+// meshes and registered colour images; `--kind landmarks` the automatic landmarks' face model of
+// processing/auto_landmarks.h from their corresponded meshes (capture/landmark_models.h says which).
 #include <chrono>
 #include <iostream>
 #include <memory>
 #include <sstream>
 
 #include "animation_io.h"
+#include "facestation/capture/landmark_models.h"
 #include "facestation/core/error.h"
 #include "facestation/ui/cli_support.h"
 #include "reconstruction_catalogue.h"
@@ -49,10 +50,64 @@ std::vector<storage::Subject> chosen_subjects(const storage::Catalogue& c, const
     return out;
 }
 
+// The landmarks model: neutral and accepted expressions of each subject whose landmarks a person placed
+// or reviewed; the JSON lists what was left out and why.
+void train_landmarks(storage::Catalogue& c, const ModelArgs& a, const std::vector<storage::Subject>& subjects) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto set = capture::landmark_training_set(c, subjects, [&](const std::string& what) { progress(what, a.json); });
+    if (set.subjects.size() < 2)
+        throw_error(ErrorCode::kInvalidArgument,
+                    "a landmarks model needs at least two subjects with a corresponded neutral whose landmarks an operator placed or reviewed; " +
+                        std::to_string(set.subjects.size()) + " of " + std::to_string(subjects.size()) + " have one" +
+                        (set.skipped.empty() ? std::string() : " (" + set.skipped.front() + (set.skipped.size() > 1 ? ", ..." : "") + ")"));
+    processing::LandmarkModelOptions o;
+    o.shape_modes = a.modes;
+    o.expression_modes = a.modes;
+    int neutrals = 0;
+    for (const auto& f : set.faces) neutrals += f.pose == "neutral" ? 1 : 0;
+    progress("training on " + std::to_string(set.faces.size()) + " faces (" + std::to_string(neutrals) + " neutral) of " +
+                 std::to_string(set.subjects.size()) + " subjects",
+             a.json);
+    const auto model = processing::train_landmark_model(set.faces, o);
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const auto id = capture::store_landmark_model(c, a.name, model, set.subjects);
+    auto head = [](const Eigen::VectorXd& v, int n) {
+        std::vector<double> out;
+        for (int i = 0; i < std::min<int>(n, static_cast<int>(v.size())); ++i) out.push_back(v(i));
+        return out;
+    };
+    const json r{{"model", id.value},
+                 {"name", a.name},
+                 {"kind", a.kind},
+                 {"subjects", set.subjects.size()},
+                 {"faces", set.faces.size()},
+                 {"neutral_faces", neutrals},
+                 {"shape_modes", model.shape.modes()},
+                 {"expression_modes", model.expression.modes()},
+                 {"shape_variance_explained", head(model.shape.variance_explained, 10)},
+                 {"expression_variance_explained", head(model.expression.variance_explained, 10)},
+                 {"skipped", set.skipped},
+                 {"format_version", processing::LandmarkModel::kFormatVersion},
+                 {"seconds", seconds}};
+    if (a.json) std::cout << r.dump() << std::endl;
+    else {
+        std::cout << "model " << id.value << " \"" << a.name << "\" (landmarks): " << set.faces.size() << " faces (" << neutrals << " neutral) of "
+                  << set.subjects.size() << " subjects, " << model.shape.modes() << " shape and " << model.expression.modes()
+                  << " expression modes, " << seconds << " s" << std::endl;
+        for (const auto& why : set.skipped) std::cout << "  left out: " << why << "\n";
+    }
+}
+
 void train(const ModelArgs& a) {
-    if (a.kind != "reconstruction") throw_error(ErrorCode::kInvalidArgument, "unknown model kind \"" + a.kind + "\" (reconstruction)");
+    if (a.kind != "reconstruction" && a.kind != "landmarks")
+        throw_error(ErrorCode::kInvalidArgument, "unknown model kind \"" + a.kind + "\" (reconstruction or landmarks)");
     if (a.name.empty()) throw_error(ErrorCode::kInvalidArgument, "give the model a --name");
+    if (a.modes < 0) throw_error(ErrorCode::kInvalidArgument, "--modes must be positive (0: as many as the faces support)");
     storage::Catalogue c(data_dir_or_default(a.data));
+    if (a.kind == "landmarks") {
+        train_landmarks(c, a, chosen_subjects(c, a));
+        return;
+    }
     const auto subjects = chosen_subjects(c, a);
     if (subjects.size() < 2)
         throw_error(ErrorCode::kInvalidArgument, "a reconstruction model needs at least two subjects with corresponded meshes; " +
@@ -107,14 +162,15 @@ void list(const ModelArgs& a) {
 
 void add_model_command(CLI::App& app, int& exit_status) {
     auto a = std::make_shared<ModelArgs>();
-    auto* cmd = app.add_subcommand("model", "Models learned from the catalogue (reconstruction from a photo)");
+    auto* cmd = app.add_subcommand("model", "Models learned from the catalogue (reconstruction from a photo, automatic landmarks)");
     cmd->require_subcommand(1);
     auto* tr = cmd->add_subcommand("train", "Train a model from catalogue subjects and store it in the catalogue");
-    tr->add_option("--kind", a->kind, "what the model is for: reconstruction")->capture_default_str();
+    tr->add_option("--kind", a->kind, "what the model is for: reconstruction, or landmarks (the station's automatic landmarks)")
+        ->capture_default_str();
     tr->add_option("--subjects", a->subjects, "comma-separated pseudonyms or ids");
     tr->add_flag("--all", a->all, "every scanned subject with a corresponded mesh");
-    tr->add_option("--name", a->name, "model name (reconstruct --model NAME)")->required();
-    tr->add_option("--modes", a->modes, "geometry and texture modes to keep (default: all the faces support)");
+    tr->add_option("--name", a->name, "model name (reconstruct --model NAME, landmarks auto --model NAME)")->required();
+    tr->add_option("--modes", a->modes, "modes to keep: geometry and texture, or shape and expression (default: all the faces support)");
     tr->add_option("--data", a->data, "data directory (default: $FACESTATION_DATA, else the XDG data folder)");
     tr->add_flag("--json", a->json, "one JSON object describing the model");
     tr->callback([a, &exit_status] { exit_status = run_reporting_errors(a->json, [&] { train(*a); }); });

@@ -4,6 +4,7 @@
 #include <iostream>
 #include <thread>
 
+#include "facestation/capture/station.h"
 #include "facestation/core/error.h"
 #include "facestation/server/station_server.h"
 #include "facestation/storage/catalogue.h"
@@ -21,6 +22,8 @@ struct ServeArgs {
     int countdown_s = 3;
     std::uint64_t subject_seed = 1;
     std::vector<std::string> sim_retake;
+    std::string auto_landmarks = "auto", landmarks_model;
+    int auto_landmarks_min_subjects = 10;
 };
 
 void run(const ServeArgs& a) {
@@ -51,6 +54,12 @@ void run(const ServeArgs& a) {
     o.sim_still = a.sim_still;
     o.operator_wait_s = a.operator_wait_s;
     o.process = !a.no_process;
+    if (!capture::parse_auto_landmark_mode(a.auto_landmarks))
+        throw_error(ErrorCode::kInvalidArgument, "--auto-landmarks must be on, off or auto, not \"" + a.auto_landmarks + "\"");
+    if (a.auto_landmarks_min_subjects < 2) throw_error(ErrorCode::kInvalidArgument, "--auto-landmarks-min-subjects must be at least 2");
+    o.auto_landmarks = a.auto_landmarks;
+    o.auto_landmarks_min_subjects = a.auto_landmarks_min_subjects;
+    o.landmarks_model = a.landmarks_model;
 
     // SIGINT / SIGTERM end the server cleanly: blocked here (inherited by every thread) and taken by
     // one thread with sigwait.
@@ -94,6 +103,12 @@ void add_serve_command(CLI::App& app, int& exit_status) {
     cmd->add_option("--operator-wait", a->operator_wait_s, "seconds a pose out of attempts waits for the console before it is accepted anyway")
         ->capture_default_str();
     cmd->add_flag("--no-process", a->no_process, "leave processing jobs queued");
+    cmd->add_option("--auto-landmarks", a->auto_landmarks,
+                    "place the landmarks with the catalogue's landmarks model: auto (when one with enough subjects is there), on (required), off")
+        ->capture_default_str();
+    cmd->add_option("--auto-landmarks-min-subjects", a->auto_landmarks_min_subjects, "use a landmarks model only when trained on this many subjects")
+        ->capture_default_str();
+    cmd->add_option("--landmarks-model", a->landmarks_model, "the landmarks model's name (default: the newest)");
     cmd->callback([a, &exit_status] { exit_status = run_reporting_errors(false, [&] { run(*a); }); });
 }
 const bool kRegistered = register_command(add_serve_command);

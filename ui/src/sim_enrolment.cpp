@@ -46,6 +46,9 @@ SimEnrolmentResult run_sim_enrolment(storage::Catalogue& catalogue, const SimEnr
         pending = pending_enrolment(catalogue.data_dir());
         if (!pending) throw_error(ErrorCode::kNotFound, "no enrolment in progress in " + catalogue.data_dir().string());
     }
+    // A required landmarks model that is not there stops the enrolment before anyone is registered.
+    if (o.auto_landmarks == capture::AutoLandmarkMode::kOn)
+        (void)capture::station_landmark_model(catalogue, o.auto_landmarks, o.auto_landmarks_min_subjects, o.landmarks_model);
     const std::uint64_t seed = pending ? pending->seed : o.subject_seed;
     const auto& model = processing::default_face_model();
     auto subject = std::make_shared<sim::SimulatedSubject>(model, seed, o.script);
@@ -82,19 +85,31 @@ SimEnrolmentResult run_sim_enrolment(storage::Catalogue& catalogue, const SimEnr
     options.countdown_s = o.countdown_s;
     options.operator_name = "simulated operator";
     options.state_path = pending ? pending->state : catalogue.data_dir() / ("enrolment-" + std::to_string(id.value) + ".json");
+    if (!o.poses.empty()) options.plan.poses = o.poses;
+    if (o.kiosk) options.mode = storage::SessionMode::kKiosk;
+    options.auto_landmarks = o.auto_landmarks;
+    options.auto_landmarks_min_subjects = o.auto_landmarks_min_subjects;
+    options.auto_landmarks_model = o.landmarks_model;
+    if (o.landmark_review_below >= 0.0) options.auto_landmark_fit.review_below = o.landmark_review_below;
     const std::filesystem::path sidecar = options.state_path.string() + ".sim";
     if (!pending) write_file_atomically(sidecar, nlohmann::json{{"subject", id.value}, {"seed", seed}}.dump() + "\n");
     const std::filesystem::path truth_dir = o.truth_dir.empty() ? std::filesystem::path() : o.truth_dir / pseudonym;
     if (!truth_dir.empty()) std::filesystem::create_directories(truth_dir);
     const double sigma = o.click_sigma_mm;
-    // The operator clicks on the scan just taken; its truth is kept under the catalogue's attempt
-    // number, before the capture is stored, so a stored capture always has its truth.
-    auto placer = [subject, sigma, truth_dir](const std::string& pose, int attempt, const processing::ScanMesh& raw) {
+    // Every scan's truth is kept under the catalogue's attempt number as soon as it is taken, before
+    // the capture is stored (whoever places its landmarks), so a stored capture always has its truth.
+    auto observer = [subject, truth_dir](const std::string& pose, int attempt, const processing::ScanMesh&) {
         const auto history = subject->history();
-        if (history.empty()) throw_error(ErrorCode::kInternal, "simulated operator: no scan to click on");
+        if (history.empty()) throw_error(ErrorCode::kInternal, "simulation: no scan taken");
         auto truth = history.back().truth;
         truth.attempt = attempt;
         if (!truth_dir.empty()) sim::write_truth_record(truth_dir / (pose + "-" + std::to_string(attempt) + ".json"), truth);
+    };
+    // The simulated operator clicks on the scan just taken (or corrects an unsure automatic fit).
+    auto placer = [subject, sigma](const std::string& pose, int attempt, const processing::ScanMesh& raw) {
+        const auto history = subject->history();
+        if (history.empty()) throw_error(ErrorCode::kInternal, "simulated operator: no scan to click on");
+        const auto& truth = history.back().truth;
         sim::OperatorOptions clicks;
         clicks.click_sigma_mm = sigma;
         clicks.seed = subject->person().seed * 1000003u + std::hash<std::string>{}(pose) + static_cast<std::uint64_t>(attempt);
@@ -107,6 +122,7 @@ SimEnrolmentResult run_sim_enrolment(storage::Catalogue& catalogue, const SimEnr
     // After three spoilt attempts the operator keeps the last one: the figures show what it cost.
     auto policy = [](const capture::PoseRecord&) { return capture::OperatorDecision::kAcceptAnyway; };
     capture::EnrolmentStation station(catalogue, {scanner.get(), lights.get(), camera.get()}, options, local, placer, policy);
+    station.set_scan_observer(observer);
     if (pending) station.resume();
     else station.begin(id, {"capture", "research"});
     SimEnrolmentResult result;

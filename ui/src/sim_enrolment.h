@@ -24,6 +24,14 @@ struct SimEnrolmentOptions {
     std::filesystem::path truth_dir;  // truth records go to <truth_dir>/<pseudonym>/<pose>-<attempt>.json
     double click_sigma_mm = 1.0;      // the simulated operator's clicking error
     bool resume = false;              // pick up the enrolment a killed run left in the data directory
+    std::vector<std::string> poses;   // the plan's poses; empty: the station's eight
+    bool kiosk = false;               // a kiosk session: nobody reviews landmarks during the enrolment
+    // Automatic landmarks (station.h): the mode, the smallest model used, the model's name (empty:
+    // newest) and the fit's review threshold (< 0: the fit's default).
+    capture::AutoLandmarkMode auto_landmarks = capture::AutoLandmarkMode::kAuto;
+    int auto_landmarks_min_subjects = 10;
+    std::string landmarks_model;
+    double landmark_review_below = -1.0;
 };
 
 struct SimEnrolmentResult {

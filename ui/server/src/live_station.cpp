@@ -284,9 +284,19 @@ void LiveStation::run_enrolment(std::int64_t subject_id, bool kiosk, std::string
         so2.operator_name = kiosk ? "kiosk" : operator_name;
         so2.mode = kiosk ? storage::SessionMode::kKiosk : storage::SessionMode::kOperator;
         so2.state_path = options_.data_dir / ("serve-enrolment-" + std::to_string(subject_id) + ".json");
+        so2.auto_landmarks = capture::parse_auto_landmark_mode(options_.auto_landmarks).value_or(capture::AutoLandmarkMode::kAuto);
+        so2.auto_landmarks_min_subjects = options_.auto_landmarks_min_subjects;
+        so2.auto_landmarks_model = options_.landmarks_model;
         std::filesystem::remove(so2.state_path);
-        // The simulated operator clicks the landmarks on the scan just taken (there is no person at
-        // the console to click them during a kiosk enrolment; the landmark editor corrects them later).
+        // An abort from the console takes effect once the scan in progress is in (whoever places its
+        // landmarks: the model, or the simulated operator).
+        auto observer = [this](const std::string&, int, const processing::ScanMesh&) {
+            std::lock_guard lock(mutex_);
+            if (abort_requested_) throw_error(ErrorCode::kCancelled, "the operator aborted the enrolment");
+        };
+        // The simulated operator clicks the landmarks on the scan just taken, or corrects an unsure
+        // automatic fit (there is no person at the console to click them during a kiosk enrolment;
+        // the landmark editor corrects them later).
         auto placer = [this, last](const std::string& pose, int attempt, const processing::ScanMesh& raw) {
             {
                 std::lock_guard lock(mutex_);
@@ -325,6 +335,7 @@ void LiveStation::run_enrolment(std::int64_t subject_id, bool kiosk, std::string
             return capture::OperatorDecision::kAcceptAnyway;
         };
         capture::EnrolmentStation station(catalogue, {scanner.get(), lights.get(), camera.get()}, so2, local, placer, policy);
+        station.set_scan_observer(observer);
         station.begin(storage::SubjectId(subject_id), purposes);
         capture::StationSummary summary;
         try {

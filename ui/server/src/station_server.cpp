@@ -539,7 +539,12 @@ void StationServer::Impl::routes() {
         j["captures"] = json::array();
         for (const auto& cap : cat.subject_captures(s.id)) {
             json cj = capture_json(cap);
-            cj["landmark_sets"] = cat.landmarks(cap.id).size();
+            const auto sets = cat.landmarks(cap.id);
+            cj["landmark_sets"] = sets.size();
+            if (!sets.empty()) {
+                cj["landmark_source"] = storage::to_string(sets.back().source);
+                cj["landmark_review"] = storage::to_string(sets.back().review);
+            }
             j["captures"].push_back(cj);
         }
         j["consents"] = json::array();
@@ -608,8 +613,31 @@ void StationServer::Impl::routes() {
         const auto& s = sets.back();
         json pos = json::array();
         for (Eigen::Index i = 0; i < s.positions.rows(); ++i) pos.push_back({s.positions(i, 0), s.positions(i, 1), s.positions(i, 2)});
-        send_json(res, {{"set", s.id.value}, {"sets", sets.size()}, {"source", storage::to_string(s.source)}, {"author", s.author},
-                        {"names", s.names}, {"positions", pos}});
+        json out{{"set", s.id.value}, {"sets", sets.size()}, {"source", storage::to_string(s.source)}, {"author", s.author},
+                 {"names", s.names}, {"positions", pos}, {"review", storage::to_string(s.review)}, {"review_reasons", s.review_reasons}};
+        // An automatic fit: its model and confidences, which the editor colours the landmarks by.
+        if (s.model) out["model"] = s.model->value;
+        if (!s.confidence.empty()) out["confidence"] = s.confidence;
+        if (s.overall_confidence) out["overall_confidence"] = *s.overall_confidence;
+        send_json(res, out);
+    });
+    // The captures whose newest landmarks wait for an operator (automatic fits below their threshold,
+    // kept by a kiosk enrolment), for the console's review list.
+    get("/api/landmark-reviews", [this](const httplib::Request& req, httplib::Response& res) {
+        const Caller c = require_operator(req);
+        auto cat = catalogue(c);
+        json out = json::array();
+        for (const auto id : cat.captures_needing_landmark_review()) {
+            const auto cap = cat.capture(id);
+            const auto sets = cat.landmarks(id);
+            out.push_back({{"capture", id.value},
+                           {"subject", cap.subject.value},
+                           {"pseudonym", cat.subject(cap.subject).pseudonym},
+                           {"pose", cap.pose},
+                           {"overall_confidence", sets.back().overall_confidence.value_or(0.0)},
+                           {"reasons", sets.back().review_reasons}});
+        }
+        send_json(res, {{"reviews", out}});
     });
     post(R"(/api/captures/(\d+)/landmarks)", [this](const httplib::Request& req, httplib::Response& res) {
         const Caller c = require_operator(req);
@@ -625,6 +653,7 @@ void StationServer::Impl::routes() {
         set.capture = cap.id;
         set.source = storage::LandmarkSource::kManual;
         set.author = c.session.operator_name;
+        set.review = storage::LandmarkReview::kReviewed;  // a person placed them: they may train the landmarks model
         set.positions.resize(48, 3);
         for (int i = 0; i < 48; ++i) {
             set.names.push_back(base.landmarks[static_cast<std::size_t>(i)].name);

@@ -65,8 +65,10 @@ async function openSubject(id) {
   subject = s;
   $('subject').classList.remove('hidden');
   $('subject-title').textContent = `${s.pseudonym} (subject ${s.id})`;
-  table($('captures'), ['id', 'pose', 'attempt', 'verdict', 'landmark sets', ''], s.captures.map((c) => [
+  table($('captures'), ['id', 'pose', 'attempt', 'verdict', 'landmark sets', 'landmarks', ''], s.captures.map((c) => [
     c.id, c.pose, c.attempt, c.verdict + (c.reason ? `: ${c.reason}` : ''), c.landmark_sets,
+    el('span', { class: c.landmark_review === 'needed' ? 'needs-review' : '', 'data-review': c.landmark_review || '' },
+       (c.landmark_source || '-') + (c.landmark_review === 'needed' ? ' (needs review)' : c.landmark_review === 'reviewed' ? ' (reviewed)' : '')),
     el('button', { onclick: () => openEditor(c), 'data-edit': c.pose + '-' + c.attempt }, 'Edit landmarks')]));
   $('consents').replaceChildren(...s.consents.map((c) => el('div', {}, `${c.purposes.join(', ')} given ${when(c.given_ms)} by ${c.operator}${c.withdrawn_ms ? ' (withdrawn)' : ''}`)));
   $('result-state').textContent = s.result_ms ? `${s.poses.length} poses, computed ${when(s.result_ms)}` : 'not processed yet';
@@ -97,6 +99,18 @@ async function openEditor(capture) {
   const lm = await api(`/api/captures/${capture.id}/landmarks`);
   $('editor').classList.remove('hidden');
   $('editor-title').textContent = `Landmarks of ${capture.pose} #${capture.attempt} (capture ${capture.id}; set ${lm.set} by ${lm.author})`;
+  // An automatic fit: each landmark coloured by its confidence (red 0 -> green 1), and the review verdict.
+  const confidence = lm.confidence || null;
+  const review = $('editor-review');
+  review.textContent = lm.source !== 'auto' ? '' :
+    `Placed automatically (model ${lm.model}), confidence ${Math.round((lm.overall_confidence || 0) * 100)} %` +
+    (lm.review === 'needed' ? `: NEEDS REVIEW${lm.review_reasons ? ' (' + lm.review_reasons + ')' : ''}` : lm.review === 'reviewed' ? ': reviewed' : '');
+  review.className = lm.review === 'needed' ? 'needs-review' : '';
+  document.body.dataset.review = lm.review || '';
+  const confColour = (i) => {
+    const c = Math.max(0, Math.min(1, confidence[i]));
+    return new THREE.Color().setHSL(c / 3, 0.85, 0.45);  // hue 0 (red) .. 1/3 (green)
+  };
   $('editor-colour').src = `/api/captures/${capture.id}/colour.png`;
   if (!editor) editor = new GlbViewer($('editor-view'));
   await editor.load(`/api/captures/${capture.id}/scan.glb`);
@@ -124,13 +138,22 @@ async function openEditor(capture) {
     const v = [];
     for (const [a, b, c] of baseFace.triangles) for (const [i, j] of [[a, b], [b, c], [c, a]]) v.push(...points[i].toArray(), ...points[j].toArray());
     lineGeom.setAttribute('position', new THREE.Float32BufferAttribute(v, 3));
-    dots.forEach((d, i) => { d.position.copy(points[i]); d.material.color.set(i === selected ? 0xe74c3c : moved.has(i) ? 0x1e8449 : 0x1c6fd1); });
+    dots.forEach((d, i) => {
+      d.position.copy(points[i]);
+      if (i === selected) d.material.color.set(0xe74c3c);
+      else if (moved.has(i)) d.material.color.set(0x1e8449);
+      else if (confidence) d.material.color.copy(confColour(i));
+      else d.material.color.set(0x1c6fd1);
+      d.scale.setScalar(i === selected ? 1.4 : 1);
+    });
     editor.invalidate();
   };
   const list = $('editor-list');
   const drawList = () => list.replaceChildren(...baseFace.landmarks.map((l, i) =>
     el('div', { class: (i === selected ? 'sel ' : '') + (moved.has(i) ? 'moved' : ''), title: l.description, 'data-landmark': i,
-                onclick: () => { selected = i; drawList(); drawBase(); } }, `${i + 1}. ${l.name}`)));
+                style: confidence && i !== selected ? `border-left: 6px solid #${confColour(i).getHexString()}` : '',
+                onclick: () => { selected = i; drawList(); drawBase(); } },
+       `${i + 1}. ${l.name}` + (confidence ? ` (${Math.round(confidence[i] * 100)} %)` : ''))));
   drawList();
   drawBase();
   const raycaster = new THREE.Raycaster();
@@ -173,7 +196,9 @@ async function openEditor(capture) {
     try {
       const r = await api(`/api/captures/${capture.id}/landmarks`, {
         method: 'POST', body: { positions: points.map((p) => [p.x / mm, p.y / mm, p.z / mm]), moved: moved.size } });
-      $('editor-message').textContent = `saved as set ${r.set}; reprocessing (job ${r.job})`;
+      $('editor-message').textContent = `saved as set ${r.set} (manual, reviewed); reprocessing (job ${r.job})`;
+      review.textContent = lm.source === 'auto' ? 'Corrected: saved as a manual, reviewed set' : '';
+      review.className = '';
       document.body.dataset.savedJob = r.job;
     } catch (e) { $('editor-message').textContent = e.message; }
   };

@@ -122,6 +122,10 @@ function onEvent(e) {
     case 'awaiting_operator':
       $('status').textContent = T[lang].waiting;
       break;
+    case 'landmark_review':
+      // The operator checks an unsure automatic fit now; at a kiosk it is left for later and nothing is said.
+      if (e.detail?.reviewer === 'operator' && e.detail?.english) $('status').textContent = lang === 'pt' ? e.detail.portuguese : e.detail.english;
+      break;
     case 'enrolment_finished':
       current = null;
       drawProgress();

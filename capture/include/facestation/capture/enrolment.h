@@ -3,7 +3,9 @@
 // retake; then processing is queued. Operators may accept a rejected capture anyway, skip a pose, redo an
 // accepted one, or abort. The machine holds no devices: the station drives it and persists it (to_json)
 // after every step, so that after a crash it resumes at the first pose not yet accepted and never redoes
-// an accepted capture.
+// an accepted capture. When the station places the landmarks automatically and the fit is unsure, the
+// pose waits at "landmarks need review" until the operator has corrected them (or, at a kiosk, the
+// review is left for later and the pose goes on).
 #pragma once
 
 #include <filesystem>
@@ -13,7 +15,9 @@
 
 namespace facestation::capture {
 
-enum class EnrolmentStep { kConsent, kDeviceCheck, kPose, kProcessingQueued, kAborted };
+// kLandmarkReview ("landmark_review"): the scan just taken holds automatic landmarks that need an
+// operator; the capture is stored once they are reviewed, then the pose goes on as from kPose.
+enum class EnrolmentStep { kConsent, kDeviceCheck, kPose, kLandmarkReview, kProcessingQueued, kAborted };
 
 std::string_view enrolment_step_name(EnrolmentStep step);
 
@@ -32,6 +36,9 @@ struct PoseRecord {
     std::string capture_id;               // the accepted capture (catalogue id), empty otherwise
     bool accepted_by_operator = false;    // accepted although the checks rejected it
     int extra_attempts = 0;               // granted by the operator beyond the plan's max_attempts
+    int landmark_reviews = 0;             // attempts whose automatic landmarks an operator reviewed
+    bool review_pending = false;          // a capture of this pose keeps automatic landmarks still to be reviewed (kiosk)
+    std::string review_reasons = {};      // why the latest fit asked for a review
 };
 
 // What the person is asked to do, in the station's two languages.
@@ -44,6 +51,8 @@ struct Prompt {
 
 // The prompt for a pose of the plan. Throws Error(kInvalidArgument) for an unknown pose name.
 Prompt prompt_for(const std::string& pose);
+// What the person hears while the operator reviews the landmarks of the scan just taken (pose: the one scanned).
+Prompt landmark_review_prompt(const std::string& pose);
 
 class Enrolment {
 public:
@@ -62,7 +71,7 @@ public:
     // The device check passed (scanner, lamps, camera present, lamps warm).
     void devices_ready();
 
-    // At kPose: the pose being captured and its prompt.
+    // At kPose or kLandmarkReview: the pose being captured and its prompt.
     const PoseRecord& current() const;
     Prompt prompt() const { return prompt_for(current().pose); }
 
@@ -71,6 +80,16 @@ public:
     // attempt, in which case the operator must decide (awaiting_operator()).
     void capture_assessed(bool passed, const std::string& reasons, const std::string& capture_id);
     bool awaiting_operator() const;
+
+    // Automatic landmarks. landmarks_need_review: at kPose (not awaiting the operator), the fit of the
+    // scan just taken is unsure: the pose waits at kLandmarkReview. landmarks_reviewed: the operator
+    // has corrected them (back to kPose; the capture is assessed next). review_deferred: nobody can
+    // review now (a kiosk): back to kPose with the pose marked review_pending. Throws
+    // Error(kInvalidArgument) at any other step.
+    void landmarks_need_review(const std::string& reasons);
+    void landmarks_reviewed();
+    void review_deferred();
+    bool awaiting_landmark_review() const { return step_ == EnrolmentStep::kLandmarkReview; }
 
     // Operator overrides. accept_anyway: the last rejected capture of the current pose is accepted
     // (needs a rejected attempt). retake: one more attempt at the current pose once it has used all

@@ -1,5 +1,6 @@
 // What the station tells the people in front of it (issue 6, item 4): structured events (a prompt, a
-// countdown tick, progress of a long step, a quality verdict, an operator decision, an error) emitted
+// countdown tick, progress of a long step, a quality verdict, an operator decision, an error, landmarks
+// that need review) emitted
 // to any number of sinks. The console (`facestation enrol`) prints them, the web UI streams them, the
 // simulated person listens to the prompts, and tests record them.
 #pragma once
@@ -21,6 +22,7 @@ enum class EventKind {
     kOperator,    // the operator's decision (accept anyway, skip, abort, redo)
     kError,       // something failed; `message` says what and what to do
     kProcessing,  // a processing job started or finished
+    kLandmarkReview,  // an automatic landmark fit is unsure: reasons, confidences, who reviews (operator or later)
 };
 std::string_view event_kind_name(EventKind kind);  // "state", "prompt", ...
 

@@ -6,6 +6,14 @@
 // catalogue transaction, the verdict, the state saved. Processing of the full set is queued as a
 // catalogue job at the end (processing_jobs.h).
 //
+// Automatic landmarks (issue 12): when the catalogue holds a landmarks model trained on enough subjects
+// (landmark_models.h), the station places the 48 landmarks itself and stores them with source auto, the
+// model and the confidences; otherwise, or when a fit fails outright, the LandmarkPlacer (the operator,
+// or in simulation the simulated operator) places them. A fit below its confidence threshold moves the
+// enrolment to "landmarks need review": in operator mode the placer is asked for the corrected landmarks
+// (stored as the newest set, reviewed, after the automatic one); in kiosk mode the capture keeps the
+// automatic set flagged for review (the console's landmark editor lists it) and the enrolment goes on.
+//
 // Crash safety: the station state (enrolment + subject + session) is written atomically after every
 // step. On resume, captures the catalogue acknowledged after the last saved state are taken from the
 // catalogue (the catalogue is the record of what was captured), so nothing accepted is redone or lost
@@ -20,6 +28,7 @@
 #include <vector>
 
 #include "facestation/capture/enrolment.h"
+#include "facestation/capture/landmark_models.h"
 #include "facestation/capture/events.h"
 #include "facestation/drivers/camera.h"
 #include "facestation/drivers/light_rig.h"
@@ -43,6 +52,10 @@ struct PlacedLandmarks {
 };
 using LandmarkPlacer = std::function<PlacedLandmarks(const std::string& pose, int attempt, const processing::ScanMesh& raw)>;
 
+// Told of every scan as soon as its raw mesh is made, before landmarks are placed or anything stored
+// (the simulation keeps its truth records here).
+using ScanObserver = std::function<void(const std::string& pose, int attempt, const processing::ScanMesh& raw)>;
+
 // What the operator decides once a pose has used all its attempts.
 enum class OperatorDecision { kAcceptAnyway, kRetake, kSkip, kAbort };
 using OperatorPolicy = std::function<OperatorDecision(const PoseRecord& pose)>;
@@ -60,6 +73,10 @@ struct StationOptions {
     drivers::ScannerConfig scanner;
     processing::PipelineOptions pipeline;
     std::filesystem::path state_path;             // where the station state is kept (required)
+    AutoLandmarkMode auto_landmarks = AutoLandmarkMode::kAuto;
+    int auto_landmarks_min_subjects = 10;         // a model trained on fewer subjects is not used
+    std::string auto_landmarks_model;             // the model's name; empty: the newest landmarks model
+    processing::AutoLandmarkOptions auto_landmark_fit;  // review threshold etc. (its min_training_subjects is the line above)
 };
 
 struct StationSummary {
@@ -70,11 +87,18 @@ struct StationSummary {
     int retakes = 0;                                // rejected attempts of this run
     int accepted = 0;                               // poses accepted at the end (by the checks or the operator)
     std::vector<std::string> rejection_reasons;     // "<pose> #<attempt>: <reasons>"
+    std::optional<storage::ModelInfo> landmark_model;  // the model that placed landmarks, if one did
+    int auto_landmarks = 0;                         // captures of this run whose landmarks the model placed
+    int landmark_reviews = 0;                       // of those, corrected by the operator during the enrolment
+    int reviews_pending = 0;                        // of those, stored flagged for a later review (kiosk)
+    int landmark_fallbacks = 0;                     // fits that failed outright, placed by the placer instead
 };
 
 class EnrolmentStation {
 public:
-    // Throws Error(kInvalidArgument) for missing devices, placer, policy or state path.
+    // Throws Error(kInvalidArgument) for missing devices, placer, policy or state path. With
+    // AutoLandmarkMode::kOn, begin() and resume() throw Error(kNotFound) when the catalogue has no
+    // landmarks model (or Error(kInvalidArgument) when it has too few subjects).
     EnrolmentStation(storage::Catalogue& catalogue, StationDevices devices, StationOptions options, EventBus& events,
                      LandmarkPlacer placer, OperatorPolicy policy);
 
@@ -90,12 +114,21 @@ public:
     StationSummary run();
 
     const Enrolment& enrolment() const { return enrolment_; }
+    // The landmarks model in use (chosen at begin() or resume()); nullopt: the placer places them.
+    std::optional<storage::ModelInfo> landmark_model() const;
+    void set_scan_observer(ScanObserver observer) { observer_ = std::move(observer); }
 
 private:
     void save() const;
     void emit_state();
     void reconcile_with_catalogue(std::int64_t last_known_capture);
     void check_devices();
+    void choose_landmark_model();
+    // The landmarks of the scan just taken: the model's fit (fit_set gets its set), corrected by the
+    // placer when it needs review in operator mode; the placer's alone without a model.
+    PlacedLandmarks place_landmarks(const std::string& pose, int attempt, const processing::ScanMesh& raw, const ColourImage& colour,
+                                    std::optional<storage::LandmarkSet>& fit_set);
+    void fall_back(const std::string& pose, int attempt, const std::string& why, std::optional<storage::LandmarkSet>& fit_set);
     void capture_current_pose();
     const processing::CorrespondedScan* neutral();
 
@@ -105,6 +138,8 @@ private:
     EventBus& events_;
     LandmarkPlacer placer_;
     OperatorPolicy policy_;
+    ScanObserver observer_;
+    std::optional<StoredLandmarkModel> landmark_model_;
     Enrolment enrolment_;
     storage::SubjectId subject_{};
     storage::SessionId session_{};
