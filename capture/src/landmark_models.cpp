@@ -64,7 +64,9 @@ LandmarkTrainingSet landmark_training_set(const storage::Catalogue& catalogue, c
             faces.push_back({s.pseudonym, pose, mesh->V});
         }
         if (!has_neutral) {
-            out.skipped.push_back(s.pseudonym + ": no accepted neutral with a corresponded mesh and operator-placed or reviewed landmarks");
+            // Say it once: the neutral's own reason is listed already when it was there but unusable.
+            if (newest.count("neutral") == 0) out.skipped.push_back(s.pseudonym + ": no accepted neutral with a corresponded mesh");
+            if (!faces.empty()) out.skipped.push_back(s.pseudonym + ": " + std::to_string(faces.size()) + " expression(s) left out with the neutral");
             continue;
         }
         // The neutral first: the expression space is measured from it.

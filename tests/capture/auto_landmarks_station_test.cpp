@@ -65,7 +65,7 @@ TEST(AutoLandmarksStation, UsesTheModelWhenThereFallsBackWithoutAndAsksForReview
         for (std::uint64_t seed : {811u, 812u, 813u, 814u}) testing::store_landmark_training_person(c, model, seed, {sim::Pose::kNeutral});
     }
     const std::string cli = std::string(facestation_test_cli_path()) + " ";
-    const std::string enrol = cli + "enrol --sim --poses neutral --no-process --behaviour still --time-scale 0.002 --json --data " + data.string();
+    const std::string enrol = cli + "enrol --sim --poses neutral --no-process --behaviour still --json --data " + data.string();
 
     // No model: a required one stops the enrolment before a session is opened; auto falls back.
     auto r = testing::run_shell(dir.path, enrol + " --subject-seed 21 --auto-landmarks on");
@@ -108,14 +108,18 @@ TEST(AutoLandmarksStation, UsesTheModelWhenThereFallsBackWithoutAndAsksForReview
               summary.at("captures").get<int>());
     sets = neutral_sets(data, summary.at("subject_id").get<std::int64_t>());
     ASSERT_FALSE(sets.empty());
-    if (summary.at("landmarks").at("fallbacks").get<int>() == 0) {
-        ASSERT_EQ(sets.size(), 1u);
-        EXPECT_EQ(sets[0].source, storage::LandmarkSource::kAuto);
-        EXPECT_EQ(sets[0].model, model_id);
-        EXPECT_EQ(sets[0].confidence.size(), 48u);
-        EXPECT_TRUE(sets[0].overall_confidence.has_value());
-        EXPECT_EQ(sets[0].review, storage::LandmarkReview::kNone);  // nothing is below a threshold of 0
-        EXPECT_FALSE(capture::trains_landmark_model(sets[0]));   // nobody looked at it
+    // The fit is stored first in every case; a small model's fit may still ask for a review for
+    // other reasons than the threshold (many unsure landmarks), and then the operator's set follows.
+    const int reviewed = summary.at("landmarks").at("reviewed").get<int>();
+    ASSERT_EQ(summary.at("landmarks").at("fallbacks").get<int>(), 0) << summary.dump();
+    ASSERT_EQ(sets.size(), 1u + static_cast<std::size_t>(reviewed));
+    EXPECT_EQ(sets[0].source, storage::LandmarkSource::kAuto);
+    EXPECT_EQ(sets[0].model, model_id);
+    EXPECT_EQ(sets[0].confidence.size(), 48u);
+    EXPECT_TRUE(sets[0].overall_confidence.has_value());
+    if (reviewed == 0) {
+        EXPECT_EQ(sets[0].review, storage::LandmarkReview::kNone);
+        EXPECT_FALSE(capture::trains_landmark_model(sets[0]));  // nobody looked at it
     }
 
     // Off: the operator, model or not.

@@ -221,6 +221,10 @@ void LiveStation::on_event(const capture::Event& e, std::int64_t subject) {
             const auto space = e.message.find(' ');
             if (space != std::string::npos) devices_[e.message.substr(0, space)] = e.message;
         }
+        // Who places the landmarks in this enrolment (the station's choice at its start), and the last
+        // fit that asked for a review.
+        if (e.kind == capture::EventKind::kProgress && e.step == "landmarks" && e.pose.empty()) state_["landmarks"] = e.detail;
+        if (e.kind == capture::EventKind::kLandmarkReview) state_["landmark_review"] = capture::to_json(e);
         if (e.kind == capture::EventKind::kError) {
             faults_.push_back(capture::to_json(e));
             if (faults_.size() > 20) faults_.pop_front();
