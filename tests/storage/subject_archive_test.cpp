@@ -78,6 +78,39 @@ TEST(CatalogueSubjectArchive, ExportThenImportRestoresTheSubject) {
     EXPECT_ERROR_CODE(import_subject(target, dir / "out"), ErrorCode::kInvalidArgument);
 }
 
+// An automatic fit travels with its confidences and review state; its model id is the source
+// catalogue's own and does not.
+TEST(CatalogueSubjectArchive, AnAutomaticFitKeepsItsConfidencesAndReviewState) {
+    TempDir dir;
+    Catalogue source(dir / "a", create_options());
+    const auto e = fill(source);
+    LandmarkSet fit{{}, e.capture, LandmarkSource::kAuto, "landmarks model", 0, landmark_names(), random_landmarks(27)};
+    fit.model = source.add_model(NewModel(ModelKind::kPca, "lm", "blob", {e.subject}, "landmarks", 1));
+    for (int i = 0; i < 48; ++i) fit.confidence.push_back((i % 7) / 6.0);
+    fit.overall_confidence = 0.42;
+    fit.review = LandmarkReview::kNeeded;
+    fit.review_reasons = "head turned 31 deg";
+    source.add_landmarks(fit);
+    export_subject(source, e.subject, dir / "out");
+    Catalogue target(dir / "b", create_options());
+    const SubjectId s = import_subject(target, dir / "out");
+    const auto captures = target.subject_captures(s);
+    std::vector<LandmarkSet> sets;
+    for (const auto& c : captures)
+        if (c.pose == "neutral") sets = target.landmarks(c.id);
+    ASSERT_EQ(sets.size(), 2u);
+    EXPECT_EQ(sets[0].review, LandmarkReview::kNone);
+    EXPECT_TRUE(sets[0].confidence.empty());
+    EXPECT_EQ(sets[1].source, LandmarkSource::kAuto);
+    EXPECT_FALSE(sets[1].model.has_value());
+    ASSERT_EQ(sets[1].confidence.size(), 48u);
+    EXPECT_DOUBLE_EQ(sets[1].confidence[5], 5 / 6.0);
+    EXPECT_DOUBLE_EQ(*sets[1].overall_confidence, 0.42);
+    EXPECT_EQ(sets[1].review, LandmarkReview::kNeeded);
+    EXPECT_EQ(sets[1].review_reasons, "head turned 31 deg");
+    EXPECT_EQ(target.captures_needing_landmark_review().size(), 1u);
+}
+
 TEST(CatalogueSubjectArchive, ImportRefusesATamperedFileAndWritesNothing) {
     TempDir dir;
     Catalogue source(dir / "a", create_options());
