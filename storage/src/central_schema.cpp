@@ -183,7 +183,17 @@ CREATE TABLE audit_log(
   PRIMARY KEY(station, id));
 )sql";
 
-constexpr CentralStep kSteps[] = {{1, kCentral1}};
+// Step 2: the station's schema 4 (automatic landmarks). The model id names the producing station's
+// model row; models do not travel to the centre yet, so it carries no foreign key here.
+constexpr const char* kCentral2 = R"sql(
+ALTER TABLE landmark_sets ADD COLUMN model_id bigint;
+ALTER TABLE landmark_sets ADD COLUMN overall_confidence double precision;
+ALTER TABLE landmark_sets ADD COLUMN review text NOT NULL DEFAULT 'none' CHECK(review IN ('none','needed','reviewed'));
+ALTER TABLE landmark_sets ADD COLUMN review_reasons text NOT NULL DEFAULT '';
+ALTER TABLE landmarks ADD COLUMN confidence double precision;
+)sql";
+
+constexpr CentralStep kSteps[] = {{1, kCentral1}, {2, kCentral2}};
 static_assert(sizeof(kSteps) / sizeof(kSteps[0]) == kCentralSchemaVersion, "one step per schema version");
 
 }  // namespace

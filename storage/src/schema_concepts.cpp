@@ -31,9 +31,14 @@ constexpr ColumnConcept kLandmarkSets[] = {{"id", T::kInteger},
                                            {"capture_id", T::kInteger},
                                            {"source", T::kText},
                                            {"author", T::kText},
-                                           {"created_ms", T::kInteger}};
+                                           {"created_ms", T::kInteger},
+                                           {"model_id", T::kInteger, kNull},
+                                           {"overall_confidence", T::kReal, kNull},
+                                           {"review", T::kText},
+                                           {"review_reasons", T::kText}};
 constexpr ColumnConcept kLandmarks[] = {{"set_id", T::kInteger}, {"idx", T::kInteger}, {"name", T::kText},
-                                        {"x", T::kReal},         {"y", T::kReal},      {"z", T::kReal}};
+                                        {"x", T::kReal},         {"y", T::kReal},      {"z", T::kReal},
+                                        {"confidence", T::kReal, kNull}};
 constexpr ColumnConcept kMeshTopologies[] = {
     {"id", T::kInteger}, {"sha256", T::kText}, {"triangle_count", T::kInteger}, {"blob", T::kBlob}};
 constexpr ColumnConcept kMeshes[] = {{"id", T::kInteger},           {"capture_id", T::kInteger},
