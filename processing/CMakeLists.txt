@@ -28,9 +28,9 @@ pkg_check_modules(ESPEAK_NG REQUIRED IMPORTED_TARGET espeak-ng)
 # PCL only for ICP (and only the components used); it is confined to src/rigid_alignment.cpp.
 find_package(PCL 1.12 REQUIRED COMPONENTS common kdtree search registration)
 # tinygltf (Debian's shared build) for the .glb export only; OpenCV for colour maps and the lines of the
-# renders (gltf_export.cpp, mesh_render.cpp).
+# renders (gltf_export.cpp, mesh_render.cpp), and DIS optical flow (video; photometric_refinement.cpp).
 find_package(TinyGLTF REQUIRED)
-find_package(OpenCV REQUIRED COMPONENTS core imgcodecs imgproc)
+find_package(OpenCV REQUIRED COMPONENTS core imgcodecs imgproc video)
 # CHOLMOD (Debian's SuiteSparse) as the second sparse factorisation of the non-rigid refinement.
 find_path(FACESTATION_CHOLMOD_INCLUDE cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
 find_library(FACESTATION_CHOLMOD_LIBRARY cholmod REQUIRED)
@@ -60,6 +60,7 @@ add_library(facestation_processing
   src/speech_synthesis.cpp
   src/visemes.cpp
   src/nonrigid_refinement.cpp
+  src/photometric_refinement.cpp
   src/pca.cpp
   src/landmarks_2d.cpp
   src/reconstruction.cpp
@@ -74,7 +75,7 @@ target_include_directories(facestation_processing
 target_link_libraries(facestation_processing
   PUBLIC facestation::core Eigen3::Eigen
   PRIVATE OpenMeshCore OpenMeshTools embree nlohmann_json::nlohmann_json Threads::Threads ${PCL_LIBRARIES}
-          TinyGLTF::TinyGLTF PkgConfig::ESPEAK_NG opencv_core opencv_imgproc opencv_imgcodecs
+          TinyGLTF::TinyGLTF PkgConfig::ESPEAK_NG opencv_core opencv_imgproc opencv_imgcodecs opencv_video
           ${FACESTATION_CHOLMOD_LIBRARY} dlib::dlib)
 # OpenMesh's headers trip -Wpedantic/-Wextra; they are system headers to us.
 get_target_property(_om_inc OpenMeshCore INTERFACE_INCLUDE_DIRECTORIES)

@@ -1,12 +1,14 @@
 // Non-rigid refinement of one expression scan (joy) against its corresponded neutral, beside the bare
 // correspondence of the same scan (BVH + four levels) in the same run, with each sparse backend:
-// conjugate gradients (the default), Eigen's SimplicialLDLT and CHOLMOD's supernodal LLT.
-// Run: build/bench/processing/processing_bench --benchmark_filter='Refine|BareCorrespondence'
+// conjugate gradients (the default), Eigen's SimplicialLDLT and CHOLMOD's supernodal LLT; and the
+// photometric refinement (DIS optical flow, photometric_refinement.h) of the same pair.
+// Run: build/bench/processing/processing_bench --benchmark_filter='Refine|BareCorrespondence|Flow'
 #include <benchmark/benchmark.h>
 
 #include "facestation/processing/correspondence.h"
 #include "facestation/processing/face_model.h"
 #include "facestation/processing/nonrigid_refinement.h"
+#include "facestation/processing/photometric_refinement.h"
 #include "facestation/sim/person_scan.h"
 
 using namespace facestation;
@@ -62,6 +64,21 @@ void BM_Refine(benchmark::State& state) {
                    : state.range(0) == static_cast<int>(SparseSolver::kSimplicialLdlt) ? "SimplicialLDLT"
                                                                                          : "CHOLMOD supernodal");
 }
+// The whole photometric refinement (two BVHs, two passes of resampling and forward + backward DIS
+// on 640 x 480, smoothing, back-projection); DIS alone as a counter.
+void BM_FlowRefine(benchmark::State& state) {
+    const Pair& p = pair();
+    double flow_ms = 0.0;
+    for (auto _ : state) {
+        const PhotometricResult r = refine_photometric(p.neutral_corr.mesh.V, p.neutral_corr.mesh.F, {&p.neutral.scan.scan.raw, &p.neutral.scan.scan.colour},
+                                                       p.joy_corr, {&p.joy.scan.scan.raw, &p.joy.scan.scan.colour});
+        flow_ms = r.flow_ms;
+        benchmark::DoNotOptimize(r.V.data());
+    }
+    state.counters["dis_ms"] = flow_ms;
+}
+BENCHMARK(BM_FlowRefine)->Unit(benchmark::kMillisecond)->Iterations(3);
+
 BENCHMARK(BM_Refine)
     ->Arg(static_cast<int>(SparseSolver::kConjugateGradient))
     ->Arg(static_cast<int>(SparseSolver::kSimplicialLdlt))

@@ -46,7 +46,10 @@ SubjectProcessing process_subject_in_catalogue(storage::Catalogue& catalogue, st
         const auto sets = catalogue.landmarks(c.id);
         if (sets.empty())
             throw_error(ErrorCode::kNotFound, "capture " + std::to_string(c.id.value) + " (" + c.pose + ") has no landmarks: set them with `facestation landmarks set`");
-        scans.push_back({c.pose, capture_range_image(catalogue, c), std::nullopt, sets.back().positions});
+        // The photometric refinement needs the registered colour images; the other methods do without.
+        const bool flow = options.refine == processing::RefineMethod::kFlow || options.refine == processing::RefineMethod::kBoth;
+        scans.push_back({c.pose, capture_range_image(catalogue, c), flow ? std::optional<ColourImage>(capture_colour_image(catalogue, c)) : std::nullopt,
+                         sets.back().positions});
         capture_of.push_back(c.id);
         out.poses.push_back(c.pose);
     };
@@ -70,7 +73,8 @@ SubjectProcessing process_subject_in_catalogue(storage::Catalogue& catalogue, st
             for (int r = 0; r < 4; ++r)
                 for (int col = 0; col < 4; ++col) transform.push_back(T(r, col));
             const auto& scan = result.scans[i];
-            nlohmann::json refinement{{"method", processing::refine_method_name(scan.refinement ? options.refine : processing::RefineMethod::kNone)}};
+            const bool refined = scan.refinement || scan.photometric;
+            nlohmann::json refinement{{"method", processing::refine_method_name(refined ? options.refine : processing::RefineMethod::kNone)}};
             if (scan.refinement) {
                 const auto& r = *scan.refinement;
                 const auto& n = options.nonrigid;
@@ -84,10 +88,26 @@ SubjectProcessing process_subject_in_catalogue(storage::Catalogue& catalogue, st
                                            {"moved_mm", stats_json(r.moved_mm)},
                                            {"kept_vertices", r.kept_count},
                                            {"iterations", r.iterations}};
-                refinement["ms"] = scan.times.refinement_ms;
             }
+            if (scan.photometric) {
+                const auto& r = *scan.photometric;
+                const auto& p = options.photometric;
+                refinement["flow_parameters"] = {{"iterations", p.iterations},           {"patch_size", p.patch_size},
+                                                 {"patch_stride", p.patch_stride},       {"finest_scale", p.finest_scale},
+                                                 {"normalise_sigma_px", p.normalise_sigma_px}, {"contrast_floor", p.contrast_floor},
+                                                 {"chromaticity", p.chromaticity},       {"max_inconsistency_px", p.max_inconsistency_px},
+                                                 {"smoothing", p.smoothing},             {"bias", static_cast<int>(p.bias)},
+                                                 {"move_landmarks", p.move_landmarks}};
+                refinement["flow_residuals"] = {{"flow_px", stats_json(r.flow_px)},
+                                                {"inconsistency_px", stats_json(r.inconsistency_px)},
+                                                {"consistent_share", r.consistent_share},
+                                                {"bias_px", r.bias_px},
+                                                {"moved_mm", stats_json(r.moved_mm)},
+                                                {"kept_vertices", r.kept_count}};
+            }
+            if (refined) refinement["ms"] = scan.times.refinement_ms;
             const nlohmann::json detail{
-                {"method", scan.refinement ? "base mesh + 2 linear + 2 Loop subdivisions with normal projection; non-rigid ICP refinement; stable-region ICP"
+                {"method", refined ? "base mesh + 2 linear + 2 Loop subdivisions with normal projection; " + std::string(processing::refine_method_name(options.refine)) + " refinement; stable-region ICP"
                                            : "base mesh + 2 linear + 2 Loop subdivisions with normal projection; stable-region ICP"},
                 {"refinement", refinement},
                 {"neutral_capture", capture_of[0].value},

@@ -41,6 +41,7 @@ CorrespondedScan correspond_scan(const PoseScan& scan, ScanMesh raw, const Pipel
     CorrespondedScan out;
     out.pose = scan.pose;
     out.raw = std::move(raw);
+    out.colour = scan.colour;
     const auto start = std::chrono::steady_clock::now();
     out.correspondence = correspond(out.raw.mesh, scan.landmarks, options.correspondence);
     out.times.correspondence_ms = ms_since(start);
@@ -55,16 +56,36 @@ CorrespondedScan correspond_scan(const PoseScan& scan, ScanMesh raw, const Pipel
 
 void refine_correspondence(CorrespondedScan& expression, const CorrespondedScan& neutral, const PipelineOptions& options) {
     if (options.refine == RefineMethod::kNone || expression.pose == "neutral") return;
-    if (options.refine != RefineMethod::kNicp)
-        throw_error(ErrorCode::kUnsupported, "refinement \"" + std::string(refine_method_name(options.refine)) +
-                                                 "\" is not implemented yet (use none or nicp)");
+    const bool nicp = options.refine == RefineMethod::kNicp || options.refine == RefineMethod::kBoth;
+    const bool flow = options.refine == RefineMethod::kFlow || options.refine == RefineMethod::kBoth;
+    if (flow) {
+        validate_photometric_options(options.photometric);
+        if (!expression.colour || !neutral.colour || expression.raw.mesh.uv.rows() != expression.raw.mesh.V.rows() ||
+            neutral.raw.mesh.uv.rows() != neutral.raw.mesh.V.rows())
+            throw_error(ErrorCode::kInvalidArgument, "refinement \"" + std::string(refine_method_name(options.refine)) +
+                                                         "\" needs the colour images of " + expression.pose + " and the neutral");
+    }
     const auto start = std::chrono::steady_clock::now();
-    const SurfaceQuery scan(expression.raw.mesh.V, expression.raw.mesh.F);
-    NonrigidResult r = refine_nonrigid(neutral.correspondence.mesh.V, neutral.correspondence.mesh.F, expression.correspondence,
-                                       scan, options.nonrigid);
-    expression.correspondence.mesh.V = r.V;
-    expression.correspondence.fallback = r.kept;
-    expression.refinement = std::move(r);
+    std::vector<char> kept(expression.correspondence.fallback.size(), 0);
+    if (nicp) {
+        const SurfaceQuery scan(expression.raw.mesh.V, expression.raw.mesh.F);
+        NonrigidResult r = refine_nonrigid(neutral.correspondence.mesh.V, neutral.correspondence.mesh.F, expression.correspondence,
+                                           scan, options.nonrigid);
+        expression.correspondence.mesh.V = r.V;
+        expression.correspondence.fallback = r.kept;
+        kept = r.kept;
+        expression.refinement = std::move(r);
+    }
+    if (flow) {
+        PhotometricResult r = refine_photometric(neutral.correspondence.mesh.V, neutral.correspondence.mesh.F,
+                                                 {&neutral.raw.mesh, &*neutral.colour}, expression.correspondence,
+                                                 {&expression.raw.mesh, &*expression.colour}, options.photometric);
+        expression.correspondence.mesh.V = r.V;
+        // kBoth: a vertex NICP kept is still flagged if the flow then moved it (it was never fitted to the scan).
+        for (std::size_t i = 0; i < kept.size(); ++i) kept[i] = static_cast<char>(kept[i] || r.kept[i]);
+        expression.correspondence.fallback = kept;
+        expression.photometric = std::move(r);
+    }
     expression.times.refinement_ms = ms_since(start);
 }
 

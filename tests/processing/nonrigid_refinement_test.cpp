@@ -234,7 +234,7 @@ TEST(NonrigidRefinement, BadParametersGiveAClearError) {
     }
 }
 
-TEST(NonrigidRefinement, MethodNamesRoundTripAndThePipelineRefusesWhatIsNotBuilt) {
+TEST(NonrigidRefinement, MethodNamesRoundTripAndThePipelineRefusesFlowWithoutColour) {
     for (const auto m : {RefineMethod::kNone, RefineMethod::kNicp, RefineMethod::kFlow, RefineMethod::kBoth})
         EXPECT_EQ(parse_refine_method(refine_method_name(m)), m);
     EXPECT_FALSE(parse_refine_method("optical").has_value());
@@ -244,9 +244,10 @@ TEST(NonrigidRefinement, MethodNamesRoundTripAndThePipelineRefusesWhatIsNotBuilt
     o.refine = RefineMethod::kFlow;
     try {
         refine_correspondence(expression, neutral, o);
-        ADD_FAILURE() << "flow accepted";
+        ADD_FAILURE() << "flow accepted without colour images";
     } catch (const Error& e) {
-        EXPECT_EQ(e.code(), ErrorCode::kUnsupported);
+        EXPECT_EQ(e.code(), ErrorCode::kInvalidArgument);
+        EXPECT_NE(std::string(e.what()).find("colour"), std::string::npos) << e.what();
     }
     o.refine = RefineMethod::kNone;
     EXPECT_NO_THROW(refine_correspondence(expression, neutral, o));

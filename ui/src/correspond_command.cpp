@@ -9,7 +9,9 @@
 #include "facestation/processing/correspondence.h"
 #include "facestation/processing/face_model.h"
 #include "facestation/processing/landmark_file.h"
+#include "facestation/core/image_io.h"
 #include "facestation/processing/nonrigid_refinement.h"
+#include "facestation/processing/photometric_refinement.h"
 #include "facestation/sim/resampled_face.h"
 #include "facestation/ui/cli_support.h"
 
@@ -20,6 +22,7 @@ namespace {
 struct CorrespondArgs {
     std::string scan, landmarks, out;
     std::string refine = "none", neutral;  // the refinement and its template (the subject's corresponded neutral)
+    std::string colour, neutral_scan, neutral_colour;  // flow, both: the two colour images and the neutral's raw scan
     int levels = 4;
     bool demo = false, json = false;
     std::uint64_t seed = 1;
@@ -46,8 +49,11 @@ void run(const CorrespondArgs& a) {
     if (a.levels < 0 || a.levels > 4) throw_error(ErrorCode::kInvalidArgument, "--levels must be between 0 and 4");
     const auto refine = processing::parse_refine_method(a.refine);
     if (!refine) throw_error(ErrorCode::kInvalidArgument, "--refine takes none, nicp, flow or both, not \"" + a.refine + "\"");
-    if (*refine == processing::RefineMethod::kFlow || *refine == processing::RefineMethod::kBoth)
-        throw_error(ErrorCode::kUnsupported, "--refine " + a.refine + " is not implemented yet (use none or nicp)");
+    const bool nicp = *refine == processing::RefineMethod::kNicp || *refine == processing::RefineMethod::kBoth;
+    const bool flow = *refine == processing::RefineMethod::kFlow || *refine == processing::RefineMethod::kBoth;
+    if (flow && (a.colour.empty() || a.neutral_scan.empty() || a.neutral_colour.empty()))
+        throw_error(ErrorCode::kInvalidArgument, "--refine " + a.refine +
+                                                     " needs --colour (the scan's colour image), --neutral-scan (the neutral's raw scan, with uv) and --neutral-colour");
     if (*refine != processing::RefineMethod::kNone && (a.demo || a.neutral.empty()))
         throw_error(ErrorCode::kInvalidArgument, "--refine " + a.refine + " needs --neutral (the subject's corresponded neutral) and a --scan");
     if (a.demo) {
@@ -96,9 +102,17 @@ void run(const CorrespondArgs& a) {
     auto result = processing::correspond(query, landmarks, options);
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     std::optional<processing::NonrigidResult> refined;
-    if (neutral) {
+    std::optional<processing::PhotometricResult> photometric;
+    if (nicp) {
         refined = processing::refine_nonrigid(neutral->V, neutral->F, result, query);
         result.mesh.V = refined->V;
+        result.fallback = refined->kept;
+    }
+    if (flow) {
+        const Mesh neutral_raw = read_mesh(a.neutral_scan);
+        const ColourImage colour = read_png(a.colour), neutral_colour = read_png(a.neutral_colour);
+        photometric = processing::refine_photometric(neutral->V, neutral->F, {&neutral_raw, &neutral_colour}, result, {&scan, &colour});
+        result.mesh.V = photometric->V;
     }
     write_ply(a.out, result.mesh);
     if (a.json) {
@@ -110,6 +124,12 @@ void run(const CorrespondArgs& a) {
                                 {"moved_mm", to_json(refined->moved_mm)},
                                 {"kept_vertices", refined->kept_count},
                                 {"seconds", refined->total_ms / 1000.0}});
+        if (photometric)
+            j["refine"]["flow"] = {{"moved_mm", to_json(photometric->moved_mm)},
+                                   {"flow_px", to_json(photometric->flow_px)},
+                                   {"consistent_share", photometric->consistent_share},
+                                   {"kept_vertices", photometric->kept_count},
+                                   {"seconds", photometric->total_ms / 1000.0}};
         std::cout << j.dump() << std::endl;
     } else {
         print_table(result);
@@ -117,6 +137,10 @@ void run(const CorrespondArgs& a) {
             std::printf("refined (%s): moved %.3f mean / %.3f max mm, point-to-plane residual %.3f mm, %d vertices kept (holes), %.0f ms\n",
                         a.refine.c_str(), refined->moved_mm.mean, refined->moved_mm.max, refined->data_mm.mean, refined->kept_count,
                         refined->total_ms);
+        if (photometric)
+            std::printf("refined (flow): moved %.3f mean / %.3f max mm, %.0f %% of the vertices with a consistent flow, %d kept, %.0f ms\n",
+                        photometric->moved_mm.mean, photometric->moved_mm.max, 100.0 * photometric->consistent_share, photometric->kept_count,
+                        photometric->total_ms);
         std::printf("wrote %s (%.1f ms)\n", a.out.c_str(), seconds * 1000.0);
     }
 }
@@ -132,9 +156,12 @@ void add_correspond_command(CLI::App& app, int& exit_status) {
     cmd->add_option("--landmarks", args->landmarks, "landmark file: {\"units\":\"mm\",\"landmarks\":[{\"name\":..,\"position\":[x,y,z]}]}");
     cmd->add_option("--out", args->out, "output mesh (.ply); with --demo optional");
     cmd->add_option("--levels", args->levels, "subdivision levels after the base mesh (0-4)")->capture_default_str();
-    cmd->add_option("--refine", args->refine, "refine an expression against its neutral: none or nicp (non-rigid ICP); flow and both are not built yet")
+    cmd->add_option("--refine", args->refine, "refine an expression against its neutral: none, nicp (non-rigid ICP), flow (optical flow between the colour images) or both (nicp, then flow)")
         ->capture_default_str();
     cmd->add_option("--neutral", args->neutral, "with --refine: the subject's corresponded neutral (.ply from correspond)");
+    cmd->add_option("--colour", args->colour, "with --refine flow|both: the scan's registered colour image (.png; the scan's uv index it)");
+    cmd->add_option("--neutral-scan", args->neutral_scan, "with --refine flow|both: the neutral's raw scan (.ply with uv)");
+    cmd->add_option("--neutral-colour", args->neutral_colour, "with --refine flow|both: the neutral's colour image (.png)");
     cmd->add_flag("--demo", args->demo, "no input: make a face from the model, resample it like a scan, correspond it");
     cmd->add_option("--seed", args->seed, "random identity for --demo")->capture_default_str();
     cmd->add_flag("--json", args->json, "print one JSON object with the figures");

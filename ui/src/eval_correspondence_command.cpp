@@ -1,8 +1,10 @@
 // `facestation eval-correspondence`: the bare correspondence and its refinements scored against the
 // simulator's truth on held-out simulated people (issue 14, item 3): correspondence error (mean, p95,
-// share over 5 mm; per expression and region) and the displacement matrix's RMS error, with exact and
-// clicked landmarks and per lens. Simulation only; runs outside CI (minutes), writes JSON.
+// share over 5 mm; per expression and region), the displacement matrix's RMS error and the transfer error
+// it causes, with exact and clicked landmarks and per lens. Simulation only; runs outside CI (minutes),
+// writes JSON.
 #include <chrono>
+#include <cmath>
 #include <fstream>
 #include <iostream>
 #include <map>
@@ -12,6 +14,7 @@
 #include "facestation/core/error.h"
 #include "facestation/processing/face_model.h"
 #include "facestation/processing/pipeline.h"
+#include "facestation/processing/transfer.h"
 #include "facestation/sim/correspondence_eval.h"
 #include "facestation/sim/enrolment_eval.h"
 #include "facestation/sim/expression_recipes.h"
@@ -29,12 +32,15 @@ struct EvalCorrArgs {
     std::string lenses = "middle,wide";
     std::string poses = "joy,sadness,surprise,fear,anger,disgust";
     std::string landmarks = "exact,clicks";
-    std::string methods = "none,nicp";
+    std::string methods = "none,nicp,flow,both";
     std::string out;
     std::string stiffness;
     double landmark_weight = -1.0, gamma = -1.0, robust_scale = -1.0, prior_weight = -1.0;
     int iterations = 0;
     std::string solver;
+    int flow_iterations = 0;
+    double flow_smoothing = -1.0, flow_sigma = -1.0, flow_inconsistency = -1.0;
+    int flow_landmarks = -1;  // -1: the default; 0: hold the 48 landmark vertices; 1: move them
     bool json = false;
 };
 
@@ -51,8 +57,24 @@ struct Cell {
     std::map<std::string, std::vector<double>> error;   // pose -> every vertex's error
     std::map<std::string, std::vector<int>> region;
     std::map<std::string, std::vector<double>> matrix;  // pose -> per-scan matrix RMS
-    std::vector<double> refine_ms, factorise_ms;
+    std::map<std::string, std::vector<double>> transfer;  // pose -> per-scan transfer RMS
+    std::vector<double> refine_ms, factorise_ms, flow_ms;
+    // The previous person's neutral and, per pose, its measured and true displacement matrices: each
+    // person's are transferred onto the next one's neutral (transfer.h), and the measured transfer is
+    // scored against the transfer of the true displacements (the error the correspondence causes).
+    processing::PoseBasis previous_measured, previous_true;
 };
+
+// RMS over the vertices of the difference of the two transfers of `measured` and `truth` onto `target`.
+std::map<std::string, double> transfer_error(const processing::PoseBasis& measured, const processing::PoseBasis& truth,
+                                             const Positions& target) {
+    std::map<std::string, double> out;
+    if (measured.names.empty()) return out;
+    const auto a = processing::transfer_poses(measured, target), b = processing::transfer_poses(truth, target);
+    for (std::size_t k = 0; k < measured.names.size(); ++k)
+        out[measured.names[k]] = std::sqrt((a.target.displacements[k] - b.target.displacements[k]).rowwise().squaredNorm().mean());
+    return out;
+}
 
 nlohmann::json figure(const std::vector<double>& e) {
     const DistanceStats s = summarise(e);
@@ -62,7 +84,8 @@ nlohmann::json figure(const std::vector<double>& e) {
 }
 
 nlohmann::json cell_json(const Cell& c) {
-    std::vector<double> all, all_matrix;
+    std::vector<double> all, all_matrix, all_transfer;
+    nlohmann::json transfer_per_pose = nlohmann::json::object();
     std::vector<std::vector<double>> per_region(sim::face_regions().size());
     nlohmann::json per_pose, matrix_per_pose;
     for (const auto& [pose, e] : c.error) {
@@ -74,6 +97,10 @@ nlohmann::json cell_json(const Cell& c) {
         all_matrix.insert(all_matrix.end(), m.begin(), m.end());
         const DistanceStats ms = summarise(m);
         matrix_per_pose[pose] = {{"mean", ms.mean}, {"p95", ms.p95}};
+        if (const auto t = c.transfer.find(pose); t != c.transfer.end()) {
+            all_transfer.insert(all_transfer.end(), t->second.begin(), t->second.end());
+            transfer_per_pose[pose] = summarise(t->second).mean;
+        }
     }
     nlohmann::json regions;
     for (std::size_t r = 0; r < per_region.size(); ++r) regions[sim::face_regions()[r]] = figure(per_region[r]);
@@ -83,7 +110,8 @@ nlohmann::json cell_json(const Cell& c) {
             {"per_pose", per_pose},
             {"per_region", regions},
             {"matrix_rms_mm", {{"mean", ms.mean}, {"p95", ms.p95}, {"per_pose", matrix_per_pose}}},
-            {"refine_ms", {{"mean", t.mean}, {"max", t.max}, {"factorise_mean", summarise(c.factorise_ms).mean}}}};
+            {"transfer_rms_mm", {{"mean", summarise(all_transfer).mean}, {"count", all_transfer.size()}, {"per_pose", transfer_per_pose}}},
+            {"refine_ms", {{"mean", t.mean}, {"max", t.max}, {"factorise_mean", summarise(c.factorise_ms).mean}, {"flow_mean", summarise(c.flow_ms).mean}}}};
 }
 
 void run(const EvalCorrArgs& a) {
@@ -133,6 +161,12 @@ void run(const EvalCorrArgs& a) {
     else if (a.solver == "ldlt") po.nonrigid.solver = processing::SparseSolver::kSimplicialLdlt;
     else if (!a.solver.empty()) throw_error(ErrorCode::kInvalidArgument, "--solver takes ldlt or cholmod, not \"" + a.solver + "\"");
     processing::validate_nonrigid_options(po.nonrigid);
+    if (a.flow_iterations > 0) po.photometric.iterations = a.flow_iterations;
+    if (a.flow_smoothing >= 0.0) po.photometric.smoothing = a.flow_smoothing;
+    if (a.flow_sigma > 0.0) po.photometric.normalise_sigma_px = a.flow_sigma;
+    if (a.flow_inconsistency > 0.0) po.photometric.max_inconsistency_px = a.flow_inconsistency;
+    if (a.flow_landmarks >= 0) po.photometric.move_landmarks = a.flow_landmarks == 1;
+    processing::validate_photometric_options(po.photometric);
 
     progress("loading the face model", a.json);
     const auto& model = processing::default_face_model();
@@ -191,6 +225,7 @@ void run(const EvalCorrArgs& a) {
                     for (std::size_t i = 0; i < refined.size(); ++i) {
                         processing::refine_correspondence(refined[i], bare[0], mo);
                         cell.refine_ms.push_back(refined[i].times.refinement_ms);
+                        if (refined[i].photometric) cell.flow_ms.push_back(refined[i].photometric->total_ms);
                         if (refined[i].refinement) cell.factorise_ms.push_back(refined[i].refinement->factorise_ms);
                         related.push_back(processing::relate_to_neutral(refined[i], bare[0], mo));
                     }
@@ -208,6 +243,17 @@ void run(const EvalCorrArgs& a) {
                         cell.matrix[pose].push_back(
                             std::sqrt((related[i].displacement - truths[i].true_displacement).rowwise().squaredNorm().mean()));
                     }
+                    for (const auto& [pose, rms] : transfer_error(cell.previous_measured, cell.previous_true, bare[0].correspondence.mesh.V))
+                        cell.transfer[pose].push_back(rms);
+                    cell.previous_measured = {bare[0].correspondence.mesh.V, {}, {}};
+                    cell.previous_true = cell.previous_measured;
+                    for (std::size_t i = 0; i < refined.size(); ++i) {
+                        const std::string pose(sim::pose_name(poses[used[i + 1] - 1]));
+                        cell.previous_measured.names.push_back(pose);
+                        cell.previous_measured.displacements.push_back(related[i].displacement);
+                        cell.previous_true.names.push_back(pose);
+                        cell.previous_true.displacements.push_back(truths[i].true_displacement);
+                    }
                 }
             }
         }
@@ -222,6 +268,11 @@ void run(const EvalCorrArgs& a) {
                      {"gamma", po.nonrigid.gamma},
                      {"robust_scale_mm", po.nonrigid.robust_scale_mm},
                      {"prior_weight", po.nonrigid.prior_weight}};
+    j["photometric"] = {{"iterations", po.photometric.iterations},
+                        {"smoothing", po.photometric.smoothing},
+                        {"normalise_sigma_px", po.photometric.normalise_sigma_px},
+                        {"max_inconsistency_px", po.photometric.max_inconsistency_px},
+                        {"move_landmarks", po.photometric.move_landmarks}};
     for (const auto& [key, cell] : cells) j["results"][key] = cell_json(cell);
     j["skipped"] = skipped;
     if (!a.out.empty()) write_file_atomically(a.out, j.dump(2) + "\n");
@@ -233,15 +284,20 @@ void run(const EvalCorrArgs& a) {
         std::printf("skipped: person %llu %s %s %s: %s\n", static_cast<unsigned long long>(sk["seed"].get<std::uint64_t>()),
                     sk["lens"].get<std::string>().c_str(), sk["landmarks"].get<std::string>().c_str(), sk["pose"].get<std::string>().c_str(),
                     sk["reason"].get<std::string>().c_str());
-    std::printf("%-26s %-10s %7s %7s %8s %9s\n", "method/landmarks/lens", "pose", "mean", "p95", ">5mm %", "matrix");
+    std::printf("%-26s %-10s %7s %7s %8s %9s %9s\n", "method/landmarks/lens", "pose", "mean", "p95", ">5mm %", "matrix", "transfer");
     for (const auto& [key, r] : j["results"].items()) {
+        const auto transfer_of = [&](const std::string& pose) {
+            const auto& t = r["transfer_rms_mm"]["per_pose"];
+            return t.contains(pose) ? t[pose].get<double>() : std::nan("");
+        };
         for (const auto& [pose, f] : r["per_pose"].items())
-            std::printf("%-26s %-10s %7.3f %7.3f %8.2f %9.3f\n", key.c_str(), pose.c_str(), f["mean"].get<double>(), f["p95"].get<double>(),
-                        100.0 * f["over_5mm"].get<double>(), r["matrix_rms_mm"]["per_pose"][pose]["mean"].get<double>());
+            std::printf("%-26s %-10s %7.3f %7.3f %8.2f %9.3f %9.3f\n", key.c_str(), pose.c_str(), f["mean"].get<double>(), f["p95"].get<double>(),
+                        100.0 * f["over_5mm"].get<double>(), r["matrix_rms_mm"]["per_pose"][pose]["mean"].get<double>(), transfer_of(pose));
         const auto& f = r["correspondence_mm"];
-        std::printf("%-26s %-10s %7.3f %7.3f %8.2f %9.3f   refine %.0f ms (factorise %.0f)\n", key.c_str(), "ALL", f["mean"].get<double>(), f["p95"].get<double>(),
-                    100.0 * f["over_5mm"].get<double>(), r["matrix_rms_mm"]["mean"].get<double>(), r["refine_ms"]["mean"].get<double>(),
-                    r["refine_ms"]["factorise_mean"].get<double>());
+        std::printf("%-26s %-10s %7.3f %7.3f %8.2f %9.3f %9.3f   refine %.0f ms (factorise %.0f, flow %.0f)\n", key.c_str(), "ALL",
+                    f["mean"].get<double>(), f["p95"].get<double>(), 100.0 * f["over_5mm"].get<double>(), r["matrix_rms_mm"]["mean"].get<double>(),
+                    r["transfer_rms_mm"]["count"].get<std::size_t>() ? r["transfer_rms_mm"]["mean"].get<double>() : std::nan(""),
+                    r["refine_ms"]["mean"].get<double>(), r["refine_ms"]["factorise_mean"].get<double>(), r["refine_ms"]["flow_mean"].get<double>());
         for (const auto& [region, g] : r["per_region"].items())
             std::printf("%-26s   %-8s %7.3f %7.3f %8.2f\n", "", region.c_str(), g["mean"].get<double>(), g["p95"].get<double>(),
                         100.0 * g["over_5mm"].get<double>());
@@ -257,7 +313,7 @@ void add_eval_correspondence_command(CLI::App& app, int& exit_status) {
     cmd->add_option("--lenses", a->lenses, "comma-separated: tele, middle, wide (default middle,wide)");
     cmd->add_option("--poses", a->poses, "comma-separated expressions (default the six)");
     cmd->add_option("--landmarks", a->landmarks, "exact and/or clicks (the simulated operator, 1 mm sigma) (default both)");
-    cmd->add_option("--methods", a->methods, "comma-separated: none, nicp (default none,nicp)");
+    cmd->add_option("--methods", a->methods, "comma-separated: none, nicp, flow, both (default all four)");
     cmd->add_option("--out", a->out, "write the figures as JSON to this file");
     cmd->add_option("--stiffness", a->stiffness, "NICP stiffness schedule, comma-separated, stiff to loose");
     cmd->add_option("--landmark-weight", a->landmark_weight, "NICP landmark weight at the first level");
@@ -266,6 +322,11 @@ void add_eval_correspondence_command(CLI::App& app, int& exit_status) {
     cmd->add_option("--robust-scale", a->robust_scale, "NICP robust scale (mm)");
     cmd->add_option("--iterations", a->iterations, "NICP iterations per stiffness level");
     cmd->add_option("--solver", a->solver, "NICP sparse factorisation: ldlt (Eigen SimplicialLDLT) or cholmod (CHOLMOD supernodal)");
+    cmd->add_option("--flow-iterations", a->flow_iterations, "flow: outer passes (resample, flow, move)");
+    cmd->add_option("--flow-smoothing", a->flow_smoothing, "flow: weight of the smoothing over the mesh's edges");
+    cmd->add_option("--flow-sigma", a->flow_sigma, "flow: sigma (pixels) of the local contrast normalisation");
+    cmd->add_option("--flow-inconsistency", a->flow_inconsistency, "flow: largest forward-backward residual (pixels)");
+    cmd->add_option("--flow-landmarks", a->flow_landmarks, "flow: 1 moves the 48 landmark vertices too, 0 holds them");
     cmd->add_flag("--json", a->json, "print the figures as one JSON object");
     cmd->callback([a, &exit_status] { exit_status = run_reporting_errors(a->json, [&] { run(*a); }); });
 }

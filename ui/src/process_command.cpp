@@ -27,8 +27,6 @@ void run(const ProcessArgs& a) {
     if (!a.json) events.subscribe([](const capture::Event& e) { progress(e.message); });
     const auto refine = processing::parse_refine_method(a.refine);
     if (!refine) throw_error(ErrorCode::kInvalidArgument, "--refine takes none, nicp, flow or both, not \"" + a.refine + "\"");
-    if (*refine == processing::RefineMethod::kFlow || *refine == processing::RefineMethod::kBoth)
-        throw_error(ErrorCode::kUnsupported, "--refine " + a.refine + " is not implemented yet (use none or nicp)");
     if (!a.reprocess.empty()) {
         storage::Catalogue catalogue(dir);
         for (const auto& code : a.reprocess) {
@@ -59,7 +57,7 @@ void add_process_command(CLI::App& app, int& exit_status) {
     auto* cmd = app.add_subcommand("process", "Run the queued processing jobs (correspondence, alignment, displacement matrices)");
     cmd->add_option("--data", args->data, "data directory (default: $FACESTATION_DATA, else the XDG data folder)");
     cmd->add_option("--workers", args->workers, "parallel workers")->capture_default_str();
-    cmd->add_option("--refine", args->refine, "refine each expression's correspondence: none or nicp (non-rigid ICP against the neutral)")
+    cmd->add_option("--refine", args->refine, "refine each expression's correspondence against the neutral: none, nicp (non-rigid ICP), flow (optical flow between the colour images) or both")
         ->capture_default_str();
     cmd->add_option("--reprocess", args->reprocess, "subject code(s) to queue again first (with or without --refine)");
     cmd->add_flag("--json", args->json, "one JSON object with the jobs run");

@@ -15,6 +15,7 @@
 #include "facestation/processing/capture_quality.h"
 #include "facestation/processing/correspondence.h"
 #include "facestation/processing/nonrigid_refinement.h"
+#include "facestation/processing/photometric_refinement.h"
 #include "facestation/processing/pose_alignment.h"
 #include "facestation/processing/scan_mesh.h"
 
@@ -25,10 +26,11 @@ struct PipelineOptions {
     CorrespondenceOptions correspondence;
     PoseAlignmentOptions alignment;
     QualityOptions quality;
-    // The refinement of each expression's correspondence against the neutral (nonrigid_refinement.h).
-    // kFlow and kBoth are not implemented yet (Error(kUnsupported)).
+    // The refinement of each expression's correspondence against the neutral: kNicp (nonrigid_refinement.h),
+    // kFlow (photometric_refinement.h; needs both scans' colour images), kBoth (NICP, then flow from its result).
     RefineMethod refine = RefineMethod::kNone;
     NonrigidOptions nonrigid;
+    PhotometricOptions photometric;
 };
 
 // What one capture contributes: its range image (colour optional) and its 48 landmarks (scanner frame).
@@ -57,9 +59,12 @@ struct CorrespondedScan {
     CorrespondenceResult correspondence;
     QualityReport quality;  // check_scan + check_eyes (an expression adds the neutral checks later)
     StageTimes times;
+    // The registered colour image (PoseScan::colour), kept for the photometric refinement.
+    std::optional<ColourImage> colour;
     // Set by refine_correspondence: correspondence.mesh.V is then the refined mesh and
-    // correspondence.fallback flags the vertices that kept their bare positions.
-    std::optional<NonrigidResult> refinement;
+    // correspondence.fallback flags the vertices that kept their bare positions (for kBoth: kept by either).
+    std::optional<NonrigidResult> refinement;    // kNicp, kBoth
+    std::optional<PhotometricResult> photometric;  // kFlow, kBoth
 };
 
 // An expression related to the neutral.
@@ -86,8 +91,8 @@ CorrespondedScan correspond_scan(const PoseScan& scan, const PipelineOptions& op
 CorrespondedScan correspond_scan(const PoseScan& scan, ScanMesh raw, const PipelineOptions& options = {});
 
 // Refines an expression's correspondence against the subject's corresponded neutral with
-// options.refine (nothing for kNone or for the neutral itself). Throws what refine_nonrigid throws, and
-// Error(kUnsupported) for kFlow and kBoth.
+// options.refine (nothing for kNone or for the neutral itself). Throws what refine_nonrigid and
+// refine_photometric throw, and Error(kInvalidArgument) for kFlow or kBoth when either scan has no colour image.
 void refine_correspondence(CorrespondedScan& expression, const CorrespondedScan& neutral, const PipelineOptions& options = {});
 
 // Aligns `expression` to `neutral` (both from correspond_scan) and differences them.

@@ -1,0 +1,377 @@
+// Photometric refinement by dense optical flow in the neutral's image chart (see photometric_refinement.h).
+// Hand-written here: the two small rasterisers (a triangle lookup per pixel cell of the raw grid mesh, and
+// the z-buffered corresponded mesh in the neutral's image) that define the resampling map; OpenCV does the
+// image work (normalisation, remap, DIS flow).
+#include "facestation/processing/photometric_refinement.h"
+
+#include <chrono>
+#include <cmath>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
+
+#include "facestation/core/error.h"
+#include "facestation/processing/base_face.h"
+#include "facestation/processing/surface_query.h"
+
+namespace facestation::processing {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+
+void require(bool ok, const std::string& what) {
+    if (!ok) throw_error(ErrorCode::kInvalidArgument, "photometric refinement: " + what);
+}
+
+// A raw scan in its colour image: each vertex's pixel position, and per pixel cell the triangles whose
+// bounding box touches it (the raw mesh is the range grid's triangulation, so one or two per cell).
+struct ImageMesh {
+    const Mesh& mesh;
+    int width, height;
+    std::vector<Eigen::Vector2d> px;   // per raw vertex
+    std::vector<int> cell_start, cell_tris;
+
+    ImageMesh(const Mesh& m, const ColourImage& c) : mesh(m), width(c.width), height(c.height) {
+        px.resize(static_cast<std::size_t>(m.V.rows()));
+        for (Eigen::Index i = 0; i < m.V.rows(); ++i)
+            px[static_cast<std::size_t>(i)] = {m.uv(i, 0) * width - 0.5, (1.0 - m.uv(i, 1)) * height - 0.5};
+        std::vector<int> count(static_cast<std::size_t>(width) * static_cast<std::size_t>(height) + 1, 0);
+        const auto cells = [&](Eigen::Index f, const auto& visit) {
+            Eigen::Vector2d lo = px[static_cast<std::size_t>(m.F(f, 0))], hi = lo;
+            for (int k = 1; k < 3; ++k) {
+                lo = lo.cwiseMin(px[static_cast<std::size_t>(m.F(f, k))]);
+                hi = hi.cwiseMax(px[static_cast<std::size_t>(m.F(f, k))]);
+            }
+            const int x0 = std::max(0, static_cast<int>(std::floor(lo.x()))), x1 = std::min(width - 1, static_cast<int>(std::floor(hi.x())));
+            const int y0 = std::max(0, static_cast<int>(std::floor(lo.y()))), y1 = std::min(height - 1, static_cast<int>(std::floor(hi.y())));
+            for (int y = y0; y <= y1; ++y)
+                for (int x = x0; x <= x1; ++x) visit(static_cast<std::size_t>(y) * static_cast<std::size_t>(width) + static_cast<std::size_t>(x));
+        };
+        for (Eigen::Index f = 0; f < m.F.rows(); ++f) cells(f, [&](std::size_t c) { ++count[c + 1]; });
+        for (std::size_t c = 1; c < count.size(); ++c) count[c] += count[c - 1];
+        cell_start = count;
+        cell_tris.resize(static_cast<std::size_t>(count.back()));
+        for (Eigen::Index f = 0; f < m.F.rows(); ++f) cells(f, [&](std::size_t c) { cell_tris[static_cast<std::size_t>(count[c]++)] = static_cast<int>(f); });
+    }
+
+    Eigen::Vector2d pixel_of(const SurfacePoint& hit) const {
+        const double u = hit.barycentric.x(), v = hit.barycentric.y();
+        return (1 - u - v) * px[static_cast<std::size_t>(mesh.F(hit.triangle, 0))] + u * px[static_cast<std::size_t>(mesh.F(hit.triangle, 1))] +
+               v * px[static_cast<std::size_t>(mesh.F(hit.triangle, 2))];
+    }
+
+    // The scan's surface point seen at pixel position q, if a triangle covers it.
+    std::optional<Eigen::Vector3d> back_project(const Eigen::Vector2d& q) const {
+        const int x = static_cast<int>(std::floor(q.x())), y = static_cast<int>(std::floor(q.y()));
+        if (x < 0 || y < 0 || x >= width || y >= height) return std::nullopt;
+        const std::size_t c = static_cast<std::size_t>(y) * static_cast<std::size_t>(width) + static_cast<std::size_t>(x);
+        for (int k = cell_start[c]; k < cell_start[c + 1]; ++k) {
+            const int f = cell_tris[static_cast<std::size_t>(k)];
+            const Eigen::Vector2d a = px[static_cast<std::size_t>(mesh.F(f, 0))], b = px[static_cast<std::size_t>(mesh.F(f, 1))],
+                                  d = px[static_cast<std::size_t>(mesh.F(f, 2))];
+            Eigen::Matrix2d M;
+            M << b - a, d - a;
+            if (std::abs(M.determinant()) < 1e-12) continue;
+            const Eigen::Vector2d w = M.inverse() * (q - a);
+            if (w.x() < -1e-9 || w.y() < -1e-9 || w.x() + w.y() > 1 + 1e-9) continue;
+            return ((1 - w.x() - w.y()) * mesh.V.row(mesh.F(f, 0)) + w.x() * mesh.V.row(mesh.F(f, 1)) + w.y() * mesh.V.row(mesh.F(f, 2))).transpose();
+        }
+        return std::nullopt;
+    }
+};
+
+// The image the flow runs on, as 8 bits around 128 (DIS takes CV_8UC1). Chromaticity (the red share
+// r / (r + g + b), where the simulated blotches are) is blind to shading; grey sees the pores as well.
+// Both are normalised to zero local mean and unit local contrast, with a floor on the contrast so that
+// sensor noise on flat skin is not amplified into texture.
+cv::Mat flow_image(const ColourImage& c, const PhotometricOptions& o) {
+    const cv::Mat rgb(c.height, c.width, CV_8UC3, const_cast<std::uint8_t*>(c.rgb.data()));
+    cv::Mat f;
+    if (o.chromaticity) {
+        std::vector<cv::Mat> ch;
+        cv::Mat rgbf;
+        rgb.convertTo(rgbf, CV_32F);
+        cv::split(rgbf, ch);
+        cv::Mat sum = ch[0] + ch[1] + ch[2] + 1.0f;
+        f = 255.0f * ch[0] / sum;
+    } else {
+        cv::Mat grey;
+        cv::cvtColor(rgb, grey, cv::COLOR_RGB2GRAY);
+        grey.convertTo(f, CV_32F);
+    }
+    if (o.prefilter_sigma_px > 0.0) cv::GaussianBlur(f, f, cv::Size(), o.prefilter_sigma_px);
+    cv::Mat mean, d, var;
+    cv::GaussianBlur(f, mean, cv::Size(), o.normalise_sigma_px);
+    d = f - mean;
+    cv::GaussianBlur(d.mul(d), var, cv::Size(), o.normalise_sigma_px);
+    cv::sqrt(var + static_cast<float>(o.contrast_floor * o.contrast_floor), var);
+    cv::Mat n = d / var, out;
+    n.convertTo(out, CV_8U, 32.0, 128.0);
+    return out;
+}
+
+template <typename T>
+T bilinear(const cv::Mat& m, const Eigen::Vector2d& p, bool& ok) {
+    const int x = static_cast<int>(std::floor(p.x())), y = static_cast<int>(std::floor(p.y()));
+    ok = x >= 0 && y >= 0 && x + 1 < m.cols && y + 1 < m.rows;
+    if (!ok) return T{};
+    const double fx = p.x() - x, fy = p.y() - y;
+    return static_cast<T>((1 - fy) * ((1 - fx) * m.at<T>(y, x) + fx * m.at<T>(y, x + 1)) + fy * ((1 - fx) * m.at<T>(y + 1, x) + fx * m.at<T>(y + 1, x + 1)));
+}
+
+}  // namespace
+
+void validate_photometric_options(const PhotometricOptions& o) {
+    require(o.iterations >= 1 && o.iterations <= 10, "iterations must be 1..10");
+    require(o.patch_size >= 4 && o.patch_size <= 32, "patch_size must be 4..32 pixels");
+    require(o.patch_stride >= 1 && o.patch_stride <= o.patch_size, "patch_stride must be 1..patch_size");
+    require(o.finest_scale >= 0 && o.finest_scale <= 4, "finest_scale must be 0..4");
+    const auto positive = [](double v) { return v > 0.0 && std::isfinite(v); };
+    require(positive(o.normalise_sigma_px), "normalise_sigma_px must be positive and finite");
+    require(positive(o.max_inconsistency_px), "max_inconsistency_px must be positive and finite");
+    require(positive(o.max_flow_px), "max_flow_px must be positive and finite");
+    require(o.smoothing >= 0.0 && std::isfinite(o.smoothing), "smoothing must be non-negative and finite");
+    require(o.smoothing_iterations >= 0 && o.smoothing_iterations <= 1000, "smoothing_iterations must be 0..1000");
+    require(positive(o.max_surface_distance_mm), "max_surface_distance_mm must be positive and finite");
+    require(positive(o.max_move_mm), "max_move_mm must be positive and finite");
+}
+
+PhotometricResult refine_photometric(const Positions& neutral_V, const Triangles& F, const FlowScan& neutral,
+                                     const CorrespondenceResult& bare, const FlowScan& expression, const PhotometricOptions& o) {
+    const auto t0 = Clock::now();
+    validate_photometric_options(o);
+    const Eigen::Index n = neutral_V.rows();
+    require(bare.mesh.V.rows() == n && static_cast<Eigen::Index>(bare.fallback.size()) == n,
+            "the neutral has " + std::to_string(n) + " vertices and the bare result " + std::to_string(bare.mesh.V.rows()) +
+                " (and " + std::to_string(bare.fallback.size()) + " fallback flags); they must match");
+    require(F.rows() > 0 && F.maxCoeff() < n, "the triangles index vertices the meshes do not have");
+    for (const FlowScan* s : {&neutral, &expression}) {
+        require(s->raw && s->colour, "a scan's raw mesh or colour image is missing");
+        require(s->raw->uv.rows() == s->raw->V.rows() && s->raw->V.rows() > 0, "a raw scan has no uv into its colour image");
+        require(s->colour->width > 0 && s->colour->height > 0 &&
+                    s->colour->rgb.size() == static_cast<std::size_t>(s->colour->width) * static_cast<std::size_t>(s->colour->height) * 3,
+                "a colour image's size does not match its pixels");
+    }
+
+    const ImageMesh nimg(*neutral.raw, *neutral.colour), eimg(*expression.raw, *expression.colour);
+    const SurfaceQuery nsurf(neutral.raw->V, neutral.raw->F), esurf(expression.raw->V, expression.raw->F);
+    const cv::Mat ngrey = flow_image(*neutral.colour, o);
+    const cv::Mat egrey = flow_image(*expression.colour, o);
+    const int W = ngrey.cols, H = ngrey.rows;
+
+    // Each corresponded neutral vertex's pixel (fixed: the chart).
+    std::vector<Eigen::Vector2d> pn(static_cast<std::size_t>(n));
+    std::vector<char> n_ok(static_cast<std::size_t>(n), 0);
+    for (Eigen::Index i = 0; i < n; ++i) {
+        const auto hit = nsurf.closest_point(neutral_V.row(i).transpose(), o.max_surface_distance_mm);
+        if (!hit) continue;
+        pn[static_cast<std::size_t>(i)] = nimg.pixel_of(*hit);
+        n_ok[static_cast<std::size_t>(i)] = 1;
+    }
+    // The chart's rasterisation: per neutral pixel, the front-most corresponded triangle and barycentrics
+    // (depth: the scanner looks along -z, so larger z is nearer).
+    cv::Mat tri(H, W, CV_32S, cv::Scalar(-1)), depth(H, W, CV_64F, cv::Scalar(-1e30));
+    cv::Mat bary(H, W, CV_64FC2);
+    for (Eigen::Index f = 0; f < F.rows(); ++f) {
+        const int a = F(f, 0), b = F(f, 1), c = F(f, 2);
+        if (!n_ok[static_cast<std::size_t>(a)] || !n_ok[static_cast<std::size_t>(b)] || !n_ok[static_cast<std::size_t>(c)]) continue;
+        const Eigen::Vector2d pa = pn[static_cast<std::size_t>(a)], pb = pn[static_cast<std::size_t>(b)], pc = pn[static_cast<std::size_t>(c)];
+        Eigen::Matrix2d M;
+        M << pb - pa, pc - pa;
+        if (std::abs(M.determinant()) < 1e-9) continue;
+        const Eigen::Matrix2d Mi = M.inverse();
+        const int x0 = std::max(0, static_cast<int>(std::ceil(std::min({pa.x(), pb.x(), pc.x()})))),
+                  x1 = std::min(W - 1, static_cast<int>(std::floor(std::max({pa.x(), pb.x(), pc.x()}))));
+        const int y0 = std::max(0, static_cast<int>(std::ceil(std::min({pa.y(), pb.y(), pc.y()})))),
+                  y1 = std::min(H - 1, static_cast<int>(std::floor(std::max({pa.y(), pb.y(), pc.y()}))));
+        for (int y = y0; y <= y1; ++y)
+            for (int x = x0; x <= x1; ++x) {
+                const Eigen::Vector2d w = Mi * (Eigen::Vector2d(x, y) - pa);
+                if (w.x() < -1e-9 || w.y() < -1e-9 || w.x() + w.y() > 1 + 1e-9) continue;
+                const double z = (1 - w.x() - w.y()) * neutral_V(a, 2) + w.x() * neutral_V(b, 2) + w.y() * neutral_V(c, 2);
+                if (z <= depth.at<double>(y, x)) continue;
+                depth.at<double>(y, x) = z;
+                tri.at<int>(y, x) = static_cast<int>(f);
+                bary.at<cv::Vec2d>(y, x) = {w.x(), w.y()};
+            }
+    }
+    // A neutral vertex is observed if it is the front surface at its own pixel (within 1 mm of the z-buffer).
+    std::vector<char> visible(static_cast<std::size_t>(n), 0);
+    for (Eigen::Index i = 0; i < n; ++i) {
+        if (!n_ok[static_cast<std::size_t>(i)]) continue;
+        const Eigen::Vector2d p = pn[static_cast<std::size_t>(i)];
+        const int x = static_cast<int>(std::lround(p.x())), y = static_cast<int>(std::lround(p.y()));
+        if (x < 0 || y < 0 || x >= W || y >= H || tri.at<int>(y, x) < 0) continue;
+        visible[static_cast<std::size_t>(i)] = std::abs(depth.at<double>(y, x) - neutral_V(i, 2)) < 1.0;
+    }
+
+    // Undirected edges for the smoothing.
+    std::vector<std::vector<int>> adjacency(static_cast<std::size_t>(n));
+    const auto E = unique_edges(F);
+    for (Eigen::Index e = 0; e < E.rows(); ++e) {
+        adjacency[static_cast<std::size_t>(E(e, 0))].push_back(E(e, 1));
+        adjacency[static_cast<std::size_t>(E(e, 1))].push_back(E(e, 0));
+    }
+
+    PhotometricResult r;
+    r.V = bare.mesh.V;
+    std::vector<char> moved_once(static_cast<std::size_t>(n), 0);
+    std::vector<char> usable(static_cast<std::size_t>(n), 0);  // placed on the expression scan by the bare method
+    std::vector<Eigen::Vector2d> pe(static_cast<std::size_t>(n));
+    const auto locate_expression = [&] {
+        for (Eigen::Index i = 0; i < n; ++i) {
+            usable[static_cast<std::size_t>(i)] = 0;
+            if (bare.fallback[static_cast<std::size_t>(i)]) continue;
+            const auto hit = esurf.closest_point(r.V.row(i).transpose(), o.max_surface_distance_mm);
+            if (!hit) continue;
+            pe[static_cast<std::size_t>(i)] = eimg.pixel_of(*hit);
+            usable[static_cast<std::size_t>(i)] = 1;
+        }
+    };
+    cv::Ptr<cv::DISOpticalFlow> dis = cv::DISOpticalFlow::create(cv::DISOpticalFlow::PRESET_MEDIUM);
+    dis->setFinestScale(o.finest_scale);
+    dis->setPatchSize(o.patch_size);
+    dis->setPatchStride(o.patch_stride);
+
+    const bool move_landmarks = o.move_landmarks;
+    for (int pass = 0; pass < o.iterations; ++pass) {
+        locate_expression();
+        // The resampling map neutral pixel -> expression pixel, through the corresponded meshes.
+        cv::Mat map(H, W, CV_32FC2, cv::Scalar(-1.0f, -1.0f));
+        cv::Mat mask(H, W, CV_8U, cv::Scalar(0));
+        for (int y = 0; y < H; ++y)
+            for (int x = 0; x < W; ++x) {
+                const int f = tri.at<int>(y, x);
+                if (f < 0) continue;
+                const int a = F(f, 0), b = F(f, 1), c = F(f, 2);
+                if (!usable[static_cast<std::size_t>(a)] || !usable[static_cast<std::size_t>(b)] || !usable[static_cast<std::size_t>(c)]) continue;
+                const cv::Vec2d w = bary.at<cv::Vec2d>(y, x);
+                const Eigen::Vector2d q = (1 - w[0] - w[1]) * pe[static_cast<std::size_t>(a)] + w[0] * pe[static_cast<std::size_t>(b)] +
+                                          w[1] * pe[static_cast<std::size_t>(c)];
+                map.at<cv::Vec2f>(y, x) = {static_cast<float>(q.x()), static_cast<float>(q.y())};
+                mask.at<std::uint8_t>(y, x) = 255;
+            }
+        cv::Mat warped;
+        cv::remap(egrey, warped, map, cv::noArray(), cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(128));
+        ngrey.copyTo(warped, ~mask);  // off the face: the neutral itself, no flow
+        const auto tf = Clock::now();
+        cv::Mat forward, backward;
+        dis->calc(ngrey, warped, forward);
+        dis->calc(warped, ngrey, backward);
+        r.flow_ms += ms_since(tf);
+
+        // Observed flow per vertex, with its forward-backward check.
+        std::vector<Eigen::Vector2d> obs(static_cast<std::size_t>(n), Eigen::Vector2d::Zero());
+        std::vector<double> weight(static_cast<std::size_t>(n), 0.0);
+        std::vector<double> flows, inconsistencies;
+        int consistent = 0, candidates = 0;
+        for (Eigen::Index i = 0; i < n; ++i) {
+            const auto k = static_cast<std::size_t>(i);
+            if (!visible[k] || !usable[k]) continue;
+            ++candidates;
+            bool ok1 = false, ok2 = false;
+            const cv::Vec2f fw = bilinear<cv::Vec2f>(forward, pn[k], ok1);
+            const Eigen::Vector2d f(fw[0], fw[1]);
+            const cv::Vec2f bw = bilinear<cv::Vec2f>(backward, pn[k] + f, ok2);
+            if (!ok1 || !ok2) continue;
+            const double inconsistency = (f + Eigen::Vector2d(bw[0], bw[1])).norm();
+            inconsistencies.push_back(inconsistency);
+            if (inconsistency > o.max_inconsistency_px || f.norm() > o.max_flow_px) continue;
+            obs[k] = f;
+            weight[k] = 1.0;
+            flows.push_back(f.norm());
+            ++consistent;
+        }
+        // The colour image is taken at one instant and the range rows over the 2.5 s sweep, so as the head
+        // drifts each scan's colour is misregistered against its own raw mesh by a smooth, scan-specific
+        // field (simulated: up to ~4 mm, 10 px, by the last row). The flow cannot tell it from sliding;
+        // an affine field in the chart, fitted to the flow at the landmark vertices (where the bare
+        // result is right, within the clicking) or at every consistent vertex, is taken off.
+        if (o.bias != FlowBias::kNone) {
+            std::vector<Eigen::Index> at;
+            const Eigen::Index upto = o.bias == FlowBias::kAllVertices ? n : std::min<Eigen::Index>(n, BaseFace::kLandmarkCount);
+            for (Eigen::Index i = 0; i < upto; ++i)
+                if (weight[static_cast<std::size_t>(i)] > 0.0) at.push_back(i);
+            r.bias_landmarks = static_cast<int>(at.size());
+            if (at.size() >= 8) {
+                Eigen::MatrixXd A(static_cast<Eigen::Index>(at.size()), 3), B(static_cast<Eigen::Index>(at.size()), 2);
+                for (std::size_t k = 0; k < at.size(); ++k) {
+                    const auto i = static_cast<std::size_t>(at[k]);
+                    A.row(static_cast<Eigen::Index>(k)) << pn[i].x() / W, pn[i].y() / H, 1.0;
+                    B.row(static_cast<Eigen::Index>(k)) = obs[i].transpose();
+                }
+                const Eigen::MatrixXd X = A.colPivHouseholderQr().solve(B);
+                for (Eigen::Index i = 0; i < n; ++i) {
+                    const auto k = static_cast<std::size_t>(i);
+                    if (weight[k] > 0.0) obs[k] -= (Eigen::RowVector3d(pn[k].x() / W, pn[k].y() / H, 1.0) * X).transpose();
+                }
+                r.bias_px = (Eigen::RowVector3d(0.5, 0.5, 1.0) * X).norm();
+            }
+        }
+        // Screened smoothing (Jacobi), starting from the observations.
+        std::vector<Eigen::Vector2d> flow = obs, next(static_cast<std::size_t>(n));
+        for (int it = 0; it < o.smoothing_iterations; ++it) {
+            for (Eigen::Index i = 0; i < n; ++i) {
+                const auto k = static_cast<std::size_t>(i);
+                Eigen::Vector2d sum = weight[k] * obs[k];
+                double den = weight[k];
+                for (int j : adjacency[k]) {
+                    sum += o.smoothing * flow[static_cast<std::size_t>(j)];
+                    den += o.smoothing;
+                }
+                next[k] = den > 0.0 ? Eigen::Vector2d(sum / den) : flow[k];
+            }
+            std::swap(flow, next);
+        }
+        // Support: whether any observation reached the vertex through the smoothing.
+        std::vector<double> support = weight, snext(static_cast<std::size_t>(n));
+        for (int it = 0; it < o.smoothing_iterations; ++it) {
+            for (Eigen::Index i = 0; i < n; ++i) {
+                double m = support[static_cast<std::size_t>(i)];
+                for (int j : adjacency[static_cast<std::size_t>(i)]) m = std::max(m, support[static_cast<std::size_t>(j)]);
+                snext[static_cast<std::size_t>(i)] = m;
+            }
+            std::swap(support, snext);
+        }
+
+        // Move: the flowed chart point's expression pixel, back-projected onto the raw expression scan.
+        for (Eigen::Index i = 0; i < n; ++i) {
+            const auto k = static_cast<std::size_t>(i);
+            if (!usable[k] || !n_ok[k] || support[k] <= 0.0) continue;
+            if (!move_landmarks && i < BaseFace::kLandmarkCount) continue;
+            bool ok = false;
+            const cv::Vec2f q = bilinear<cv::Vec2f>(map, pn[k] + flow[k], ok);
+            if (!ok || q[0] < 0.0f) continue;
+            // All four map pixels must be on the chart (a -1 corner would drag the interpolation).
+            const int x = static_cast<int>(std::floor(pn[k].x() + flow[k].x())), y = static_cast<int>(std::floor(pn[k].y() + flow[k].y()));
+            if (!mask.at<std::uint8_t>(y, x) || !mask.at<std::uint8_t>(y, x + 1) || !mask.at<std::uint8_t>(y + 1, x) || !mask.at<std::uint8_t>(y + 1, x + 1))
+                continue;
+            const auto p = eimg.back_project({q[0], q[1]});
+            if (!p || (*p - bare.mesh.V.row(i).transpose()).norm() > o.max_move_mm) continue;
+            r.V.row(i) = p->transpose();
+            moved_once[k] = 1;
+        }
+        r.iterations = pass + 1;
+        r.consistent_share = candidates ? double(consistent) / double(candidates) : 0.0;
+        r.flow_px = summarise(flows);
+        r.inconsistency_px = summarise(inconsistencies);
+    }
+
+    r.kept.assign(static_cast<std::size_t>(n), 0);
+    std::vector<double> moved(static_cast<std::size_t>(n));
+    for (Eigen::Index i = 0; i < n; ++i) {
+        const double d = (r.V.row(i) - bare.mesh.V.row(i)).norm();
+        moved[static_cast<std::size_t>(i)] = d;
+        const bool landmark_held = !move_landmarks && i < BaseFace::kLandmarkCount;
+        if (!moved_once[static_cast<std::size_t>(i)] && !landmark_held) {
+            r.kept[static_cast<std::size_t>(i)] = 1;
+            ++r.kept_count;
+        }
+    }
+    r.moved_mm = summarise(moved);
+    r.total_ms = ms_since(t0);
+    return r;
+}
+
+}  // namespace facestation::processing

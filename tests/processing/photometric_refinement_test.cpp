@@ -1,0 +1,294 @@
+// Photometric (optical-flow) refinement of the correspondence (issue 14), alone ("flow") and after NICP
+// ("both"): against the simulator's truth, against the bare subdivision in every expression, mean and
+// p95 each asserted per expression; leaves a neutral-to-neutral pair alone; does not fold the mesh; keeps
+// and flags the vertices over a hole in the cheek; rejects bad parameters; and the pipeline runs it.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "facestation/core/error.h"
+#include "facestation/processing/face_regions.h"
+#include "facestation/processing/nonrigid_refinement.h"
+#include "facestation/processing/photometric_refinement.h"
+#include "facestation/processing/pipeline.h"
+#include "facestation/sim/correspondence_eval.h"
+#include "facestation/sim/person_scan.h"
+#include "test_data.h"
+
+namespace facestation::processing {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+CorrespondenceOptions lenient() {
+    CorrespondenceOptions o;
+    o.max_landmark_distance_mm = 15.0;  // the exact jaw landmarks can lie just off the raw mesh
+    return o;
+}
+
+struct Subject {
+    sim::Person person;
+    sim::AlbedoTexture albedo;
+    sim::PersonScan neutral;
+    CorrespondenceResult neutral_corr;
+};
+
+// One simulated person (seed 3; the NICP tests use 2), scanned neutral with the middle lens; made once.
+const Subject& subject(const FaceModel& model) {
+    static std::unique_ptr<Subject> s;
+    if (!s) {
+        s = std::make_unique<Subject>();
+        s->person = sim::make_person(model, 3);
+        s->albedo = sim::paint_albedo(model, s->person);
+        s->neutral = sim::scan_person(model, s->person, s->albedo, sim::Pose::kNeutral, 0);
+        s->neutral_corr = correspond(s->neutral.scan.scan.raw, s->neutral.truth.landmarks, lenient());
+    }
+    return *s;
+}
+
+FlowScan flow_scan(const sim::PersonScan& s) { return {&s.scan.scan.raw, &s.scan.scan.colour}; }
+
+
+double min_angle_deg(const Positions& V, const Triangles& F) {
+    double best = 180.0;
+    for (Eigen::Index f = 0; f < F.rows(); ++f)
+        for (int k = 0; k < 3; ++k) {
+            const Eigen::Vector3d a = V.row(F(f, k)), b = V.row(F(f, (k + 1) % 3)), c = V.row(F(f, (k + 2) % 3));
+            const double cosine = (b - a).normalized().dot((c - a).normalized());
+            best = std::min(best, std::acos(std::clamp(cosine, -1.0, 1.0)) * 180.0 / kPi);
+        }
+    return best;
+}
+
+// The triangles none of whose vertices was kept (a kept vertex is the bare method's, flagged).
+Triangles moved_triangles(const Triangles& F, const std::vector<char>& kept) {
+    std::vector<int> rows;
+    for (Eigen::Index f = 0; f < F.rows(); ++f)
+        if (!kept[static_cast<std::size_t>(F(f, 0))] && !kept[static_cast<std::size_t>(F(f, 1))] && !kept[static_cast<std::size_t>(F(f, 2))])
+            rows.push_back(static_cast<int>(f));
+    Triangles out(static_cast<Eigen::Index>(rows.size()), 3);
+    for (std::size_t k = 0; k < rows.size(); ++k) out.row(static_cast<Eigen::Index>(k)) = F.row(rows[k]);
+    return out;
+}
+
+// Triangles whose normal turns against the reference mesh's.
+int flipped_triangles(const Positions& V, const Positions& reference, const Triangles& F) {
+    int flipped = 0;
+    for (Eigen::Index f = 0; f < F.rows(); ++f) {
+        const auto normal = [&](const Positions& P) {
+            const Eigen::Vector3d a = P.row(F(f, 0)), b = P.row(F(f, 1)), c = P.row(F(f, 2));
+            return Eigen::Vector3d((b - a).cross(c - a));
+        };
+        flipped += normal(V).dot(normal(reference)) <= 0.0 ? 1 : 0;
+    }
+    return flipped;
+}
+
+double thin_share(const Positions& V, const Triangles& F) {
+    int thin = 0;
+    for (Eigen::Index f = 0; f < F.rows(); ++f) thin += min_angle_deg(V, F.middleRows(f, 1)) < 10.0 ? 1 : 0;
+    return F.rows() ? double(thin) / double(F.rows()) : 0.0;
+}
+
+// What the flow does NOT do yet: beat the bare method in every expression. On this person it wins mean
+// and p95 on fear and anger (flow) and anger (both) and loses elsewhere (README, Correspondence
+// refinement), so neither is the default and the issue's per-expression win is not asserted. What is
+// asserted per expression: the refinement stays near the bare result (mean no more than 15 % worse: a
+// wrong flow sign or an uncorrected colour misregistration doubled it) and the mesh does not fold
+// (flipped triangles under 1 % of the moved ones, thin ones no more than 2 % above the bare mesh's).
+TEST(PhotometricRefinement, FlowAndBothStayNearTheBareCorrespondenceInEveryExpressionWithoutFolding) {
+    FACESTATION_REQUIRE_MODEL(model);
+    const Subject& s = subject(model);
+    const sim::EvalTruth nt{&s.neutral.scan.truth, &s.neutral.truth.face_vertices};
+    for (const auto pose : {sim::Pose::kJoy, sim::Pose::kSadness, sim::Pose::kSurprise, sim::Pose::kFear, sim::Pose::kAnger,
+                            sim::Pose::kDisgust}) {
+        const sim::PersonScan e = sim::scan_person(model, s.person, s.albedo, pose, 0);
+        const CorrespondenceResult bare = correspond(e.scan.scan.raw, e.truth.landmarks, lenient());
+        const sim::EvalTruth et{&e.scan.truth, &e.truth.face_vertices};
+        const auto before = sim::evaluate_correspondence(model, nt, et, s.neutral_corr.mesh.V, bare.mesh.V);
+        const PhotometricResult flow = refine_photometric(s.neutral_corr.mesh.V, s.neutral_corr.mesh.F, flow_scan(s.neutral), bare, flow_scan(e));
+        // both: NICP, then the flow from its result.
+        const SurfaceQuery scan(e.scan.scan.raw.V, e.scan.scan.raw.F);
+        const NonrigidResult nicp = refine_nonrigid(s.neutral_corr.mesh.V, s.neutral_corr.mesh.F, bare, scan);
+        CorrespondenceResult after_nicp = bare;
+        after_nicp.mesh.V = nicp.V;
+        after_nicp.fallback = nicp.kept;
+        const PhotometricResult both =
+            refine_photometric(s.neutral_corr.mesh.V, s.neutral_corr.mesh.F, flow_scan(s.neutral), after_nicp, flow_scan(e));
+        for (const auto* r : {&flow, &both}) {
+            const char* name = r == &flow ? "flow" : "both";
+            const auto after = sim::evaluate_correspondence(model, nt, et, s.neutral_corr.mesh.V, r->V);
+            const Triangles moved = moved_triangles(bare.mesh.F, r->kept);
+            const int flips = flipped_triangles(r->V, s.neutral_corr.mesh.V, moved);
+            const int bare_flips = flipped_triangles(bare.mesh.V, s.neutral_corr.mesh.V, moved);
+            const double angle = min_angle_deg(r->V, moved);
+            const double thin = thin_share(r->V, moved), bare_thin = thin_share(bare.mesh.V, moved);
+            std::printf("%-9s %s: bare %.3f / %.3f mm, refined %.3f / %.3f mm (consistent %.0f %%, kept %d, flipped %d vs bare %d, "
+                        "min angle %.1f deg, thin %.2f %% vs %.2f %%, %.0f ms)\n",
+                        std::string(sim::pose_name(pose)).c_str(), name, before.overall.mean, before.overall.p95, after.overall.mean,
+                        after.overall.p95, 100 * r->consistent_share, r->kept_count, flips, bare_flips, angle, 100 * thin, 100 * bare_thin,
+                        r->total_ms);
+            EXPECT_LT(after.overall.mean, 1.15 * before.overall.mean) << name << " " << sim::pose_name(pose);
+            EXPECT_LT(after.overall.p95, 1.15 * before.overall.p95) << name << " " << sim::pose_name(pose);
+            EXPECT_LE(flips, 0.01 * static_cast<double>(moved.rows())) << name << " " << sim::pose_name(pose);
+            EXPECT_LE(thin, bare_thin + 0.02) << name << " " << sim::pose_name(pose);
+            EXPECT_LT(r->kept_count, r->V.rows() / 2) << name << " " << sim::pose_name(pose);
+        }
+    }
+}
+
+TEST(PhotometricRefinement, LeavesANeutralToNeutralPairUnchanged) {
+    FACESTATION_REQUIRE_MODEL(model);
+    const Subject& s = subject(model);
+    const PhotometricResult r =
+        refine_photometric(s.neutral_corr.mesh.V, s.neutral_corr.mesh.F, flow_scan(s.neutral), s.neutral_corr, flow_scan(s.neutral));
+    std::printf("neutral pair: moved %.4f mean, %.4f p95, %.4f max mm\n", r.moved_mm.mean, r.moved_mm.p95, r.moved_mm.max);
+    EXPECT_LT(r.moved_mm.max, 0.05);
+    EXPECT_GT(r.consistent_share, 0.5);  // it did look: the flow was measured, and found zero
+}
+
+TEST(PhotometricRefinement, KeepsAndFlagsTheVerticesOverAHoleInTheCheek) {
+    FACESTATION_REQUIRE_MODEL(model);
+    const Subject& s = subject(model);
+    const sim::PersonScan e = sim::scan_person(model, s.person, s.albedo, sim::Pose::kJoy, 0);
+    const CorrespondenceResult whole = correspond(e.scan.scan.raw, e.truth.landmarks, lenient());
+    const auto& regions = vertex_regions();
+    const double mid_x = whole.mesh.V.col(0).mean();
+    Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+    int count = 0;
+    for (std::size_t i = 0; i < regions.size(); ++i)
+        if (regions[i] == FaceRegion::kCheeks && whole.mesh.V(static_cast<Eigen::Index>(i), 0) < mid_x) {
+            centre += whole.mesh.V.row(static_cast<Eigen::Index>(i)).transpose();
+            ++count;
+        }
+    ASSERT_GT(count, 100);
+    centre /= count;
+    const double radius = 10.0;
+    Mesh holed = e.scan.scan.raw;
+    std::vector<int> keep;
+    for (Eigen::Index f = 0; f < holed.F.rows(); ++f) {
+        bool inside = false;
+        for (int k = 0; k < 3; ++k) inside |= (holed.V.row(holed.F(f, k)).transpose() - centre).norm() < radius;
+        if (!inside) keep.push_back(static_cast<int>(f));
+    }
+    Triangles F(static_cast<Eigen::Index>(keep.size()), 3);
+    for (std::size_t k = 0; k < keep.size(); ++k) F.row(static_cast<Eigen::Index>(k)) = holed.F.row(keep[k]);
+    holed.F = F;
+    const CorrespondenceResult bare = correspond(holed, e.truth.landmarks, lenient());
+    const PhotometricResult r =
+        refine_photometric(s.neutral_corr.mesh.V, s.neutral_corr.mesh.F, flow_scan(s.neutral), bare, {&holed, &e.scan.scan.colour});
+    int in_hole = 0;
+    for (Eigen::Index i = 0; i < r.V.rows(); ++i) {
+        if ((whole.mesh.V.row(i).transpose() - centre).norm() > radius - 2.0) continue;  // well inside the hole
+        ++in_hole;
+        EXPECT_TRUE(r.kept[static_cast<std::size_t>(i)]) << "vertex " << i;
+        EXPECT_EQ((r.V.row(i) - bare.mesh.V.row(i)).norm(), 0.0) << "vertex " << i;
+    }
+    std::printf("hole: %d vertices inside, %d kept in all\n", in_hole, r.kept_count);
+    EXPECT_GT(in_hole, 20);
+    EXPECT_GE(r.kept_count, in_hole);
+}
+
+TEST(PhotometricRefinement, BadParametersGiveAClearError) {
+    const auto expect_invalid = [](const PhotometricOptions& o, const std::string& words) {
+        try {
+            validate_photometric_options(o);
+            ADD_FAILURE() << "accepted: " << words;
+        } catch (const Error& e) {
+            EXPECT_EQ(e.code(), ErrorCode::kInvalidArgument);
+            EXPECT_NE(std::string(e.what()).find(words), std::string::npos) << e.what();
+        }
+    };
+    PhotometricOptions o;
+    o.iterations = 0;
+    expect_invalid(o, "iterations");
+    o = {};
+    o.patch_size = 2;
+    expect_invalid(o, "patch_size");
+    o = {};
+    o.patch_stride = 20;
+    expect_invalid(o, "patch_stride");
+    o = {};
+    o.normalise_sigma_px = std::nan("");
+    expect_invalid(o, "normalise_sigma_px");
+    o = {};
+    o.max_inconsistency_px = 0.0;
+    expect_invalid(o, "max_inconsistency_px");
+    o = {};
+    o.smoothing = -1.0;
+    expect_invalid(o, "smoothing");
+    o = {};
+    o.max_move_mm = -2.0;
+    expect_invalid(o, "max_move_mm");
+    EXPECT_NO_THROW(validate_photometric_options(PhotometricOptions{}));
+
+    // Sizes that do not match, and a scan without colour.
+    Mesh raw;
+    raw.V = Positions::Random(3, 3);
+    raw.F.resize(1, 3);
+    raw.F << 0, 1, 2;
+    raw.uv = TexCoords::Constant(3, 2, 0.5);
+    ColourImage colour{4, 4, std::vector<std::uint8_t>(48, 100)};
+    CorrespondenceResult bare;
+    bare.mesh.V = Positions::Random(59, 3);
+    bare.fallback.assign(59, 0);
+    const Positions V = Positions::Random(60, 3);
+    const auto expect_refused = [&](const FlowScan& scan, const CorrespondenceResult& b, const std::string& words) {
+        try {
+            refine_photometric(V, raw.F, scan, b, scan);
+            ADD_FAILURE() << "accepted: " << words;
+        } catch (const Error& e) {
+            EXPECT_EQ(e.code(), ErrorCode::kInvalidArgument);
+            EXPECT_NE(std::string(e.what()).find(words), std::string::npos) << e.what();
+        }
+    };
+    expect_refused({&raw, &colour}, bare, "must match");
+    bare.mesh.V = Positions::Random(60, 3);
+    bare.fallback.assign(60, 0);
+    expect_refused({&raw, nullptr}, bare, "colour image");
+    Mesh no_uv = raw;
+    no_uv.uv.resize(0, 2);
+    expect_refused({&no_uv, &colour}, bare, "no uv");
+}
+
+TEST(PhotometricRefinement, ThePipelineRunsEveryMethodAndNeedsColourForTheFlow) {
+    FACESTATION_REQUIRE_MODEL(model);
+    const Subject& s = subject(model);
+    const sim::PersonScan e = sim::scan_person(model, s.person, s.albedo, sim::Pose::kSurprise, 0);
+    PipelineOptions o;
+    o.correspondence = lenient();
+    const auto pose_scan = [](const sim::PersonScan& p, const char* pose) {
+        PoseScan ps;
+        ps.pose = pose;
+        ps.range = p.scan.scan.range;
+        ps.colour = p.scan.scan.colour;
+        ps.landmarks = p.truth.landmarks;
+        return ps;
+    };
+    const CorrespondedScan neutral = correspond_scan(pose_scan(s.neutral, "neutral"), o);
+    const CorrespondedScan bare = correspond_scan(pose_scan(e, "surprise"), o);
+    ASSERT_TRUE(bare.colour.has_value());
+    for (const auto method : {RefineMethod::kNicp, RefineMethod::kFlow, RefineMethod::kBoth}) {
+        CorrespondedScan refined = bare;
+        o.refine = method;
+        refine_correspondence(refined, neutral, o);
+        const bool nicp = method != RefineMethod::kFlow, flow = method != RefineMethod::kNicp;
+        EXPECT_EQ(refined.refinement.has_value(), nicp) << refine_method_name(method);
+        EXPECT_EQ(refined.photometric.has_value(), flow) << refine_method_name(method);
+        EXPECT_GT((refined.correspondence.mesh.V - bare.correspondence.mesh.V).rowwise().norm().maxCoeff(), 0.1) << refine_method_name(method);
+        EXPECT_GT(refined.times.refinement_ms, 0.0);
+    }
+    CorrespondedScan colourless = bare;
+    colourless.colour.reset();
+    o.refine = RefineMethod::kFlow;
+    try {
+        refine_correspondence(colourless, neutral, o);
+        ADD_FAILURE() << "flow without colour accepted";
+    } catch (const Error& e) {
+        EXPECT_EQ(e.code(), ErrorCode::kInvalidArgument);
+        EXPECT_NE(std::string(e.what()).find("colour"), std::string::npos) << e.what();
+    }
+}
+
+}  // namespace
+}  // namespace facestation::processing
