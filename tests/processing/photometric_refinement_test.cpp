@@ -175,18 +175,28 @@ TEST(PhotometricRefinement, KeepsAndFlagsTheVerticesOverAHoleInTheCheek) {
     for (std::size_t k = 0; k < keep.size(); ++k) F.row(static_cast<Eigen::Index>(k)) = holed.F.row(keep[k]);
     holed.F = F;
     const CorrespondenceResult bare = correspond(holed, e.truth.landmarks, lenient());
-    const PhotometricResult r =
+    const PhotometricResult flow =
         refine_photometric(s.neutral_corr.mesh.V, s.neutral_corr.mesh.F, flow_scan(s.neutral), bare, {&holed, &e.scan.scan.colour});
-    int in_hole = 0;
-    for (Eigen::Index i = 0; i < r.V.rows(); ++i) {
-        if ((whole.mesh.V.row(i).transpose() - centre).norm() > radius - 2.0) continue;  // well inside the hole
-        ++in_hole;
-        EXPECT_TRUE(r.kept[static_cast<std::size_t>(i)]) << "vertex " << i;
-        EXPECT_EQ((r.V.row(i) - bare.mesh.V.row(i)).norm(), 0.0) << "vertex " << i;
+    // both: NICP on the holed scan, then the flow from its result (as refine_correspondence runs them).
+    const SurfaceQuery holed_scan(holed.V, holed.F);
+    const NonrigidResult nicp = refine_nonrigid(s.neutral_corr.mesh.V, s.neutral_corr.mesh.F, bare, holed_scan);
+    CorrespondenceResult after_nicp = bare;
+    after_nicp.mesh.V = nicp.V;
+    after_nicp.fallback = nicp.kept;
+    const PhotometricResult both =
+        refine_photometric(s.neutral_corr.mesh.V, s.neutral_corr.mesh.F, flow_scan(s.neutral), after_nicp, {&holed, &e.scan.scan.colour});
+    for (const auto* r : {&flow, &both}) {
+        int in_hole = 0;
+        for (Eigen::Index i = 0; i < r->V.rows(); ++i) {
+            if ((whole.mesh.V.row(i).transpose() - centre).norm() > radius - 2.0) continue;  // well inside the hole
+            ++in_hole;
+            EXPECT_TRUE(r->kept[static_cast<std::size_t>(i)]) << "vertex " << i;
+            EXPECT_EQ((r->V.row(i) - bare.mesh.V.row(i)).norm(), 0.0) << "vertex " << i;
+        }
+        std::printf("hole (%s): %d vertices inside, %d kept in all\n", r == &flow ? "flow" : "both", in_hole, r->kept_count);
+        EXPECT_GT(in_hole, 20);
+        EXPECT_GE(r->kept_count, in_hole);
     }
-    std::printf("hole: %d vertices inside, %d kept in all\n", in_hole, r.kept_count);
-    EXPECT_GT(in_hole, 20);
-    EXPECT_GE(r.kept_count, in_hole);
 }
 
 TEST(PhotometricRefinement, BadParametersGiveAClearError) {
