@@ -46,6 +46,14 @@ BENCHMARK(BM_AutoLandmarksFine)->Unit(benchmark::kMillisecond);
 void BM_AutoLandmarksFineNoColour(benchmark::State& state) { run(state, {}, false); }
 BENCHMARK(BM_AutoLandmarksFineNoColour)->Unit(benchmark::kMillisecond);
 
+// Without the non-rigid stage (the model fit alone): what that stage costs.
+void BM_AutoLandmarksFineNoNonrigid(benchmark::State& state) {
+    processing::AutoLandmarkOptions o;
+    o.nonrigid_stiffness.clear();
+    run(state, o, true);
+}
+BENCHMARK(BM_AutoLandmarksFineNoNonrigid)->Unit(benchmark::kMillisecond);
+
 void BM_AutoLandmarksRigidOnlyBaseline(benchmark::State& state) {
     processing::AutoLandmarkOptions o;
     o.fit_coefficients = false;

@@ -104,6 +104,12 @@ int main(int argc, char** argv) {
         else if (a == "--min-cutoff") fit_options.min_cutoff_mm = std::stod(v);
         else if (a == "--refine-radius") fit_options.refine_radius_mm = std::stod(v);
         else if (a == "--refine-prior") fit_options.refine_prior = std::stod(v);
+        else if (a == "--nonrigid") {
+            fit_options.nonrigid_stiffness.clear();
+            if (v != "0")
+                for (const auto& x : split(v)) fit_options.nonrigid_stiffness.push_back(std::stod(x));
+        } else if (a == "--nonrigid-pairings") fit_options.nonrigid_pairings = std::stoi(v);
+        else if (a == "--nonrigid-point") fit_options.nonrigid_point_weight = std::stod(v);
         // Held-out people from this seed, drawn like the training people (an in-distribution check).
         else if (a == "--first-held-out") first_held_out = std::stoull(v);
         else if (a == "--default-people") default_people = v != "0";

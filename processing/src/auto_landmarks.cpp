@@ -8,6 +8,8 @@
 #include <cmath>
 #include <cstdio>
 
+#include <Eigen/SparseCholesky>
+
 #include "facestation/core/error.h"
 #include "facestation/processing/base_face.h"
 #include "facestation/processing/face_landmarks_2d.h"
@@ -353,21 +355,79 @@ AutoLandmarks place_landmarks_automatically(const LandmarkModel& model, const Sc
         throw_error(ErrorCode::kNotFound, "automatic landmarks: no face in the scan (the face model matched " +
                                               std::to_string(100 * inliers / nv) + "% of its points)");
 
+    // Non-rigid stage: the fitted surface deformed onto the scan where the model's span cannot follow.
+    // Unknown displacements D (nv x 3) minimise sum_i w_i ((n_i . (y_i + d_i - p_i))^2 + eps |y_i + d_i - p_i|^2)
+    // + stiffness * sum_edges |d_a - d_b|^2: a 3nv sparse system (1,908 unknowns), factorised per solve.
+    // Points without a pair follow their neighbours (the membrane's harmonic fill), so holes and the
+    // missing half of a face keep the model's shape.
+    Positions Yd = Y;
+    if (!options.nonrigid_stiffness.empty() && options.iterations > 0 && options.fit_coefficients) {
+        const auto edges = unique_edges(model.triangles);
+        std::vector<Eigen::Triplet<double>> membrane;
+        for (Eigen::Index e = 0; e < edges.rows(); ++e) {
+            const int a = edges(e, 0), b = edges(e, 1);
+            for (int c = 0; c < 3; ++c) {
+                membrane.emplace_back(3 * a + c, 3 * a + c, 1.0);
+                membrane.emplace_back(3 * b + c, 3 * b + c, 1.0);
+                membrane.emplace_back(3 * a + c, 3 * b + c, -1.0);
+                membrane.emplace_back(3 * b + c, 3 * a + c, -1.0);
+            }
+        }
+        Eigen::SparseMatrix<double> L(3 * nv, 3 * nv);
+        L.setFromTriplets(membrane.begin(), membrane.end());
+        Positions D = Positions::Zero(nv, 3);
+        const double eps = options.nonrigid_point_weight;
+        Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver;
+        bool analysed = false;
+        for (double stiffness : options.nonrigid_stiffness) {
+            for (int pass = 0; pass < options.nonrigid_pairings; ++pass) {
+                const Positions Ycur = Y + D;
+                const std::vector<Pair> q = pair_up(query, Ycur, vertex_normals(Ycur, model.triangles), 3.0 * options.min_cutoff_mm,
+                                                    2.0 * options.min_cutoff_mm);
+                std::vector<Eigen::Triplet<double>> data;
+                Eigen::VectorXd rhs = Eigen::VectorXd::Zero(3 * nv);
+                for (Eigen::Index i = 0; i < nv; ++i) {
+                    const Pair& p = q[static_cast<std::size_t>(i)];
+                    // A tiny pull towards no displacement keeps every block positive definite.
+                    Eigen::Matrix3d H = 1e-4 * Eigen::Matrix3d::Identity();
+                    Eigen::Vector3d g = Eigen::Vector3d::Zero();
+                    if (p.w > 0) {
+                        const Eigen::Matrix3d M = p.w * (p.n * p.n.transpose() + eps * Eigen::Matrix3d::Identity());
+                        H += M;
+                        g = M * (p.p - Y.row(i).transpose());
+                    }
+                    for (int r = 0; r < 3; ++r)
+                        for (int c = 0; c < 3; ++c) data.emplace_back(3 * static_cast<int>(i) + r, 3 * static_cast<int>(i) + c, H(r, c));
+                    rhs.segment<3>(3 * i) = g;
+                }
+                Eigen::SparseMatrix<double> A(3 * nv, 3 * nv);
+                A.setFromTriplets(data.begin(), data.end());
+                A += stiffness * L;
+                if (!analysed) solver.analyzePattern(A), analysed = true;
+                solver.factorize(A);
+                if (solver.info() != Eigen::Success) break;
+                const Eigen::VectorXd x = solver.solve(rhs);
+                for (Eigen::Index i = 0; i < nv; ++i) D.row(i) = x.segment<3>(3 * i).transpose();
+            }
+        }
+        Yd = Y + D;
+    }
+
     // Local refinement of each landmark: its patch of the fitted surface translated onto the scan.
-    Positions refined = Y.topRows(kLandmarks);
+    Positions refined = Yd.topRows(kLandmarks);
     if (options.refine_radius_mm > 0 && options.refine_iterations > 0) {
-        const Positions N = vertex_normals(Y, model.triangles);
+        const Positions N = vertex_normals(Yd, model.triangles);
         const double r2 = options.refine_radius_mm * options.refine_radius_mm;
         for (int l = 0; l < kLandmarks; ++l) {
             std::vector<Eigen::Index> patch;
             for (Eigen::Index i = 0; i < nv; ++i)
-                if ((Y.row(i) - Y.row(l)).squaredNorm() <= r2) patch.push_back(i);
+                if ((Yd.row(i) - Yd.row(l)).squaredNorm() <= r2) patch.push_back(i);
             Eigen::Vector3d delta = Eigen::Vector3d::Zero();
             for (int it = 0; it < options.refine_iterations; ++it) {
                 Eigen::Matrix3d H = options.refine_prior * Eigen::Matrix3d::Identity();
                 Eigen::Vector3d g = options.refine_prior * delta;
                 for (Eigen::Index i : patch) {
-                    const Eigen::Vector3d y = Y.row(i).transpose() + delta;
+                    const Eigen::Vector3d y = Yd.row(i).transpose() + delta;
                     const auto hit = query.closest_point(y, 3.0 * options.min_cutoff_mm);
                     if (!hit || hit->normal.dot(N.row(i).transpose()) < 0.5) continue;
                     const Eigen::Vector3d d = y - hit->point;

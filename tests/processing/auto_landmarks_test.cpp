@@ -1,6 +1,7 @@
 // Automatic landmarks (processing/auto_landmarks.h) on simulated people: a model trained on 10 people
 // (neutral + joy, scanned and corresponded from their true landmarks) placed on held-out people drawn
-// with more shape variation than any training person, against the truth and the simulated operator;
+// with the simulator's default variation (beyond the model's span), against the truth and the
+// simulated operator;
 // low confidence for a turned head and a half-missing face; serialisation and bad input.
 #include "facestation/processing/auto_landmarks.h"
 
@@ -94,7 +95,10 @@ TEST(AutoLandmarks, HeldOutPeopleAgainstTruthAndTheOperator) {
     int confident = 0;
     constexpr int kHeldOut = 3;
     for (int h = 0; h < kHeldOut; ++h) {
-        const sim::PersonOptions people = sim::held_out_people();
+        // The held-out people: drawn with the simulator's default variation, which is already
+        // beyond any model the station learns (the sim's 100 identity modes and a per-person smooth
+        // deformation field against the model's subjects - 1 modes).
+        const sim::PersonOptions people{};
         const sim::Person person = sim::make_person(face_model, kFirstHeldOutSeed + static_cast<std::uint64_t>(h), people);
         sim::AlbedoOptions ao;
         ao.face_size = 512, ao.head_size = 256;
@@ -128,11 +132,13 @@ TEST(AutoLandmarks, HeldOutPeopleAgainstTruthAndTheOperator) {
     std::printf("landmark error mm (mean / p95 / max): automatic %.2f / %.2f / %.2f, mean shape at initial pose %.2f / %.2f / %.2f, "
                 "operator %.2f / %.2f / %.2f; correspondence mean mm: automatic %.2f, operator %.2f; %d of %d confident\n",
                 a.mean, a.p95, a.max, b.mean, b.p95, b.max, o.mean, o.p95, o.max, auto_corr, operator_corr, confident, 2 * kHeldOut);
-    // The figures reached (README, "Automatic landmarks"): the goal of < 1 mm is not reached on
-    // people this far outside a 10-person model; the fit must beat its own starting point clearly.
-    EXPECT_LT(a.mean, 4.0);
+    // The figures reached (README, "Automatic landmarks"; 2.46 mm here, 2.54 mm over 8 people in
+    // landmarks_eval): the goal of < 1 mm is not reached with a 10-person model; the fit must
+    // beat its own starting point clearly, and the pipeline's correspondence with these landmarks must
+    // be within the 20 % of the operator's.
+    EXPECT_LT(a.mean, 2.7);
     EXPECT_LT(a.mean, 0.85 * b.mean);
-    EXPECT_LT(auto_corr, 1.5 * operator_corr);
+    EXPECT_LE(auto_corr, 1.2 * operator_corr);
 }
 
 TEST(AutoLandmarks, TurnedHeadAndHalfAFaceGetLowConfidence) {

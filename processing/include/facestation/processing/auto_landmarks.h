@@ -74,6 +74,13 @@ struct AutoLandmarkOptions {
     double max_pair_mm = 12.0;        // closest-point pairs farther apart are ignored (holes, the scan's edge)
     double min_cutoff_mm = 1.5;       // the robust (Tukey) cut-off shrinks to this
     double landmark_2d_sigma_mm = 4.0;  // weight of the dlib points lifted to 3D in the fit (0: off)
+    // Non-rigid stage after the model fit: the fitted 636-vertex surface deformed onto the scan beyond
+    // the PCA's span (a person's shape the catalogue has not seen), by regularised least squares on
+    // robust point-to-plane pairs with a membrane energy on the displacements, its stiffness lowered
+    // step by step (in units of one full-weight pair per edge; chosen by measurement). Empty: off.
+    std::vector<double> nonrigid_stiffness = {20.0, 5.0, 2.0, 1.0};
+    int nonrigid_pairings = 2;          // pairings (and solves) per stiffness step
+    double nonrigid_point_weight = 0.1; // weight of the point-to-point part of each pair (keeps it from sliding)
     // Local refinement: the fitted surface patch around each landmark (this radius) translated by robust
     // point-to-plane steps onto the scan, so that its curvature (nose, eye sockets, lips) locks on where
     // the model's shape could not follow the person; the prior keeps flat patches from sliding.
