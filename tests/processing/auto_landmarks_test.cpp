@@ -1,8 +1,8 @@
 // Automatic landmarks (processing/auto_landmarks.h) on simulated people: a model trained on 10 people
 // (neutral + joy, scanned and corresponded from their true landmarks) placed on held-out people drawn
 // with the simulator's default variation (beyond the model's span), against the truth and the
-// simulated operator;
-// low confidence for a turned head and a half-missing face; serialisation and bad input.
+// simulated operator; low confidence for a turned head and a half-missing face; serialisation and bad
+// input.
 #include "facestation/processing/auto_landmarks.h"
 
 #include <gtest/gtest.h>
