@@ -9,6 +9,10 @@
 //
 //   build/bench/processing/landmarks_eval [--sizes 10,30,100] [--held-out 8] [--colour-width 320]
 //       [--mode fast|fine] [--train-poses neutral,joy] [--test-pose joy] [--per-landmark 1]
+//       [--default-people 1] [--nonrigid 20,5,2,1 | 0] [--nonrigid-pairings 2] [--nonrigid-point 0.1]
+//
+// --default-people 1: held-out people drawn with the simulator's default variation (the test
+// set; still beyond the model); otherwise the stress set. --nonrigid 0: without the non-rigid stage.
 //
 // Prints Markdown tables on stdout and progress and timings on stderr.
 #include <chrono>

@@ -7,8 +7,9 @@
 // scanner, symmetry plane; dlib's 68 points on the registered colour image lifted to 3D through the
 // raw mesh's uv/pixels when a colour image is given), then alternating rigid alignment and
 // shape-coefficient fitting to the raw mesh (point-to-plane, robust weights, regularised by the
-// model's variance), then a local refinement of each landmark (curvature; colour edges at the eye and
-// lip corners). Every landmark gets a confidence; a fit below the threshold needs an operator's review.
+// model's variance), then a non-rigid deformation of the fitted surface onto the scan (shape beyond the
+// model's span) and a local refinement of each landmark's patch (curvature). Every landmark gets a
+// confidence; a fit below the threshold needs an operator's review.
 #pragma once
 
 #include <optional>
