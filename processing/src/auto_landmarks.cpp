@@ -188,7 +188,9 @@ AutoLandmarks place_landmarks_automatically(const LandmarkModel& model, const Sc
                                             const AutoLandmarkOptions& options) {
     const auto t0 = std::chrono::steady_clock::now();
     if (options.min_training_subjects < 2 || options.iterations < 0 || options.regularisation < 0 || options.max_pair_mm <= 0 ||
-        options.min_cutoff_mm <= 0 || options.review_below < 0 || options.review_below > 1)
+        options.min_cutoff_mm <= 0 || options.review_below < 0 || options.review_below > 1 || options.nonrigid_pairings < 0 ||
+        options.nonrigid_point_weight < 0 ||
+        std::any_of(options.nonrigid_stiffness.begin(), options.nonrigid_stiffness.end(), [](double s) { return !(s > 0); }))
         throw_error(ErrorCode::kInvalidArgument, "automatic landmarks: bad options");
     if (model.subjects() < options.min_training_subjects)
         throw_error(ErrorCode::kInvalidArgument, "automatic landmarks: model has " + std::to_string(model.subjects()) +
