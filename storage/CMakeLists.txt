@@ -8,6 +8,7 @@ find_package(OpenSSL REQUIRED)
 find_package(CURL REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(PQXX REQUIRED IMPORTED_TARGET libpqxx)
+pkg_check_modules(PQ REQUIRED IMPORTED_TARGET libpq)
 add_library(facestation_storage
   src/sqlite_db.cpp
   src/fault_vfs.cpp
@@ -23,10 +24,11 @@ add_library(facestation_storage
   src/central_schema.cpp
   src/central_catalogue.cpp
   src/object_store.cpp
+  src/fleet_sync.cpp
 )
 add_library(facestation::storage ALIAS facestation_storage)
 target_include_directories(facestation_storage PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(facestation_storage
   PUBLIC facestation::core
-  PRIVATE SQLite::SQLite3 OpenSSL::Crypto CURL::libcurl PkgConfig::PQXX nlohmann_json::nlohmann_json)
+  PRIVATE SQLite::SQLite3 OpenSSL::Crypto CURL::libcurl PkgConfig::PQXX PkgConfig::PQ nlohmann_json::nlohmann_json)
 facestation_warnings(facestation_storage)

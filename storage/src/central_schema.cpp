@@ -193,7 +193,20 @@ ALTER TABLE landmark_sets ADD COLUMN review_reasons text NOT NULL DEFAULT '';
 ALTER TABLE landmarks ADD COLUMN confidence double precision;
 )sql";
 
-constexpr CentralStep kSteps[] = {{1, kCentral1}, {2, kCentral2}};
+// Step 3: fleet bookkeeping (not catalogue concepts, named fleet_*): the erasure tombstones every
+// station sends and pulls, in arrival order (seq), with no personal data: a station, its subject id
+// and the time.
+constexpr const char* kCentral3 = R"sql(
+CREATE TABLE fleet_tombstones(
+  seq bigserial PRIMARY KEY,
+  station text NOT NULL,
+  subject_id bigint NOT NULL,
+  erased_ms bigint NOT NULL,
+  received_ms bigint NOT NULL,
+  UNIQUE(station, subject_id));
+)sql";
+
+constexpr CentralStep kSteps[] = {{1, kCentral1}, {2, kCentral2}, {3, kCentral3}};
 static_assert(sizeof(kSteps) / sizeof(kSteps[0]) == kCentralSchemaVersion, "one step per schema version");
 
 }  // namespace

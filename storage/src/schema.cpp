@@ -1,8 +1,8 @@
 // Migrations of the catalogue schema. Version 1 is the first released schema (subjects to
 // displacement matrices); version 2 adds provenance to displacement matrices, models, the job
 // queue and the audit log; version 3 the kind of a subject and the purpose of a model; version 4
-// what an automatic landmark fit adds to a landmark set (its model, confidences, review state).
-// Never edit a released step: add the next one.
+// what an automatic landmark fit adds to a landmark set (its model, confidences, review state);
+// version 5 the fleet outbox (fleet_sync.h). Never edit a released step: add the next one.
 #include "schema.h"
 
 #include <string>
@@ -165,11 +165,112 @@ CREATE INDEX landmark_sets_model ON landmark_sets(model_id);
 ALTER TABLE landmarks ADD COLUMN confidence REAL;
 )sql";
 
+// Version 5: the fleet outbox, station-local bookkeeping (not catalogue concepts; the tables are
+// named fleet_*). Triggers enqueue a subject in the same transaction as any write to its rows, so
+// a write the catalogue acknowledged cannot be missed by the uploader whatever code path made it,
+// and erasing a subject leaves a tombstone (its id and the time: no personal data). A station that
+// never joins a fleet pays one small upsert per write. `generation` counts changes;
+// `synced_generation` is the last one the centre has; `changed_ms` is the first unsent change.
+// Self-contained so that it can be renumbered when merged after other steps.
+constexpr const char* kVersion5 = R"sql(
+CREATE TABLE fleet_outbox(
+  subject_id INTEGER PRIMARY KEY,
+  generation INTEGER NOT NULL DEFAULT 1,
+  synced_generation INTEGER NOT NULL DEFAULT 0,
+  changed_ms INTEGER NOT NULL,
+  synced_ms INTEGER);
+CREATE TABLE fleet_tombstones(
+  subject_id INTEGER PRIMARY KEY,
+  erased_ms INTEGER NOT NULL,
+  sent_ms INTEGER);
+CREATE TABLE fleet_state(key TEXT PRIMARY KEY, value TEXT NOT NULL) WITHOUT ROWID;
+-- Landmarks go in with their set, in its transaction: the set's trigger covers them.
+CREATE TRIGGER fleet_subjects_insert AFTER INSERT ON subjects BEGIN
+  INSERT INTO fleet_outbox(subject_id, changed_ms) SELECT NEW.id, CAST((julianday('now') - 2440587.5) * 86400000 AS INTEGER) WHERE NEW.id IS NOT NULL
+    ON CONFLICT(subject_id) DO UPDATE SET generation = generation + 1,
+      changed_ms = CASE WHEN synced_generation >= generation THEN excluded.changed_ms ELSE changed_ms END;
+END;
+CREATE TRIGGER fleet_subjects_update AFTER UPDATE ON subjects BEGIN
+  INSERT INTO fleet_outbox(subject_id, changed_ms) SELECT NEW.id, CAST((julianday('now') - 2440587.5) * 86400000 AS INTEGER) WHERE NEW.id IS NOT NULL
+    ON CONFLICT(subject_id) DO UPDATE SET generation = generation + 1,
+      changed_ms = CASE WHEN synced_generation >= generation THEN excluded.changed_ms ELSE changed_ms END;
+END;
+CREATE TRIGGER fleet_consents_insert AFTER INSERT ON consents BEGIN
+  INSERT INTO fleet_outbox(subject_id, changed_ms) SELECT NEW.subject_id, CAST((julianday('now') - 2440587.5) * 86400000 AS INTEGER) WHERE NEW.subject_id IS NOT NULL
+    ON CONFLICT(subject_id) DO UPDATE SET generation = generation + 1,
+      changed_ms = CASE WHEN synced_generation >= generation THEN excluded.changed_ms ELSE changed_ms END;
+END;
+CREATE TRIGGER fleet_consents_update AFTER UPDATE ON consents BEGIN
+  INSERT INTO fleet_outbox(subject_id, changed_ms) SELECT NEW.subject_id, CAST((julianday('now') - 2440587.5) * 86400000 AS INTEGER) WHERE NEW.subject_id IS NOT NULL
+    ON CONFLICT(subject_id) DO UPDATE SET generation = generation + 1,
+      changed_ms = CASE WHEN synced_generation >= generation THEN excluded.changed_ms ELSE changed_ms END;
+END;
+CREATE TRIGGER fleet_sessions_insert AFTER INSERT ON sessions BEGIN
+  INSERT INTO fleet_outbox(subject_id, changed_ms) SELECT NEW.subject_id, CAST((julianday('now') - 2440587.5) * 86400000 AS INTEGER) WHERE NEW.subject_id IS NOT NULL
+    ON CONFLICT(subject_id) DO UPDATE SET generation = generation + 1,
+      changed_ms = CASE WHEN synced_generation >= generation THEN excluded.changed_ms ELSE changed_ms END;
+END;
+CREATE TRIGGER fleet_sessions_update AFTER UPDATE ON sessions BEGIN
+  INSERT INTO fleet_outbox(subject_id, changed_ms) SELECT NEW.subject_id, CAST((julianday('now') - 2440587.5) * 86400000 AS INTEGER) WHERE NEW.subject_id IS NOT NULL
+    ON CONFLICT(subject_id) DO UPDATE SET generation = generation + 1,
+      changed_ms = CASE WHEN synced_generation >= generation THEN excluded.changed_ms ELSE changed_ms END;
+END;
+CREATE TRIGGER fleet_captures_insert AFTER INSERT ON captures BEGIN
+  INSERT INTO fleet_outbox(subject_id, changed_ms) SELECT (SELECT subject_id FROM sessions WHERE id = NEW.session_id), CAST((julianday('now') - 2440587.5) * 86400000 AS INTEGER) WHERE (SELECT subject_id FROM sessions WHERE id = NEW.session_id) IS NOT NULL
+    ON CONFLICT(subject_id) DO UPDATE SET generation = generation + 1,
+      changed_ms = CASE WHEN synced_generation >= generation THEN excluded.changed_ms ELSE changed_ms END;
+END;
+CREATE TRIGGER fleet_captures_update AFTER UPDATE ON captures BEGIN
+  INSERT INTO fleet_outbox(subject_id, changed_ms) SELECT (SELECT subject_id FROM sessions WHERE id = NEW.session_id), CAST((julianday('now') - 2440587.5) * 86400000 AS INTEGER) WHERE (SELECT subject_id FROM sessions WHERE id = NEW.session_id) IS NOT NULL
+    ON CONFLICT(subject_id) DO UPDATE SET generation = generation + 1,
+      changed_ms = CASE WHEN synced_generation >= generation THEN excluded.changed_ms ELSE changed_ms END;
+END;
+CREATE TRIGGER fleet_capture_files_insert AFTER INSERT ON capture_files BEGIN
+  INSERT INTO fleet_outbox(subject_id, changed_ms) SELECT (SELECT s.subject_id FROM captures c JOIN sessions s ON s.id = c.session_id WHERE c.id = NEW.capture_id), CAST((julianday('now') - 2440587.5) * 86400000 AS INTEGER) WHERE (SELECT s.subject_id FROM captures c JOIN sessions s ON s.id = c.session_id WHERE c.id = NEW.capture_id) IS NOT NULL
+    ON CONFLICT(subject_id) DO UPDATE SET generation = generation + 1,
+      changed_ms = CASE WHEN synced_generation >= generation THEN excluded.changed_ms ELSE changed_ms END;
+END;
+CREATE TRIGGER fleet_landmark_sets_insert AFTER INSERT ON landmark_sets BEGIN
+  INSERT INTO fleet_outbox(subject_id, changed_ms) SELECT (SELECT s.subject_id FROM captures c JOIN sessions s ON s.id = c.session_id WHERE c.id = NEW.capture_id), CAST((julianday('now') - 2440587.5) * 86400000 AS INTEGER) WHERE (SELECT s.subject_id FROM captures c JOIN sessions s ON s.id = c.session_id WHERE c.id = NEW.capture_id) IS NOT NULL
+    ON CONFLICT(subject_id) DO UPDATE SET generation = generation + 1,
+      changed_ms = CASE WHEN synced_generation >= generation THEN excluded.changed_ms ELSE changed_ms END;
+-- A review (set_landmark_review) updates the set: it travels too.
+CREATE TRIGGER fleet_landmark_sets_update AFTER UPDATE ON landmark_sets BEGIN
+  INSERT INTO fleet_outbox(subject_id, changed_ms) SELECT (SELECT s.subject_id FROM captures c JOIN sessions s ON s.id = c.session_id WHERE c.id = NEW.capture_id), CAST((julianday('now') - 2440587.5) * 86400000 AS INTEGER) WHERE (SELECT s.subject_id FROM captures c JOIN sessions s ON s.id = c.session_id WHERE c.id = NEW.capture_id) IS NOT NULL
+    ON CONFLICT(subject_id) DO UPDATE SET generation = generation + 1,
+      changed_ms = CASE WHEN synced_generation >= generation THEN excluded.changed_ms ELSE changed_ms END;
+END;
+CREATE TRIGGER fleet_meshes_insert AFTER INSERT ON meshes BEGIN
+  INSERT INTO fleet_outbox(subject_id, changed_ms) SELECT (SELECT s.subject_id FROM captures c JOIN sessions s ON s.id = c.session_id WHERE c.id = NEW.capture_id), CAST((julianday('now') - 2440587.5) * 86400000 AS INTEGER) WHERE (SELECT s.subject_id FROM captures c JOIN sessions s ON s.id = c.session_id WHERE c.id = NEW.capture_id) IS NOT NULL
+    ON CONFLICT(subject_id) DO UPDATE SET generation = generation + 1,
+      changed_ms = CASE WHEN synced_generation >= generation THEN excluded.changed_ms ELSE changed_ms END;
+END;
+CREATE TRIGGER fleet_meshes_update AFTER UPDATE ON meshes BEGIN
+  INSERT INTO fleet_outbox(subject_id, changed_ms) SELECT (SELECT s.subject_id FROM captures c JOIN sessions s ON s.id = c.session_id WHERE c.id = NEW.capture_id), CAST((julianday('now') - 2440587.5) * 86400000 AS INTEGER) WHERE (SELECT s.subject_id FROM captures c JOIN sessions s ON s.id = c.session_id WHERE c.id = NEW.capture_id) IS NOT NULL
+    ON CONFLICT(subject_id) DO UPDATE SET generation = generation + 1,
+      changed_ms = CASE WHEN synced_generation >= generation THEN excluded.changed_ms ELSE changed_ms END;
+END;
+CREATE TRIGGER fleet_displacements_insert AFTER INSERT ON displacements BEGIN
+  INSERT INTO fleet_outbox(subject_id, changed_ms) SELECT NEW.subject_id, CAST((julianday('now') - 2440587.5) * 86400000 AS INTEGER) WHERE NEW.subject_id IS NOT NULL
+    ON CONFLICT(subject_id) DO UPDATE SET generation = generation + 1,
+      changed_ms = CASE WHEN synced_generation >= generation THEN excluded.changed_ms ELSE changed_ms END;
+END;
+CREATE TRIGGER fleet_displacements_update AFTER UPDATE ON displacements BEGIN
+  INSERT INTO fleet_outbox(subject_id, changed_ms) SELECT NEW.subject_id, CAST((julianday('now') - 2440587.5) * 86400000 AS INTEGER) WHERE NEW.subject_id IS NOT NULL
+    ON CONFLICT(subject_id) DO UPDATE SET generation = generation + 1,
+      changed_ms = CASE WHEN synced_generation >= generation THEN excluded.changed_ms ELSE changed_ms END;
+END;
+CREATE TRIGGER fleet_subjects_delete AFTER DELETE ON subjects BEGIN
+  DELETE FROM fleet_outbox WHERE subject_id = OLD.id;
+  INSERT OR REPLACE INTO fleet_tombstones(subject_id, erased_ms) VALUES (OLD.id, CAST((julianday('now') - 2440587.5) * 86400000 AS INTEGER));
+END;
+)sql";
+
 struct Step {
     int version;
     const char* sql;
 };
-constexpr Step kSteps[] = {{1, kVersion1}, {2, kVersion2}, {3, kVersion3}, {4, kVersion4}};
+constexpr Step kSteps[] = {{1, kVersion1}, {2, kVersion2}, {3, kVersion3}, {4, kVersion4}, {5, kVersion5}};
 
 }  // namespace
 

@@ -9,6 +9,17 @@ add_executable(fleet_tests schema_drift_test.cpp central_migration_test.cpp obje
 target_link_libraries(fleet_tests PRIVATE GTest::gtest GTest::gtest_main facestation::storage SQLite::SQLite3
                                           PkgConfig::PQXX Threads::Threads)
 facestation_warnings(fleet_tests)
+# The station's fleet commands end to end (join, sync, status, erasure), through the built CLI.
+add_executable(fleet_sync_tests sync_test.cpp)
+target_link_libraries(fleet_sync_tests PRIVATE GTest::gtest GTest::gtest_main facestation::storage SQLite::SQLite3
+                                               PkgConfig::PQXX nlohmann_json::nlohmann_json Threads::Threads)
+target_compile_definitions(fleet_sync_tests PRIVATE "FACESTATION_CLI=facestation_test_cli_path()")
+target_compile_options(fleet_sync_tests PRIVATE -include ${FACESTATION_TESTS_DIR}/cli_path.h)
+add_dependencies(fleet_sync_tests facestation)
+facestation_warnings(fleet_sync_tests)
+gtest_discover_tests(fleet_sync_tests DISCOVERY_TIMEOUT 120 TEST_PREFIX "fleet." PROPERTIES
+  FIXTURES_REQUIRED fleet_cluster RESOURCE_LOCK fleet_cluster TIMEOUT 120
+  ENVIRONMENT "FACESTATION_FLEET_ENV=${CMAKE_BINARY_DIR}/fleet-cluster.env")
 add_test(NAME fleet_cluster_up COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cluster up ${CMAKE_BINARY_DIR})
 set_tests_properties(fleet_cluster_up PROPERTIES FIXTURES_SETUP fleet_cluster TIMEOUT 240 RESOURCE_LOCK fleet_cluster)
 add_test(NAME fleet_cluster_down COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cluster down ${CMAKE_BINARY_DIR})

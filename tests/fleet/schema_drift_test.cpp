@@ -58,7 +58,10 @@ std::vector<std::string> differences(const std::vector<LiveTable>& live, TypeNam
     std::vector<std::string> out;
     std::set<std::string> concept_names, live_names;
     for (const auto& table : catalogue_concepts()) concept_names.insert(std::string(table.name));
-    for (const auto& table : live) live_names.insert(table.name);
+    // fleet_* tables are fleet bookkeeping (the station's outbox, the centre's tombstones), not catalogue
+    // concepts: each side has its own, and the sync tests cover them.
+    for (const auto& table : live)
+        if (table.name.rfind("fleet_", 0) != 0) live_names.insert(table.name);
     for (const auto& name : concept_names)
         if (!live_names.count(name)) out.push_back("table " + name + " is missing");
     for (const auto& name : live_names)
@@ -121,11 +124,17 @@ TEST(SchemaDrift, CentralSchemaIsTheConceptsWithStation) {
     EXPECT_TRUE(diff.empty()) << joined(diff);
 }
 
+// A live schema without its fleet_* bookkeeping tables (see differences()).
+std::vector<LiveTable> without_fleet_tables(std::vector<LiveTable> tables) {
+    std::erase_if(tables, [](const LiveTable& t) { return t.name.rfind("fleet_", 0) == 0; });
+    return tables;
+}
+
 // The two live schemas against each other, column by column, through the type mapping.
 TEST(SchemaDrift, StationAndCentralSchemasAgree) {
     fleet_test::ScratchDatabase db;
-    auto central_tables = CentralCatalogue::open(db.url()).describe_schema();
-    const auto station_tables = station_schema();
+    auto central_tables = without_fleet_tables(CentralCatalogue::open(db.url()).describe_schema());
+    const auto station_tables = without_fleet_tables(station_schema());
     ASSERT_EQ(central_tables.size(), station_tables.size());
     const std::map<std::string, std::string> mapping = {
         {"INTEGER", "bigint"}, {"REAL", "double precision"}, {"TEXT", "text"}, {"BLOB", "bytea"}};

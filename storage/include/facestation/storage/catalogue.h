@@ -31,7 +31,7 @@
 
 namespace facestation::storage {
 
-inline constexpr int kSchemaVersion = 4;
+inline constexpr int kSchemaVersion = 5;
 
 // The database file operations fault injection can fail (database, WAL and journals alike).
 enum class DatabaseStep { kWrite, kSync, kTruncate };

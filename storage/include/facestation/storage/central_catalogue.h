@@ -20,7 +20,7 @@
 
 namespace facestation::storage {
 
-inline constexpr int kCentralSchemaVersion = 2;
+inline constexpr int kCentralSchemaVersion = 3;
 
 struct CentralOptions {
     std::string actor = "central";  // who the audit log names for migrations through this handle

@@ -1,0 +1,72 @@
+// A station in a fleet: its configuration (DATA/fleet.json), its outbox and the uploader that sends
+// its subjects to the central catalogue (PostgreSQL) and the object store (S3), and the erasure
+// tombstones it sends and applies.
+//
+// The outbox is station-local (catalogue schema step 4, tables fleet_*): SQLite triggers enqueue a
+// subject in the same transaction as any write to its rows, and erasing one leaves a tombstone, so
+// nothing the catalogue acknowledged can be missed. One pass of the uploader, per pending subject:
+// the subject's rows are read in one SQLite read transaction (a snapshot), its raw files go to the
+// object store (content-addressed: a put of an object already there is one HEAD), then its rows are
+// replaced at the centre in one PostgreSQL transaction (delete the subject's tree, insert it again:
+// idempotent, and it carries updates and replacements too), then the outbox is marked with the
+// generation that was read. A crash or a cut link anywhere leaves the subject pending; the next pass
+// sends it again and ends in the same state.
+//
+// Secrets never live in fleet.json or on a command line: the configuration names files (KEY=VALUE:
+// FACESTATION_S3_ACCESS_KEY, FACESTATION_S3_SECRET_KEY, PGPASSFILE, PGPASSWORD), and the environment
+// wins over them. No message carries a secret.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace facestation::storage {
+
+struct FleetConfig {
+    std::string central;  // PostgreSQL URL, no password
+    std::string store;    // S3 endpoint, http://HOST:PORT
+    std::string bucket = "facestation";
+    std::string station;
+    std::vector<std::string> secrets;  // paths of KEY=VALUE files
+};
+
+std::filesystem::path fleet_config_path(const std::filesystem::path& data_dir);
+// Throws kNotFound when the station has not joined a fleet.
+FleetConfig load_fleet_config(const std::filesystem::path& data_dir);
+
+// Checks both ends (the centre reachable and migrated, the bucket there or created), then writes
+// DATA/fleet.json atomically. Throws kInvalidArgument (bad URL, a password in it, no station name),
+// kDisconnected / kTimeout (an end unreachable), kNotFound (no S3 keys).
+void join_fleet(const std::filesystem::path& data_dir, const FleetConfig& config);
+
+struct FleetStatus {
+    bool joined = false;
+    FleetConfig config;
+    std::int64_t backlog_subjects = 0;
+    std::int64_t backlog_bytes = 0;  // raw files of the pending subjects (rows not counted)
+    std::int64_t backlog_tombstones = 0;
+    std::optional<std::int64_t> lag_ms;  // age of the oldest unsent change
+    std::optional<std::int64_t> last_success_ms;
+    std::string last_error;
+    std::optional<std::int64_t> last_error_ms;
+};
+FleetStatus fleet_status(const std::filesystem::path& data_dir);
+
+struct SyncReport {
+    int subjects_sent = 0, objects_sent = 0, tombstones_sent = 0, tombstones_applied = 0;
+    std::int64_t bytes_sent = 0;  // object bytes actually uploaded (not those already there)
+};
+struct SyncOptions {
+    // Called with a line of progress (a subject sent, ...).
+    std::function<void(const std::string&)> progress;
+};
+
+// One pass: tombstones out, pending subjects out, tombstones of other stations in. On failure records
+// the error in the outbox state (fleet status shows it) and rethrows; what was done stays done.
+SyncReport sync_once(const std::filesystem::path& data_dir, const SyncOptions& options = {});
+
+}  // namespace facestation::storage

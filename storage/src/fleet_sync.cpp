@@ -1,0 +1,561 @@
+// The station side of a fleet (fleet_sync.h): configuration, status, the uploader and tombstones.
+// SQLite through its C API on a connection of our own (the outbox, and the subject's rows read
+// generically from schema_concepts.h, so a new column travels without code here), PostgreSQL through
+// libpq directly rather than libpqxx 6.4: the rows go up with binary parameters for blobs and real
+// NULLs, one statement per row, which libpqxx 6.4's dynamic parameters do not offer.
+#include "facestation/storage/fleet_sync.h"
+
+#include <libpq-fe.h>
+#include <sqlite3.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <set>
+
+#include "facestation/core/atomic_file.h"
+#include "facestation/core/error.h"
+#include "facestation/storage/catalogue.h"
+#include "facestation/storage/central_catalogue.h"
+#include "facestation/storage/file_store.h"
+#include "facestation/storage/object_store.h"
+#include "facestation/storage/schema_concepts.h"
+
+namespace facestation::storage {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::int64_t wall_ms() {
+    return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
+        .count();
+}
+
+// ---- secrets: KEY=VALUE files applied to the environment, the environment winning.
+void apply_secrets(const FleetConfig& config) {
+    static const std::set<std::string> kKeys = {"FACESTATION_S3_ACCESS_KEY", "FACESTATION_S3_SECRET_KEY", "PGPASSFILE",
+                                                "PGPASSWORD"};
+    for (const auto& path : config.secrets) {
+        std::ifstream in(path);
+        if (!in) throw_error(ErrorCode::kNotFound, "cannot read the secrets file " + path);
+        std::string line;
+        while (std::getline(in, line)) {
+            const auto eq = line.find('=');
+            if (eq == std::string::npos || line.empty() || line[0] == '#') continue;
+            const auto key = line.substr(0, eq);
+            if (kKeys.count(key)) setenv(key.c_str(), line.substr(eq + 1).c_str(), 0);
+        }
+    }
+}
+
+ObjectStore object_store(const FleetConfig& config) {
+    ObjectStoreConfig c;
+    c.endpoint = config.store;
+    c.bucket = config.bucket;
+    c.credentials = s3_credentials_from();
+    return ObjectStore(c);
+}
+
+// ---- SQLite, the station's catalogue on a connection of our own.
+struct Sqlite {
+    sqlite3* db = nullptr;
+    explicit Sqlite(const fs::path& data_dir) {
+        const auto path = data_dir / "catalogue.db";
+        if (!fs::exists(path)) throw_error(ErrorCode::kNotFound, "no catalogue in " + data_dir.string());
+        if (sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READWRITE, nullptr) != SQLITE_OK)
+            fail("cannot open " + path.string());
+        sqlite3_busy_timeout(db, 10000);
+        exec("PRAGMA foreign_keys = ON");
+    }
+    ~Sqlite() { sqlite3_close(db); }
+    Sqlite(const Sqlite&) = delete;
+    Sqlite& operator=(const Sqlite&) = delete;
+    [[noreturn]] void fail(const std::string& what) const {
+        throw_error(ErrorCode::kIo, what + ": " + (db ? sqlite3_errmsg(db) : "out of memory"));
+    }
+    void exec(const std::string& sql) const {
+        if (sqlite3_exec(db, sql.c_str(), nullptr, nullptr, nullptr) != SQLITE_OK) fail("catalogue: " + sql);
+    }
+};
+
+struct Stmt {
+    sqlite3_stmt* st = nullptr;
+    const Sqlite& db;
+    Stmt(const Sqlite& db_, const std::string& sql) : db(db_) {
+        if (sqlite3_prepare_v2(db.db, sql.c_str(), -1, &st, nullptr) != SQLITE_OK) db.fail("catalogue: " + sql);
+    }
+    ~Stmt() { sqlite3_finalize(st); }
+    Stmt(const Stmt&) = delete;
+    Stmt& operator=(const Stmt&) = delete;
+    Stmt& bind(int i, std::int64_t v) {
+        sqlite3_bind_int64(st, i, v);
+        return *this;
+    }
+    Stmt& bind(int i, const std::string& v) {
+        sqlite3_bind_text(st, i, v.c_str(), static_cast<int>(v.size()), SQLITE_TRANSIENT);
+        return *this;
+    }
+    bool step() {
+        const int rc = sqlite3_step(st);
+        if (rc == SQLITE_ROW) return true;
+        if (rc != SQLITE_DONE) db.fail("catalogue");
+        return false;
+    }
+    std::int64_t i64(int c) const { return sqlite3_column_int64(st, c); }
+    bool null(int c) const { return sqlite3_column_type(st, c) == SQLITE_NULL; }
+    std::string text(int c) const {
+        const auto* p = static_cast<const char*>(sqlite3_column_blob(st, c));
+        return p ? std::string(p, static_cast<std::size_t>(sqlite3_column_bytes(st, c))) : std::string();
+    }
+};
+
+void set_state(const Sqlite& db, const std::string& key, const std::string& value) {
+    Stmt(db, "INSERT OR REPLACE INTO fleet_state(key, value) VALUES (?, ?)").bind(1, key).bind(2, value).step();
+}
+std::optional<std::string> state(const Sqlite& db, const std::string& key) {
+    Stmt s(db, "SELECT value FROM fleet_state WHERE key = ?");
+    s.bind(1, key);
+    if (!s.step()) return std::nullopt;
+    return s.text(0);
+}
+
+// ---- PostgreSQL through libpq.
+struct Pg {
+    PGconn* conn = nullptr;
+    explicit Pg(const std::string& url) {
+        reject_password_in_url(url);
+        const std::string conninfo =
+            url + (url.find("://") != std::string::npos ? (url.find('?') == std::string::npos ? "?" : "&") : " ") +
+            "connect_timeout=10";
+        conn = PQconnectdb(conninfo.c_str());
+        if (PQstatus(conn) != CONNECTION_OK)
+            throw_error(ErrorCode::kDisconnected, "cannot connect to the central catalogue: " + message());
+    }
+    ~Pg() { PQfinish(conn); }
+    Pg(const Pg&) = delete;
+    Pg& operator=(const Pg&) = delete;
+    std::string message() const {
+        std::string m = conn ? PQerrorMessage(conn) : "out of memory";
+        while (!m.empty() && (m.back() == '\n' || m.back() == ' ')) m.pop_back();
+        for (auto& ch : m)
+            if (ch == '\n') ch = ' ';
+        return m;
+    }
+    // A parameter: nullopt is NULL; binary ones are bytea.
+    struct Param {
+        std::optional<std::string> value;
+        bool binary = false;
+    };
+    std::unique_ptr<PGresult, void (*)(PGresult*)> exec(const std::string& sql, const std::vector<Param>& params = {}) {
+        std::vector<const char*> values;
+        std::vector<int> lengths, formats;
+        for (const auto& p : params) {
+            values.push_back(p.value ? p.value->data() : nullptr);
+            lengths.push_back(p.value ? static_cast<int>(p.value->size()) : 0);
+            formats.push_back(p.binary ? 1 : 0);
+        }
+        std::unique_ptr<PGresult, void (*)(PGresult*)> r(
+            PQexecParams(conn, sql.c_str(), static_cast<int>(params.size()), nullptr, values.data(), lengths.data(),
+                         formats.data(), 0),
+            PQclear);
+        const auto status = r ? PQresultStatus(r.get()) : PGRES_FATAL_ERROR;
+        if (status != PGRES_COMMAND_OK && status != PGRES_TUPLES_OK) {
+            if (PQstatus(conn) != CONNECTION_OK)
+                throw_error(ErrorCode::kDisconnected, "the central catalogue went away: " + message());
+            throw_error(ErrorCode::kIo, "central catalogue: " + message());
+        }
+        return r;
+    }
+};
+Pg::Param text(std::string v) { return {std::move(v), false}; }
+Pg::Param integer(std::int64_t v) { return {std::to_string(v), false}; }
+
+// ---- one subject's rows, read generically through the concepts.
+struct Table {
+    std::string name;
+    std::string where;  // SQLite condition on the subject, ?1 = subject id
+};
+// In insertion order (the centre's foreign keys: raw files before the captures' files, topologies
+// before meshes). Models and jobs are not a subject's rows; they travel with the worker pool.
+const std::vector<Table>& subject_tables() {
+    static const std::string kCaptures =
+        "(SELECT c.id FROM captures c JOIN sessions s ON s.id = c.session_id WHERE s.subject_id = ?1)";
+    static const std::vector<Table> tables = {
+        {"subjects", "id = ?1"},
+        {"consents", "subject_id = ?1"},
+        {"sessions", "subject_id = ?1"},
+        {"captures", "session_id IN (SELECT id FROM sessions WHERE subject_id = ?1)"},
+        {"raw_files", "sha256 IN (SELECT sha256 FROM capture_files WHERE capture_id IN " + kCaptures + ")"},
+        {"capture_files", "capture_id IN " + kCaptures},
+        {"landmark_sets", "capture_id IN " + kCaptures},
+        {"landmarks", "set_id IN (SELECT id FROM landmark_sets WHERE capture_id IN " + kCaptures + ")"},
+        {"mesh_topologies", "id IN (SELECT topology_id FROM meshes WHERE capture_id IN " + kCaptures + ")"},
+        {"meshes", "capture_id IN " + kCaptures},
+        {"displacements", "subject_id = ?1"},
+    };
+    return tables;
+}
+
+const TableConcept& concept_of(const std::string& name) {
+    for (const auto& t : catalogue_concepts())
+        if (t.name == name) return t;
+    throw_error(ErrorCode::kInternal, "no concept for table " + name);
+}
+
+struct Row {
+    std::vector<Pg::Param> values;
+};
+struct SubjectSnapshot {
+    std::int64_t generation = 0;
+    std::map<std::string, std::vector<Row>> rows;  // by table
+    std::vector<std::pair<std::string, std::int64_t>> files;  // sha256, size
+    bool fleet_copy = false;  // a copy of another station's subject: not ours to send
+};
+
+std::string real_text(double v) {
+    char buf[40];
+    std::snprintf(buf, sizeof buf, "%.17g", v);
+    return buf;
+}
+
+SubjectSnapshot read_subject(const Sqlite& db, std::int64_t subject) {
+    SubjectSnapshot snap;
+    db.exec("BEGIN");  // one read transaction: a consistent snapshot of the subject
+    try {
+        {
+            Stmt g(db, "SELECT generation FROM fleet_outbox WHERE subject_id = ?");
+            g.bind(1, subject);
+            snap.generation = g.step() ? g.i64(0) : 0;
+        }
+        for (const auto& table : subject_tables()) {
+            const auto& concept_ = concept_of(table.name);
+            std::string cols;
+            for (const auto& c : concept_.columns) cols += (cols.empty() ? "" : ", ") + std::string(c.name);
+            Stmt s(db, "SELECT " + cols + " FROM " + table.name + " WHERE " + table.where);
+            s.bind(1, subject);
+            auto& out = snap.rows[table.name];
+            while (s.step()) {
+                Row row;
+                for (std::size_t i = 0; i < concept_.columns.size(); ++i) {
+                    const int c = static_cast<int>(i);
+                    if (s.null(c)) {
+                        row.values.push_back({std::nullopt, false});
+                        continue;
+                    }
+                    switch (concept_.columns[i].type) {
+                        case ColumnType::kInteger: row.values.push_back(integer(s.i64(c))); break;
+                        case ColumnType::kReal: row.values.push_back(text(real_text(sqlite3_column_double(s.st, c)))); break;
+                        case ColumnType::kText: row.values.push_back(text(s.text(c))); break;
+                        case ColumnType::kBlob: row.values.push_back({s.text(c), true}); break;
+                    }
+                }
+                out.push_back(std::move(row));
+            }
+        }
+        for (const auto& row : snap.rows["raw_files"])
+            snap.files.emplace_back(*row.values[0].value, std::stoll(*row.values[1].value));
+        if (!snap.rows["subjects"].empty()) {
+            const auto& cols = concept_of("subjects").columns;
+            for (std::size_t i = 0; i < cols.size(); ++i)
+                if (cols[i].name == "provenance")
+                    snap.fleet_copy = nlohmann::json::parse(snap.rows["subjects"][0].values[i].value.value_or("{}"),
+                                                            nullptr, false)
+                                          .contains("fleet_origin");
+        }
+        db.exec("COMMIT");
+    } catch (...) {
+        sqlite3_exec(db.db, "ROLLBACK", nullptr, nullptr, nullptr);
+        throw;
+    }
+    return snap;
+}
+
+// The subject's tree at the centre replaced by the snapshot, in the caller's transaction.
+void write_subject(Pg& pg, const std::string& station, std::int64_t subject, SubjectSnapshot& snap) {
+    pg.exec("DELETE FROM subjects WHERE station = $1 AND id = $2", {text(station), integer(subject)});
+    for (const auto& table : subject_tables()) {
+        const auto& concept_ = concept_of(table.name);
+        const bool has_station = std::any_of(concept_.columns.begin(), concept_.columns.end(),
+                                             [](const ColumnConcept& c) { return c.name == kStationColumn; });
+        std::string cols, params;
+        int n = 0;
+        if (!has_station) {
+            cols = "station";
+            params = "$" + std::to_string(++n);
+        }
+        for (const auto& c : concept_.columns) {
+            cols += (cols.empty() ? "" : ", ") + std::string(c.name);
+            params += (params.empty() ? "$" : ", $") + std::to_string(++n);
+        }
+        const std::string sql =
+            "INSERT INTO " + table.name + "(" + cols + ") VALUES (" + params + ") ON CONFLICT DO NOTHING";
+        for (auto& row : snap.rows[table.name]) {
+            std::vector<Pg::Param> values;
+            if (!has_station) values.push_back(text(station));
+            for (std::size_t i = 0; i < concept_.columns.size(); ++i) {
+                // The session's own station column is the key of the centre's rows: the fleet's name
+                // for this station, whatever the session recorded.
+                if (concept_.columns[i].name == kStationColumn)
+                    values.push_back(text(station));
+                else
+                    values.push_back(row.values[i]);
+            }
+            pg.exec(sql, values);
+        }
+    }
+}
+
+struct Tombstone {
+    std::int64_t subject_id, erased_ms;
+};
+
+// Erases the subject at the centre: its rows, the raw files nothing else references (rows and
+// objects: a scan is personal data), one audit row with ids only, the tombstone for other stations.
+void send_tombstone(Pg& pg, const ObjectStore& store, const std::string& station, const Tombstone& t) {
+    pg.exec("BEGIN");
+    const auto files = pg.exec(
+        "SELECT DISTINCT cf.sha256 FROM capture_files cf WHERE cf.station = $1 AND cf.capture_id IN "
+        "(SELECT c.id FROM captures c JOIN sessions s ON s.station = c.station AND s.id = c.session_id "
+        "WHERE s.station = $1 AND s.subject_id = $2)",
+        {text(station), integer(t.subject_id)});
+    pg.exec("DELETE FROM subjects WHERE station = $1 AND id = $2", {text(station), integer(t.subject_id)});
+    // As the station's erasure does: topologies no mesh of the station uses any more.
+    pg.exec("DELETE FROM mesh_topologies t WHERE t.station = $1 AND NOT EXISTS "
+            "(SELECT 1 FROM meshes m WHERE m.station = t.station AND m.topology_id = t.id)",
+            {text(station)});
+    std::vector<std::string> unreferenced;
+    for (int i = 0; i < PQntuples(files.get()); ++i) {
+        const std::string sha = PQgetvalue(files.get(), i, 0);
+        const auto r = pg.exec(
+            "DELETE FROM raw_files WHERE sha256 = $1 AND NOT EXISTS (SELECT 1 FROM capture_files WHERE sha256 = $1) "
+            "RETURNING sha256",
+            {text(sha)});
+        if (PQntuples(r.get()) > 0) unreferenced.push_back(sha);
+    }
+    const auto inserted = pg.exec(
+        "INSERT INTO fleet_tombstones(station, subject_id, erased_ms, received_ms) VALUES ($1, $2, $3, $4) "
+        "ON CONFLICT DO NOTHING RETURNING seq",
+        {text(station), integer(t.subject_id), integer(t.erased_ms), integer(wall_ms())});
+    if (PQntuples(inserted.get()) > 0)
+        pg.exec(
+            "INSERT INTO audit_log(station, id, time_ms, actor, action, target_kind, target_id, detail) "
+            "VALUES ('central', nextval('central_ids'), $1, $2, 'subject.erase', 'subject', $3, $4)",
+            {integer(wall_ms()), text(station), integer(t.subject_id),
+             text(nlohmann::json{{"station", station}, {"files", unreferenced.size()}}.dump())});
+    pg.exec("COMMIT");
+    // After the commit: a crash here leaves objects nothing references, never a row without its object.
+    for (const auto& sha : unreferenced) store.remove(sha);
+}
+
+void record_error(const fs::path& data_dir, const std::string& message) {
+    try {
+        Sqlite db(data_dir);
+        set_state(db, "last_error", message);
+        set_state(db, "last_error_ms", std::to_string(wall_ms()));
+    } catch (...) {
+    }
+}
+
+// libpq's messages run over several lines; the CLI's errors are one line.
+std::string one_line(std::string m) {
+    for (auto& ch : m)
+        if (ch == '\n' || ch == '\t') ch = ' ';
+    std::string out;
+    for (const char ch : m)
+        if (!(ch == ' ' && !out.empty() && out.back() == ' ')) out += ch;
+    while (!out.empty() && out.back() == ' ') out.pop_back();
+    return out;
+}
+
+template <typename F>
+auto one_line_errors(F&& body) {
+    try {
+        return body();
+    } catch (const Error& e) {
+        throw Error(e.code(), one_line(e.what()));
+    }
+}
+
+}  // namespace
+
+fs::path fleet_config_path(const fs::path& data_dir) { return data_dir / "fleet.json"; }
+
+FleetConfig load_fleet_config(const fs::path& data_dir) {
+    const auto path = fleet_config_path(data_dir);
+    std::ifstream in(path);
+    if (!in) throw_error(ErrorCode::kNotFound, "this station has not joined a fleet (no " + path.string() + ")");
+    const auto j = nlohmann::json::parse(in, nullptr, false);
+    if (j.is_discarded() || !j.is_object()) throw_error(ErrorCode::kCorrupt, path.string() + " is not a JSON object");
+    FleetConfig c;
+    c.central = j.value("central", "");
+    c.store = j.value("store", "");
+    c.bucket = j.value("bucket", "facestation");
+    c.station = j.value("station", "");
+    c.secrets = j.value("secrets", std::vector<std::string>{});
+    return c;
+}
+
+void join_fleet(const fs::path& data_dir, const FleetConfig& config) {
+    if (config.station.empty()) throw_error(ErrorCode::kInvalidArgument, "the station needs a name (--station)");
+    if (config.station == "central")
+        throw_error(ErrorCode::kInvalidArgument, "'central' is the centre's own name: choose another --station");
+    if (config.store.rfind("http://", 0) != 0 && config.store.rfind("https://", 0) != 0)
+        throw_error(ErrorCode::kInvalidArgument, "--store must be an http:// or https:// URL");
+    reject_password_in_url(config.central);
+    { Catalogue check(data_dir); }  // the station's catalogue exists and is migrated (the outbox)
+    apply_secrets(config);
+    one_line_errors([&] {
+        CentralCatalogue::open(config.central, CentralOptions{config.station, 10, kCentralSchemaVersion});
+        object_store(config).ensure_bucket();
+    });
+    nlohmann::json j{{"central", config.central},
+                     {"store", config.store},
+                     {"bucket", config.bucket},
+                     {"station", config.station},
+                     {"secrets", config.secrets}};
+    write_file_atomically(fleet_config_path(data_dir), j.dump(2) + "\n");
+}
+
+FleetStatus fleet_status(const fs::path& data_dir) {
+    FleetStatus s;
+    if (fs::exists(fleet_config_path(data_dir))) {
+        s.config = load_fleet_config(data_dir);
+        s.joined = true;
+    }
+    { Catalogue migrate(data_dir); }  // an older catalogue gets its outbox (and its backlog, from now on)
+    Sqlite db(data_dir);
+    Stmt q(db,
+           "SELECT count(*), min(changed_ms), coalesce((SELECT sum(r.size) FROM raw_files r WHERE r.sha256 IN "
+           "(SELECT cf.sha256 FROM capture_files cf JOIN captures c ON c.id = cf.capture_id JOIN sessions se ON "
+           "se.id = c.session_id JOIN fleet_outbox o ON o.subject_id = se.subject_id WHERE o.synced_generation < "
+           "o.generation)), 0) FROM fleet_outbox WHERE synced_generation < generation");
+    q.step();
+    s.backlog_subjects = q.i64(0);
+    if (!q.null(1)) s.lag_ms = wall_ms() - q.i64(1);
+    s.backlog_bytes = q.i64(2);
+    Stmt t(db, "SELECT count(*) FROM fleet_tombstones WHERE sent_ms IS NULL");
+    t.step();
+    s.backlog_tombstones = t.i64(0);
+    if (auto v = state(db, "last_success_ms")) s.last_success_ms = std::stoll(*v);
+    if (auto v = state(db, "last_error")) s.last_error = *v;
+    if (auto v = state(db, "last_error_ms")) s.last_error_ms = std::stoll(*v);
+    return s;
+}
+
+SyncReport sync_once(const fs::path& data_dir, const SyncOptions& options) {
+    SyncReport report;
+    const auto say = [&](const std::string& line) {
+        if (options.progress) options.progress(line);
+    };
+    const auto config = load_fleet_config(data_dir);
+    try {
+        { Catalogue migrate(data_dir); }
+        apply_secrets(config);
+        const auto store = object_store(config);
+        const FileStore files(data_dir / "files");
+        // Opening through CentralCatalogue migrates the centre if this build is newer.
+        { CentralCatalogue::open(config.central, CentralOptions{config.station, 10, kCentralSchemaVersion}); }
+        Pg pg(config.central);
+        std::vector<std::int64_t> applied_here;
+        {
+            Sqlite db(data_dir);
+            // 1. Tombstones out.
+            std::vector<Tombstone> tombstones;
+            {
+                Stmt q(db, "SELECT subject_id, erased_ms FROM fleet_tombstones WHERE sent_ms IS NULL ORDER BY erased_ms");
+                while (q.step()) tombstones.push_back({q.i64(0), q.i64(1)});
+            }
+            for (const auto& t : tombstones) {
+                send_tombstone(pg, store, config.station, t);
+                Stmt(db, "UPDATE fleet_tombstones SET sent_ms = ? WHERE subject_id = ?").bind(1, wall_ms()).bind(2, t.subject_id).step();
+                ++report.tombstones_sent;
+                say("erasure of subject " + std::to_string(t.subject_id) + " sent");
+            }
+            // 2. Pending subjects out, oldest change first.
+            std::vector<std::int64_t> pending;
+            {
+                Stmt q(db, "SELECT subject_id FROM fleet_outbox WHERE synced_generation < generation ORDER BY changed_ms");
+                while (q.step()) pending.push_back(q.i64(0));
+            }
+            for (const auto subject : pending) {
+                auto snap = read_subject(db, subject);
+                if (snap.rows["subjects"].empty()) continue;  // erased meanwhile: its tombstone goes next pass
+                if (!snap.fleet_copy) {
+                    // Objects first: a row at the centre always has its object.
+                    for (const auto& [sha, size] : snap.files) {
+                        if (store.contains(sha)) continue;
+                        store.put(files.get(sha));  // FileStore::get verifies the bytes against the hash
+                        ++report.objects_sent;
+                        report.bytes_sent += size;
+                    }
+                    pg.exec("BEGIN");
+                    try {
+                        write_subject(pg, config.station, subject, snap);
+                        pg.exec("COMMIT");
+                    } catch (...) {
+                        PQexec(pg.conn, "ROLLBACK");
+                        throw;
+                    }
+                }
+                Stmt(db, "UPDATE fleet_outbox SET synced_generation = ?, synced_ms = ? WHERE subject_id = ?")
+                    .bind(1, snap.generation)
+                    .bind(2, wall_ms())
+                    .bind(3, subject)
+                    .step();
+                ++report.subjects_sent;
+                say("subject " + std::to_string(subject) + " sent (" + std::to_string(snap.files.size()) + " files)");
+            }
+            // 3. Other stations' tombstones in: our copies of their subjects (provenance fleet_origin).
+            const auto last = std::stoll(state(db, "last_tombstone_seq").value_or("0"));
+            const auto r = pg.exec(
+                "SELECT seq, station, subject_id FROM fleet_tombstones WHERE seq > $1 AND station <> $2 ORDER BY seq",
+                {integer(last), text(config.station)});
+            std::int64_t seen = last;
+            for (int i = 0; i < PQntuples(r.get()); ++i) {
+                seen = std::stoll(PQgetvalue(r.get(), i, 0));
+                const auto origin = nlohmann::json{{"station", PQgetvalue(r.get(), i, 1)},
+                                                   {"id", std::stoll(PQgetvalue(r.get(), i, 2))}};
+                Stmt q(db, "SELECT id, provenance FROM subjects WHERE provenance LIKE '%fleet_origin%'");
+                while (q.step()) {
+                    const auto p = nlohmann::json::parse(q.text(1), nullptr, false);
+                    if (!p.is_discarded() && p.contains("fleet_origin") && p["fleet_origin"] == origin)
+                        applied_here.push_back(q.i64(0));
+                }
+            }
+            // Applied below, after this connection closes (erasure empties the WAL).
+            set_state(db, "pending_tombstone_seq", std::to_string(seen));
+        }
+        if (!applied_here.empty()) {
+            CatalogueOptions o;
+            o.actor = "fleet:" + config.station;
+            Catalogue catalogue(data_dir, o);
+            for (const auto id : applied_here) {
+                catalogue.erase_subject(SubjectId{id});
+                ++report.tombstones_applied;
+                say("subject " + std::to_string(id) + " erased: its origin was erased");
+            }
+        }
+        Sqlite db(data_dir);
+        // Our own copies' tombstones are not ours to send.
+        for (const auto id : applied_here)
+            Stmt(db, "UPDATE fleet_tombstones SET sent_ms = ? WHERE subject_id = ?").bind(1, wall_ms()).bind(2, id).step();
+        set_state(db, "last_tombstone_seq", state(db, "pending_tombstone_seq").value_or("0"));
+        set_state(db, "last_success_ms", std::to_string(wall_ms()));
+        db.exec("DELETE FROM fleet_state WHERE key IN ('last_error', 'last_error_ms')");
+    } catch (const Error& e) {
+        const auto message = one_line(e.what());
+        record_error(data_dir, message);
+        throw Error(e.code(), message);
+    } catch (const std::exception& e) {
+        record_error(data_dir, e.what());
+        throw_error(ErrorCode::kIo, e.what());
+    }
+    return report;
+}
+
+}  // namespace facestation::storage

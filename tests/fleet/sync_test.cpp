@@ -1,0 +1,394 @@
+// `facestation fleet join|sync|status` end to end against the fixture's PostgreSQL server and Ceph
+// gateway: join errors, a subject's rows and objects identical at the centre, a rerun that adds
+// nothing, a SIGKILLed sync resumed, the centre stopped in the middle, an erasure carried to the
+// centre and to another station, and no secret in the configuration or the output.
+#include <signal.h>
+#include <sqlite3.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "../cli_run.h"
+#include "../storage/test_support.h"
+#include "facestation/storage/catalogue.h"
+#include "facestation/storage/schema_concepts.h"
+#include "facestation/storage/sha256.h"
+#include "fleet_support.h"
+
+namespace facestation::storage {
+namespace {
+
+namespace fs = std::filesystem;
+using facestation::testing::CliRun;
+using facestation::testing::run_shell;
+using Rows = std::vector<std::vector<std::string>>;
+
+const std::string kCli = FACESTATION_CLI;
+
+std::string q(const std::string& s) { return "'" + s + "'"; }
+
+std::string render_real(double v) {
+    char buf[40];
+    std::snprintf(buf, sizeof buf, "%.17g", v);
+    return buf;
+}
+
+// A station's data dir with `subjects` subjects: consent, a session, two accepted captures with a
+// raw file each (`raw_bytes`), landmarks, a mesh and a displacement matrix.
+void make_station(const fs::path& dir, const std::string& station, int subjects, std::size_t raw_bytes,
+                  std::uint64_t seed) {
+    Catalogue cat(dir, testing::create_options());
+    for (int i = 0; i < subjects; ++i) {
+        const auto s = cat.add_subject({"", "Person " + std::to_string(seed + i)});
+        cat.record_consent(s, {"capture", "research"}, "op");
+        const auto session = cat.open_session({s, station, "op", SessionMode::kOperator, std::nullopt});
+        CaptureId first;
+        for (int k = 0; k < 2; ++k) {
+            const auto c =
+                cat.add_capture(testing::synthetic_capture(session, k ? "smile" : "neutral", 1, seed * 100 + i * 2 + k, raw_bytes));
+            if (k == 0) first = c;
+        }
+        LandmarkSet set;
+        set.capture = first;
+        set.author = "test";
+        set.names = testing::landmark_names(8);
+        set.positions = testing::random_landmarks(seed + i, 8);
+        cat.add_landmarks(set);
+        cat.put_mesh(first, 0, testing::grid_mesh(seed + i, 6));
+        NewDisplacements d;
+        d.subject = s;
+        d.pose = "smile";
+        d.capture = first;
+        d.D = testing::random_displacements(seed + i, 200);
+        cat.put_displacements(d);
+        cat.set_session_state(session, SessionState::kCompleted);
+    }
+}
+
+// One table's rows, rendered alike on both sides: blobs by their SHA-256, reals as %.17g.
+Rows local_rows(const fs::path& dir, const TableConcept& t) {
+    sqlite3* db = nullptr;
+    sqlite3_open_v2((dir / "catalogue.db").c_str(), &db, SQLITE_OPEN_READONLY, nullptr);
+    std::string cols;
+    for (const auto& c : t.columns) cols += (cols.empty() ? "" : ", ") + std::string(c.name);
+    sqlite3_stmt* st = nullptr;
+    EXPECT_EQ(sqlite3_prepare_v2(db, ("SELECT " + cols + " FROM " + std::string(t.name)).c_str(), -1, &st, nullptr),
+              SQLITE_OK);
+    Rows rows;
+    while (sqlite3_step(st) == SQLITE_ROW) {
+        std::vector<std::string> row;
+        for (std::size_t i = 0; i < t.columns.size(); ++i) {
+            const int c = static_cast<int>(i);
+            if (sqlite3_column_type(st, c) == SQLITE_NULL) {
+                row.push_back("NULL");
+                continue;
+            }
+            const auto* p = static_cast<const char*>(sqlite3_column_blob(st, c));
+            const std::string bytes(p ? p : "", static_cast<std::size_t>(sqlite3_column_bytes(st, c)));
+            switch (t.columns[i].type) {
+                case ColumnType::kReal: row.push_back(render_real(sqlite3_column_double(st, c))); break;
+                case ColumnType::kBlob: row.push_back(sha256_hex(bytes)); break;
+                default: row.push_back(bytes);
+            }
+        }
+        rows.push_back(row);
+    }
+    sqlite3_finalize(st);
+    sqlite3_close(db);
+    std::sort(rows.begin(), rows.end());
+    return rows;
+}
+
+Rows central_rows(const std::string& url, const TableConcept& t, const std::string& station) {
+    std::string cols;
+    for (const auto& c : t.columns)
+        cols += (cols.empty() ? "" : ", ") +
+                (c.type == ColumnType::kBlob ? "encode(sha256(" + std::string(c.name) + "), 'hex')" : std::string(c.name));
+    pqxx::connection conn(url);
+    pqxx::read_transaction tx(conn);
+    const auto result = tx.exec("SELECT " + cols + " FROM " + std::string(t.name) + " WHERE station = " + tx.quote(station));
+    Rows rows;
+    for (const auto& r : result) {
+        std::vector<std::string> row;
+        for (std::size_t i = 0; i < t.columns.size(); ++i) {
+            const auto& f = r[static_cast<int>(i)];
+            if (f.is_null()) row.push_back("NULL");
+            else if (t.columns[i].type == ColumnType::kReal) row.push_back(render_real(f.as<double>()));
+            else row.push_back(f.c_str());
+        }
+        rows.push_back(row);
+    }
+    std::sort(rows.begin(), rows.end());
+    return rows;
+}
+
+// The station's subject tables equal the centre's rows of that station.
+void expect_identical(const fs::path& dir, const std::string& url, const std::string& station) {
+    for (const auto& t : catalogue_concepts()) {
+        const std::string name(t.name);
+        if (name == "models" || name == "model_training_set" || name == "jobs" || name == "audit_log") continue;
+        auto local = local_rows(dir, t);
+        EXPECT_EQ(central_rows(url, t, station), local) << name;
+        if (name == "subjects") {
+            EXPECT_FALSE(local.empty());
+        }
+    }
+}
+
+int central_count(const std::string& url, const std::string& sql) {
+    pqxx::connection c(url);
+    pqxx::read_transaction tx(c);
+    return tx.exec1(sql)[0].as<int>();
+}
+
+class FleetSync : public ::testing::Test {
+protected:
+    void SetUp() override {
+        auto cluster = fleet_test::cluster();
+        pg_env_ = cluster["FACESTATION_PG_ENV"];
+        s3_env_ = cluster["FACESTATION_S3_ENV"];
+        scripts_ = cluster["FACESTATION_FLEET_SCRIPTS"];
+        cluster_dir_ = cluster["FACESTATION_FLEET_DIR"];
+        store_url_ = fleet_test::read_env_file(s3_env_).at("FACESTATION_S3_URL");
+        unsetenv("PGPASSFILE");  // the commands must take it from --secrets
+    }
+    std::string join(const fs::path& dir, const std::string& station) {
+        return kCli + " fleet join --data " + q(dir) + " --central " + q(db_.url()) + " --store " + q(store_url_) +
+               " --bucket fleet-sync --station " + station + " --secrets " + q(pg_env_) + " --secrets " + q(s3_env_);
+    }
+    // PGPASSFILE is not inherited: the commands must find it through --secrets.
+    CliRun run(const std::string& cmd) { return run_shell(tmp_.path(), "env -u PGPASSFILE " + cmd); }
+    std::string sync(const fs::path& dir) { return kCli + " fleet sync --once --json --data " + q(dir); }
+    nlohmann::json status(const fs::path& dir) {
+        const auto r = run(kCli + " fleet status --json --data " + q(dir));
+        EXPECT_EQ(r.status, 0) << r.err;
+        return nlohmann::json::parse(r.out);
+    }
+    std::string url() {
+        setenv("PGPASSFILE", fleet_test::read_env_file(pg_env_).at("PGPASSFILE").c_str(), 1);
+        return db_.url();
+    }
+    void pg(const std::string& action) {
+        ASSERT_EQ(std::system(("bash " + q(scripts_ + "/pg-ctl") + " " + q(cluster_dir_ + "/pg") + " " + action).c_str()), 0);
+    }
+
+    fleet_test::ScratchDatabase db_;
+    testing::TempDir tmp_;
+    std::string pg_env_, s3_env_, scripts_, cluster_dir_, store_url_;
+};
+
+TEST_F(FleetSync, JoinErrorsAreOneLine) {
+    const auto dir = tmp_.path() / "a";
+    make_station(dir, "a", 0, 0, 1);
+    // Not joined: sync says so.
+    auto r = run(kCli + " fleet sync --once --data " + q(dir));
+    EXPECT_NE(r.status, 0);
+    EXPECT_NE(r.last_err_line().find("has not joined a fleet"), std::string::npos) << r.err;
+    // A password in the URL.
+    r = run(kCli + " fleet join --data " + q(dir) + " --central postgresql://u:pw@127.0.0.1:1/x --store " +
+            q(store_url_) + " --station a");
+    EXPECT_NE(r.status, 0);
+    EXPECT_NE(r.last_err_line().find("must not contain a password"), std::string::npos) << r.err;
+    // Nothing listening at the centre.
+    r = run(kCli + " fleet join --data " + q(dir) + " --central postgresql://u@127.0.0.1:1/x --store " + q(store_url_) +
+            " --station a --secrets " + q(s3_env_));
+    EXPECT_NE(r.status, 0);
+    EXPECT_NE(r.last_err_line().find("cannot connect to the central catalogue"), std::string::npos) << r.err;
+    // Nothing listening at the store.
+    r = run(kCli + " fleet join --data " + q(dir) + " --central " + q(db_.url()) +
+            " --store http://127.0.0.1:1 --station a --secrets " + q(pg_env_) + " --secrets " + q(s3_env_));
+    EXPECT_NE(r.status, 0);
+    EXPECT_FALSE(fs::exists(dir / "fleet.json"));
+    // No S3 keys.
+    r = run(kCli + " fleet join --data " + q(dir) + " --central " + q(db_.url()) + " --store " + q(store_url_) +
+            " --station a --secrets " + q(pg_env_));
+    EXPECT_NE(r.status, 0);
+    EXPECT_FALSE(fs::exists(dir / "fleet.json"));
+    EXPECT_EQ(status(dir)["joined"], false);
+}
+
+TEST_F(FleetSync, SubjectArrivesIdenticalAndARerunAddsNothing) {
+    const auto dir = tmp_.path() / "a";
+    make_station(dir, "a", 2, 20000, 11);
+    EXPECT_EQ(status(dir)["backlog_subjects"], 2);
+    auto r = run(join(dir, "a"));
+    ASSERT_EQ(r.status, 0) << r.err;
+    // No secret in the configuration or the output.
+    const auto pgpass = fleet_test::read_env_file(pg_env_).at("PGPASSFILE");
+    const auto pg_line = facestation::testing::slurp(pgpass);
+    const auto password = pg_line.substr(pg_line.rfind(':') + 1, pg_line.find_last_not_of("\n") - pg_line.rfind(':'));
+    const auto secret = fleet_test::read_env_file(s3_env_).at("FACESTATION_S3_SECRET_KEY");
+    ASSERT_GE(password.size(), 8u);
+    const auto config = facestation::testing::slurp(dir / "fleet.json");
+    for (const auto& s : {password, secret}) {
+        EXPECT_EQ(config.find(s), std::string::npos);
+        EXPECT_EQ(r.out.find(s), std::string::npos);
+        EXPECT_EQ(r.err.find(s), std::string::npos);
+    }
+    const auto s0 = status(dir);
+    EXPECT_EQ(s0["backlog_subjects"], 2);
+    EXPECT_EQ(s0["backlog_bytes"], 4 * 20000);
+    EXPECT_TRUE(s0["lag_ms"].is_number());
+
+    r = run(sync(dir));
+    ASSERT_EQ(r.status, 0) << r.err;
+    auto report = nlohmann::json::parse(r.out);
+    EXPECT_EQ(report["subjects"], 2);
+    expect_identical(dir, url(), "a");
+    const auto s1 = status(dir);
+    EXPECT_EQ(s1["backlog_subjects"], 0);
+    EXPECT_TRUE(s1["lag_ms"].is_null());
+    EXPECT_TRUE(s1["last_success_ms"].is_number());
+    // Every raw file is in the object store, verified on read.
+    const ObjectStore store(fleet_test::object_store_config("fleet-sync"));
+    for (const auto& row : local_rows(dir, catalogue_concepts()[4])) EXPECT_EQ(sha256_hex(store.get(row[0])), row[0]);
+
+    // A rerun sends nothing and changes nothing.
+    const int rows_before = central_count(url(), "SELECT count(*) FROM landmarks");
+    r = run(sync(dir));
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_EQ(nlohmann::json::parse(r.out)["subjects"], 0);
+    EXPECT_EQ(central_count(url(), "SELECT count(*) FROM landmarks"), rows_before);
+    // A change (a verdict) makes the subject pending again and travels.
+    {
+        Catalogue cat(dir);
+        const auto caps = cat.subject_captures(cat.subjects()[0].id);
+        cat.set_capture_verdict(caps[0].id, CaptureVerdict::kRejected, "blurred");
+    }
+    EXPECT_EQ(status(dir)["backlog_subjects"], 1);
+    r = run(sync(dir));
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_EQ(central_count(url(), "SELECT count(*) FROM captures WHERE verdict = 'rejected'"), 1);
+    expect_identical(dir, url(), "a");
+}
+
+TEST_F(FleetSync, KilledSyncResumesWithoutLossOrDuplicates) {
+    const auto dir = tmp_.path() / "a";
+    make_station(dir, "a", 12, 1 << 20, 21);
+    ASSERT_EQ(run(join(dir, "a")).status, 0);
+    const pid_t pid = fork();
+    ASSERT_GE(pid, 0);
+    if (pid == 0) {
+        unsetenv("PGPASSFILE");
+        const std::string d = dir.string();
+        execl(kCli.c_str(), kCli.c_str(), "fleet", "sync", "--once", "--data", d.c_str(), "--json", (char*)nullptr);
+        _exit(127);
+    }
+    // Killed once the first subject is at the centre and before the last (bounded wait).
+    bool partial = false;
+    for (int i = 0; i < 400 && !partial; ++i) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(25));
+        try {
+            partial = central_count(url(), "SELECT count(*) FROM subjects") >= 1;
+        } catch (const std::exception&) {
+        }
+    }
+    kill(pid, SIGKILL);
+    int wstatus = 0;
+    waitpid(pid, &wstatus, 0);
+    ASSERT_TRUE(partial);
+    const int at_kill = central_count(url(), "SELECT count(*) FROM subjects");
+    EXPECT_LT(at_kill, 12) << "the sync finished before the kill: make the subjects bigger";
+    EXPECT_GT(status(dir)["backlog_subjects"].get<int>(), 0);
+    const auto r = run(sync(dir));
+    ASSERT_EQ(r.status, 0) << r.err;
+    expect_identical(dir, url(), "a");
+    EXPECT_EQ(status(dir)["backlog_subjects"], 0);
+    EXPECT_EQ(run(kCli + " catalogue check --quick --data " + q(dir)).status, 0);
+}
+
+TEST_F(FleetSync, CentreStoppedKeepsTheBacklogAndResumes) {
+    const auto dir = tmp_.path() / "a";
+    make_station(dir, "a", 2, 4096, 31);
+    ASSERT_EQ(run(join(dir, "a")).status, 0);
+    pg("stop");
+    auto r = run(kCli + " fleet sync --once --data " + q(dir));
+    EXPECT_NE(r.status, 0);
+    EXPECT_NE(r.last_err_line().find("central catalogue"), std::string::npos) << r.err;
+    const auto s = status(dir);
+    EXPECT_EQ(s["backlog_subjects"], 2);
+    EXPECT_NE(s["last_error"].get<std::string>().find("central catalogue"), std::string::npos);
+    EXPECT_TRUE(s["last_error_ms"].is_number());
+    // The retrying sync waits out the outage: restarted while it backs off.
+    const pid_t pid = fork();
+    ASSERT_GE(pid, 0);
+    if (pid == 0) {
+        unsetenv("PGPASSFILE");
+        const std::string d = dir.string();
+        execl(kCli.c_str(), kCli.c_str(), "fleet", "sync", "--retries", "6", "--backoff", "0.5", "--data", d.c_str(),
+              (char*)nullptr);
+        _exit(127);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(1200));
+    pg("start");
+    int wstatus = 0;
+    waitpid(pid, &wstatus, 0);
+    EXPECT_TRUE(WIFEXITED(wstatus) && WEXITSTATUS(wstatus) == 0);
+    const auto after = status(dir);
+    EXPECT_EQ(after["backlog_subjects"], 0);
+    EXPECT_EQ(after["last_error"], "");
+    expect_identical(dir, url(), "a");
+}
+
+TEST_F(FleetSync, ErasurePropagatesToTheCentreAndToOtherStations) {
+    const auto a = tmp_.path() / "a", b = tmp_.path() / "b";
+    make_station(a, "a", 2, 4096, 41);
+    make_station(b, "b", 1, 4096, 51);
+    ASSERT_EQ(run(join(a, "a")).status, 0);
+    ASSERT_EQ(run(join(b, "b")).status, 0);
+    ASSERT_EQ(run(sync(a)).status, 0);
+    std::int64_t erased_id = 0;
+    std::string erased_sha;
+    {
+        Catalogue cat(a);
+        const auto s = cat.subjects()[0];
+        erased_id = s.id.value;
+        erased_sha = cat.subject_captures(s.id)[0].files[0].sha256;
+    }
+    // Station b holds a copy of a's subject (as a fleet-wide fetch will make: provenance fleet_origin).
+    {
+        Catalogue cat(b);
+        cat.add_subject({"", std::nullopt, SubjectKind::kScanned,
+                         nlohmann::json{{"fleet_origin", {{"station", "a"}, {"id", erased_id}}}}.dump()});
+    }
+    ASSERT_EQ(run(sync(b)).status, 0);
+    EXPECT_EQ(central_count(url(), "SELECT count(*) FROM subjects WHERE station = 'b'"), 1);  // the copy stays home
+    const ObjectStore store(fleet_test::object_store_config("fleet-sync"));
+    EXPECT_TRUE(store.contains(erased_sha));
+
+    auto r = run(kCli + " catalogue erase --yes --data " + q(a) + " " + std::to_string(erased_id));
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_EQ(status(a)["backlog_tombstones"], 1);
+    r = run(sync(a));
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_EQ(nlohmann::json::parse(r.out)["tombstones_sent"], 1);
+    EXPECT_EQ(central_count(url(), "SELECT count(*) FROM subjects WHERE station = 'a' AND id = " +
+                                       std::to_string(erased_id)),
+              0);
+    EXPECT_EQ(central_count(url(), "SELECT count(*) FROM subjects WHERE station = 'a'"), 1);
+    EXPECT_EQ(central_count(url(), "SELECT count(*) FROM audit_log WHERE action = 'subject.erase' AND target_id = " +
+                                       std::to_string(erased_id)),
+              1);
+    EXPECT_EQ(central_count(url(), "SELECT count(*) FROM raw_files WHERE sha256 = '" + erased_sha + "'"), 0);
+    EXPECT_FALSE(store.contains(erased_sha));
+    // No personal data in the tombstone or the audit row: the display name appears nowhere.
+    EXPECT_EQ(central_count(url(), "SELECT count(*) FROM audit_log WHERE detail LIKE '%Person%'"), 0);
+
+    r = run(sync(b));
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_EQ(nlohmann::json::parse(r.out)["tombstones_applied"], 1);
+    EXPECT_EQ(Catalogue(b).subjects().size(), 1u);
+    EXPECT_EQ(status(b)["backlog_tombstones"], 0);  // b's copy's erasure is not sent back
+    // Idempotent: again, nothing.
+    r = run(sync(b));
+    EXPECT_EQ(nlohmann::json::parse(r.out)["tombstones_applied"], 0);
+    for (const auto& d : {a, b}) EXPECT_EQ(run(kCli + " catalogue check --data " + q(d)).status, 0);
+    expect_identical(a, url(), "a");
+}
+
+}  // namespace
+}  // namespace facestation::storage

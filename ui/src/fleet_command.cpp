@@ -1,0 +1,176 @@
+// `facestation fleet join|sync|status`: a station joins a fleet (configuration only), sends its
+// outbox to the centre with bounded exponential backoff, and shows its backlog. Thin: parse, call
+// storage/fleet_sync.h, print. Secrets come from --secrets FILE or the environment, never argv.
+#include <algorithm>
+#include <chrono>
+#include <iostream>
+#include <memory>
+#include <thread>
+
+#include <unistd.h>
+
+#include "facestation/core/error.h"
+#include "facestation/storage/data_dir.h"
+#include "facestation/storage/fleet_sync.h"
+#include "facestation/ui/cli_support.h"
+
+namespace facestation::ui {
+
+namespace {
+
+using nlohmann::json;
+namespace st = facestation::storage;
+
+struct FleetArgs {
+    std::string data, central, store, station, bucket = "facestation";
+    std::vector<std::string> secrets;
+    bool json = false, once = false;
+    int retries = 6;
+    double backoff_s = 0.5, max_backoff_s = 30;
+};
+
+std::filesystem::path data_dir(const FleetArgs& a) {
+    return a.data.empty() ? st::default_data_dir() : std::filesystem::path(a.data);
+}
+
+int run_join(const FleetArgs& a) {
+    st::FleetConfig c;
+    c.central = a.central;
+    c.store = a.store;
+    c.bucket = a.bucket;
+    c.station = a.station;
+    if (c.station.empty()) {
+        char host[256] = {};
+        if (gethostname(host, sizeof host - 1) == 0) c.station = host;
+    }
+    for (const auto& s : a.secrets) c.secrets.push_back(std::filesystem::absolute(s).string());
+    progress("checking the centre and the object store", a.json);
+    st::join_fleet(data_dir(a), c);
+    if (a.json)
+        std::cout << json{{"joined", true}, {"station", c.station}, {"central", c.central}, {"store", c.store}}.dump()
+                  << "\n";
+    else
+        std::cout << "station " << c.station << " joined the fleet (" << st::fleet_config_path(data_dir(a)).string()
+                  << ")\n";
+    return 0;
+}
+
+int run_sync(const FleetArgs& a) {
+    st::SyncOptions options;
+    options.progress = [&](const std::string& line) { progress(line, a.json); };
+    st::SyncReport total;
+    double backoff = a.backoff_s;
+    // Bounded: one pass with --once, else up to `retries` failed passes in a row, each followed by an
+    // exponentially longer pause; a pass that succeeds ends the command.
+    for (int attempt = 0;; ++attempt) {
+        try {
+            const auto r = st::sync_once(data_dir(a), options);
+            total = r;
+            break;
+        } catch (const Error& e) {
+            const bool transient = e.code() == ErrorCode::kDisconnected || e.code() == ErrorCode::kTimeout ||
+                                   e.code() == ErrorCode::kIo || e.code() == ErrorCode::kBusy;
+            if (a.once || !transient || attempt >= a.retries) throw;
+            progress(std::string("sync failed, retrying in ") + std::to_string(backoff).substr(0, 4) + " s: " + e.what(),
+                     a.json);
+            std::this_thread::sleep_for(std::chrono::duration<double>(backoff));
+            backoff = std::min(backoff * 2, a.max_backoff_s);
+        }
+    }
+    if (a.json)
+        std::cout << json{{"subjects", total.subjects_sent},
+                          {"objects", total.objects_sent},
+                          {"bytes", total.bytes_sent},
+                          {"tombstones_sent", total.tombstones_sent},
+                          {"tombstones_applied", total.tombstones_applied}}
+                         .dump()
+                  << "\n";
+    else
+        std::cout << "sent " << total.subjects_sent << " subjects, " << total.objects_sent << " objects ("
+                  << total.bytes_sent << " B), " << total.tombstones_sent << " erasures; applied "
+                  << total.tombstones_applied << " erasures\n";
+    return 0;
+}
+
+int run_status(const FleetArgs& a) {
+    const auto s = st::fleet_status(data_dir(a));
+    const auto opt = [](const std::optional<std::int64_t>& v) { return v ? json(*v) : json(nullptr); };
+    if (a.json) {
+        std::cout << json{{"joined", s.joined},
+                          {"station", s.config.station},
+                          {"central", s.config.central},
+                          {"store", s.config.store},
+                          {"backlog_subjects", s.backlog_subjects},
+                          {"backlog_bytes", s.backlog_bytes},
+                          {"backlog_tombstones", s.backlog_tombstones},
+                          {"lag_ms", opt(s.lag_ms)},
+                          {"last_success_ms", opt(s.last_success_ms)},
+                          {"last_error", s.last_error},
+                          {"last_error_ms", opt(s.last_error_ms)}}
+                         .dump()
+                  << "\n";
+        return 0;
+    }
+    if (!s.joined) std::cout << "not joined to a fleet (fleet join)\n";
+    else std::cout << "station " << s.config.station << " -> " << s.config.central << ", " << s.config.store << "\n";
+    std::cout << "backlog: " << s.backlog_subjects << " subjects, " << s.backlog_bytes << " B of files, "
+              << s.backlog_tombstones << " erasures\n";
+    std::cout << "lag: " << (s.lag_ms ? std::to_string(*s.lag_ms / 1000.0) + " s" : std::string("none")) << "\n";
+    std::cout << "last sync: "
+              << (s.last_success_ms ? std::to_string(*s.last_success_ms) + " (ms since epoch)" : std::string("never"))
+              << "\n";
+    if (!s.last_error.empty()) std::cout << "last error: " << s.last_error << "\n";
+    return 0;
+}
+
+void add_fleet_command(CLI::App& app, int& exit_status) {
+    auto* cmd = app.add_subcommand("fleet", "Join a fleet, send this station's data to its centre, show the backlog");
+    cmd->require_subcommand(1);
+    struct Spec {
+        const char* name;
+        const char* help;
+        int (*run)(const FleetArgs&);
+    };
+    const Spec specs[] = {
+        {"join", "Configure this station for a fleet (checks both ends; secrets from --secrets FILE or the environment)",
+         run_join},
+        {"sync", "Send the outbox (objects, then rows per subject) and apply other stations' erasures", run_sync},
+        {"status", "Backlog, lag, last sync and last error", run_status},
+    };
+    for (const Spec& spec : specs) {
+        auto args = std::make_shared<FleetArgs>();
+        auto* sub = cmd->add_subcommand(spec.name, spec.help);
+        sub->add_option(
+            "--data", args->data,
+            "data directory (default: $FACESTATION_DATA, $XDG_DATA_HOME/facestation, ~/.local/share/facestation)");
+        sub->add_flag("--json", args->json, "print one JSON object");
+        const std::string name = spec.name;
+        if (name == "join") {
+            sub->add_option("--central", args->central, "PostgreSQL URL without a password (PGPASSFILE/PGPASSWORD)")
+                ->required();
+            sub->add_option("--store", args->store, "S3 endpoint, http://HOST:PORT")->required();
+            sub->add_option("--station", args->station, "this station's name in the fleet (default: the host name)");
+            sub->add_option("--bucket", args->bucket, "S3 bucket (default facestation)");
+            sub->add_option("--secrets", args->secrets,
+                            "KEY=VALUE file with FACESTATION_S3_ACCESS_KEY/SECRET_KEY, PGPASSFILE or PGPASSWORD "
+                            "(repeatable; its path is kept, never its contents)");
+        }
+        if (name == "sync") {
+            sub->add_flag("--once", args->once, "one pass, no retries");
+            sub->add_option("--retries", args->retries, "failed passes retried before giving up (default 6)");
+            sub->add_option("--backoff", args->backoff_s, "first pause in seconds, doubled each time (default 0.5)");
+            sub->add_option("--max-backoff", args->max_backoff_s, "longest pause in seconds (default 30)");
+        }
+        auto run = spec.run;
+        sub->callback([args, run, &exit_status] {
+            int status = 0;
+            exit_status = run_reporting_errors(args->json, [&] { status = run(*args); });
+            if (exit_status == 0) exit_status = status;
+        });
+    }
+}
+const bool kRegistered = register_command(add_fleet_command);
+
+}  // namespace
+
+}  // namespace facestation::ui
