@@ -559,3 +559,54 @@ SyncReport sync_once(const fs::path& data_dir, const SyncOptions& options) {
 }
 
 }  // namespace facestation::storage
+
+namespace facestation::storage {
+
+namespace {
+std::vector<CentralSubject> query_subjects(const std::string& central, const std::vector<std::string>& secrets,
+                                           const std::string& where, const std::vector<Pg::Param>& params) {
+    FleetConfig c;
+    c.secrets = secrets;
+    apply_secrets(c);
+    return one_line_errors([&] {
+        Pg pg(central);
+        const auto r = pg.exec(
+            "SELECT s.station, s.id, s.pseudonym, s.kind, s.created_ms, "
+            "(SELECT count(*) FROM sessions se WHERE se.station = s.station AND se.subject_id = s.id), "
+            "(SELECT count(*) FROM captures c JOIN sessions se ON se.station = c.station AND se.id = c.session_id "
+            " WHERE se.station = s.station AND se.subject_id = s.id), "
+            "(SELECT count(*) FROM captures c JOIN sessions se ON se.station = c.station AND se.id = c.session_id "
+            " WHERE se.station = s.station AND se.subject_id = s.id AND c.verdict = 'accepted'), "
+            "(SELECT count(*) FROM displacements d WHERE d.station = s.station AND d.subject_id = s.id) "
+            "FROM subjects s " + where + " ORDER BY s.station, s.id",
+            params);
+        std::vector<CentralSubject> out;
+        for (int i = 0; i < PQntuples(r.get()); ++i) {
+            const auto v = [&](int c) { return std::string(PQgetvalue(r.get(), i, c)); };
+            out.push_back({v(0), std::stoll(v(1)), v(2), v(3), std::stoll(v(4)), std::stoll(v(5)), std::stoll(v(6)),
+                           std::stoll(v(7)), std::stoll(v(8))});
+        }
+        return out;
+    });
+}
+}  // namespace
+
+std::vector<CentralSubject> central_subjects(const std::string& central, const std::vector<std::string>& secrets) {
+    return query_subjects(central, secrets, "", {});
+}
+
+CentralSubject central_subject(const std::string& central, const std::vector<std::string>& secrets,
+                               const std::string& key) {
+    const auto slash = key.find('/');
+    std::vector<CentralSubject> found;
+    if (slash != std::string::npos && key.find_first_not_of("0123456789", slash + 1) == std::string::npos &&
+        slash + 1 < key.size())
+        found = query_subjects(central, secrets, "WHERE s.station = $1 AND s.id = $2",
+                               {text(key.substr(0, slash)), integer(std::stoll(key.substr(slash + 1)))});
+    else
+        found = query_subjects(central, secrets, "WHERE s.pseudonym = $1", {text(key)});
+    if (found.empty()) throw_error(ErrorCode::kNotFound, "no subject " + key + " at the centre");
+    return found.front();
+}
+
+}  // namespace facestation::storage

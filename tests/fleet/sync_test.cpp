@@ -247,6 +247,20 @@ TEST_F(FleetSync, SubjectArrivesIdenticalAndARerunAddsNothing) {
     const ObjectStore store(fleet_test::object_store_config("fleet-sync"));
     for (const auto& row : local_rows(dir, catalogue_concepts()[4])) EXPECT_EQ(sha256_hex(store.get(row[0])), row[0]);
 
+    // Fleet-wide queries.
+    r = run(kCli + " fleet subjects --json --central " + q(db_.url()) + " --secrets " + q(pg_env_));
+    ASSERT_EQ(r.status, 0) << r.err;
+    const auto listed = nlohmann::json::parse(r.out)["subjects"];
+    ASSERT_EQ(listed.size(), 2u);
+    EXPECT_EQ(listed[0]["station"], "a");
+    EXPECT_EQ(listed[0]["captures"], 2);
+    r = run(kCli + " fleet show --json --data " + q(dir) + " a/" + std::to_string(listed[1]["id"].get<int>()));
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_EQ(nlohmann::json::parse(r.out)["pseudonym"], listed[1]["pseudonym"]);
+    r = run(kCli + " fleet show --data " + q(dir) + " a/999");
+    EXPECT_NE(r.status, 0);
+    EXPECT_NE(r.last_err_line().find("no subject a/999 at the centre"), std::string::npos) << r.err;
+
     // A rerun sends nothing and changes nothing.
     const int rows_before = central_count(url(), "SELECT count(*) FROM landmarks");
     r = run(sync(dir));

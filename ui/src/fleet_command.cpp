@@ -1,5 +1,6 @@
-// `facestation fleet join|sync|status`: a station joins a fleet (configuration only), sends its
-// outbox to the centre with bounded exponential backoff, and shows its backlog. Thin: parse, call
+// `facestation fleet join|sync|status|subjects|show`: a station joins a fleet (configuration only),
+// sends its outbox to the centre with bounded exponential backoff, shows its backlog, and queries
+// the centre's subjects from every station. Thin: parse, call
 // storage/fleet_sync.h, print. Secrets come from --secrets FILE or the environment, never argv.
 #include <algorithm>
 #include <chrono>
@@ -22,7 +23,7 @@ using nlohmann::json;
 namespace st = facestation::storage;
 
 struct FleetArgs {
-    std::string data, central, store, station, bucket = "facestation";
+    std::string data, central, store, station, bucket = "facestation", subject;
     std::vector<std::string> secrets;
     bool json = false, once = false;
     int retries = 6;
@@ -123,6 +124,49 @@ int run_status(const FleetArgs& a) {
     return 0;
 }
 
+json to_json(const st::CentralSubject& s) {
+    return {{"station", s.station},     {"id", s.id},           {"pseudonym", s.pseudonym},
+            {"kind", s.kind},           {"created_ms", s.created_ms}, {"sessions", s.sessions},
+            {"captures", s.captures},   {"accepted", s.accepted},     {"displacements", s.displacements}};
+}
+
+std::string central_url(const FleetArgs& a) {
+    if (!a.central.empty()) return a.central;
+    return st::load_fleet_config(data_dir(a)).central;
+}
+std::vector<std::string> secrets(const FleetArgs& a) {
+    if (!a.secrets.empty() || !a.central.empty()) return a.secrets;
+    return st::load_fleet_config(data_dir(a)).secrets;
+}
+
+int run_subjects(const FleetArgs& a) {
+    const auto subjects = st::central_subjects(central_url(a), secrets(a));
+    if (a.json) {
+        json list = json::array();
+        for (const auto& s : subjects) list.push_back(to_json(s));
+        std::cout << json{{"subjects", list}}.dump() << "\n";
+        return 0;
+    }
+    for (const auto& s : subjects)
+        std::cout << s.station << "/" << s.id << "  " << s.pseudonym << "  " << s.kind << "  " << s.captures
+                  << " captures (" << s.accepted << " accepted), " << s.displacements << " matrices\n";
+    std::cout << subjects.size() << " subjects\n";
+    return 0;
+}
+
+int run_show(const FleetArgs& a) {
+    const auto s = st::central_subject(central_url(a), secrets(a), a.subject);
+    if (a.json) {
+        std::cout << to_json(s).dump() << "\n";
+        return 0;
+    }
+    std::cout << s.station << "/" << s.id << " " << s.pseudonym << " (" << s.kind << "), created " << s.created_ms
+              << " ms\n"
+              << s.sessions << " sessions, " << s.captures << " captures (" << s.accepted << " accepted), "
+              << s.displacements << " displacement matrices\n";
+    return 0;
+}
+
 void add_fleet_command(CLI::App& app, int& exit_status) {
     auto* cmd = app.add_subcommand("fleet", "Join a fleet, send this station's data to its centre, show the backlog");
     cmd->require_subcommand(1);
@@ -136,6 +180,9 @@ void add_fleet_command(CLI::App& app, int& exit_status) {
          run_join},
         {"sync", "Send the outbox (objects, then rows per subject) and apply other stations' erasures", run_sync},
         {"status", "Backlog, lag, last sync and last error", run_status},
+        {"subjects", "Every subject at the centre, from every station (--central URL, or this station's fleet)",
+         run_subjects},
+        {"show", "One subject at the centre: STATION/ID or a pseudonym", run_show},
     };
     for (const Spec& spec : specs) {
         auto args = std::make_shared<FleetArgs>();
@@ -145,6 +192,12 @@ void add_fleet_command(CLI::App& app, int& exit_status) {
             "data directory (default: $FACESTATION_DATA, $XDG_DATA_HOME/facestation, ~/.local/share/facestation)");
         sub->add_flag("--json", args->json, "print one JSON object");
         const std::string name = spec.name;
+        if (name == "subjects" || name == "show") {
+            sub->add_option("--central", args->central,
+                            "PostgreSQL URL without a password (default: the joined station's)");
+            sub->add_option("--secrets", args->secrets, "KEY=VALUE file with PGPASSFILE or PGPASSWORD (repeatable)");
+            if (name == "show") sub->add_option("ID", args->subject, "STATION/ID or a pseudonym")->required();
+        }
         if (name == "join") {
             sub->add_option("--central", args->central, "PostgreSQL URL without a password (PGPASSFILE/PGPASSWORD)")
                 ->required();

@@ -69,4 +69,18 @@ struct SyncOptions {
 // the error in the outbox state (fleet status shows it) and rethrows; what was done stays done.
 SyncReport sync_once(const std::filesystem::path& data_dir, const SyncOptions& options = {});
 
+// Fleet-wide queries on the centre (secrets files applied as for a station).
+struct CentralSubject {
+    std::string station;
+    std::int64_t id = 0;
+    std::string pseudonym, kind;
+    std::int64_t created_ms = 0;
+    std::int64_t sessions = 0, captures = 0, accepted = 0, displacements = 0;
+};
+std::vector<CentralSubject> central_subjects(const std::string& central, const std::vector<std::string>& secrets);
+// "STATION/ID" or a pseudonym (unique per station; the first match when several stations share it).
+// Throws kNotFound.
+CentralSubject central_subject(const std::string& central, const std::vector<std::string>& secrets,
+                               const std::string& key);
+
 }  // namespace facestation::storage
