@@ -234,6 +234,7 @@ CREATE TRIGGER fleet_landmark_sets_insert AFTER INSERT ON landmark_sets BEGIN
   INSERT INTO fleet_outbox(subject_id, changed_ms) SELECT (SELECT s.subject_id FROM captures c JOIN sessions s ON s.id = c.session_id WHERE c.id = NEW.capture_id), CAST((julianday('now') - 2440587.5) * 86400000 AS INTEGER) WHERE (SELECT s.subject_id FROM captures c JOIN sessions s ON s.id = c.session_id WHERE c.id = NEW.capture_id) IS NOT NULL
     ON CONFLICT(subject_id) DO UPDATE SET generation = generation + 1,
       changed_ms = CASE WHEN synced_generation >= generation THEN excluded.changed_ms ELSE changed_ms END;
+END;
 -- A review (set_landmark_review) updates the set: it travels too.
 CREATE TRIGGER fleet_landmark_sets_update AFTER UPDATE ON landmark_sets BEGIN
   INSERT INTO fleet_outbox(subject_id, changed_ms) SELECT (SELECT s.subject_id FROM captures c JOIN sessions s ON s.id = c.session_id WHERE c.id = NEW.capture_id), CAST((julianday('now') - 2440587.5) * 86400000 AS INTEGER) WHERE (SELECT s.subject_id FROM captures c JOIN sessions s ON s.id = c.session_id WHERE c.id = NEW.capture_id) IS NOT NULL

@@ -125,7 +125,7 @@ TEST(CatalogueMigration, UpgradesAVersion3CatalogueToLandmarkFits) {
         EXPECT_TRUE(old.captures_needing_landmark_review().empty());
     }
     Catalogue cat(dir.path());
-    EXPECT_EQ(cat.schema_version(), 4);
+    EXPECT_EQ(cat.schema_version(), kSchemaVersion);  // through 4 (landmark fits) and on
     auto sets = cat.landmarks(c);
     ASSERT_EQ(sets.size(), 1u);
     EXPECT_EQ(sets[0].source, LandmarkSource::kManual);
