@@ -1,7 +1,7 @@
 // Speed of the automatic landmarks (issue 12) for one FINE scan (640 x 480 range and colour; target
 // <= 200 ms), beside naive baselines in the same run: the model's mean shape at the initial pose (no
 // fit), the rigid-only fit (mean shape, no coefficients), the fit without the colour image (no dlib),
-// and the dlib detection alone. Inputs: a model trained on 10 simulated people (neutral + joy) and one
+// the fit without its stages (non-rigid, colour features) and the dlib detection alone. Inputs: a model trained on 10 simulated people (neutral + joy) and one
 // held-out person's neutral FINE scan.
 #include <benchmark/benchmark.h>
 
@@ -53,6 +53,14 @@ void BM_AutoLandmarksFineNoNonrigid(benchmark::State& state) {
     run(state, o, true);
 }
 BENCHMARK(BM_AutoLandmarksFineNoNonrigid)->Unit(benchmark::kMillisecond);
+
+// Without the colour features (the lip corners from the colour image): what they cost.
+void BM_AutoLandmarksFineNoColourFeatures(benchmark::State& state) {
+    processing::AutoLandmarkOptions o;
+    o.colour_features = false;
+    run(state, o, true);
+}
+BENCHMARK(BM_AutoLandmarksFineNoColourFeatures)->Unit(benchmark::kMillisecond);
 
 void BM_AutoLandmarksRigidOnlyBaseline(benchmark::State& state) {
     processing::AutoLandmarkOptions o;

@@ -10,9 +10,11 @@
 //   build/bench/processing/landmarks_eval [--sizes 10,30,100] [--held-out 8] [--colour-width 320]
 //       [--mode fast|fine] [--train-poses neutral,joy] [--test-pose joy] [--per-landmark 1]
 //       [--default-people 1] [--nonrigid 20,5,2,1 | 0] [--nonrigid-pairings 2] [--nonrigid-point 0.1]
+//       [--colour-features 1 | 0] [--colour-window 12] [--colour-contrast 6]
 //
 // --default-people 1: held-out people drawn with the simulator's default variation (the test
-// set; still beyond the model); otherwise the stress set. --nonrigid 0: without the non-rigid stage.
+// set; still beyond the model); otherwise the stress set. --nonrigid 0: without the non-rigid stage;
+// --colour-features 0: without the lip corners from the colour image.
 //
 // Prints Markdown tables on stdout and progress and timings on stderr.
 #include <chrono>
@@ -105,6 +107,9 @@ int main(int argc, char** argv) {
         else if (a == "--regularisation") fit_options.regularisation = std::stod(v);
         else if (a == "--landmark-sigma") fit_options.landmark_2d_sigma_mm = std::stod(v);
         else if (a == "--colour") fit_options.use_colour = v != "0";
+        else if (a == "--colour-features") fit_options.colour_features = v != "0";
+        else if (a == "--colour-window") fit_options.colour_window_px = std::stoi(v);
+        else if (a == "--colour-contrast") fit_options.colour_min_contrast = std::stod(v);
         else if (a == "--min-cutoff") fit_options.min_cutoff_mm = std::stod(v);
         else if (a == "--refine-radius") fit_options.refine_radius_mm = std::stod(v);
         else if (a == "--refine-prior") fit_options.refine_prior = std::stod(v);

@@ -9,6 +9,7 @@
 #include <cstdio>
 
 #include <Eigen/SparseCholesky>
+#include <opencv2/imgproc.hpp>
 
 #include "facestation/core/error.h"
 #include "facestation/processing/base_face.h"
@@ -177,6 +178,89 @@ Eigen::Isometry3d apply_update(const Eigen::Isometry3d& T, const Eigen::Matrix<d
     return D * T;
 }
 
+// The raw vertex nearest a 3D point (brute force: a handful of calls on one scan).
+Eigen::Index nearest_vertex(const Positions& V, const Eigen::Vector3d& p) {
+    Eigen::Index best = 0;
+    (V.rowwise() - p.transpose()).rowwise().squaredNorm().minCoeff(&best);
+    return best;
+}
+
+Eigen::Vector2d vertex_pixel(const Mesh& m, Eigen::Index v, const ColourImage& c) {
+    return {m.uv(v, 0) * c.width - 0.5, (1.0 - m.uv(v, 1)) * c.height - 0.5};
+}
+
+// The inner lip corners from the colour image: the lip is redder than the skin around it (Cr), so an
+// Otsu split of Cr in a window around the projected corner separates it when the contrast test passes;
+// the corner is the lip region's extreme pixel along the mouth line (outwards from the other corner),
+// lifted back to the raw vertex whose pixel is nearest. A corner whose lip runs off the window, or
+// whose split is weak, keeps its geometric place.
+void refine_lip_corners(const ScanMesh& raw, const ColourImage& colour, Positions& landmarks, const AutoLandmarkOptions& o) {
+    const Mesh& m = raw.mesh;
+    if (m.uv.rows() != m.V.rows() || colour.width < 32 || colour.height < 32 ||
+        colour.rgb.size() != static_cast<std::size_t>(colour.width) * static_cast<std::size_t>(colour.height) * 3)
+        return;
+    static const int right = *base_face().index_of("lip_inner_corner_r"), left = *base_face().index_of("lip_inner_corner_l");
+    const cv::Mat rgb(colour.height, colour.width, CV_8UC3, const_cast<std::uint8_t*>(colour.rgb.data()));
+    const int w = o.colour_window_px;
+    Positions moved = landmarks;
+    for (const auto& [l, other] : {std::pair{right, left}, std::pair{left, right}}) {
+        const Eigen::Vector3d y = landmarks.row(l).transpose();
+        const Eigen::Vector2d p = vertex_pixel(m, nearest_vertex(m.V, y), colour);
+        const Eigen::Vector2d po = vertex_pixel(m, nearest_vertex(m.V, landmarks.row(other).transpose()), colour);
+        if ((p - po).norm() < 4.0) continue;
+        const Eigen::Vector2d dir = (p - po).normalized();
+        const cv::Rect box = cv::Rect(static_cast<int>(std::lround(p.x())) - w, static_cast<int>(std::lround(p.y())) - w, 2 * w + 1, 2 * w + 1) &
+                             cv::Rect(0, 0, colour.width, colour.height);
+        if (box.width < w || box.height < w) continue;
+        cv::Mat ycc, cr, mask;
+        cv::cvtColor(rgb(box), ycc, cv::COLOR_RGB2YCrCb);
+        cv::extractChannel(ycc, cr, 1);
+        cv::GaussianBlur(cr, cr, cv::Size(3, 3), 0);
+        cv::threshold(cr, mask, 0, 255, cv::THRESH_BINARY | cv::THRESH_OTSU);
+        const double lip_fraction = cv::countNonZero(mask) / static_cast<double>(box.area());
+        if (lip_fraction < 0.05 || lip_fraction > 0.7) continue;
+        cv::Mat not_mask;
+        cv::bitwise_not(mask, not_mask);
+        if (cv::mean(cr, mask)[0] - cv::mean(cr, not_mask)[0] < o.colour_min_contrast) continue;
+        // The largest lip blob (specks of redness on the skin are not the lip).
+        cv::Mat labels, stats, centroids;
+        const int n = cv::connectedComponentsWithStats(mask, labels, stats, centroids, 8);
+        int best = 0;
+        for (int c = 1; c < n; ++c)
+            if (best == 0 || stats.at<int>(c, cv::CC_STAT_AREA) > stats.at<int>(best, cv::CC_STAT_AREA)) best = c;
+        if (best == 0) continue;
+        double reach = -1e9;
+        for (int r = 0; r < labels.rows; ++r)
+            for (int c = 0; c < labels.cols; ++c)
+                if (labels.at<int>(r, c) == best) reach = std::max(reach, (Eigen::Vector2d(box.x + c, box.y + r) - p).dot(dir));
+        Eigen::Vector2d q = Eigen::Vector2d::Zero();
+        int count = 0;
+        bool at_edge = false;
+        for (int r = 0; r < labels.rows; ++r)
+            for (int c = 0; c < labels.cols; ++c) {
+                const Eigen::Vector2d x(box.x + c, box.y + r);
+                if (labels.at<int>(r, c) != best || (x - p).dot(dir) < reach - 1.0) continue;
+                q += x, ++count;
+                at_edge |= r == 0 || c == 0 || r == labels.rows - 1 || c == labels.cols - 1;
+            }
+        if (at_edge || count == 0) continue;
+        q /= count;
+        // Back to 3D: the raw vertex nearest that pixel, among those near the landmark.
+        double best_d = 4.0;  // 2 pixels, squared
+        Eigen::Index best_v = -1;
+        for (Eigen::Index v = 0; v < m.V.rows(); ++v) {
+            if ((m.V.row(v).transpose() - y).squaredNorm() > 4.0 * o.max_colour_move_mm * o.max_colour_move_mm) continue;
+            const double d = (vertex_pixel(m, v, colour) - q).squaredNorm();
+            if (d < best_d) best_d = d, best_v = v;
+        }
+        if (best_v < 0) continue;
+        Eigen::Vector3d delta = m.V.row(best_v).transpose() - y;
+        if (delta.norm() > o.max_colour_move_mm) delta *= o.max_colour_move_mm / delta.norm();
+        moved.row(l) = (y + delta).transpose();
+    }
+    landmarks = moved;
+}
+
 struct Fit {
     Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
     Eigen::VectorXd c;  // shape then expression coefficients
@@ -189,7 +273,8 @@ AutoLandmarks place_landmarks_automatically(const LandmarkModel& model, const Sc
     const auto t0 = std::chrono::steady_clock::now();
     if (options.min_training_subjects < 2 || options.iterations < 0 || options.regularisation < 0 || options.max_pair_mm <= 0 ||
         options.min_cutoff_mm <= 0 || options.review_below < 0 || options.review_below > 1 || options.nonrigid_pairings < 0 ||
-        options.nonrigid_point_weight < 0 ||
+        options.nonrigid_point_weight < 0 || options.colour_window_px < 3 || options.colour_window_px > 64 ||
+        !(options.colour_min_contrast >= 0) || !(options.max_colour_move_mm > 0) ||
         std::any_of(options.nonrigid_stiffness.begin(), options.nonrigid_stiffness.end(), [](double s) { return !(s > 0); }))
         throw_error(ErrorCode::kInvalidArgument, "automatic landmarks: bad options");
     if (model.subjects() < options.min_training_subjects)
@@ -445,6 +530,8 @@ AutoLandmarks place_landmarks_automatically(const LandmarkModel& model, const Sc
             refined.row(l) += delta.transpose();
         }
     }
+
+    if (colour && options.colour_features && options.iterations > 0) refine_lip_corners(raw, *colour, refined, options);
 
     // Landmarks on the scan's surface, with their confidence from the fit around them.
     out.positions.resize(kLandmarks, 3);

@@ -11,6 +11,7 @@
 
 #include "facestation/core/error.h"
 #include "facestation/core/stats.h"
+#include "facestation/processing/base_face.h"
 #include "facestation/processing/pipeline.h"
 #include "facestation/sim/correspondence_eval.h"
 #include "facestation/sim/landmark_data.h"
@@ -90,7 +91,8 @@ TEST(AutoLandmarks, HeldOutPeopleAgainstTruthAndTheOperator) {
     EXPECT_EQ(model.subjects(), kTrainingPeople);
     EXPECT_EQ(model.shape.modes(), kTrainingPeople - 1);
     EXPECT_GT(model.expression.modes(), 0);
-    std::vector<double> automatic, naive, clicked;
+    std::vector<double> automatic, naive, clicked, corner_with, corner_without;
+    const int corners[2] = {*processing::base_face().index_of("lip_inner_corner_r"), *processing::base_face().index_of("lip_inner_corner_l")};
     double auto_corr = 0, operator_corr = 0;
     int confident = 0;
     constexpr int kHeldOut = 3;
@@ -116,6 +118,20 @@ TEST(AutoLandmarks, HeldOutPeopleAgainstTruthAndTheOperator) {
             processing::AutoLandmarkOptions rigid;
             rigid.iterations = 0;
             const auto base = processing::place_landmarks_automatically(model, s->raw, &s->scan.scan.scan.colour, rigid);
+            // The colour features move the lip corners only, and by at most their limit.
+            processing::AutoLandmarkOptions no_features;
+            no_features.colour_features = false;
+            const auto plain = processing::place_landmarks_automatically(model, s->raw, &s->scan.scan.scan.colour, no_features);
+            for (int l = 0; l < 48; ++l) {
+                const double moved = (r.positions.row(l) - plain.positions.row(l)).norm();
+                if (l == corners[0] || l == corners[1]) {
+                    EXPECT_LE(moved, no_features.max_colour_move_mm + 1.0) << l;
+                    corner_with.push_back((r.positions.row(l) - s->scan.truth.landmarks.row(l)).norm());
+                    corner_without.push_back((plain.positions.row(l) - s->scan.truth.landmarks.row(l)).norm());
+                } else {
+                    EXPECT_LT(moved, 1e-9) << l;
+                }
+            }
             sim::OperatorOptions oo;
             oo.seed = 500 + static_cast<std::uint64_t>(2 * h + k);
             op_lm[k] = sim::place_landmarks(s->raw.mesh, s->scan.truth.landmarks, oo).landmarks;
@@ -132,11 +148,15 @@ TEST(AutoLandmarks, HeldOutPeopleAgainstTruthAndTheOperator) {
     std::printf("landmark error mm (mean / p95 / max): automatic %.2f / %.2f / %.2f, mean shape at initial pose %.2f / %.2f / %.2f, "
                 "operator %.2f / %.2f / %.2f; correspondence mean mm: automatic %.2f, operator %.2f; %d of %d confident\n",
                 a.mean, a.p95, a.max, b.mean, b.p95, b.max, o.mean, o.p95, o.max, auto_corr, operator_corr, confident, 2 * kHeldOut);
-    // The figures reached (README, "Automatic landmarks"; 2.46 mm here, 2.54 mm over 8 people in
+    // The figures reached (README, "Automatic landmarks"; 2.39 mm here, 2.50 mm over 8 people in
     // landmarks_eval): the goal of < 1 mm is not reached with a 10-person model; the fit must
     // beat its own starting point clearly, and the pipeline's correspondence with these landmarks must
     // be within the 20 % of the operator's.
     EXPECT_LT(a.mean, 2.7);
+    // The lip corners from the colour image's lip edge (README: 4.4 -> 3.4 mm over 8 people).
+    const double with = summarise(corner_with).mean, without = summarise(corner_without).mean;
+    std::printf("inner lip corners mm: with colour features %.2f, without %.2f\n", with, without);
+    EXPECT_LT(with, without);
     EXPECT_LT(a.mean, 0.85 * b.mean);
     EXPECT_LE(auto_corr, 1.2 * operator_corr);
 }
@@ -210,6 +230,21 @@ TEST(AutoLandmarks, ModelSerialisesAndBadInputGivesClearErrors) {
     } catch (const Error& e) {
         EXPECT_EQ(e.code(), ErrorCode::kInvalidArgument);
         EXPECT_NE(std::string(e.what()).find("model has 3 subjects, needs >= 10"), std::string::npos) << e.what();
+    }
+
+    // Bad colour-feature options.
+    for (int bad_option = 0; bad_option < 3; ++bad_option) {
+        processing::AutoLandmarkOptions o;
+        o.min_training_subjects = 2;
+        if (bad_option == 0) o.colour_window_px = 1;
+        if (bad_option == 1) o.colour_min_contrast = -1;
+        if (bad_option == 2) o.max_colour_move_mm = 0;
+        try {
+            processing::place_landmarks_automatically(model, scan.raw, &scan.scan.scan.scan.colour, o);
+            ADD_FAILURE() << "bad colour option " << bad_option << " was accepted";
+        } catch (const Error& e) {
+            EXPECT_EQ(e.code(), ErrorCode::kInvalidArgument);
+        }
     }
 
     // No face: a flat board and a ball in front of the scanner.

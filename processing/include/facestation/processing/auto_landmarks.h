@@ -8,7 +8,8 @@
 // raw mesh's uv/pixels when a colour image is given), then alternating rigid alignment and
 // shape-coefficient fitting to the raw mesh (point-to-plane, robust weights, regularised by the
 // model's variance), then a non-rigid deformation of the fitted surface onto the scan (shape beyond the
-// model's span) and a local refinement of each landmark's patch (curvature). Every landmark gets a
+// model's span), a local refinement of each landmark's patch (curvature) and, for the lip corners, the
+// colour image's lip edge (redness) lifted back to the scan. Every landmark gets a
 // confidence; a fit below the threshold needs an operator's review.
 #pragma once
 
@@ -89,6 +90,14 @@ struct AutoLandmarkOptions {
     int refine_iterations = 5;
     double refine_prior = 2.0;        // Tikhonov weight on the patch's move, in units of one full-weight pair
     double max_refine_mm = 5.0;
+    // Colour features after the refinement: each inner lip corner (the mouth's corner on a closed or
+    // open mouth) projected to the colour image through the raw mesh's uv, the lip found in a window
+    // around it by its redness (Cr, Otsu-split, a contrast test), the corner taken as the lip region's
+    // extreme pixel along the mouth line and lifted back to the raw mesh; a move beyond the limit is cut.
+    bool colour_features = true;
+    int colour_window_px = 12;          // half-size of the search window (pixels)
+    double colour_min_contrast = 6.0;   // Cr levels between lip and skin for the corner to count as found
+    double max_colour_move_mm = 5.0;
     double max_head_turn_deg = 20.0;  // a head turned further from the training faces' pose needs review
 };
 
