@@ -7,6 +7,7 @@
 #include <numeric>
 
 #include "facestation/core/error.h"
+#include "model_blob.h"
 #include "facestation/processing/auto_landmarks.h"
 #include "facestation/processing/base_face.h"
 #include "facestation/processing/correspondence.h"
@@ -69,69 +70,10 @@ Eigen::Isometry3d robust_fit(const Positions& moving, const Positions& fixed) {
     return T;
 }
 
-struct Writer {
-    std::string out;
-    template <typename T>
-    void pod(T v) {
-        out.append(reinterpret_cast<const char*>(&v), sizeof(T));
-    }
-    void str(const std::string& s) {
-        pod<std::uint32_t>(static_cast<std::uint32_t>(s.size()));
-        out += s;
-    }
-    template <typename M>
-    void mat(const M& m) {
-        pod<std::int64_t>(m.rows());
-        pod<std::int64_t>(m.cols());
-        for (Eigen::Index r = 0; r < m.rows(); ++r)
-            for (Eigen::Index c = 0; c < m.cols(); ++c) pod(m(r, c));
-    }
-};
-
-struct Reader {
-    const std::string& in;
-    std::size_t at = 0;
-    [[noreturn]] void bad() { throw_error(ErrorCode::kCorrupt, "landmark model: truncated or malformed blob"); }
-    template <typename T>
-    T pod() {
-        if (at + sizeof(T) > in.size()) bad();
-        T v;
-        std::memcpy(&v, in.data() + at, sizeof(T));
-        at += sizeof(T);
-        return v;
-    }
-    std::string str() {
-        const auto n = pod<std::uint32_t>();
-        if (n > in.size() - at) bad();
-        std::string s = in.substr(at, n);
-        at += n;
-        return s;
-    }
-    template <typename M>
-    void mat(M& m) {
-        const auto r = pod<std::int64_t>(), c = pod<std::int64_t>();
-        if (r < 0 || c < 0 || static_cast<std::size_t>(r * c) * sizeof(typename M::Scalar) > in.size() - at) bad();
-        if ((M::RowsAtCompileTime != Eigen::Dynamic && r != M::RowsAtCompileTime) ||
-            (M::ColsAtCompileTime != Eigen::Dynamic && c != M::ColsAtCompileTime))
-            bad();
-        m.resize(r, c);
-        for (Eigen::Index i = 0; i < r; ++i)
-            for (Eigen::Index j = 0; j < c; ++j) m(i, j) = pod<typename M::Scalar>();
-    }
-};
-
-void write_pca(Writer& w, const PcaSpace& p) {
-    w.mat(p.mean);
-    w.mat(p.basis);
-    w.mat(p.stddev);
-    w.mat(p.variance_explained);
-}
-void read_pca(Reader& r, PcaSpace& p) {
-    r.mat(p.mean);
-    r.mat(p.basis);
-    r.mat(p.stddev);
-    r.mat(p.variance_explained);
-}
+using blob::Reader;
+using blob::Writer;
+using blob::read_pca;
+using blob::write_pca;
 
 }  // namespace
 
@@ -247,7 +189,7 @@ std::string serialise_landmark_model(const LandmarkModel& m) {
 LandmarkModel deserialise_landmark_model(const std::string& blob) {
     if (blob.size() < 8 || std::memcmp(blob.data(), kMagic, 4) != 0)
         throw_error(ErrorCode::kCorrupt, "landmark model: not a FaceStation landmark model");
-    Reader r{blob, 4};
+    Reader r{blob, 4, "landmark model"};
     const auto version = r.pod<std::uint32_t>();
     if (version != LandmarkModel::kFormatVersion)
         throw_error(ErrorCode::kCorrupt, "landmark model: format version " + std::to_string(version) + ", this build reads " +

@@ -18,6 +18,7 @@
 #include <set>
 
 #include "facestation/core/error.h"
+#include "model_blob.h"
 #include "facestation/processing/base_face.h"
 #include "facestation/processing/rigid_alignment.h"
 #include "facestation/processing/surface_query.h"
@@ -842,77 +843,10 @@ namespace {
 
 constexpr char kMagic[4] = {'F', 'S', 'R', 'M'};
 
-struct Writer {
-    std::string out;
-    template <typename T>
-    void pod(T v) {
-        out.append(reinterpret_cast<const char*>(&v), sizeof(T));
-    }
-    void str(const std::string& s) {
-        pod<std::uint32_t>(static_cast<std::uint32_t>(s.size()));
-        out += s;
-    }
-    template <typename M>
-    void mat(const M& m) {
-        pod<std::int64_t>(m.rows());
-        pod<std::int64_t>(m.cols());
-        for (Eigen::Index r = 0; r < m.rows(); ++r)
-            for (Eigen::Index c = 0; c < m.cols(); ++c) pod(m(r, c));
-    }
-    void ints(const std::vector<int>& v) {
-        pod<std::int64_t>(static_cast<std::int64_t>(v.size()));
-        for (int x : v) pod<std::int32_t>(x);
-    }
-};
-
-struct Reader {
-    const std::string& in;
-    std::size_t at = 0;
-    [[noreturn]] void bad() { throw_error(ErrorCode::kCorrupt, "reconstruction model: truncated or malformed blob"); }
-    template <typename T>
-    T pod() {
-        if (at + sizeof(T) > in.size()) bad();
-        T v;
-        std::memcpy(&v, in.data() + at, sizeof(T));
-        at += sizeof(T);
-        return v;
-    }
-    std::string str() {
-        const auto n = pod<std::uint32_t>();
-        if (at + n > in.size()) bad();
-        std::string s = in.substr(at, n);
-        at += n;
-        return s;
-    }
-    template <typename M>
-    void mat(M& m) {
-        const auto r = pod<std::int64_t>(), c = pod<std::int64_t>();
-        if (r < 0 || c < 0 || static_cast<std::size_t>(r * c) * sizeof(typename M::Scalar) > in.size() - at) bad();
-        m.resize(r, c);
-        for (Eigen::Index i = 0; i < r; ++i)
-            for (Eigen::Index j = 0; j < c; ++j) m(i, j) = pod<typename M::Scalar>();
-    }
-    std::vector<int> ints() {
-        const auto n = pod<std::int64_t>();
-        if (n < 0 || static_cast<std::size_t>(n) * 4 > in.size() - at) bad();
-        std::vector<int> v(static_cast<std::size_t>(n));
-        for (auto& x : v) x = pod<std::int32_t>();
-        return v;
-    }
-};
-
-void write_pca(Writer& w, const PcaSpace& p) {
-    w.mat(p.mean);
-    w.mat(p.basis);
-    w.mat(p.stddev);
-    w.mat(p.variance_explained);
-}
-void read_pca(Reader& r, PcaSpace& p) {
-    r.mat(p.mean);
-    r.mat(p.basis);
-    r.mat(p.stddev);
-    r.mat(p.variance_explained);
-}
+using blob::Reader;
+using blob::Writer;
+using blob::read_pca;
+using blob::write_pca;
 
 }  // namespace
 
@@ -952,7 +886,7 @@ std::string serialise_model(const ReconstructionModel& m) {
 ReconstructionModel deserialise_model(const std::string& blob) {
     if (blob.size() < 8 || std::memcmp(blob.data(), kMagic, 4) != 0)
         throw_error(ErrorCode::kCorrupt, "reconstruction model: not a FaceStation reconstruction model");
-    Reader r{blob, 4};
+    Reader r{blob, 4, "reconstruction model"};
     const auto version = r.pod<std::uint32_t>();
     if (version != ReconstructionModel::kFormatVersion)
         throw_error(ErrorCode::kCorrupt, "reconstruction model: format version " + std::to_string(version) + ", this build reads " +
