@@ -11,6 +11,7 @@
 #include "facestation/processing/pipeline.h"
 #include "facestation/sim/correspondence_eval.h"
 #include "facestation/sim/person_scan.h"
+#include "cheek_hole.h"
 #include "test_data.h"
 
 namespace facestation::processing {
@@ -145,30 +146,13 @@ TEST(NonrigidRefinement, KeepsAndFlagsTheVerticesOverAHoleInTheCheek) {
     FACESTATION_REQUIRE_MODEL(model);
     const Subject& s = subject(model);
     const sim::PersonScan e = sim::scan_person(model, s.person, s.albedo, sim::Pose::kJoy, 0);
-    // The hole: raw triangles within 10 mm of the right cheek's centre (the mean of its cheek vertices).
+    // The hole: raw triangles within 10 mm of one cheek's centre (cheek_hole.h).
     const CorrespondenceResult whole = correspond(e.scan.scan.raw, e.truth.landmarks, lenient());
-    const auto& regions = vertex_regions();
-    const double mid_x = whole.mesh.V.col(0).mean();
-    Eigen::Vector3d centre = Eigen::Vector3d::Zero();
-    int count = 0;
-    for (std::size_t i = 0; i < regions.size(); ++i)
-        if (regions[i] == FaceRegion::kCheeks && whole.mesh.V(static_cast<Eigen::Index>(i), 0) < mid_x) {
-            centre += whole.mesh.V.row(static_cast<Eigen::Index>(i)).transpose();
-            ++count;
-        }
-    ASSERT_GT(count, 100);
-    centre /= count;
-    const double radius = 10.0;
-    Mesh holed = e.scan.scan.raw;
-    std::vector<int> keep;
-    for (Eigen::Index f = 0; f < holed.F.rows(); ++f) {
-        bool inside = false;
-        for (int k = 0; k < 3; ++k) inside |= (holed.V.row(holed.F(f, k)).transpose() - centre).norm() < radius;
-        if (!inside) keep.push_back(static_cast<int>(f));
-    }
-    Triangles F(static_cast<Eigen::Index>(keep.size()), 3);
-    for (std::size_t k = 0; k < keep.size(); ++k) F.row(static_cast<Eigen::Index>(k)) = holed.F.row(keep[k]);
-    holed.F = F;
+    const CheekHole hole = cut_cheek_hole(e.scan.scan.raw, whole.mesh.V);
+    ASSERT_GT(hole.cheek_vertices, 100);
+    const Eigen::Vector3d& centre = hole.centre;
+    const double radius = hole.radius;
+    const Mesh& holed = hole.mesh;
     const CorrespondenceResult bare = correspond(holed, e.truth.landmarks, lenient());
     const SurfaceQuery scan(holed.V, holed.F);
     const NonrigidResult r = refine_nonrigid(s.neutral_corr.mesh.V, s.neutral_corr.mesh.F, bare, scan);
