@@ -64,10 +64,15 @@ try {
     check(c.problems.length === 0, `preview client ${i}: ${c.problems.join('; ')}`);
     check(c.frames >= 10 * DURATION_S, `preview client ${i} got ${c.frames} frames in ${DURATION_S} s`);
   });
-  const peak = (lo, hi) => Math.max(...rss.filter(([t]) => t >= lo && t < hi).map(([, m]) => m));
-  const early = peak(15, 35), late = peak(35, DURATION_S + 1);
-  console.log(`rss peak 15-35 s ${early.toFixed(1)} MB, 35-60 s ${late.toFixed(1)} MB`);
-  check(late - early < RSS_BOUND_MB, `the server's memory grew: peak ${early.toFixed(1)} MB over 15-35 s, ${late.toFixed(1)} MB after (bound +${RSS_BOUND_MB} MB)`);
+  // A leak raises the floor the server comes back to between scans (it trims malloc's caches after
+  // each enrolment); the peaks depend on which phase of an enrolment a window happens to catch (a
+  // scan, a correspondence), so they are printed but not bounded.
+  const window = (lo, hi) => rss.filter(([t]) => t >= lo && t < hi).map(([, m]) => m);
+  const floorEarly = Math.min(...window(15, 35)), floorLate = Math.min(...window(35, DURATION_S + 1));
+  const peakEarly = Math.max(...window(15, 35)), peakLate = Math.max(...window(35, DURATION_S + 1));
+  console.log(`rss floor 15-35 s ${floorEarly.toFixed(1)} MB, 35-60 s ${floorLate.toFixed(1)} MB; peak ${peakEarly.toFixed(1)} / ${peakLate.toFixed(1)} MB`);
+  check(floorLate - floorEarly < RSS_BOUND_MB,
+        `the server's memory grew: floor ${floorEarly.toFixed(1)} MB over 15-35 s, ${floorLate.toFixed(1)} MB after (bound +${RSS_BOUND_MB} MB)`);
   console.log('load test passed');
 } catch (e) {
   console.error(server.stderr().split('\n').slice(-20).join('\n'));
