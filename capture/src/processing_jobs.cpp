@@ -47,7 +47,7 @@ SubjectProcessing process_subject_in_catalogue(storage::Catalogue& catalogue, st
         if (sets.empty())
             throw_error(ErrorCode::kNotFound, "capture " + std::to_string(c.id.value) + " (" + c.pose + ") has no landmarks: set them with `facestation landmarks set`");
         // The photometric refinement needs the registered colour images; the other methods do without.
-        const bool flow = options.refine == processing::RefineMethod::kFlow || options.refine == processing::RefineMethod::kBoth;
+        const bool flow = processing::refine_method_uses_colour(options.refine);
         scans.push_back({c.pose, capture_range_image(catalogue, c), flow ? std::optional<ColourImage>(capture_colour_image(catalogue, c)) : std::nullopt,
                          sets.back().positions});
         capture_of.push_back(c.id);

@@ -41,7 +41,8 @@ CorrespondedScan correspond_scan(const PoseScan& scan, ScanMesh raw, const Pipel
     CorrespondedScan out;
     out.pose = scan.pose;
     out.raw = std::move(raw);
-    out.colour = scan.colour;
+    // Only the photometric refinement reads it later; an image per capture is 0.9 MB held for nothing otherwise.
+    if (refine_method_uses_colour(options.refine)) out.colour = scan.colour;
     const auto start = std::chrono::steady_clock::now();
     out.correspondence = correspond(out.raw.mesh, scan.landmarks, options.correspondence);
     out.times.correspondence_ms = ms_since(start);
@@ -57,7 +58,7 @@ CorrespondedScan correspond_scan(const PoseScan& scan, ScanMesh raw, const Pipel
 void refine_correspondence(CorrespondedScan& expression, const CorrespondedScan& neutral, const PipelineOptions& options) {
     if (options.refine == RefineMethod::kNone || expression.pose == "neutral") return;
     const bool nicp = options.refine == RefineMethod::kNicp || options.refine == RefineMethod::kBoth;
-    const bool flow = options.refine == RefineMethod::kFlow || options.refine == RefineMethod::kBoth;
+    const bool flow = refine_method_uses_colour(options.refine);
     if (flow) {
         validate_photometric_options(options.photometric);
         if (!expression.colour || !neutral.colour || expression.raw.mesh.uv.rows() != expression.raw.mesh.V.rows() ||

@@ -259,6 +259,9 @@ TEST(PhotometricRefinement, ThePipelineRunsEveryMethodAndNeedsColourForTheFlow) 
         ps.landmarks = p.truth.landmarks;
         return ps;
     };
+    // Without a colour refinement the corresponded scan does not hold the image; with one it does.
+    EXPECT_FALSE(correspond_scan(pose_scan(e, "surprise"), o).colour.has_value());
+    o.refine = RefineMethod::kBoth;
     const CorrespondedScan neutral = correspond_scan(pose_scan(s.neutral, "neutral"), o);
     const CorrespondedScan bare = correspond_scan(pose_scan(e, "surprise"), o);
     ASSERT_TRUE(bare.colour.has_value());

@@ -50,7 +50,7 @@ void run(const CorrespondArgs& a) {
     const auto refine = processing::parse_refine_method(a.refine);
     if (!refine) throw_error(ErrorCode::kInvalidArgument, "--refine takes none, nicp, flow or both, not \"" + a.refine + "\"");
     const bool nicp = *refine == processing::RefineMethod::kNicp || *refine == processing::RefineMethod::kBoth;
-    const bool flow = *refine == processing::RefineMethod::kFlow || *refine == processing::RefineMethod::kBoth;
+    const bool flow = processing::refine_method_uses_colour(*refine);
     if (flow && (a.colour.empty() || a.neutral_scan.empty() || a.neutral_colour.empty()))
         throw_error(ErrorCode::kInvalidArgument, "--refine " + a.refine +
                                                      " needs --colour (the scan's colour image), --neutral-scan (the neutral's raw scan, with uv) and --neutral-colour");

@@ -167,6 +167,10 @@ void run(const EvalCorrArgs& a) {
     if (a.flow_inconsistency > 0.0) po.photometric.max_inconsistency_px = a.flow_inconsistency;
     if (a.flow_landmarks >= 0) po.photometric.move_landmarks = a.flow_landmarks == 1;
     processing::validate_photometric_options(po.photometric);
+    // The bare pass is refined by each method afterwards: it keeps the colour images when any method reads them.
+    processing::PipelineOptions bare_options = po;
+    for (const auto method : methods)
+        if (processing::refine_method_uses_colour(method)) bare_options.refine = method;
 
     progress("loading the face model", a.json);
     const auto& model = processing::default_face_model();
@@ -205,7 +209,7 @@ void run(const EvalCorrArgs& a) {
                         ps.landmarks = sim::place_landmarks(scans[i].scan.scan.raw, scans[i].truth.landmarks, oo).landmarks;
                     }
                     try {
-                        bare.push_back(processing::correspond_scan(ps, po));
+                        bare.push_back(processing::correspond_scan(ps, bare_options));
                         used.push_back(i);
                     } catch (const Error& e) {
                         // The station would ask for a retake; the figures say how many were left out.

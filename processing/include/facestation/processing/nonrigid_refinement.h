@@ -22,6 +22,8 @@ namespace facestation::processing {
 enum class RefineMethod { kNone, kNicp, kFlow, kBoth };
 std::string_view refine_method_name(RefineMethod method);  // "none", "nicp", "flow", "both"
 std::optional<RefineMethod> parse_refine_method(std::string_view name);
+// Whether the method reads the scans' colour images (kFlow, kBoth).
+constexpr bool refine_method_uses_colour(RefineMethod method) { return method == RefineMethod::kFlow || method == RefineMethod::kBoth; }
 
 // The sparse factorisation of the 4n x 4n normal equations.
 enum class SparseSolver { kSimplicialLdlt, kCholmodSupernodal, kConjugateGradient };

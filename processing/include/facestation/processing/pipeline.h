@@ -59,7 +59,7 @@ struct CorrespondedScan {
     CorrespondenceResult correspondence;
     QualityReport quality;  // check_scan + check_eyes (an expression adds the neutral checks later)
     StageTimes times;
-    // The registered colour image (PoseScan::colour), kept for the photometric refinement.
+    // The registered colour image (PoseScan::colour), kept only when options.refine uses colour (kFlow, kBoth).
     std::optional<ColourImage> colour;
     // Set by refine_correspondence: correspondence.mesh.V is then the refined mesh and
     // correspondence.fallback flags the vertices that kept their bare positions (for kBoth: kept by either).
