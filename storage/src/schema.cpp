@@ -170,7 +170,8 @@ ALTER TABLE landmarks ADD COLUMN confidence REAL;
 // a write the catalogue acknowledged cannot be missed by the uploader whatever code path made it,
 // and erasing a subject leaves a tombstone (its id and the time: no personal data). A station that
 // never joins a fleet pays one small upsert per write. `generation` counts changes;
-// `synced_generation` is the last one the centre has; `changed_ms` is the first unsent change.
+// `synced_generation` is the last one the centre has; `changed_ms` is the first unsent change. The
+// triggers that fill the outbox are generated (fleet_outbox_triggers, below).
 // Self-contained so that it can be renumbered when merged after other steps.
 constexpr const char* kVersion5 = R"sql(
 CREATE TABLE fleet_outbox(
@@ -184,94 +185,52 @@ CREATE TABLE fleet_tombstones(
   erased_ms INTEGER NOT NULL,
   sent_ms INTEGER);
 CREATE TABLE fleet_state(key TEXT PRIMARY KEY, value TEXT NOT NULL) WITHOUT ROWID;
--- Landmarks go in with their set, in its transaction: the set's trigger covers them.
-CREATE TRIGGER fleet_subjects_insert AFTER INSERT ON subjects BEGIN
-  INSERT INTO fleet_outbox(subject_id, changed_ms) SELECT NEW.id, CAST((julianday('now') - 2440587.5) * 86400000 AS INTEGER) WHERE NEW.id IS NOT NULL
-    ON CONFLICT(subject_id) DO UPDATE SET generation = generation + 1,
-      changed_ms = CASE WHEN synced_generation >= generation THEN excluded.changed_ms ELSE changed_ms END;
-END;
-CREATE TRIGGER fleet_subjects_update AFTER UPDATE ON subjects BEGIN
-  INSERT INTO fleet_outbox(subject_id, changed_ms) SELECT NEW.id, CAST((julianday('now') - 2440587.5) * 86400000 AS INTEGER) WHERE NEW.id IS NOT NULL
-    ON CONFLICT(subject_id) DO UPDATE SET generation = generation + 1,
-      changed_ms = CASE WHEN synced_generation >= generation THEN excluded.changed_ms ELSE changed_ms END;
-END;
-CREATE TRIGGER fleet_consents_insert AFTER INSERT ON consents BEGIN
-  INSERT INTO fleet_outbox(subject_id, changed_ms) SELECT NEW.subject_id, CAST((julianday('now') - 2440587.5) * 86400000 AS INTEGER) WHERE NEW.subject_id IS NOT NULL
-    ON CONFLICT(subject_id) DO UPDATE SET generation = generation + 1,
-      changed_ms = CASE WHEN synced_generation >= generation THEN excluded.changed_ms ELSE changed_ms END;
-END;
-CREATE TRIGGER fleet_consents_update AFTER UPDATE ON consents BEGIN
-  INSERT INTO fleet_outbox(subject_id, changed_ms) SELECT NEW.subject_id, CAST((julianday('now') - 2440587.5) * 86400000 AS INTEGER) WHERE NEW.subject_id IS NOT NULL
-    ON CONFLICT(subject_id) DO UPDATE SET generation = generation + 1,
-      changed_ms = CASE WHEN synced_generation >= generation THEN excluded.changed_ms ELSE changed_ms END;
-END;
-CREATE TRIGGER fleet_sessions_insert AFTER INSERT ON sessions BEGIN
-  INSERT INTO fleet_outbox(subject_id, changed_ms) SELECT NEW.subject_id, CAST((julianday('now') - 2440587.5) * 86400000 AS INTEGER) WHERE NEW.subject_id IS NOT NULL
-    ON CONFLICT(subject_id) DO UPDATE SET generation = generation + 1,
-      changed_ms = CASE WHEN synced_generation >= generation THEN excluded.changed_ms ELSE changed_ms END;
-END;
-CREATE TRIGGER fleet_sessions_update AFTER UPDATE ON sessions BEGIN
-  INSERT INTO fleet_outbox(subject_id, changed_ms) SELECT NEW.subject_id, CAST((julianday('now') - 2440587.5) * 86400000 AS INTEGER) WHERE NEW.subject_id IS NOT NULL
-    ON CONFLICT(subject_id) DO UPDATE SET generation = generation + 1,
-      changed_ms = CASE WHEN synced_generation >= generation THEN excluded.changed_ms ELSE changed_ms END;
-END;
-CREATE TRIGGER fleet_captures_insert AFTER INSERT ON captures BEGIN
-  INSERT INTO fleet_outbox(subject_id, changed_ms) SELECT (SELECT subject_id FROM sessions WHERE id = NEW.session_id), CAST((julianday('now') - 2440587.5) * 86400000 AS INTEGER) WHERE (SELECT subject_id FROM sessions WHERE id = NEW.session_id) IS NOT NULL
-    ON CONFLICT(subject_id) DO UPDATE SET generation = generation + 1,
-      changed_ms = CASE WHEN synced_generation >= generation THEN excluded.changed_ms ELSE changed_ms END;
-END;
-CREATE TRIGGER fleet_captures_update AFTER UPDATE ON captures BEGIN
-  INSERT INTO fleet_outbox(subject_id, changed_ms) SELECT (SELECT subject_id FROM sessions WHERE id = NEW.session_id), CAST((julianday('now') - 2440587.5) * 86400000 AS INTEGER) WHERE (SELECT subject_id FROM sessions WHERE id = NEW.session_id) IS NOT NULL
-    ON CONFLICT(subject_id) DO UPDATE SET generation = generation + 1,
-      changed_ms = CASE WHEN synced_generation >= generation THEN excluded.changed_ms ELSE changed_ms END;
-END;
-CREATE TRIGGER fleet_capture_files_insert AFTER INSERT ON capture_files BEGIN
-  INSERT INTO fleet_outbox(subject_id, changed_ms) SELECT (SELECT s.subject_id FROM captures c JOIN sessions s ON s.id = c.session_id WHERE c.id = NEW.capture_id), CAST((julianday('now') - 2440587.5) * 86400000 AS INTEGER) WHERE (SELECT s.subject_id FROM captures c JOIN sessions s ON s.id = c.session_id WHERE c.id = NEW.capture_id) IS NOT NULL
-    ON CONFLICT(subject_id) DO UPDATE SET generation = generation + 1,
-      changed_ms = CASE WHEN synced_generation >= generation THEN excluded.changed_ms ELSE changed_ms END;
-END;
-CREATE TRIGGER fleet_landmark_sets_insert AFTER INSERT ON landmark_sets BEGIN
-  INSERT INTO fleet_outbox(subject_id, changed_ms) SELECT (SELECT s.subject_id FROM captures c JOIN sessions s ON s.id = c.session_id WHERE c.id = NEW.capture_id), CAST((julianday('now') - 2440587.5) * 86400000 AS INTEGER) WHERE (SELECT s.subject_id FROM captures c JOIN sessions s ON s.id = c.session_id WHERE c.id = NEW.capture_id) IS NOT NULL
-    ON CONFLICT(subject_id) DO UPDATE SET generation = generation + 1,
-      changed_ms = CASE WHEN synced_generation >= generation THEN excluded.changed_ms ELSE changed_ms END;
-END;
--- A review (set_landmark_review) updates the set: it travels too.
-CREATE TRIGGER fleet_landmark_sets_update AFTER UPDATE ON landmark_sets BEGIN
-  INSERT INTO fleet_outbox(subject_id, changed_ms) SELECT (SELECT s.subject_id FROM captures c JOIN sessions s ON s.id = c.session_id WHERE c.id = NEW.capture_id), CAST((julianday('now') - 2440587.5) * 86400000 AS INTEGER) WHERE (SELECT s.subject_id FROM captures c JOIN sessions s ON s.id = c.session_id WHERE c.id = NEW.capture_id) IS NOT NULL
-    ON CONFLICT(subject_id) DO UPDATE SET generation = generation + 1,
-      changed_ms = CASE WHEN synced_generation >= generation THEN excluded.changed_ms ELSE changed_ms END;
-END;
-CREATE TRIGGER fleet_meshes_insert AFTER INSERT ON meshes BEGIN
-  INSERT INTO fleet_outbox(subject_id, changed_ms) SELECT (SELECT s.subject_id FROM captures c JOIN sessions s ON s.id = c.session_id WHERE c.id = NEW.capture_id), CAST((julianday('now') - 2440587.5) * 86400000 AS INTEGER) WHERE (SELECT s.subject_id FROM captures c JOIN sessions s ON s.id = c.session_id WHERE c.id = NEW.capture_id) IS NOT NULL
-    ON CONFLICT(subject_id) DO UPDATE SET generation = generation + 1,
-      changed_ms = CASE WHEN synced_generation >= generation THEN excluded.changed_ms ELSE changed_ms END;
-END;
-CREATE TRIGGER fleet_meshes_update AFTER UPDATE ON meshes BEGIN
-  INSERT INTO fleet_outbox(subject_id, changed_ms) SELECT (SELECT s.subject_id FROM captures c JOIN sessions s ON s.id = c.session_id WHERE c.id = NEW.capture_id), CAST((julianday('now') - 2440587.5) * 86400000 AS INTEGER) WHERE (SELECT s.subject_id FROM captures c JOIN sessions s ON s.id = c.session_id WHERE c.id = NEW.capture_id) IS NOT NULL
-    ON CONFLICT(subject_id) DO UPDATE SET generation = generation + 1,
-      changed_ms = CASE WHEN synced_generation >= generation THEN excluded.changed_ms ELSE changed_ms END;
-END;
-CREATE TRIGGER fleet_displacements_insert AFTER INSERT ON displacements BEGIN
-  INSERT INTO fleet_outbox(subject_id, changed_ms) SELECT NEW.subject_id, CAST((julianday('now') - 2440587.5) * 86400000 AS INTEGER) WHERE NEW.subject_id IS NOT NULL
-    ON CONFLICT(subject_id) DO UPDATE SET generation = generation + 1,
-      changed_ms = CASE WHEN synced_generation >= generation THEN excluded.changed_ms ELSE changed_ms END;
-END;
-CREATE TRIGGER fleet_displacements_update AFTER UPDATE ON displacements BEGIN
-  INSERT INTO fleet_outbox(subject_id, changed_ms) SELECT NEW.subject_id, CAST((julianday('now') - 2440587.5) * 86400000 AS INTEGER) WHERE NEW.subject_id IS NOT NULL
-    ON CONFLICT(subject_id) DO UPDATE SET generation = generation + 1,
-      changed_ms = CASE WHEN synced_generation >= generation THEN excluded.changed_ms ELSE changed_ms END;
-END;
 CREATE TRIGGER fleet_subjects_delete AFTER DELETE ON subjects BEGIN
   DELETE FROM fleet_outbox WHERE subject_id = OLD.id;
   INSERT OR REPLACE INTO fleet_tombstones(subject_id, erased_ms) VALUES (OLD.id, CAST((julianday('now') - 2440587.5) * 86400000 AS INTEGER));
 END;
 )sql";
 
+// Version 5's outbox triggers: one per table and kind of write, differing only in how the written row
+// names its subject. Landmarks go in with their set, in its transaction, so the set's trigger covers
+// them; a review (set_landmark_review) updates the set, so it travels too; capture files are only
+// ever inserted.
+std::string fleet_outbox_triggers() {
+    constexpr const char* kViaSession = "(SELECT subject_id FROM sessions WHERE id = NEW.session_id)";
+    constexpr const char* kViaCapture =
+        "(SELECT s.subject_id FROM captures c JOIN sessions s ON s.id = c.session_id WHERE c.id = NEW.capture_id)";
+    struct Source {
+        const char* table;
+        const char* subject;
+        bool updates;
+    };
+    constexpr Source kSources[] = {{"subjects", "NEW.id", true},           {"consents", "NEW.subject_id", true},
+                                   {"sessions", "NEW.subject_id", true},   {"captures", kViaSession, true},
+                                   {"capture_files", kViaCapture, false},  {"landmark_sets", kViaCapture, true},
+                                   {"meshes", kViaCapture, true},          {"displacements", "NEW.subject_id", true}};
+    std::string sql;
+    for (const Source& source : kSources) {
+        for (const std::string event : {"INSERT", "UPDATE"}) {
+            if (event == "UPDATE" && !source.updates) continue;
+            const std::string subject = source.subject;
+            sql += "CREATE TRIGGER fleet_" + std::string(source.table) + (event == "INSERT" ? "_insert" : "_update") +
+                   " AFTER " + event + " ON " + source.table + " BEGIN\n"
+                   "  INSERT INTO fleet_outbox(subject_id, changed_ms) SELECT " + subject +
+                   ", CAST((julianday('now') - 2440587.5) * 86400000 AS INTEGER) WHERE " + subject + " IS NOT NULL\n"
+                   "    ON CONFLICT(subject_id) DO UPDATE SET generation = generation + 1,\n"
+                   "      changed_ms = CASE WHEN synced_generation >= generation THEN excluded.changed_ms ELSE changed_ms END;\n"
+                   "END;\n";
+        }
+    }
+    return sql;
+}
+
 struct Step {
     int version;
     const char* sql;
+    std::string (*generated_sql)() = nullptr;  // run after sql, in the same transaction
 };
-constexpr Step kSteps[] = {{1, kVersion1}, {2, kVersion2}, {3, kVersion3}, {4, kVersion4}, {5, kVersion5}};
+constexpr Step kSteps[] = {{1, kVersion1}, {2, kVersion2}, {3, kVersion3}, {4, kVersion4}, {5, kVersion5, fleet_outbox_triggers}};
 
 }  // namespace
 
@@ -292,6 +251,7 @@ void migrate(Database& db, int target, const std::string& actor) {
         // Re-read under the write lock: another process may have migrated meanwhile.
         if (db.query_int("PRAGMA user_version") >= step.version) continue;
         db.exec(step.sql);
+        if (step.generated_sql) db.exec(step.generated_sql().c_str());
         const std::string set_version = "PRAGMA user_version = " + std::to_string(step.version);
         db.exec(set_version.c_str());
         if (step.version >= 2) {
