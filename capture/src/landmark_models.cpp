@@ -86,6 +86,12 @@ std::optional<StoredLandmarkModel> find_landmark_model(const storage::Catalogue&
     if (best->format_version != processing::LandmarkModel::kFormatVersion)
         throw_error(ErrorCode::kCorrupt, "landmarks model \"" + best->name + "\" has format version " + std::to_string(best->format_version) +
                                              "; retrain it with `facestation model train --kind landmarks`");
+    // Erasing a subject marks the models trained on them stale (catalogue_maintenance.cpp): the model's
+    // mean and modes carry that person's face, so it must not place anybody's landmarks any more.
+    if (best->stale)
+        throw_error(ErrorCode::kUnsupported, "landmarks model \"" + best->name +
+                                                 "\" is stale (a subject it was trained on was erased); retrain it with "
+                                                 "`facestation model train --kind landmarks`");
     return StoredLandmarkModel{*best, processing::deserialise_landmark_model(catalogue.model_blob(best->id))};
 }
 
@@ -128,8 +134,8 @@ std::optional<StoredLandmarkModel> station_landmark_model(const storage::Catalog
     try {
         found = find_landmark_model(catalogue, name);
     } catch (const Error& e) {
-        if (required || e.code() != ErrorCode::kCorrupt) throw;
-        reason = e.what();  // a model of an older format: the operator places the landmarks until it is retrained
+        if (required || (e.code() != ErrorCode::kCorrupt && e.code() != ErrorCode::kUnsupported)) throw;
+        reason = e.what();  // an older format, or stale: the operator places the landmarks until it is retrained
     }
     if (found) {
         const int n = static_cast<int>(found->model.training_subjects.size());

@@ -3,7 +3,8 @@
 // auto, its id, 48 confidences); without one, or with --auto-landmarks off, the simulated operator's; a
 // required model that is missing stops the enrolment before anything is recorded; and an unsure fit (the
 // review threshold at 1.0) goes through "landmarks need review": corrected by the operator (a reviewed
-// simulated set after the automatic one), or at a kiosk kept flagged for the console.
+// simulated set after the automatic one), or at a kiosk kept flagged for the console; and a model one of
+// whose training subjects was erased is stale and used no more.
 #include <gtest/gtest.h>
 
 #include <unistd.h>
@@ -193,6 +194,20 @@ TEST(AutoLandmarksStation, UsesTheModelWhenThereFallsBackWithoutAndAsksForReview
     storage::CatalogueOptions ro;
     ro.read_only = true;
     EXPECT_TRUE(storage::Catalogue(data, ro).captures_needing_landmark_review().empty());
+
+    // Erasing a subject the model learned from makes it stale: it places nobody's landmarks any more
+    // (auto falls back to the operator and says why; a required model stops the enrolment).
+    {
+        storage::Catalogue c(data);
+        EXPECT_EQ(c.erase_subject(c.subjects().front().id).models_marked_stale, 1);
+    }
+    r = testing::run_shell(dir.path, enrol + " --subject-seed 27 --auto-landmarks-min-subjects 3");
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_FALSE(json_lines(r.out).back().at("landmarks").at("auto").get<bool>()) << r.out;
+    EXPECT_NE(r.out.find("is stale"), std::string::npos) << r.out;
+    r = testing::run_shell(dir.path, enrol + " --subject-seed 28 --auto-landmarks on --auto-landmarks-min-subjects 3");
+    EXPECT_NE(r.status, 0);
+    EXPECT_NE((r.out + r.err).find("retrain it"), std::string::npos) << r.out << r.err;
 }
 
 }  // namespace

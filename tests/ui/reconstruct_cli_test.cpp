@@ -199,6 +199,15 @@ TEST(ReconstructCli, TrainsReconstructsStoresAndAnimatesAndRefusesBadInput) {
     storage::CatalogueOptions o;
     o.read_only = true;
     EXPECT_EQ(storage::Catalogue(data, o).models().size(), 1u);
+
+    // Erasing a training subject makes the model stale: it reconstructs nobody until retrained.
+    {
+        storage::Catalogue c(data);
+        EXPECT_EQ(c.erase_subject(c.resolve_subject(base).id).models_marked_stale, 1);
+    }
+    r = run_shell(dir, cli + "reconstruct" + P + L + " --model small --out " + (dir / "after-erasure").string() + d);
+    EXPECT_NE(r.status, 0);
+    EXPECT_NE(r.last_err_line().find("is stale"), std::string::npos) << r.err;
     fs::remove_all(dir);
 }
 

@@ -62,6 +62,10 @@ StoredReconstructionModel load_reconstruction_model(const storage::Catalogue& ca
     if (best->format_version != processing::ReconstructionModel::kFormatVersion)
         throw_error(ErrorCode::kCorrupt, "model \"" + best->name + "\" has format version " + std::to_string(best->format_version) +
                                              "; retrain it with this build");
+    // Erasure marks the models trained on the erased subject stale: their mean and modes carry that face.
+    if (best->stale)
+        throw_error(ErrorCode::kUnsupported, "model \"" + best->name +
+                                                 "\" is stale (a subject it was trained on was erased); retrain it with `facestation model train`");
     return {*best, processing::deserialise_model(catalogue.model_blob(best->id))};
 }
 

@@ -29,7 +29,8 @@ CatalogueTrainingSet training_set_from_catalogue(const storage::Catalogue& catal
                                                  const std::function<void(const std::string&)>& progress = {});
 
 // The newest reconstruction model named `name` (empty: the newest of any name). Throws
-// Error(kNotFound) when there is none, kCorrupt for a blob of another format version.
+// Error(kNotFound) when there is none, kCorrupt for a blob of another format version, kUnsupported for a
+// stale model (a subject it was trained on has been erased).
 struct StoredReconstructionModel {
     storage::ModelInfo info;
     processing::ReconstructionModel model;

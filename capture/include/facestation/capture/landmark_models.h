@@ -41,7 +41,8 @@ struct StoredLandmarkModel {
 };
 
 // The newest landmarks model named `name` (empty: the newest of any name); nullopt when there is none.
-// Throws Error(kCorrupt) for a blob of another format version.
+// Throws Error(kCorrupt) for a blob of another format version, Error(kUnsupported) for a stale model (a
+// subject it was trained on has been erased).
 std::optional<StoredLandmarkModel> find_landmark_model(const storage::Catalogue& catalogue, const std::string& name = {});
 // The same, but Error(kNotFound) when there is none ("no landmarks model in the catalogue: run
 // `facestation model train --kind landmarks`").
@@ -60,7 +61,8 @@ std::optional<AutoLandmarkMode> parse_auto_landmark_mode(const std::string& text
 // The model a station uses: the newest landmarks model named `name` (empty: any) trained on at least
 // `min_subjects` subjects. nullopt (with `why` saying why, when given) in mode kOff or when there is
 // none; in mode kOn that is an error instead: Error(kNotFound) for no model, Error(kInvalidArgument)
-// for too few subjects, Error(kCorrupt) for an older format (in kAuto such a model is passed over).
+// for too few subjects, Error(kCorrupt) for an older format, Error(kUnsupported) for a stale model (in
+// kAuto such models are passed over).
 std::optional<StoredLandmarkModel> station_landmark_model(const storage::Catalogue& catalogue, AutoLandmarkMode mode, int min_subjects,
                                                           const std::string& name, std::string* why = nullptr);
 
