@@ -4,6 +4,7 @@ add_library(facestation_core
   src/mesh.cpp
   src/mesh_io.cpp
   src/atomic_file.cpp
+  src/file_read.cpp
   src/stats.cpp
   src/range_image.cpp
   src/range_image_io.cpp

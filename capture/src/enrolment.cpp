@@ -8,6 +8,7 @@
 
 #include "facestation/core/atomic_file.h"
 #include "facestation/core/error.h"
+#include "facestation/core/file_read.h"
 
 namespace facestation::capture {
 
@@ -271,13 +272,10 @@ Enrolment Enrolment::from_json(const nlohmann::json& j) {
 void Enrolment::save(const std::filesystem::path& path) const { write_file_atomically(path, to_json().dump(1) + "\n"); }
 
 Enrolment Enrolment::load(const std::filesystem::path& path) {
-    std::ifstream in(path);
-    if (!in) throw_error(ErrorCode::kNotFound, path.string() + ": no enrolment state");
-    std::ostringstream ss;
-    ss << in.rdbuf();
+    const std::string state = read_whole_file(path, path.string() + ": no enrolment state");
     nlohmann::json j;
     try {
-        j = nlohmann::json::parse(ss.str());
+        j = nlohmann::json::parse(state);
     } catch (const std::exception& ex) {
         throw_error(ErrorCode::kCorrupt, path.string() + ": " + ex.what());
     }

@@ -10,6 +10,7 @@
 
 #include "facestation/core/atomic_file.h"
 #include "facestation/core/error.h"
+#include "facestation/core/file_read.h"
 #include "facestation/core/image_io.h"
 #include "facestation/core/range_image_io.h"
 #include "facestation/processing/base_face.h"
@@ -162,12 +163,9 @@ void EnrolmentStation::begin(storage::SubjectId subject, const std::vector<std::
 }
 
 void EnrolmentStation::resume() {
-    std::ifstream in(options_.state_path);
-    if (!in) throw_error(ErrorCode::kNotFound, options_.state_path.string() + ": no enrolment in progress");
-    std::ostringstream ss;
-    ss << in.rdbuf();
+    const std::string state = read_whole_file(options_.state_path, options_.state_path.string() + ": no enrolment in progress");
     try {
-        const auto j = nlohmann::json::parse(ss.str());
+        const auto j = nlohmann::json::parse(state);
         if (j.at("format") != kStateFormat || j.at("version") != 1)
             throw_error(ErrorCode::kCorrupt, options_.state_path.string() + ": not a station state");
         subject_ = storage::SubjectId(j.at("subject").get<std::int64_t>());

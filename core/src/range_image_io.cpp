@@ -8,6 +8,7 @@
 
 #include "facestation/core/atomic_file.h"
 #include "facestation/core/error.h"
+#include "facestation/core/file_read.h"
 
 namespace facestation {
 
@@ -54,11 +55,7 @@ RangeImage decode_range_image(const std::string& bytes, const std::string& sourc
 void write_range_image(const std::filesystem::path& path, const RangeImage& image) { write_file_atomically(path, encode_range_image(image)); }
 
 RangeImage read_range_image(const std::filesystem::path& path) {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw_error(ErrorCode::kNotFound, path.string() + ": no such range image");
-    std::ostringstream s;
-    s << in.rdbuf();
-    return decode_range_image(s.str(), path.string());
+    return decode_range_image(read_whole_file(path, path.string() + ": no such range image"), path.string());
 }
 
 }  // namespace facestation

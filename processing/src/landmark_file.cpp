@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "facestation/core/error.h"
+#include "facestation/core/file_read.h"
 #include "facestation/processing/base_face.h"
 
 namespace facestation::processing {
@@ -50,11 +51,7 @@ LandmarkPositions parse_landmarks(const std::string& json_text, const std::strin
 }
 
 LandmarkPositions read_landmarks(const std::filesystem::path& path) {
-    std::ifstream in(path);
-    if (!in) throw_error(ErrorCode::kNotFound, path.string() + ": no such landmark file");
-    std::ostringstream ss;
-    ss << in.rdbuf();
-    return parse_landmarks(ss.str(), path.string());
+    return parse_landmarks(read_whole_file(path, path.string() + ": no such landmark file"), path.string());
 }
 
 std::string format_landmarks(const LandmarkPositions& positions) {

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "facestation/core/error.h"
+#include "facestation/core/file_read.h"
 #include "facestation/processing/base_face.h"
 
 namespace facestation::processing {
@@ -68,11 +69,7 @@ Landmarks2D parse_landmarks_2d(const std::string& json_text, const std::string& 
 }
 
 Landmarks2D read_landmarks_2d(const std::filesystem::path& path) {
-    std::ifstream in(path);
-    if (!in) throw_error(ErrorCode::kNotFound, path.string() + ": no such 2D landmark file");
-    std::ostringstream ss;
-    ss << in.rdbuf();
-    return parse_landmarks_2d(ss.str(), path.string());
+    return parse_landmarks_2d(read_whole_file(path, path.string() + ": no such 2D landmark file"), path.string());
 }
 
 std::string format_landmarks_2d(const Landmarks2D& landmarks) {

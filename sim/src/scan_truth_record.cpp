@@ -6,6 +6,7 @@
 
 #include "facestation/core/atomic_file.h"
 #include "facestation/core/error.h"
+#include "facestation/core/file_read.h"
 
 namespace facestation::sim {
 namespace {
@@ -99,12 +100,9 @@ void write_truth_record(const std::filesystem::path& path, const ScanTruthRecord
 }
 
 ScanTruthRecord read_truth_record(const std::filesystem::path& path) {
-    std::ifstream in(path);
-    if (!in) throw_error(ErrorCode::kNotFound, "scan truth: cannot open " + path.string());
-    std::stringstream ss;
-    ss << in.rdbuf();
+    const std::string text = read_whole_file(path, "scan truth: cannot open " + path.string());
     try {
-        return truth_record_from_json(nlohmann::json::parse(ss.str()));
+        return truth_record_from_json(nlohmann::json::parse(text));
     } catch (const nlohmann::json::exception& e) {
         throw_error(ErrorCode::kCorrupt, path.string() + ": " + e.what());
     } catch (const Error& e) {

@@ -9,6 +9,7 @@
 
 #include "facestation/core/atomic_file.h"
 #include "facestation/core/error.h"
+#include "facestation/core/file_read.h"
 #include "facestation/core/mesh_io.h"
 #include "facestation/storage/sha256.h"
 
@@ -22,12 +23,7 @@ namespace {
 constexpr const char* kFormat = "facestation-subject-export";
 
 std::string read_bytes(const fs::path& path) {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw_error(ErrorCode::kNotFound, "import: missing " + path.string());
-    std::ostringstream ss;
-    ss << in.rdbuf();
-    if (in.bad()) throw_error(ErrorCode::kIo, "import: cannot read " + path.string());
-    return ss.str();
+    return read_whole_file(path, "import: missing " + path.string());
 }
 
 // A relative path from the manifest, refused if it could leave the folder.

@@ -11,6 +11,7 @@
 #include "animation_io.h"
 #include "facestation/core/atomic_file.h"
 #include "facestation/core/error.h"
+#include "facestation/core/file_read.h"
 #include "facestation/core/image_io.h"
 #include "facestation/core/mesh_io.h"
 #include "facestation/core/stats.h"
@@ -33,11 +34,7 @@ struct ReconstructArgs {
 };
 
 std::string read_file_bytes(const fs::path& p, const std::string& what) {
-    std::ifstream in(p, std::ios::binary);
-    if (!in) throw_error(ErrorCode::kNotFound, p.string() + ": no such " + what);
-    std::ostringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
+    return read_whole_file(p, p.string() + ": no such " + what);
 }
 
 void run(const ReconstructArgs& a) {
