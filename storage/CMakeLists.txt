@@ -25,6 +25,8 @@ add_library(facestation_storage
   src/central_catalogue.cpp
   src/object_store.cpp
   src/fleet_sync.cpp
+  src/central_fetch.cpp
+  src/background_sync.cpp
 )
 add_library(facestation::storage ALIAS facestation_storage)
 target_include_directories(facestation_storage PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

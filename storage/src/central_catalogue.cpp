@@ -5,6 +5,7 @@
 #include <chrono>
 #include <pqxx/pqxx>
 
+#include "central_connection.h"
 #include "central_schema.h"
 #include "facestation/core/error.h"
 
@@ -20,6 +21,16 @@ std::int64_t now_ms() {
         .count();
 }
 
+int read_version(pqxx::transaction_base& tx) {
+    const auto exists = tx.exec1("SELECT to_regclass('public.schema_migrations') IS NOT NULL")[0].as<bool>();
+    if (!exists) return 0;
+    return tx.exec1("SELECT coalesce(max(version), 0) FROM schema_migrations")[0].as<int>();
+}
+
+}  // namespace
+
+namespace detail {
+
 [[noreturn]] void rethrow_pq(const std::string& what) {
     try {
         throw;
@@ -34,13 +45,17 @@ std::int64_t now_ms() {
     }
 }
 
-int read_version(pqxx::transaction_base& tx) {
-    const auto exists = tx.exec1("SELECT to_regclass('public.schema_migrations') IS NOT NULL")[0].as<bool>();
-    if (!exists) return 0;
-    return tx.exec1("SELECT coalesce(max(version), 0) FROM schema_migrations")[0].as<int>();
+std::string central_conninfo(const std::string& url, int connect_timeout_s) {
+    reject_password_in_url(url);
+    // libpq appends key=value settings to a URL only in its "?key=value" form.
+    const std::string timeout = "connect_timeout=" + std::to_string(connect_timeout_s);
+    if (url.find("://") != std::string::npos) return url + (url.find('?') == std::string::npos ? "?" : "&") + timeout;
+    return url + " " + timeout;
 }
 
-}  // namespace
+}  // namespace detail
+
+using detail::rethrow_pq;
 
 void reject_password_in_url(const std::string& url) {
     const auto scheme = url.find("://");
@@ -72,16 +87,9 @@ CentralCatalogue& CentralCatalogue::operator=(CentralCatalogue&&) noexcept = def
 CentralCatalogue::~CentralCatalogue() = default;
 
 CentralCatalogue CentralCatalogue::open(const std::string& url, CentralOptions options) {
-    reject_password_in_url(url);
+    const std::string conninfo = detail::central_conninfo(url, options.connect_timeout_s);
     std::unique_ptr<Impl> impl;
     try {
-        // libpq appends key=value settings to a URL only in its "?key=value" form.
-        const std::string timeout = "connect_timeout=" + std::to_string(options.connect_timeout_s);
-        std::string conninfo = url;
-        if (url.find("://") != std::string::npos)
-            conninfo += (url.find('?') == std::string::npos ? "?" : "&") + timeout;
-        else
-            conninfo += " " + timeout;
         impl = std::make_unique<Impl>(conninfo);
     } catch (...) {
         rethrow_pq("cannot connect to the central catalogue");

@@ -17,6 +17,17 @@ target_compile_definitions(fleet_sync_tests PRIVATE "FACESTATION_CLI=facestation
 target_compile_options(fleet_sync_tests PRIVATE -include ${FACESTATION_TESTS_DIR}/cli_path.h)
 add_dependencies(fleet_sync_tests facestation)
 facestation_warnings(fleet_sync_tests)
+# A base subject from the centre (transfer, animate) and the uploader in the background (enrol, serve).
+add_executable(fleet_ui_tests central_fetch_test.cpp background_sync_test.cpp)
+target_link_libraries(fleet_ui_tests PRIVATE GTest::gtest GTest::gtest_main facestation::storage facestation::processing
+                                             PkgConfig::PQXX nlohmann_json::nlohmann_json Threads::Threads)
+target_compile_definitions(fleet_ui_tests PRIVATE "FACESTATION_CLI=facestation_test_cli_path()")
+target_compile_options(fleet_ui_tests PRIVATE -include ${FACESTATION_TESTS_DIR}/cli_path.h)
+add_dependencies(fleet_ui_tests facestation)
+facestation_warnings(fleet_ui_tests)
+gtest_discover_tests(fleet_ui_tests DISCOVERY_TIMEOUT 120 TEST_PREFIX "fleet." PROPERTIES
+  FIXTURES_REQUIRED fleet_cluster RESOURCE_LOCK fleet_cluster TIMEOUT 180
+  ENVIRONMENT "FACESTATION_FLEET_ENV=${CMAKE_BINARY_DIR}/fleet-cluster.env")
 gtest_discover_tests(fleet_sync_tests DISCOVERY_TIMEOUT 120 TEST_PREFIX "fleet." PROPERTIES
   FIXTURES_REQUIRED fleet_cluster RESOURCE_LOCK fleet_cluster TIMEOUT 120
   ENVIRONMENT "FACESTATION_FLEET_ENV=${CMAKE_BINARY_DIR}/fleet-cluster.env")

@@ -1,6 +1,7 @@
 // `facestation animate | blend | transfer | caricature | export`: the animation functions of processing/
 // on catalogue subjects, written as .glb (morph targets, texture, animation), .ply, .png renders or
-// .mp4 video (issue 7 item 6). Thin: parse, load through animation_io.h, call processing, write, print.
+// .mp4 video (issue 7 item 6). Thin: parse, load through animation_io.h (or from the fleet's centre
+// through central_subject.h), call processing, write, print.
 #include <array>
 #include <cmath>
 #include <fstream>
@@ -9,6 +10,7 @@
 #include <sstream>
 
 #include "animation_io.h"
+#include "central_subject.h"
 #include "facestation/core/error.h"
 #include "facestation/core/image_io.h"
 #include "facestation/core/mesh_io.h"
@@ -30,7 +32,30 @@ struct CommonArgs {
     std::string out;
     std::string timeline;
     bool json = false;
+    CentralArgs central;  // where a fleet subject comes from (the commands that take one)
 };
+
+// A subject from the centre (a "STATION/ID" key, or any with --central) or from the local catalogue.
+// `origin` is set to the fleet_origin provenance for a centre's subject. The centre's subjects come
+// without texture (their images stay in the object store).
+SubjectFace load_face(const CommonArgs& c, const std::string& key, bool with_texture, bool require_matrices, nlohmann::json& origin) {
+    const auto dir = data_dir_or_default(c.data);
+    if (const auto source = central_source(c.central, dir, key)) {
+        progress("fetching " + key + " from the centre", c.json);
+        return load_central_face(*source, key, require_matrices, origin);
+    }
+    const auto catalogue = open_catalogue_read_only(dir);
+    return require_matrices ? load_subject_face(catalogue, key, with_texture) : load_subject_neutral(catalogue, key, with_texture);
+}
+
+// The result's provenance: where a centre's subject came from.
+void add_origin(nlohmann::json& result, const char* key, const nlohmann::json& origin) {
+    if (!origin.is_null()) result[key] = origin;
+}
+std::string origin_text(const nlohmann::json& origin) {
+    if (origin.is_null()) return "";
+    return " from the centre (" + origin["station"].get<std::string>() + "/" + std::to_string(origin["id"].get<std::int64_t>()) + ")";
+}
 
 void add_common(CLI::App* cmd, CommonArgs& a, const std::string& out_help, bool timeline) {
     cmd->add_option("--data", a.data, "data directory (default: $FACESTATION_DATA, else the XDG data folder)");
@@ -115,10 +140,10 @@ void run_animate(const AnimateArgs& a) {
     const auto curve = a.ease ? processing::Curve::kEaseInOut : processing::Curve::kLinear;
     const processing::Timeline tl = timeline ? read_timeline_file(a.c.timeline) : processing::Timeline{};
 
-    const auto catalogue = open_catalogue_read_only(data_dir_or_default(a.c.data));
     progress("loading " + a.subject, a.c.json);
     const bool textured = kind != "ply";
-    const SubjectFace face = load_subject_face(catalogue, a.subject, textured);
+    json origin;
+    const SubjectFace face = load_face(a.c, a.subject, textured, true, origin);
     const auto& b = face.basis;
 
     // The frames: a timeline's samples, or `frames` steps from rest to `to` of the pose (default 1 s).
@@ -166,7 +191,8 @@ void run_animate(const AnimateArgs& a) {
     json r{{"subject", face.subject.pseudonym}, {"out", out.string()}, {"format", kind}, {"frames", n}, {"fps", fps}};
     if (timeline) r["timeline"] = a.c.timeline;
     else r.update({{"pose", a.pose}, {"to", to}, {"curve", processing::curve_name(curve)}});
-    print_result(a.c.json, r, "wrote " + out.string() + " (" + face.subject.pseudonym + ", " + (timeline ? a.c.timeline : a.pose + " to " + a.to) +
+    add_origin(r, "fleet_origin", origin);
+    print_result(a.c.json, r, "wrote " + out.string() + " (" + face.subject.pseudonym + origin_text(origin) + ", " + (timeline ? a.c.timeline : a.pose + " to " + a.to) +
                                   ", " + std::to_string(n) + (n == 1 ? " frame)" : " frames)"));
 }
 
@@ -176,13 +202,14 @@ void add_animate_command(CLI::App& app, int& exit_status) {
                                    "A subject making a pose from rest to --to (or along a timeline), as .glb, .mp4, .png or .ply.\n"
                                    "Timeline JSON: {\"fps\": 30, \"curve\": \"linear\"|\"ease\", \"keys\": [{\"t\": 0, \"weights\": {\"joy\": 0}}, "
                                    "{\"t\": 1, \"weights\": {\"joy\": 1, \"surprise\": 0.3}}]}");
-    cmd->add_option("--subject", a->subject, "pseudonym or id")->required();
+    cmd->add_option("--subject", a->subject, "pseudonym or id, or STATION/ID of a fleet subject at the centre")->required();
     cmd->add_option("--pose", a->pose, "pose name (joy, sadness, fear, anger, surprise, disgust, eyes_closed)");
     cmd->add_option("--to", a->to, "amount of the pose at the end, 0..1 (.png and .ply show this amount)")->capture_default_str();
     cmd->add_flag("--ease", a->ease, "ease in and out (smoothstep) instead of the paper's linear interpolation");
     cmd->add_option("--frames", a->frames, "frames from rest to --to for .glb and .mp4 (default: one second)");
     auto* fps = cmd->add_option("--fps", a->fps, "frames per second (default: 30, or the timeline's own)");
     add_common(cmd, a->c, "output file: .glb, .mp4, .png or .ply (with --timeline: .ply writes one file per frame, NAME-0000.ply ...)", true);
+    add_central_options(cmd, a->c.central, "--subject");
     cmd->callback([a, fps, &exit_status] {
         a->fps_given = fps->count() > 0;
         exit_status = run_reporting_errors(a->c.json, [&] { run_animate(*a); });
@@ -202,9 +229,9 @@ void run_blend(const BlendArgs& a) {
     const std::string kind = require_kind(out, {"glb", "ply", "png"});
     const auto weights = processing::parse_pose_weights(a.weights);
     if (weights.empty()) throw_error(ErrorCode::kInvalidArgument, "--weights is empty: give e.g. joy=0.6,surprise=0.3");
-    const auto catalogue = open_catalogue_read_only(data_dir_or_default(a.c.data));
     progress("loading " + a.subject, a.c.json);
-    const SubjectFace face = load_subject_face(catalogue, a.subject, kind != "ply");
+    json origin;
+    const SubjectFace face = load_face(a.c, a.subject, kind != "ply", true, origin);
     const Positions V = processing::blend(face.basis, weights);
     make_parent(out);
     if (kind == "ply") {
@@ -219,16 +246,18 @@ void run_blend(const BlendArgs& a) {
     }
     json w = json::object();
     for (const auto& pw : weights) w[pw.pose] = pw.weight;
-    print_result(a.c.json, {{"subject", face.subject.pseudonym}, {"out", out.string()}, {"format", kind}, {"weights", w}},
-                 "wrote " + out.string() + " (" + face.subject.pseudonym + ", " + a.weights + ")");
+    json r{{"subject", face.subject.pseudonym}, {"out", out.string()}, {"format", kind}, {"weights", w}};
+    add_origin(r, "fleet_origin", origin);
+    print_result(a.c.json, r, "wrote " + out.string() + " (" + face.subject.pseudonym + origin_text(origin) + ", " + a.weights + ")");
 }
 
 void add_blend_command(CLI::App& app, int& exit_status) {
     auto a = std::make_shared<BlendArgs>();
     auto* cmd = app.add_subcommand("blend", "A weighted blend of a subject's poses, V = N + sum w_k M_k, as .glb, .ply or .png");
-    cmd->add_option("--subject", a->subject, "pseudonym or id")->required();
+    cmd->add_option("--subject", a->subject, "pseudonym or id, or STATION/ID of a fleet subject at the centre")->required();
     cmd->add_option("--weights", a->weights, "pose=weight list, weights 0..1, e.g. joy=0.6,surprise=0.3")->required();
     add_common(cmd, a->c, "output file: .glb, .ply or .png", false);
+    add_central_options(cmd, a->c.central, "--subject");
     cmd->callback([a, &exit_status] { exit_status = run_reporting_errors(a->c.json, [&] { run_blend(*a); }); });
 }
 const bool kBlendRegistered = register_command(add_blend_command);
@@ -251,7 +280,7 @@ void run_transfer(const TransferArgs& a) {
     const SubjectFace target = load_subject_neutral(catalogue, a.to, kind != "ply");
 
     PoseBasis base;
-    json base_json;
+    json base_json, origin;
     if (a.base == "average") {
         // Every processed subject but the target: a person's own expressions must not help predict them.
         std::vector<PoseBasis> bases;
@@ -266,6 +295,12 @@ void run_transfer(const TransferArgs& a) {
             throw_error(ErrorCode::kNotFound, "--base average needs at least one processed subject besides " + target.subject.pseudonym);
         base = processing::average_pose_basis(bases);
         base_json = {{"average_of", names}};
+    } else if (const auto source = central_source(a.c.central, data_dir_or_default(a.c.data), a.base)) {
+        // The base from the fleet's centre (issue 13 item 5): only its neutral and matrices are needed.
+        progress("fetching the base " + a.base + " from the centre", a.c.json);
+        const auto b = load_central_face(*source, a.base, true, origin);
+        base = b.basis;
+        base_json = b.subject.pseudonym;
     } else {
         const auto b = load_subject_face(catalogue, a.base, false);
         base = b.basis;
@@ -299,11 +334,12 @@ void run_transfer(const TransferArgs& a) {
             processing::write_glb(out, g);
         }
     }
-    print_result(a.c.json,
-                 {{"base", base_json}, {"target", target.subject.pseudonym}, {"out", out.string()}, {"format", kind}, {"poses", t.names},
-                  {"box_scale", {r.scale.x(), r.scale.y(), r.scale.z()}}},
+    json result{{"base", base_json}, {"target", target.subject.pseudonym}, {"out", out.string()}, {"format", kind}, {"poses", t.names},
+                {"box_scale", {r.scale.x(), r.scale.y(), r.scale.z()}}};
+    add_origin(result, "fleet_origin", origin);
+    print_result(a.c.json, result,
                  "wrote " + out.string() + " (" + (a.base == "average" ? std::string("the average base") : base_json.get<std::string>()) +
-                     "'s " + std::to_string(t.names.size()) + " poses on " + target.subject.pseudonym + ")");
+                     origin_text(origin) + "'s " + std::to_string(t.names.size()) + " poses on " + target.subject.pseudonym + ")");
 }
 
 void add_transfer_command(CLI::App& app, int& exit_status) {
@@ -311,10 +347,13 @@ void add_transfer_command(CLI::App& app, int& exit_status) {
     auto* cmd = app.add_subcommand("transfer",
                                    "A subject's poses (or the average of all others') transferred to another subject's neutral, "
                                    "as .glb, .ply, .png or .mp4");
-    cmd->add_option("--base", a->base, "pseudonym or id of the subject whose expressions are used, or 'average'")->required();
+    cmd->add_option("--base", a->base,
+                    "pseudonym or id of the subject whose expressions are used, 'average', or STATION/ID of a fleet subject at the centre")
+        ->required();
     cmd->add_option("--to", a->to, "pseudonym or id of the subject that receives them (its neutral is enough)")->required();
     cmd->add_option("--pose", a->pose, "one pose for .ply (required) and .png (default: a row of every pose)");
     add_common(cmd, a->c, "output file: .glb, .ply, .png or .mp4", true);
+    add_central_options(cmd, a->c.central, "--base");
     cmd->callback([a, &exit_status] { exit_status = run_reporting_errors(a->c.json, [&] { run_transfer(*a); }); });
 }
 const bool kTransferRegistered = register_command(add_transfer_command);
@@ -360,13 +399,15 @@ void run_caricature(const CaricatureArgs& a) {
         regional = true;
     }
 
-    const auto catalogue = open_catalogue_read_only(data_dir_or_default(a.c.data));
     progress("loading " + a.subject, a.c.json);
-    const SubjectFace face = load_subject_neutral(catalogue, a.subject, false);
+    json origin;
+    const SubjectFace face = load_face(a.c, a.subject, false, false, origin);
     std::vector<std::string> keys;
     if (a.average_of == "all") {
-        for (const auto& s : processed_subjects(catalogue)) keys.push_back(s.pseudonym);
-        if (keys.empty()) keys.push_back(face.subject.pseudonym);
+        // The station's own processed subjects (a fleet subject's neutral is averaged with them, not for them).
+        std::error_code ec;
+        if (origin.is_null() || fs::exists(data_dir_or_default(a.c.data) / "catalogue.db", ec))
+            for (const auto& s : processed_subjects(open_catalogue_read_only(data_dir_or_default(a.c.data)))) keys.push_back(s.pseudonym);
     } else {
         std::stringstream ss(a.average_of);
         for (std::string k; std::getline(ss, k, ',');)
@@ -375,10 +416,17 @@ void run_caricature(const CaricatureArgs& a) {
     }
     std::vector<Positions> neutrals;
     std::vector<std::string> names;
+    json origins = json::array();
+    if (keys.empty()) {
+        neutrals.push_back(face.mesh.V);
+        names.push_back(face.subject.pseudonym);
+    }
     for (const auto& k : keys) {
-        const auto f = load_subject_neutral(catalogue, k, false);
+        json o;
+        const auto f = load_face(a.c, k, false, false, o);
         neutrals.push_back(f.mesh.V);
         names.push_back(f.subject.pseudonym);
+        if (!o.is_null()) origins.push_back(o);
     }
     if (neutrals.size() == 1 && names.front() == face.subject.pseudonym)
         progress("warning: the average of " + names.front() + " alone is that face, so every factor returns it", a.c.json);
@@ -394,6 +442,8 @@ void run_caricature(const CaricatureArgs& a) {
         write_png(out, render_face(face.mesh, V, {}, box));
     }
     json r{{"subject", face.subject.pseudonym}, {"out", out.string()}, {"format", kind}, {"factor", factor}, {"average_of", names}};
+    add_origin(r, "fleet_origin", origin);
+    if (!origins.empty()) r["average_fleet_origins"] = origins;
     if (regional) {
         json reg = json::object();
         for (int i = 0; i < processing::kFaceRegionCount; ++i)
@@ -410,12 +460,13 @@ void add_caricature_command(CLI::App& app, int& exit_status) {
     auto* cmd = app.add_subcommand("caricature",
                                    "A subject's neutral moved from the average face by a factor, v' = a + factor (v - a): above 1 "
                                    "exaggerates, 0..1 goes towards the average, below 0 gives the anti-face; as .ply or .png");
-    cmd->add_option("--subject", a->subject, "pseudonym or id")->required();
+    cmd->add_option("--subject", a->subject, "pseudonym or id, or STATION/ID of a fleet subject at the centre")->required();
     cmd->add_option("--factor", a->factor, "alpha, -5..5 (1 returns the subject, 0 the average)")->required();
     cmd->add_option("--average-of", a->average_of, "'all' processed subjects, or a comma-separated list")->capture_default_str();
     cmd->add_option("--region", a->regions,
                     "per-region factors overriding --factor, e.g. mouth=2,nose=1.5 (forehead, brows, eyes, nose, cheeks, mouth, chin_jaw)");
     add_common(cmd, a->c, "output file: .ply or .png", false);
+    add_central_options(cmd, a->c.central, "--subject and --average-of");
     cmd->callback([a, &exit_status] { exit_status = run_reporting_errors(a->c.json, [&] { run_caricature(*a); }); });
 }
 const bool kCaricatureRegistered = register_command(add_caricature_command);
@@ -431,9 +482,9 @@ void run_export(const ExportArgs& a) {
     const fs::path dir(a.c.out);
     const auto tl_given = !a.c.timeline.empty();
     const processing::Timeline tl_file = tl_given ? read_timeline_file(a.c.timeline) : processing::Timeline{};
-    const auto catalogue = open_catalogue_read_only(data_dir_or_default(a.c.data));
     progress("loading " + a.subject, a.c.json);
-    const SubjectFace face = load_subject_face(catalogue, a.subject, true);
+    json origin;
+    const SubjectFace face = load_face(a.c, a.subject, true, true, origin);
     const auto& b = face.basis;
     const auto tl = tl_given ? tl_file : demo_timeline(b.names);
     fs::create_directories(dir);
@@ -450,9 +501,10 @@ void run_export(const ExportArgs& a) {
         write_ply(dir / (b.names[k] + ".ply"), neutral);
         files.push_back(b.names[k] + ".ply");
     }
-    print_result(a.c.json,
-                 {{"subject", face.subject.pseudonym}, {"out", dir.string()}, {"files", files}, {"morph_targets", b.names},
-                  {"animation_frames", frames.weights.rows()}, {"animation_s", processing::timeline_duration(tl)}, {"textured", face.texture.has_value()}},
+    json r{{"subject", face.subject.pseudonym}, {"out", dir.string()}, {"files", files}, {"morph_targets", b.names},
+           {"animation_frames", frames.weights.rows()}, {"animation_s", processing::timeline_duration(tl)}, {"textured", face.texture.has_value()}};
+    add_origin(r, "fleet_origin", origin);
+    print_result(a.c.json, r,
                  "wrote " + dir.string() + ": face.glb (" + std::to_string(b.names.size()) + " morph targets, texture, " +
                      std::to_string(frames.weights.rows()) + "-frame animation) and " + std::to_string(b.names.size() + 1) + " .ply files");
 }
@@ -461,8 +513,9 @@ void add_export_command(CLI::App& app, int& exit_status) {
     auto a = std::make_shared<ExportArgs>();
     auto* cmd = app.add_subcommand("export",
                                    "A subject as DIR/face.glb (neutral, texture, a morph target per pose, an animation) and DIR/<pose>.ply");
-    cmd->add_option("--subject", a->subject, "pseudonym or id")->required();
+    cmd->add_option("--subject", a->subject, "pseudonym or id, or STATION/ID of a fleet subject at the centre")->required();
     add_common(cmd, a->c, "output folder", true);
+    add_central_options(cmd, a->c.central, "--subject");
     cmd->callback([a, &exit_status] { exit_status = run_reporting_errors(a->c.json, [&] { run_export(*a); }); });
 }
 const bool kExportRegistered = register_command(add_export_command);

@@ -37,6 +37,14 @@ const std::vector<std::string>& expression_poses() {
     return poses;
 }
 
+// Order of poses in a basis: the enrolment plan's, then any others by name (the catalogue returns
+// them by name), so that figures and morph targets come out in the order people are asked for them.
+int pose_plan_rank(const std::string& pose) {
+    const auto& plan = capture::EnrolmentPlan{}.poses;
+    const auto it = std::find(plan.begin(), plan.end(), pose);
+    return it == plan.end() ? static_cast<int>(plan.size()) : static_cast<int>(it - plan.begin());
+}
+
 fs::path data_dir_or_default(const std::string& data) { return data.empty() ? storage::default_data_dir() : fs::path(data); }
 
 storage::Catalogue open_catalogue_read_only(const fs::path& dir) {
@@ -50,13 +58,7 @@ storage::Catalogue open_catalogue_read_only(const fs::path& dir) {
 
 namespace {
 
-// Order of poses in a basis: the enrolment plan's, then any others by name (the catalogue returns
-// them by name), so that figures and morph targets come out in the order people are asked for them.
-int plan_rank(const std::string& pose) {
-    const auto& plan = capture::EnrolmentPlan{}.poses;
-    const auto it = std::find(plan.begin(), plan.end(), pose);
-    return it == plan.end() ? static_cast<int>(plan.size()) : static_cast<int>(it - plan.begin());
-}
+int plan_rank(const std::string& pose) { return pose_plan_rank(pose); }
 
 storage::CaptureId neutral_capture_of(const storage::Subject& subject, const storage::StoredDisplacements& d) {
     const auto detail = nlohmann::json::parse(d.provenance_detail, nullptr, false);

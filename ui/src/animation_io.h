@@ -21,6 +21,9 @@ namespace facestation::ui {
 // The six universal expressions in the enrolment plan's order (the paper's Fig. 4 and 5 rows).
 const std::vector<std::string>& expression_poses();
 
+// A pose's place in the enrolment plan (plan order, then any others after it): the order of a basis's poses.
+int pose_plan_rank(const std::string& pose);
+
 // --data as given, else storage::default_data_dir().
 std::filesystem::path data_dir_or_default(const std::string& data);
 

@@ -1,11 +1,14 @@
 // `facestation enrol --sim`: one person enrolled at the simulated station, through the same workflow,
 // devices' bytes and checks as at a real one, with the events shown on the console; then processed.
+// On a station that has joined a fleet the uploader runs in the background meanwhile (woken by each
+// accepted capture and the processing), with a bounded final pass at the end.
 #include <iostream>
 #include <sstream>
 
 #include "console_events.h"
 #include "facestation/capture/processing_jobs.h"
 #include "facestation/core/error.h"
+#include "facestation/storage/background_sync.h"
 #include "facestation/storage/data_dir.h"
 #include "facestation/ui/cli_support.h"
 #include "sim_enrolment.h"
@@ -15,7 +18,7 @@ namespace {
 
 struct EnrolArgs {
     std::string data;
-    bool sim = false, json = false, no_process = false, resume = false;
+    bool sim = false, json = false, no_process = false, resume = false, no_fleet_sync = false;
     std::uint64_t subject_seed = 1;
     double time_scale = 0.02;
     std::string truth;
@@ -25,6 +28,19 @@ struct EnrolArgs {
     int auto_landmarks_min_subjects = 10;
     double landmark_review_below = -1.0;
 };
+
+// Whether an event means something new is in the catalogue worth sending: a capture's verdict, an
+// operator's decision, a processing job's end.
+bool worth_a_sync(const capture::Event& e) {
+    return (e.kind == capture::EventKind::kQuality && e.passed) || e.kind == capture::EventKind::kOperator ||
+           e.kind == capture::EventKind::kProcessing;
+}
+
+nlohmann::json fleet_sync_summary(const storage::BackgroundSync& sync) {
+    const auto s = sync.state();
+    return {{"active", sync.active()}, {"passes", s.passes}, {"failures", s.failures}, {"subjects_sent", s.subjects_sent},
+            {"last_error", s.last_error}};
+}
 
 nlohmann::json landmarks_summary(const capture::StationSummary& s) {
     nlohmann::json j{{"auto", s.landmark_model.has_value()},
@@ -48,6 +64,16 @@ void run(const EnrolArgs& a) {
     storage::Catalogue catalogue(dir, co);
     capture::EventBus events;
     events.subscribe(console_event_sink(a.json ? ConsoleStyle::kJsonLines : ConsoleStyle::kHuman));
+    // The fleet's uploader, when the station has joined one: its failures are lines on stderr and in
+    // `fleet status`, never the enrolment's.
+    storage::BackgroundSyncOptions bo;
+    bo.enabled = !a.no_fleet_sync;
+    bo.log = [](const std::string& line) { progress(line); };
+    storage::BackgroundSync sync(dir, bo);
+    if (sync.active()) progress("fleet sync runs in the background (--no-fleet-sync turns it off)", a.json);
+    events.subscribe([&sync](const capture::Event& e) {
+        if (worth_a_sync(e)) sync.wake();
+    });
     progress("loading the face model", a.json);
     SimEnrolmentOptions o;
     o.subject_seed = a.subject_seed;
@@ -87,6 +113,10 @@ void run(const EnrolArgs& a) {
         for (const auto& j : jobs)
             if (!j.succeeded) throw_error(ErrorCode::kInternal, "processing failed: " + j.error);
     }
+    if (sync.active()) {
+        progress("fleet sync: the final pass", a.json);
+        sync.stop();
+    }
     if (a.json) {
         nlohmann::json j{{"subject", result.pseudonym},
                          {"subject_id", result.summary.subject.value},
@@ -96,6 +126,7 @@ void run(const EnrolArgs& a) {
                          {"rejections", result.summary.rejection_reasons},
                          {"landmarks", landmarks_summary(result.summary)},
                          {"processed", !jobs.empty()}};
+        if (sync.active()) j["fleet_sync"] = fleet_sync_summary(sync);
         std::cout << j.dump() << std::endl;
     } else {
         std::printf("enrolled %s (subject %lld): %d captures, %d retakes; %s\n", result.pseudonym.c_str(),
@@ -105,6 +136,11 @@ void run(const EnrolArgs& a) {
         if (s.landmark_model)
             std::printf("landmarks: %d placed by model \"%s\", %d corrected by the operator, %d left for review, %d placed by the operator after a failed fit\n",
                         s.auto_landmarks, s.landmark_model->name.c_str(), s.landmark_reviews, s.reviews_pending, s.landmark_fallbacks);
+        if (sync.active()) {
+            const auto st = sync.state();
+            if (st.last_error.empty()) std::printf("fleet: sent to the centre (%lld passes)\n", static_cast<long long>(st.passes));
+            else std::printf("fleet: not sent yet, kept in the outbox (%s); `facestation fleet status` shows the backlog\n", st.last_error.c_str());
+        }
     }
 }
 
@@ -131,6 +167,7 @@ void add_enrol_command(CLI::App& app, int& exit_status) {
     cmd->add_option("--landmarks-model", args->landmarks_model, "the landmarks model's name (default: the newest)");
     cmd->add_option("--landmark-review-below", args->landmark_review_below, "ask for a review of fits whose confidence is below this (default: the fit's 0.5)");
     cmd->add_flag("--no-process", args->no_process, "leave the processing job queued");
+    cmd->add_flag("--no-fleet-sync", args->no_fleet_sync, "on a station in a fleet, do not send to the centre in the background (fleet sync does it later)");
     cmd->add_flag("--json", args->json, "every event as a JSON line, then a summary object");
     cmd->callback([args, &exit_status] { exit_status = run_reporting_errors(args->json, [&] { run(*args); }); });
 }

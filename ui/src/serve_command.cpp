@@ -1,5 +1,6 @@
 // `facestation serve`: the station in the browser (issue 11): the kiosk screen, the operator console,
-// the JSON API, live events and the camera preview, on loopback unless told otherwise.
+// the JSON API, live events and the camera preview, on loopback unless told otherwise; on a station
+// in a fleet, the uploader in the background (--no-fleet-sync turns it off).
 #include <csignal>
 #include <iostream>
 #include <thread>
@@ -17,7 +18,7 @@ namespace {
 struct ServeArgs {
     std::string data, bind = "127.0.0.1", web, modules, consent;
     int port = 8080;
-    bool kiosk = false, sim = false, no_process = false, sim_still = false;
+    bool kiosk = false, sim = false, no_process = false, sim_still = false, no_fleet_sync = false;
     double time_scale = 0.2, operator_wait_s = 30.0;
     int countdown_s = 3;
     std::uint64_t subject_seed = 1;
@@ -54,6 +55,7 @@ void run(const ServeArgs& a) {
     o.sim_still = a.sim_still;
     o.operator_wait_s = a.operator_wait_s;
     o.process = !a.no_process;
+    o.fleet_sync = !a.no_fleet_sync;
     if (!capture::parse_auto_landmark_mode(a.auto_landmarks))
         throw_error(ErrorCode::kInvalidArgument, "--auto-landmarks must be on, off or auto, not \"" + a.auto_landmarks + "\"");
     if (a.auto_landmarks_min_subjects < 2) throw_error(ErrorCode::kInvalidArgument, "--auto-landmarks-min-subjects must be at least 2");
@@ -103,6 +105,8 @@ void add_serve_command(CLI::App& app, int& exit_status) {
     cmd->add_option("--operator-wait", a->operator_wait_s, "seconds a pose out of attempts waits for the console before it is accepted anyway")
         ->capture_default_str();
     cmd->add_flag("--no-process", a->no_process, "leave processing jobs queued");
+    cmd->add_flag("--no-fleet-sync", a->no_fleet_sync,
+                  "on a station in a fleet, do not send to the centre in the background (GET /api/fleet still shows the backlog)");
     cmd->add_option("--auto-landmarks", a->auto_landmarks,
                     "place the landmarks with the catalogue's landmarks model: auto (when one with enough subjects is there), on (required), off")
         ->capture_default_str();

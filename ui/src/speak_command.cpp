@@ -17,6 +17,7 @@
 #include "facestation/processing/speech.h"
 #include "facestation/processing/transfer.h"
 #include "facestation/ui/cli_support.h"
+#include "central_subject.h"
 #include "speech_render.h"
 #include "viseme_store.h"
 
@@ -33,6 +34,7 @@ struct SpeakArgs {
     int rate = 160;
     unsigned blink_seed = 1;
     bool no_blinks = false, json = false;
+    CentralArgs central;
 };
 
 std::string read_text(const SpeakArgs& a) {
@@ -69,7 +71,15 @@ void run_speak(const SpeakArgs& a) {
     request.blink_seed = a.blink_seed;
     request.blinks = !a.no_blinks;
     request.textured = kind == "mp4" || kind == "glb";
-    const auto catalogue = open_catalogue_read_only(data_dir_or_default(a.data));
+    const auto catalogue = open_catalogue_read_only(data_dir_or_default(a.data));  // the viseme set is the station's
+    // A fleet subject from the centre (STATION/ID, or --central): its neutral (and matrices), no texture.
+    nlohmann::json origin;
+    std::optional<SubjectFace> central_face;
+    if (const auto source = central_source(a.central, data_dir_or_default(a.data), a.subject)) {
+        progress("fetching " + a.subject + " from the centre", a.json);
+        central_face = load_central_face(*source, a.subject, !a.expression.empty(), origin);
+        request.face = &*central_face;
+    }
     const PreparedSpeech prepared = prepare_speech(catalogue, request, a.json);
     const auto& face = prepared.face;
     const auto& basis = prepared.basis;
@@ -130,6 +140,7 @@ void run_speak(const SpeakArgs& a) {
               {"elapsed_s", elapsed},
               {"real_time_factor", speech.duration_s() > 0 ? elapsed / speech.duration_s() : 0.0}};
     if (!audio_file.empty()) r["audio"] = audio_file.string();
+    if (!origin.is_null()) r["fleet_origin"] = origin;
     if (a.json) std::cout << r.dump() << std::endl;
     else
         std::cout << "wrote " << out.string() << " (" << face.subject.pseudonym << " says " << speech.duration_s() << " s, "
@@ -143,7 +154,7 @@ void add_speak_command(CLI::App& app, int& exit_status) {
                                    "subject, coarticulation, an expression and blinks; .mp4 (H.264 + AAC), .glb (+ .wav beside it), "
                                    ".json timeline or .wav");
     cmd->add_option("--data", a->data, "data directory (default: $FACESTATION_DATA, else the XDG data folder)");
-    cmd->add_option("--subject", a->subject, "pseudonym or id")->required();
+    cmd->add_option("--subject", a->subject, "pseudonym or id, or STATION/ID of a fleet subject at the centre")->required();
     cmd->add_option("--text", a->text, "the words to say ('-': read them from standard input)");
     cmd->add_option("--text-file", a->text_file, "read the words from this UTF-8 file");
     cmd->add_option("--lang", a->lang, "en or pt")->capture_default_str();
@@ -155,6 +166,7 @@ void add_speak_command(CLI::App& app, int& exit_status) {
     cmd->add_flag("--no-blinks", a->no_blinks, "no automatic blinks");
     cmd->add_option("--blink-seed", a->blink_seed, "seed of the blink times")->capture_default_str();
     cmd->add_option("--out", a->out, "output: talk.mp4, talk.glb (talk.wav beside it), talk.json or talk.wav")->required();
+    add_central_options(cmd, a->central, "--subject");
     cmd->add_flag("--json", a->json, "one JSON object describing what was written");
     cmd->callback([a, &exit_status] { exit_status = run_reporting_errors(a->json, [&] { run_speak(*a); }); });
 }

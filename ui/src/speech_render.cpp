@@ -17,13 +17,19 @@ PreparedSpeech prepare_speech(const storage::Catalogue& catalogue, const SpeechR
     const auto expression = processing::parse_pose_weights(r.expression);
 
     progress("loading " + r.subject, quiet);
-    const auto subject = catalogue.resolve_subject(r.subject);
+    const auto subject = r.face ? r.face->subject : catalogue.resolve_subject(r.subject);
     if (subject.kind == storage::SubjectKind::kArtificial)
         throw_error(ErrorCode::kInvalidArgument, "subject " + subject.pseudonym + " is an artificial viseme set, not a face to animate");
     PreparedSpeech p;
     // The subject's own matrices give the expression; without an expression its neutral is enough.
-    p.face = expression.empty() ? load_subject_neutral(catalogue, subject.pseudonym, r.textured)
-                                : load_subject_face(catalogue, subject, r.textured);
+    if (r.face) {
+        p.face = *r.face;
+        if (!expression.empty() && p.face.basis.names.empty())
+            throw_error(ErrorCode::kNotFound, "subject " + subject.pseudonym + " has no displacement matrices for --expression");
+    } else {
+        p.face = expression.empty() ? load_subject_neutral(catalogue, subject.pseudonym, r.textured)
+                                    : load_subject_face(catalogue, subject, r.textured);
+    }
     const SubjectFace visemes = load_viseme_set(catalogue, r.visemes);
 
     progress("synthesising speech (" + std::string(processing::language_code(language)) + ")", quiet);

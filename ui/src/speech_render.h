@@ -25,6 +25,9 @@ struct SpeechRequest {
     unsigned blink_seed = 1;
     bool blinks = true;
     bool textured = true;  // load the subject's texture (video and .glb)
+    // The subject already loaded (a fleet subject from the centre, central_subject.h): used instead of
+    // looking `subject` up in the catalogue; it needs its matrices when an expression is asked for.
+    const SubjectFace* face = nullptr;
 };
 
 struct PreparedSpeech {

@@ -126,8 +126,17 @@ void PreviewHub::run() {
 
 // ---------------------------------------------------------------- live enrolment
 
+namespace {
+storage::BackgroundSyncOptions fleet_sync_options(const ServerOptions& o) {
+    storage::BackgroundSyncOptions b;
+    b.enabled = o.fleet_sync;
+    b.log = [](const std::string& line) { std::fprintf(stderr, "facestation serve: %s\n", line.c_str()); };
+    return b;
+}
+}  // namespace
+
 LiveStation::LiveStation(const ServerOptions& options, EventHub& hub, PreviewHub& preview)
-    : options_(options), hub_(hub), preview_(preview) {
+    : options_(options), hub_(hub), preview_(preview), fleet_sync_(options.data_dir, fleet_sync_options(options)) {
     devices_ = {{"scanner", "not checked"}, {"lamps", "not checked"}, {"camera", "not checked"}};
     processing_events_.subscribe([this](const capture::Event& e) {
         const std::int64_t subject = e.detail.value("subject", std::int64_t{0});
@@ -152,7 +161,10 @@ void LiveStation::shutdown() {
     }
     if (thread_.joinable()) thread_.join();
     if (worker_.joinable()) worker_.join();
+    fleet_sync_.stop();  // a bounded final pass: what the enrolment and the jobs stored goes out now
 }
+
+void LiveStation::wake_fleet_sync() { fleet_sync_.wake(); }
 
 bool LiveStation::running() const {
     std::lock_guard lock(mutex_);
@@ -230,6 +242,8 @@ void LiveStation::on_event(const capture::Event& e, std::int64_t subject) {
             if (faults_.size() > 20) faults_.pop_front();
         }
     }
+    // An accepted capture (or an operator's decision) is in the catalogue: worth sending.
+    if ((e.kind == capture::EventKind::kQuality && e.passed) || e.kind == capture::EventKind::kOperator) fleet_sync_.wake();
     hub_.publish(capture::to_json(e), subject, true);
 }
 
@@ -365,6 +379,7 @@ void LiveStation::run_enrolment(std::int64_t subject_id, bool kiosk, std::string
             state_["summary"] = done;
         }
         hub_.publish(done, subject_id, true);
+        fleet_sync_.wake();
         if (summary.step == capture::EnrolmentStep::kProcessingQueued) kick_processing();
     } catch (const std::exception& ex) {
         std::fprintf(stderr, "facestation serve: enrolment of subject %lld failed: %s\n", static_cast<long long>(subject_id), ex.what());
@@ -405,7 +420,8 @@ void LiveStation::processing_loop() {
             capture::JobRunOptions jo;
             jo.workers = 1;  // the other core serves the station
             jo.events = &processing_events_;
-            (void)capture::run_processing_jobs(options_.data_dir, jo);
+            const auto outcomes = capture::run_processing_jobs(options_.data_dir, jo);
+            if (!outcomes.empty()) fleet_sync_.wake();  // the matrices go to the centre too
         } catch (const std::exception& e) {
             std::fprintf(stderr, "facestation serve: processing: %s\n", e.what());
         }

@@ -1,5 +1,6 @@
 // Internal to the server: the one enrolment the station runs at a time (the kiosk's or the operator's),
-// on the simulated station, with the console's overrides; the processing worker; the camera preview.
+// on the simulated station, with the console's overrides; the processing worker; the fleet's uploader
+// in the background (storage/background_sync.h) when the station has joined a fleet; the camera preview.
 #pragma once
 
 #include <atomic>
@@ -19,6 +20,7 @@
 #include "facestation/drivers/frame_source.h"
 #include "facestation/server/event_hub.h"
 #include "facestation/server/station_server.h"
+#include "facestation/storage/background_sync.h"
 
 namespace facestation::sim {
 class SimulatedSubject;
@@ -73,6 +75,10 @@ public:
     std::int64_t subject() const;
     // Processing: run queued jobs now.
     void kick_processing();
+    // Something was written (a capture, a result, an erasure): the uploader makes a pass soon.
+    void wake_fleet_sync();
+    bool fleet_sync_active() const { return fleet_sync_.active(); }
+    storage::BackgroundSyncState fleet_sync_state() const { return fleet_sync_.state(); }
     void shutdown();
 
 private:
@@ -99,6 +105,8 @@ private:
     bool kicked_ = false;
     std::thread worker_;
     capture::EventBus processing_events_;
+    // Last: constructed after everything it may wake, stopped (final pass) in shutdown().
+    storage::BackgroundSync fleet_sync_;
 };
 
 }  // namespace facestation::server

@@ -23,6 +23,8 @@
 #include "facestation/sim/expression_recipes.h"
 #include "facestation/sim/person.h"
 #include "facestation/sim/resampled_face.h"
+#include "facestation/storage/central_fetch.h"
+#include "facestation/storage/fleet_sync.h"
 #include "facestation/storage/subject_archive.h"
 #include "live_station.h"
 
@@ -160,6 +162,38 @@ struct StationServer::Impl {
     void require_csrf(const httplib::Request& req, const Caller& caller) {
         if (!tokens_equal(req.get_header_value("X-CSRF-Token"), caller.session.csrf))
             fail(403, "csrf", "missing or wrong CSRF token: reload the page");
+    }
+
+    json fleet_json() const {
+        json j{{"joined", false}};
+        try {
+            const auto s = storage::fleet_status(options.data_dir);
+            const auto opt = [](const std::optional<std::int64_t>& v) { return v ? json(*v) : json(nullptr); };
+            j = {{"joined", s.joined},
+                 {"backlog", {{"subjects", s.backlog_subjects}, {"bytes", s.backlog_bytes}, {"erasures", s.backlog_tombstones}}},
+                 {"lag_ms", opt(s.lag_ms)},
+                 {"last_success_ms", opt(s.last_success_ms)},
+                 {"last_error", s.last_error},
+                 {"last_error_ms", opt(s.last_error_ms)}};
+            if (s.joined)
+                j.update({{"station", s.config.station},
+                          {"central", storage::url_without_credentials(s.config.central)},
+                          {"store", storage::url_without_credentials(s.config.store)},
+                          {"bucket", s.config.bucket}});
+        } catch (const Error& e) {
+            j["error"] = e.what();  // a broken fleet.json or catalogue shows here, the station goes on
+        }
+        const auto b = live.fleet_sync_state();
+        j["background"] = {{"running", b.running},
+                           {"enabled", options.fleet_sync},
+                           {"in_pass", b.in_pass},
+                           {"passes", b.passes},
+                           {"failures", b.failures},
+                           {"consecutive_failures", b.consecutive_failures},
+                           {"subjects_sent", b.subjects_sent},
+                           {"next_retry_ms", b.next_retry_ms ? json(b.next_retry_ms) : json(nullptr)},
+                           {"last_error", b.last_error}};
+        return j;
     }
 
     Caller require_operator(const httplib::Request& req) {
@@ -404,6 +438,12 @@ void StationServer::Impl::routes() {
         json j{{"station", "station-1"}, {"kiosk", options.kiosk}, {"sim", options.sim}, {"live", live.status()},
                {"preview_frames", preview.frames()}, {"last_event", hub.last_seq()}};
         send_json(res, j);
+    });
+    // The fleet (issue 13): joined or not, where to (URLs without credentials, never a secret), the
+    // backlog, the lag, the last error and the last success, and the background uploader's state.
+    get("/api/fleet", [this](const httplib::Request& req, httplib::Response& res) {
+        (void)require_operator(req);
+        send_json(res, fleet_json());
     });
     get("/api/events", [this](const httplib::Request& req, httplib::Response& res) {
         const Caller c = require_session(req);
@@ -767,6 +807,7 @@ void StationServer::Impl::routes() {
             speeches.clear();
         }
         audit(c, "operator.erase", "subject", s.id.value);
+        live.wake_fleet_sync();  // the erasure's tombstone goes to the centre
         send_json(res, {{"erased", s.id.value}});
     });
 }

@@ -30,6 +30,37 @@ async function refreshStatus() {
   document.body.dataset.live = l.running ? 'running' : 'idle';
 }
 
+// The fleet's state (GET /api/fleet): where the station sends to, what waits, the last error. Polled
+// while the console is open (the uploader runs on its own schedule, not through events).
+const ago = (ms) => (ms == null ? 'never' : `${Math.max(0, Math.round((Date.now() - ms) / 1000))} s ago`);
+const mib = (b) => `${(b / 1048576).toFixed(1)} MiB`;
+async function refreshFleet() {
+  let f;
+  try { f = await api('/api/fleet'); } catch (e) { $('fleet').textContent = `fleet state unavailable: ${e.message}`; return; }
+  const box = $('fleet');
+  box.dataset.joined = f.joined ? 'yes' : 'no';
+  box.dataset.backlog = f.joined ? f.backlog.subjects : 0;
+  box.dataset.error = f.last_error || '';
+  box.dataset.lastSuccess = f.last_success_ms ?? '';
+  if (!f.joined) {
+    box.replaceChildren(el('div', {}, 'not in a fleet (facestation fleet join)'));
+    return;
+  }
+  const bg = f.background;
+  const rows = [
+    el('div', {}, `station ${f.station}`),
+    el('div', { class: 'fleet-url' }, `centre ${f.central}`),
+    el('div', { class: 'fleet-url' }, `store ${f.store} (bucket ${f.bucket})`),
+    el('div', { 'data-field': 'backlog' }, `backlog: ${f.backlog.subjects} subject${f.backlog.subjects === 1 ? '' : 's'} (${mib(f.backlog.bytes)}), ${f.backlog.erasures} erasure${f.backlog.erasures === 1 ? '' : 's'}`),
+    el('div', {}, `lag: ${f.lag_ms == null ? 'none' : `${(f.lag_ms / 1000).toFixed(1)} s`}`),
+    el('div', {}, `last sync: ${ago(f.last_success_ms)}`),
+    el('div', {}, `background sync: ${!bg.enabled ? 'off (--no-fleet-sync)' : bg.running ? (bg.in_pass ? 'sending' : 'on') : 'stopped'}` +
+                  (bg.consecutive_failures ? `, ${bg.consecutive_failures} failed in a row, next try ${bg.next_retry_ms ? `in ${Math.max(0, Math.round((bg.next_retry_ms - Date.now()) / 1000))} s` : 'soon'}` : '')),
+  ];
+  if (f.last_error) rows.push(el('div', { class: 'fault', 'data-field': 'error' }, `last error (${ago(f.last_error_ms)}): ${f.last_error}`));
+  box.replaceChildren(...rows);
+}
+
 async function live(action) {
   $('live-error').textContent = '';
   try {
@@ -45,6 +76,7 @@ function onEvent(e) {
   while (log.childNodes.length > 300) log.firstChild.remove();
   log.scrollTop = log.scrollHeight;
   if (['state', 'quality', 'operator', 'error', 'awaiting_operator', 'enrolment_finished'].includes(e.event)) refreshStatus();
+  if (['enrolment_finished', 'processing'].includes(e.event)) refreshFleet();
   if (e.event === 'processing') {
     refreshJobs();
     if (e.step === 'done') document.body.dataset.processed = `${document.body.dataset.processed || ''} ${e.detail.subject}:${e.detail.job}`;
@@ -279,6 +311,8 @@ async function enter(me) {
   subscribe(onEvent);
   $('live-preview').src = '/api/preview.mjpg';
   await refreshStatus();
+  await refreshFleet();
+  setInterval(refreshFleet, 5000);
   await search();
   document.body.dataset.ready = '1';
 }

@@ -38,6 +38,7 @@ struct ServerOptions {
     std::string auto_landmarks = "auto";  // off | auto (when the catalogue has a landmarks model) | on (capture/station.h)
     int auto_landmarks_min_subjects = 10; // the smallest landmarks model the station uses
     std::string landmarks_model;          // its name; empty: the newest
+    bool fleet_sync = true;               // on a station in a fleet, the uploader runs in the background
     int login_max_failures = 5;
     int login_lockout_s = 300;
     int preview_fps = 25;

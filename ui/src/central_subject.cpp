@@ -1,0 +1,67 @@
+// central_source() and load_central_face() (central_subject.h).
+#include "central_subject.h"
+
+#include <algorithm>
+
+#include "facestation/core/error.h"
+#include "facestation/processing/animation.h"
+#include "facestation/storage/central_fetch.h"
+#include "facestation/storage/fleet_sync.h"
+
+namespace facestation::ui {
+
+namespace fs = std::filesystem;
+
+void add_central_options(CLI::App* cmd, CentralArgs& a, const std::string& what) {
+    cmd->add_option("--central", a.central,
+                    "take " + what + " from the fleet's central catalogue at this PostgreSQL URL (no password in it); "
+                    "STATION/ID or a pseudonym. Default for STATION/ID: the joined fleet's centre");
+    cmd->add_option("--secrets", a.secrets, "KEY=VALUE file with PGPASSFILE or PGPASSWORD for --central (repeatable)");
+}
+
+namespace {
+bool is_station_key(const std::string& key) {
+    const auto slash = key.find('/');
+    return slash != std::string::npos && slash > 0 && slash + 1 < key.size() &&
+           key.find_first_not_of("0123456789", slash + 1) == std::string::npos;
+}
+}  // namespace
+
+std::optional<CentralSource> central_source(const CentralArgs& args, const fs::path& data_dir, const std::string& key) {
+    if (!args.central.empty()) return CentralSource{args.central, args.secrets};
+    if (!is_station_key(key)) return std::nullopt;
+    if (!fs::exists(storage::fleet_config_path(data_dir)))
+        throw_error(ErrorCode::kNotFound, key + " names a fleet subject but this station has not joined a fleet: give --central URL");
+    const auto config = storage::load_fleet_config(data_dir);
+    auto secrets = config.secrets;
+    secrets.insert(secrets.end(), args.secrets.begin(), args.secrets.end());
+    return CentralSource{config.central, secrets};
+}
+
+SubjectFace load_central_face(const CentralSource& source, const std::string& key, bool require_matrices, nlohmann::json& origin) {
+    storage::CentralFetchOptions o;
+    o.require_matrices = require_matrices;
+    auto c = storage::fetch_central_face(source.central, source.secrets, key, o);
+    SubjectFace face;
+    face.subject.id = storage::SubjectId(c.id);
+    face.subject.pseudonym = c.pseudonym;
+    for (const auto k : {storage::SubjectKind::kScanned, storage::SubjectKind::kReconstructed, storage::SubjectKind::kArtificial})
+        if (storage::to_string(k) == c.kind) face.subject.kind = k;
+    face.neutral_capture = storage::CaptureId(c.neutral_capture);
+    face.mesh = std::move(c.neutral);
+    face.basis.neutral = face.mesh.V;
+    // The order the station's own loader gives (animation_io.cpp): the enrolment plan's, then by name.
+    std::stable_sort(c.matrices.begin(), c.matrices.end(), [](const auto& a, const auto& b) {
+        const int ra = pose_plan_rank(a.pose), rb = pose_plan_rank(b.pose);
+        return ra != rb ? ra < rb : a.pose < b.pose;
+    });
+    for (const auto& m : c.matrices) {
+        face.basis.names.push_back(m.pose);
+        face.basis.displacements.emplace_back(m.D.cast<double>());
+    }
+    processing::validate_pose_basis(face.basis);
+    origin = {{"station", c.station}, {"id", c.id}, {"central", c.central}};
+    return face;
+}
+
+}  // namespace facestation::ui
