@@ -20,7 +20,7 @@ if(NOT FACESTATION_NODE)
   set(FACESTATION_NODE node)  # the tests then fail with "node not found": scripts/setup installs it
 endif()
 set(FACESTATION_UI_ARTIFACTS ${CMAKE_BINARY_DIR}/test-artifacts/ui)
-foreach(_web_test api_test kiosk_e2e console_e2e load_test)
+foreach(_web_test api_test kiosk_e2e console_e2e load_test fleet_e2e)
   add_test(NAME ui_web_${_web_test}
            COMMAND ${FACESTATION_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/e2e/${_web_test}.mjs --cli $<TARGET_FILE:facestation>
                    --out ${FACESTATION_UI_ARTIFACTS})

@@ -47,10 +47,12 @@ export async function launchBrowser() {
 }
 
 // Starts `facestation serve --sim --port 0 ...extra` on a new data directory (with operator `alice`
-// when `operator` is set). Resolves to { url, dataDir, stop(), stderr() }.
-export async function startServer(cli, extra = [], { operator = false } = {}) {
+// when `operator` is set; `prepare(dataDir)` runs before the server starts). Resolves to
+// { url, dataDir, stop(), stderr() }.
+export async function startServer(cli, extra = [], { operator = false, prepare = null } = {}) {
   const dataDir = fs.mkdtempSync(path.join(os.tmpdir(), 'fs-serve-'));
   if (operator) execFileSync(cli, ['operator', 'add', 'alice', '--data', dataDir], { input: 'correct-horse-1\n' });
+  if (prepare) prepare(dataDir);
   const child = spawn(cli, ['serve', '--sim', '--port', '0', '--data', dataDir, ...extra], { stdio: ['ignore', 'pipe', 'pipe'] });
   let err = '';
   child.stderr.on('data', (d) => { err += d; if (err.length > 1e6) err = err.slice(-5e5); });
