@@ -3,6 +3,10 @@
 // spent can be detached safely.
 #include "facestation/storage/background_sync.h"
 
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
 #include <algorithm>
 #include <condition_variable>
 #include <mutex>
@@ -36,6 +40,9 @@ struct BackgroundSync::Shared {
     }
 
     void run() {
+        // Below the station's own threads (Linux nice is per thread): hashing and uploading a subject must
+        // not starve a scan in progress, whose device link gives up when the host goes quiet.
+        (void)setpriority(PRIO_PROCESS, static_cast<id_t>(::syscall(SYS_gettid)), 10);
         // A pass at once: whatever an earlier run left in the outbox goes first.
         Clock::time_point due = Clock::now();
         std::chrono::milliseconds backoff = options.first_backoff;

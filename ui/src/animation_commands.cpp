@@ -54,7 +54,7 @@ void add_origin(nlohmann::json& result, const char* key, const nlohmann::json& o
 }
 std::string origin_text(const nlohmann::json& origin) {
     if (origin.is_null()) return "";
-    return " from the centre (" + origin["station"].get<std::string>() + "/" + std::to_string(origin["id"].get<std::int64_t>()) + ")";
+    return "; from the centre: " + origin["station"].get<std::string>() + "/" + std::to_string(origin["id"].get<std::int64_t>());
 }
 
 void add_common(CLI::App* cmd, CommonArgs& a, const std::string& out_help, bool timeline) {
@@ -192,8 +192,8 @@ void run_animate(const AnimateArgs& a) {
     if (timeline) r["timeline"] = a.c.timeline;
     else r.update({{"pose", a.pose}, {"to", to}, {"curve", processing::curve_name(curve)}});
     add_origin(r, "fleet_origin", origin);
-    print_result(a.c.json, r, "wrote " + out.string() + " (" + face.subject.pseudonym + origin_text(origin) + ", " + (timeline ? a.c.timeline : a.pose + " to " + a.to) +
-                                  ", " + std::to_string(n) + (n == 1 ? " frame)" : " frames)"));
+    print_result(a.c.json, r, "wrote " + out.string() + " (" + face.subject.pseudonym + ", " + (timeline ? a.c.timeline : a.pose + " to " + a.to) +
+                                  ", " + std::to_string(n) + (n == 1 ? " frame" : " frames") + origin_text(origin) + ")");
 }
 
 void add_animate_command(CLI::App& app, int& exit_status) {
@@ -248,7 +248,7 @@ void run_blend(const BlendArgs& a) {
     for (const auto& pw : weights) w[pw.pose] = pw.weight;
     json r{{"subject", face.subject.pseudonym}, {"out", out.string()}, {"format", kind}, {"weights", w}};
     add_origin(r, "fleet_origin", origin);
-    print_result(a.c.json, r, "wrote " + out.string() + " (" + face.subject.pseudonym + origin_text(origin) + ", " + a.weights + ")");
+    print_result(a.c.json, r, "wrote " + out.string() + " (" + face.subject.pseudonym + ", " + a.weights + origin_text(origin) + ")");
 }
 
 void add_blend_command(CLI::App& app, int& exit_status) {
@@ -339,7 +339,7 @@ void run_transfer(const TransferArgs& a) {
     add_origin(result, "fleet_origin", origin);
     print_result(a.c.json, result,
                  "wrote " + out.string() + " (" + (a.base == "average" ? std::string("the average base") : base_json.get<std::string>()) +
-                     origin_text(origin) + "'s " + std::to_string(t.names.size()) + " poses on " + target.subject.pseudonym + ")");
+                     "'s " + std::to_string(t.names.size()) + " poses on " + target.subject.pseudonym + origin_text(origin) + ")");
 }
 
 void add_transfer_command(CLI::App& app, int& exit_status) {
