@@ -161,6 +161,9 @@ CentralFace fetch_central_face(const std::string& central, const std::vector<std
         if (face.neutral.V.rows() != mesh[0][0].as<std::int64_t>())
             throw_error(ErrorCode::kCorrupt, what + ": " + std::to_string(face.neutral.V.rows()) + " vertices, its row says " +
                                                  mesh[0][0].as<std::string>());
+        for (const auto& row : tx.exec_params("SELECT role, sha256 FROM capture_files WHERE station = $1 AND capture_id = $2",
+                                              face.station, face.neutral_capture))
+            face.neutral_files[row[0].as<std::string>()] = row[1].as<std::string>();
         for (const auto& m : face.matrices)
             if (m.D.rows() != face.neutral.V.rows())
                 throw_error(ErrorCode::kCorrupt, "subject " + who + ": the " + m.pose + " matrix has " + std::to_string(m.D.rows()) +

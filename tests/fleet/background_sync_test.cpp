@@ -1,7 +1,8 @@
 // The uploader in the background (issue 13 item 3) against the fixture's PostgreSQL server and Ceph
 // gateway: BackgroundSync backs off (bounded, capped) while the centre does not answer, ignores
 // wake-ups meanwhile, stops within its budget and sends the backlog once the centre is back; an
-// enrolment on a joined station reaches the centre with no `fleet sync`; with the centre unreachable
+// enrolment on a joined station reaches the centre with no `fleet sync` (and another station animates
+// it, textured from the object store, as its own station does); with the centre unreachable
 // the enrolment still completes locally, `fleet status` shows the error and the backlog, and the
 // live station (`serve`) sends it once the station is joined to a centre that answers.
 // The centre is made unreachable by pointing the station at a port nothing listens on, not by
@@ -168,18 +169,36 @@ TEST_F(BackgroundSyncTest, EnrolmentReachesTheCentreWithoutFleetSync) {
     const auto dir = tmp_.path() / "st";
     ASSERT_EQ(run(kCli + " catalogue init --data " + q(dir)).status, 0);
     ASSERT_EQ(run(join(dir, "st-1")).status, 0);
-    const auto r = run(kCli + " enrol --sim --subject-seed 3 --poses neutral,joy --no-process --json --data " + q(dir));
+    const auto r = run(kCli + " enrol --sim --subject-seed 3 --poses neutral,joy --json --data " + q(dir));
     ASSERT_EQ(r.status, 0) << r.err;
     const auto summary = last_json(r.out);
+    EXPECT_EQ(summary["processed"], true);
     EXPECT_GE(summary["fleet_sync"]["passes"].get<int>(), 1);
     EXPECT_EQ(summary["fleet_sync"]["last_error"], "");
-    // Nothing else runs after enrol: its own passes (the final one at exit) put the subject there.
+    // Nothing else runs after enrol: its own passes (the final one at exit) put the subject there,
+    // captures and the processing's matrices.
     EXPECT_TRUE(wait_for(std::chrono::seconds(20), [&] {
-        return central_count("SELECT count(*) FROM captures WHERE station = 'st-1' AND verdict = 'accepted'") >= 2;
+        return central_count("SELECT count(*) FROM captures WHERE station = 'st-1' AND verdict = 'accepted'") >= 2 &&
+               central_count("SELECT count(*) FROM displacements WHERE station = 'st-1' AND pose = 'joy'") == 1;
     }));
     const auto status = run(kCli + " fleet status --json --data " + q(dir));
     ASSERT_EQ(status.status, 0);
     EXPECT_EQ(nlohmann::json::parse(status.out)["backlog_subjects"], 0);
+
+    // Another station of the fleet animates it, textured from the object store: the same picture as
+    // the enrolling station's own (the images verified by their SHA-256 on the way).
+    const auto other = tmp_.path() / "other";
+    ASSERT_EQ(run(kCli + " catalogue init --data " + q(other)).status, 0);
+    ASSERT_EQ(run(join(other, "st-other")).status, 0);
+    const auto id = summary["subject_id"].get<std::int64_t>();
+    auto a = run(kCli + " animate --subject st-1/" + std::to_string(id) + " --pose joy --to 0.7 --out " + q(tmp_.path() / "centre.png") +
+                 " --json --data " + q(other));
+    ASSERT_EQ(a.status, 0) << a.err;
+    EXPECT_EQ(last_json(a.out)["fleet_origin"]["station"], "st-1");
+    a = run(kCli + " animate --subject " + std::to_string(id) + " --pose joy --to 0.7 --out " + q(tmp_.path() / "local.png") + " --data " + q(dir));
+    ASSERT_EQ(a.status, 0) << a.err;
+    // Equal bytes: an untextured render (no images from the store) would differ in every face pixel.
+    EXPECT_EQ(testing::slurp(tmp_.path() / "centre.png"), testing::slurp(tmp_.path() / "local.png"));
 }
 
 TEST_F(BackgroundSyncTest, EnrolmentWithTheCentreDownCompletesAndServeSendsItLater) {

@@ -36,13 +36,13 @@ struct CommonArgs {
 };
 
 // A subject from the centre (a "STATION/ID" key, or any with --central) or from the local catalogue.
-// `origin` is set to the fleet_origin provenance for a centre's subject. The centre's subjects come
-// without texture (their images stay in the object store).
+// `origin` is set to the fleet_origin provenance for a centre's subject, textured from the object store
+// when the station has joined the fleet.
 SubjectFace load_face(const CommonArgs& c, const std::string& key, bool with_texture, bool require_matrices, nlohmann::json& origin) {
     const auto dir = data_dir_or_default(c.data);
     if (const auto source = central_source(c.central, dir, key)) {
         progress("fetching " + key + " from the centre", c.json);
-        return load_central_face(*source, key, require_matrices, origin);
+        return load_central_face(*source, key, require_matrices, with_texture, origin, c.json);
     }
     const auto catalogue = open_catalogue_read_only(dir);
     return require_matrices ? load_subject_face(catalogue, key, with_texture) : load_subject_neutral(catalogue, key, with_texture);
@@ -298,7 +298,7 @@ void run_transfer(const TransferArgs& a) {
     } else if (const auto source = central_source(a.c.central, data_dir_or_default(a.c.data), a.base)) {
         // The base from the fleet's centre (issue 13 item 5): only its neutral and matrices are needed.
         progress("fetching the base " + a.base + " from the centre", a.c.json);
-        const auto b = load_central_face(*source, a.base, true, origin);
+        const auto b = load_central_face(*source, a.base, true, false, origin, a.c.json);
         base = b.basis;
         base_json = b.subject.pseudonym;
     } else {

@@ -167,8 +167,10 @@ void add_texture(const storage::Catalogue& catalogue, SubjectFace& face) {
         face.texture = capture::capture_colour_image(catalogue, capture);
         return;
     }
-    const RangeImage range = capture::capture_range_image(catalogue, capture);
-    ColourImage colour = capture::capture_colour_image(catalogue, capture);
+    add_texture_from_scan(face, capture::capture_range_image(catalogue, capture), capture::capture_colour_image(catalogue, capture));
+}
+
+void add_texture_from_scan(SubjectFace& face, const RangeImage& range, ColourImage colour) {
     const processing::ScanMesh raw = processing::mesh_from_range_image(range, &colour);
     if (raw.mesh.uv.rows() != raw.mesh.V.rows())
         throw_error(ErrorCode::kInternal, "the raw neutral mesh of " + face.subject.pseudonym + " carries no uv");

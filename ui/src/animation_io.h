@@ -55,6 +55,9 @@ std::vector<storage::Subject> processed_subjects(const storage::Catalogue& catal
 
 // Gives face.mesh per-vertex uv into the neutral capture's colour image and sets face.texture.
 void add_texture(const storage::Catalogue& catalogue, SubjectFace& face);
+// The same from the neutral's range and colour images however they were read (a fleet subject's
+// come from the object store).
+void add_texture_from_scan(SubjectFace& face, const RangeImage& range, ColourImage colour);
 
 // Per-vertex colours of a textured mesh (the texel at each vertex's uv); empty without uv/texture.
 Colours texture_colours(const Mesh& mesh, const std::optional<ColourImage>& texture);

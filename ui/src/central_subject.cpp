@@ -4,7 +4,11 @@
 #include <algorithm>
 
 #include "facestation/core/error.h"
+#include "facestation/core/image_io.h"
+#include "facestation/core/range_image_io.h"
 #include "facestation/processing/animation.h"
+#include "facestation/storage/object_store.h"
+#include "facestation/ui/cli_support.h"
 #include "facestation/storage/central_fetch.h"
 #include "facestation/storage/fleet_sync.h"
 
@@ -28,17 +32,27 @@ bool is_station_key(const std::string& key) {
 }  // namespace
 
 std::optional<CentralSource> central_source(const CentralArgs& args, const fs::path& data_dir, const std::string& key) {
-    if (!args.central.empty()) return CentralSource{args.central, args.secrets};
-    if (!is_station_key(key)) return std::nullopt;
-    if (!fs::exists(storage::fleet_config_path(data_dir)))
+    std::error_code ec;
+    const bool joined = fs::exists(storage::fleet_config_path(data_dir), ec);
+    if (args.central.empty() && !is_station_key(key)) return std::nullopt;
+    if (args.central.empty() && !joined)
         throw_error(ErrorCode::kNotFound, key + " names a fleet subject but this station has not joined a fleet: give --central URL");
-    const auto config = storage::load_fleet_config(data_dir);
-    auto secrets = config.secrets;
-    secrets.insert(secrets.end(), args.secrets.begin(), args.secrets.end());
-    return CentralSource{config.central, secrets};
+    CentralSource source{args.central, args.secrets, "", ""};
+    if (joined) {
+        const auto config = storage::load_fleet_config(data_dir);
+        if (source.central.empty()) source.central = config.central;
+        // The joined fleet's store serves textures when the centre is the fleet's own.
+        if (source.central == config.central) {
+            source.store = config.store;
+            source.bucket = config.bucket;
+            source.secrets.insert(source.secrets.end(), config.secrets.begin(), config.secrets.end());
+        }
+    }
+    return source;
 }
 
-SubjectFace load_central_face(const CentralSource& source, const std::string& key, bool require_matrices, nlohmann::json& origin) {
+SubjectFace load_central_face(const CentralSource& source, const std::string& key, bool require_matrices, bool with_texture,
+                              nlohmann::json& origin, bool quiet) {
     storage::CentralFetchOptions o;
     o.require_matrices = require_matrices;
     auto c = storage::fetch_central_face(source.central, source.secrets, key, o);
@@ -61,6 +75,28 @@ SubjectFace load_central_face(const CentralSource& source, const std::string& ke
     }
     processing::validate_pose_basis(face.basis);
     origin = {{"station", c.station}, {"id", c.id}, {"central", c.central}};
+    if (!with_texture) return face;
+    const auto range = c.neutral_files.find("range"), colour = c.neutral_files.find("colour");
+    if (source.store.empty() || colour == c.neutral_files.end()) {
+        progress("no texture for " + c.pseudonym + (source.store.empty() ? ": the object store is known on a joined station (fleet join)"
+                                                                          : ": its neutral has no colour image at the centre"),
+                 quiet);
+        return face;
+    }
+    progress("fetching the neutral's images of " + c.pseudonym + " from the object store", quiet);
+    storage::ObjectStoreConfig sc;
+    sc.endpoint = source.store;
+    sc.bucket = source.bucket;
+    sc.credentials = storage::s3_credentials_from();  // the secrets files are applied by the fetch above
+    const storage::ObjectStore store(sc);
+    const std::string what = c.pseudonym + " (" + c.station + "/" + std::to_string(c.id) + ")";
+    ColourImage image = decode_png(store.get(colour->second), what + " colour");  // get() verifies the SHA-256
+    if (face.subject.kind == storage::SubjectKind::kReconstructed && face.mesh.uv.rows() == face.mesh.V.rows()) {
+        face.texture = std::move(image);  // a face from a photo carries its uv (reconstruction_catalogue.h)
+        return face;
+    }
+    if (range == c.neutral_files.end()) return face;
+    add_texture_from_scan(face, decode_range_image(store.get(range->second), what + " range"), std::move(image));
     return face;
 }
 

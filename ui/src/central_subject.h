@@ -26,14 +26,18 @@ void add_central_options(CLI::App* cmd, CentralArgs& a, const std::string& what)
 struct CentralSource {
     std::string central;
     std::vector<std::string> secrets;
+    std::string store, bucket;  // the object store, known on a joined station (fleet.json): for textures
 };
 // Where `key` is looked up: the centre given by --central; the joined fleet's centre (DATA/fleet.json)
 // for a "STATION/ID" key; nullopt (the local catalogue) otherwise. Throws Error(kNotFound) for a
 // "STATION/ID" key on a station that has not joined a fleet and was given no --central.
 std::optional<CentralSource> central_source(const CentralArgs& args, const std::filesystem::path& data_dir, const std::string& key);
 
-// The centre's subject as the animation functions want it (no texture: its images stay in the object
-// store), verified (storage/central_fetch.h). `origin` receives {"station", "id", "central"}.
-SubjectFace load_central_face(const CentralSource& source, const std::string& key, bool require_matrices, nlohmann::json& origin);
+// The centre's subject as the animation functions want it, verified (storage/central_fetch.h); with
+// `with_texture` and a known object store, textured from its neutral's range and colour images read
+// (and verified by their SHA-256) from the store, as a local subject is. `origin` receives
+// {"station", "id", "central"}.
+SubjectFace load_central_face(const CentralSource& source, const std::string& key, bool require_matrices, bool with_texture,
+                              nlohmann::json& origin, bool quiet = false);
 
 }  // namespace facestation::ui

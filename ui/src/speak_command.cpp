@@ -72,12 +72,13 @@ void run_speak(const SpeakArgs& a) {
     request.blinks = !a.no_blinks;
     request.textured = kind == "mp4" || kind == "glb";
     const auto catalogue = open_catalogue_read_only(data_dir_or_default(a.data));  // the viseme set is the station's
-    // A fleet subject from the centre (STATION/ID, or --central): its neutral (and matrices), no texture.
+    // A fleet subject from the centre (STATION/ID, or --central): its neutral (and matrices), textured
+    // from the object store on a joined station.
     nlohmann::json origin;
     std::optional<SubjectFace> central_face;
     if (const auto source = central_source(a.central, data_dir_or_default(a.data), a.subject)) {
         progress("fetching " + a.subject + " from the centre", a.json);
-        central_face = load_central_face(*source, a.subject, !a.expression.empty(), origin);
+        central_face = load_central_face(*source, a.subject, !a.expression.empty(), request.textured, origin, a.json);
         request.face = &*central_face;
     }
     const PreparedSpeech prepared = prepare_speech(catalogue, request, a.json);

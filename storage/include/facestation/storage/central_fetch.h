@@ -11,6 +11,7 @@
 #pragma once
 
 #include <cstdint>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -28,6 +29,9 @@ struct CentralFace {
     std::int64_t neutral_capture = 0;  // on the subject's station
     Mesh neutral;                      // corresponded (level 4): V, F, and colours / uv when stored
     std::vector<StoredDisplacements> matrices;  // by pose; empty when fetched with require_matrices = false and there are none
+    // The neutral capture's files at the centre, role -> SHA-256 (their bytes are objects in the
+    // store, content-addressed: ObjectStore::get verifies them), for its texture.
+    std::map<std::string, std::string> neutral_files;
 };
 
 struct CentralFetchOptions {
