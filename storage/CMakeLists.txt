@@ -27,6 +27,7 @@ add_library(facestation_storage
   src/fleet_sync.cpp
   src/central_fetch.cpp
   src/background_sync.cpp
+  src/fleet_secrets.cpp
 )
 add_library(facestation::storage ALIAS facestation_storage)
 target_include_directories(facestation_storage PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "facestation/core/error.h"
+#include "facestation/storage/fleet_secrets.h"
 #include "facestation/storage/fleet_sync.h"
 
 namespace facestation::storage {
@@ -105,6 +106,12 @@ struct BackgroundSync::Shared {
 BackgroundSync::BackgroundSync(fs::path data_dir, BackgroundSyncOptions options) {
     std::error_code ec;
     if (!options.enabled || !fs::exists(fleet_config_path(data_dir), ec)) return;
+    // Here, before the thread exists: its passes then find every secret set and leave the environment alone.
+    try {
+        apply_fleet_secrets(load_fleet_config(data_dir));
+    } catch (const Error&) {
+        // A broken fleet.json or a missing secrets file: the first pass records the error for fleet status.
+    }
     shared_ = std::make_shared<Shared>();
     shared_->data_dir = std::move(data_dir);
     shared_->options = std::move(options);
