@@ -28,6 +28,8 @@ add_library(facestation_storage
   src/central_fetch.cpp
   src/background_sync.cpp
   src/fleet_secrets.cpp
+  src/processing_results.cpp
+  src/fleet_jobs.cpp
 )
 add_library(facestation::storage ALIAS facestation_storage)
 target_include_directories(facestation_storage PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

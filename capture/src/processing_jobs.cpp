@@ -8,6 +8,9 @@
 
 #include "facestation/capture/station.h"
 #include "facestation/core/error.h"
+#include "facestation/core/image_io.h"
+#include "facestation/core/range_image_io.h"
+#include "facestation/storage/sha256.h"
 
 namespace facestation::capture {
 namespace {
@@ -26,111 +29,173 @@ nlohmann::json stats_json(const DistanceStats& s) { return {{"mean", s.mean}, {"
 
 }  // namespace
 
-SubjectProcessing process_subject_in_catalogue(storage::Catalogue& catalogue, storage::SubjectId subject,
-                                               const processing::PipelineOptions& options) {
-    SubjectProcessing out;
-    out.subject = subject;
-    auto start = std::chrono::steady_clock::now();
-    // The newest accepted capture of each pose (a redo in a later session supersedes the earlier one).
+SubjectInputs select_subject_inputs(storage::SubjectId subject, std::vector<storage::Capture> captures,
+                                    const std::function<std::vector<storage::LandmarkSet>(storage::CaptureId)>& landmarks_of) {
+    SubjectInputs in;
+    in.subject = subject;
     std::map<std::string, storage::Capture> chosen;
-    for (auto& c : catalogue.subject_captures(subject)) {
+    for (auto& c : captures) {
         if (c.verdict != storage::CaptureVerdict::kAccepted) continue;
         const auto it = chosen.find(c.pose);
         if (it == chosen.end() || it->second.id < c.id) chosen[c.pose] = std::move(c);
     }
     if (!chosen.count("neutral"))
         throw_error(ErrorCode::kNotFound, "subject " + std::to_string(subject.value) + " has no accepted neutral capture");
-    std::vector<processing::PoseScan> scans;
-    std::vector<storage::CaptureId> capture_of;
     auto add = [&](const storage::Capture& c) {
-        const auto sets = catalogue.landmarks(c.id);
+        auto sets = landmarks_of(c.id);
         if (sets.empty())
             throw_error(ErrorCode::kNotFound, "capture " + std::to_string(c.id.value) + " (" + c.pose + ") has no landmarks: set them with `facestation landmarks set`");
-        // The photometric refinement needs the registered colour images; the other methods do without.
-        const bool flow = processing::refine_method_uses_colour(options.refine);
-        scans.push_back({c.pose, capture_range_image(catalogue, c), flow ? std::optional<ColourImage>(capture_colour_image(catalogue, c)) : std::nullopt,
-                         sets.back().positions});
-        capture_of.push_back(c.id);
-        out.poses.push_back(c.pose);
+        in.captures.push_back(c);
+        in.landmarks.push_back(std::move(sets.back()));
     };
     add(chosen.at("neutral"));
     for (const auto& [pose, c] : chosen)
         if (pose != "neutral") add(c);
+    return in;
+}
+
+SubjectInputs select_subject_inputs(const storage::Catalogue& catalogue, storage::SubjectId subject) {
+    return select_subject_inputs(subject, catalogue.subject_captures(subject),
+                                 [&](storage::CaptureId c) { return catalogue.landmarks(c); });
+}
+
+std::string pipeline_options_json(const processing::PipelineOptions& options) {
+    return nlohmann::json{{"refine", processing::refine_method_name(options.refine)}}.dump();
+}
+
+processing::PipelineOptions pipeline_options_from_json(const std::string& text) {
+    const auto j = nlohmann::json::parse(text, nullptr, false);
+    if (j.is_discarded() || !j.is_object()) throw_error(ErrorCode::kInvalidArgument, "job options are not a JSON object: " + text);
+    processing::PipelineOptions options;
+    const auto name = j.value("refine", std::string("none"));
+    const auto refine = processing::parse_refine_method(name);
+    if (!refine) throw_error(ErrorCode::kInvalidArgument, "job options: unknown refinement \"" + name + "\"");
+    options.refine = *refine;
+    return options;
+}
+
+std::string subject_inputs_digest(const SubjectInputs& inputs, const std::string& options_json) {
+    nlohmann::json j{{"subject", inputs.subject.value}, {"options", options_json}};
+    auto& caps = j["captures"] = nlohmann::json::array();
+    for (std::size_t i = 0; i < inputs.captures.size(); ++i) {
+        const auto& c = inputs.captures[i];
+        nlohmann::json files = nlohmann::json::object();
+        for (const auto& f : c.files) files[f.role] = f.sha256;
+        caps.push_back({{"id", c.id.value}, {"pose", c.pose}, {"files", files}, {"landmarks", inputs.landmarks[i].id.value}});
+    }
+    return storage::sha256_hex(j.dump());
+}
+
+SubjectComputation compute_subject_results(const SubjectInputs& inputs, const RawFileReader& read,
+                                           const processing::PipelineOptions& options) {
+    SubjectComputation computation;
+    SubjectProcessing& out = computation.report;
+    out.subject = inputs.subject;
+    auto start = std::chrono::steady_clock::now();
+    const auto file = [&](const storage::Capture& c, const std::string& role) -> const storage::RawFileRef& {
+        for (const auto& f : c.files)
+            if (f.role == role) return f;
+        throw_error(ErrorCode::kNotFound, "capture " + std::to_string(c.id.value) + " has no " + role + " file");
+    };
+    std::vector<processing::PoseScan> scans;
+    std::vector<storage::CaptureId> capture_of;
+    // The photometric refinement needs the registered colour images; the other methods do without.
+    const bool flow = processing::refine_method_uses_colour(options.refine);
+    for (std::size_t i = 0; i < inputs.captures.size(); ++i) {
+        const auto& c = inputs.captures[i];
+        const std::string what = "capture " + std::to_string(c.id.value);
+        scans.push_back({c.pose, decode_range_image(read(file(c, "range")), what),
+                         flow ? std::optional<ColourImage>(decode_png(read(file(c, "colour")), what)) : std::nullopt,
+                         inputs.landmarks[i].positions});
+        capture_of.push_back(c.id);
+        out.poses.push_back(c.pose);
+    }
     out.load_ms = ms_since(start);
 
     const processing::SubjectResult result = processing::process_subject(scans, options);
     out.times = result.times;
 
-    start = std::chrono::steady_clock::now();
-    catalogue.write_batch([&] {
-        catalogue.put_mesh(capture_of[0], 4, result.neutral.correspondence.mesh);
-        for (std::size_t i = 0; i < result.poses.size(); ++i) {
-            const auto& pose = result.poses[i];
-            const storage::CaptureId capture = capture_of[i + 1];
-            catalogue.put_mesh(capture, 4, result.scans[i].correspondence.mesh);
-            const Eigen::Matrix4d T = pose.alignment.expression_to_neutral.matrix();
-            nlohmann::json transform = nlohmann::json::array();
-            for (int r = 0; r < 4; ++r)
-                for (int col = 0; col < 4; ++col) transform.push_back(T(r, col));
-            const auto& scan = result.scans[i];
-            const bool refined = scan.refinement || scan.photometric;
-            nlohmann::json refinement{{"method", processing::refine_method_name(refined ? options.refine : processing::RefineMethod::kNone)}};
-            if (scan.refinement) {
-                const auto& r = *scan.refinement;
-                const auto& n = options.nonrigid;
-                refinement["parameters"] = {{"stiffness", n.stiffness},           {"iterations_per_level", n.iterations_per_level},
-                                            {"gamma", n.gamma},                   {"landmark_weight", n.landmark_weight},
-                                            {"landmark_decay", n.landmark_decay}, {"prior_weight", n.prior_weight},
-                                            {"max_distance_mm", n.max_distance_mm}, {"max_normal_angle_deg", n.max_normal_angle_deg},
-                                            {"robust_scale_mm", n.robust_scale_mm}, {"snap_to_scan", n.snap_to_scan}};
-                refinement["residuals"] = {{"data_mm", stats_json(r.data_mm)},
-                                           {"landmark_mm", stats_json(r.landmark_mm)},
-                                           {"moved_mm", stats_json(r.moved_mm)},
-                                           {"kept_vertices", r.kept_count},
-                                           {"iterations", r.iterations}};
-            }
-            if (scan.photometric) {
-                const auto& r = *scan.photometric;
-                const auto& p = options.photometric;
-                refinement["flow_parameters"] = {{"iterations", p.iterations},           {"patch_size", p.patch_size},
-                                                 {"patch_stride", p.patch_stride},       {"finest_scale", p.finest_scale},
-                                                 {"normalise_sigma_px", p.normalise_sigma_px}, {"contrast_floor", p.contrast_floor},
-                                                 {"chromaticity", p.chromaticity},       {"max_inconsistency_px", p.max_inconsistency_px},
-                                                 {"smoothing", p.smoothing},             {"bias", static_cast<int>(p.bias)},
-                                                 {"move_landmarks", p.move_landmarks}};
-                refinement["flow_residuals"] = {{"flow_px", stats_json(r.flow_px)},
-                                                {"inconsistency_px", stats_json(r.inconsistency_px)},
-                                                {"consistent_share", r.consistent_share},
-                                                {"bias_px", r.bias_px},
-                                                {"moved_mm", stats_json(r.moved_mm)},
-                                                {"kept_vertices", r.kept_count}};
-            }
-            if (refined) refinement["ms"] = scan.times.refinement_ms;
-            const nlohmann::json detail{
-                {"method", refined ? "base mesh + 2 linear + 2 Loop subdivisions with normal projection; " + std::string(processing::refine_method_name(options.refine)) + " refinement; stable-region ICP"
-                                           : "base mesh + 2 linear + 2 Loop subdivisions with normal projection; stable-region ICP"},
-                {"refinement", refinement},
-                {"neutral_capture", capture_of[0].value},
-                {"alignment",
-                 {{"mask", options.alignment.mask == processing::AlignmentMask::kStableRegions ? "stable_regions" : "whole_face"},
-                  {"landmark_fit_rms_mm", pose.alignment.landmark_fit_rms_mm},
-                  {"icp_rms_mm", pose.alignment.icp_rms_mm},
-                  {"converged", pose.alignment.converged},
-                  {"expression_to_neutral", transform}}},
-                {"quality", quality_json(pose.quality)}};
-            storage::NewDisplacements d;
-            d.subject = subject;
-            d.pose = pose.pose;
-            d.capture = capture;
-            d.provenance = storage::Provenance::kOwn;
-            d.provenance_detail = detail.dump();
-            d.D = pose.displacement.cast<float>();
-            catalogue.put_displacements(d);
-            out.alignments.emplace_back(pose.pose, pose.alignment);
+    auto& stored = computation.results;
+    stored.subject = inputs.subject;
+    stored.meshes.push_back({capture_of[0], 4, result.neutral.correspondence.mesh});
+    for (std::size_t i = 0; i < result.poses.size(); ++i) {
+        const auto& pose = result.poses[i];
+        const storage::CaptureId capture = capture_of[i + 1];
+        stored.meshes.push_back({capture, 4, result.scans[i].correspondence.mesh});
+        const Eigen::Matrix4d T = pose.alignment.expression_to_neutral.matrix();
+        nlohmann::json transform = nlohmann::json::array();
+        for (int r = 0; r < 4; ++r)
+            for (int col = 0; col < 4; ++col) transform.push_back(T(r, col));
+        const auto& scan = result.scans[i];
+        const bool refined = scan.refinement || scan.photometric;
+        nlohmann::json refinement{{"method", processing::refine_method_name(refined ? options.refine : processing::RefineMethod::kNone)}};
+        if (scan.refinement) {
+            const auto& r = *scan.refinement;
+            const auto& n = options.nonrigid;
+            refinement["parameters"] = {{"stiffness", n.stiffness},           {"iterations_per_level", n.iterations_per_level},
+                                        {"gamma", n.gamma},                   {"landmark_weight", n.landmark_weight},
+                                        {"landmark_decay", n.landmark_decay}, {"prior_weight", n.prior_weight},
+                                        {"max_distance_mm", n.max_distance_mm}, {"max_normal_angle_deg", n.max_normal_angle_deg},
+                                        {"robust_scale_mm", n.robust_scale_mm}, {"snap_to_scan", n.snap_to_scan}};
+            refinement["residuals"] = {{"data_mm", stats_json(r.data_mm)},
+                                       {"landmark_mm", stats_json(r.landmark_mm)},
+                                       {"moved_mm", stats_json(r.moved_mm)},
+                                       {"kept_vertices", r.kept_count},
+                                       {"iterations", r.iterations}};
         }
-    });
-    out.store_ms = ms_since(start);
-    return out;
+        if (scan.photometric) {
+            const auto& r = *scan.photometric;
+            const auto& p = options.photometric;
+            refinement["flow_parameters"] = {{"iterations", p.iterations},           {"patch_size", p.patch_size},
+                                             {"patch_stride", p.patch_stride},       {"finest_scale", p.finest_scale},
+                                             {"normalise_sigma_px", p.normalise_sigma_px}, {"contrast_floor", p.contrast_floor},
+                                             {"chromaticity", p.chromaticity},       {"max_inconsistency_px", p.max_inconsistency_px},
+                                             {"smoothing", p.smoothing},             {"bias", static_cast<int>(p.bias)},
+                                             {"move_landmarks", p.move_landmarks}};
+            refinement["flow_residuals"] = {{"flow_px", stats_json(r.flow_px)},
+                                            {"inconsistency_px", stats_json(r.inconsistency_px)},
+                                            {"consistent_share", r.consistent_share},
+                                            {"bias_px", r.bias_px},
+                                            {"moved_mm", stats_json(r.moved_mm)},
+                                            {"kept_vertices", r.kept_count}};
+        }
+        if (refined) refinement["ms"] = scan.times.refinement_ms;
+        const nlohmann::json detail{
+            {"method", refined ? "base mesh + 2 linear + 2 Loop subdivisions with normal projection; " + std::string(processing::refine_method_name(options.refine)) + " refinement; stable-region ICP"
+                                       : "base mesh + 2 linear + 2 Loop subdivisions with normal projection; stable-region ICP"},
+            {"refinement", refinement},
+            {"neutral_capture", capture_of[0].value},
+            {"alignment",
+             {{"mask", options.alignment.mask == processing::AlignmentMask::kStableRegions ? "stable_regions" : "whole_face"},
+              {"landmark_fit_rms_mm", pose.alignment.landmark_fit_rms_mm},
+              {"icp_rms_mm", pose.alignment.icp_rms_mm},
+              {"converged", pose.alignment.converged},
+              {"expression_to_neutral", transform}}},
+            {"quality", quality_json(pose.quality)}};
+        storage::NewDisplacements d;
+        d.subject = inputs.subject;
+        d.pose = pose.pose;
+        d.capture = capture;
+        d.provenance = storage::Provenance::kOwn;
+        d.provenance_detail = detail.dump();
+        d.D = pose.displacement.cast<float>();
+        stored.displacements.push_back(std::move(d));
+        out.alignments.emplace_back(pose.pose, pose.alignment);
+    }
+    return computation;
+}
+
+SubjectProcessing process_subject_in_catalogue(storage::Catalogue& catalogue, storage::SubjectId subject,
+                                               const processing::PipelineOptions& options) {
+    const auto start = std::chrono::steady_clock::now();
+    const auto inputs = select_subject_inputs(catalogue, subject);
+    const double select_ms = ms_since(start);
+    auto computation = compute_subject_results(inputs, [&](const storage::RawFileRef& f) { return catalogue.read_raw_file(f); }, options);
+    computation.report.load_ms += select_ms;
+    const auto store_start = std::chrono::steady_clock::now();
+    storage::store_processing_results(catalogue, computation.results);
+    computation.report.store_ms = ms_since(store_start);
+    return computation.report;
 }
 
 std::vector<JobOutcome> run_processing_jobs(const std::filesystem::path& data_dir, const JobRunOptions& options) {

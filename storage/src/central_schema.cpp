@@ -206,7 +206,52 @@ CREATE TABLE fleet_tombstones(
   UNIQUE(station, subject_id));
 )sql";
 
-constexpr CentralStep kSteps[] = {{1, kCentral1}, {2, kCentral2}, {3, kCentral3}};
+// Step 4: the processing pool (fleet_jobs.h), centre-only bookkeeping named fleet_*. No foreign key
+// to the mirrored subject tree: each station sync deletes and reinserts a subject's tree, which would
+// cascade into these rows. Times are the database server's clock (ms since the epoch), so workers on
+// other machines never compare their own clocks. A job's inputs_sha256 digests what it reads (the
+// chosen captures' files, their landmark sets and the options), so a second submit of the same work
+// while one is queued or leased finds the first (the partial unique index). Results are written in
+// the transaction that marks the job done, under its lease token: one result set per job.
+constexpr const char* kCentral4 = R"sql(
+CREATE TABLE fleet_jobs(
+  id bigserial PRIMARY KEY,
+  station text NOT NULL,
+  subject_id bigint NOT NULL,
+  kind text NOT NULL,
+  options text NOT NULL DEFAULT '{}',
+  inputs_sha256 text NOT NULL,
+  state text NOT NULL DEFAULT 'queued' CHECK(state IN ('queued','leased','done','failed','dead')),
+  attempts bigint NOT NULL DEFAULT 0,
+  max_attempts bigint NOT NULL DEFAULT 3 CHECK(max_attempts >= 1),
+  not_before_ms bigint NOT NULL DEFAULT 0,
+  lease_owner text,
+  lease_token text,
+  lease_expires_ms bigint,
+  heartbeat_ms bigint,
+  last_error text NOT NULL DEFAULT '',
+  created_ms bigint NOT NULL,
+  updated_ms bigint NOT NULL,
+  finished_ms bigint,
+  applied_ms bigint);
+CREATE INDEX fleet_jobs_claimable ON fleet_jobs(id) WHERE state IN ('queued','failed','leased');
+CREATE INDEX fleet_jobs_station ON fleet_jobs(station, subject_id);
+CREATE UNIQUE INDEX fleet_jobs_pending ON fleet_jobs(station, subject_id, inputs_sha256)
+  WHERE state IN ('queued','leased','failed');
+CREATE TABLE fleet_job_results(
+  job_id bigint NOT NULL REFERENCES fleet_jobs(id) ON DELETE CASCADE,
+  seq bigint NOT NULL,
+  pose text NOT NULL,
+  kind text NOT NULL CHECK(kind IN ('mesh','matrix')),
+  capture_id bigint,
+  level bigint,
+  object_key text NOT NULL CHECK(object_key ~ '^[0-9a-f]{64}$'),
+  topology_key text CHECK(topology_key ~ '^[0-9a-f]{64}$'),
+  provenance text NOT NULL DEFAULT '{}',
+  PRIMARY KEY(job_id, seq));
+)sql";
+
+constexpr CentralStep kSteps[] = {{1, kCentral1}, {2, kCentral2}, {3, kCentral3}, {4, kCentral4}};
 static_assert(sizeof(kSteps) / sizeof(kSteps[0]) == kCentralSchemaVersion, "one step per schema version");
 
 }  // namespace

@@ -22,6 +22,8 @@
 #include "facestation/storage/catalogue.h"
 #include "facestation/storage/central_catalogue.h"
 #include "facestation/storage/file_store.h"
+#include "facestation/storage/fleet_jobs.h"
+#include "facestation/storage/processing_results.h"
 #include "facestation/storage/object_store.h"
 #include "facestation/storage/schema_concepts.h"
 
@@ -37,10 +39,14 @@ std::int64_t wall_ms() {
 }
 
 // ---- secrets: KEY=VALUE files applied to the environment, the environment winning.
-void apply_secrets(const FleetConfig& config) {
+void apply_secrets(const FleetConfig& config) { apply_fleet_secrets(config.secrets); }
+
+}  // namespace
+
+void apply_fleet_secrets(const std::vector<std::string>& files) {
     static const std::set<std::string> kKeys = {"FACESTATION_S3_ACCESS_KEY", "FACESTATION_S3_SECRET_KEY", "PGPASSFILE",
                                                 "PGPASSWORD"};
-    for (const auto& path : config.secrets) {
+    for (const auto& path : files) {
         std::ifstream in(path);
         if (!in) throw_error(ErrorCode::kNotFound, "cannot read the secrets file " + path);
         std::string line;
@@ -52,6 +58,8 @@ void apply_secrets(const FleetConfig& config) {
         }
     }
 }
+
+namespace {
 
 ObjectStore object_store(const FleetConfig& config) {
     ObjectStoreConfig c;
@@ -347,9 +355,73 @@ void send_tombstone(Pg& pg, const ObjectStore& store, const std::string& station
             "VALUES ('central', nextval('central_ids'), $1, $2, 'subject.erase', 'subject', $3, $4)",
             {integer(wall_ms()), text(station), integer(t.subject_id),
              text(nlohmann::json{{"station", station}, {"files", unreferenced.size()}}.dump())});
+    // The subject's pool jobs and their results go too (fleet_jobs.h). Their vertex and matrix blobs
+    // are the subject's geometry: removed below unless another result names them. Topologies (the
+    // base face's triangles, shared by every subject, no personal data) stay: a job of another subject
+    // may be committing a row that names one right now.
+    const auto result_keys = pg.exec(
+        "SELECT DISTINCT r.object_key FROM fleet_job_results r JOIN fleet_jobs j ON j.id = r.job_id "
+        "WHERE j.station = $1 AND j.subject_id = $2",
+        {text(station), integer(t.subject_id)});
+    pg.exec("DELETE FROM fleet_jobs WHERE station = $1 AND subject_id = $2", {text(station), integer(t.subject_id)});
+    for (int i = 0; i < PQntuples(result_keys.get()); ++i) {
+        const std::string sha = PQgetvalue(result_keys.get(), i, 0);
+        if (PQntuples(pg.exec("SELECT 1 FROM fleet_job_results WHERE object_key = $1 LIMIT 1", {text(sha)}).get()) == 0)
+            unreferenced.push_back(sha);
+    }
     pg.exec("COMMIT");
     // After the commit: a crash here leaves objects nothing references, never a row without its object.
     for (const auto& sha : unreferenced) store.remove(sha);
+}
+
+// The results of this station's finished pool jobs, stored here as local processing stores its own.
+int apply_job_results(const fs::path& data_dir, const FleetConfig& config, const ObjectStore& store,
+                      const std::function<void(const std::string&)>& say) {
+    auto queue = FleetJobQueue::open(config.central, config.station);
+    const auto jobs = queue.unapplied(config.station);
+    if (jobs.empty()) return 0;
+    CatalogueOptions o;
+    o.actor = "fleet:" + config.station;
+    Catalogue catalogue(data_dir, o);
+    std::map<std::string, std::string> topologies;  // shared by every mesh: fetched once
+    int applied = 0;
+    for (const auto& job : jobs) {
+        const SubjectId subject(job.subject_id);
+        if (!catalogue.find_subject(subject)) {
+            queue.mark_applied(job.id);  // erased here meanwhile: nothing to apply
+            continue;
+        }
+        std::vector<ResultBlob> blobs;
+        for (const auto& row : queue.results(job.id)) {
+            ResultBlob b;
+            b.kind = row.kind == "mesh" ? ResultBlob::Kind::kMesh : ResultBlob::Kind::kMatrix;
+            b.pose = row.pose;
+            if (row.capture_id) b.capture = CaptureId(*row.capture_id);
+            b.level = row.level;
+            b.blob = store.get(row.object_key);  // verified against its key
+            if (!row.topology_key.empty()) {
+                auto it = topologies.find(row.topology_key);
+                if (it == topologies.end()) it = topologies.emplace(row.topology_key, store.get(row.topology_key)).first;
+                b.topology = it->second;
+            }
+            b.provenance_json = row.provenance_json;
+            blobs.push_back(std::move(b));
+        }
+        try {
+            store_processing_results(catalogue, decode_processing_results(subject, blobs));
+        } catch (const Error& e) {
+            // A capture erased or replaced here since the job was submitted: the results no longer fit.
+            if (e.code() != ErrorCode::kNotFound) throw;
+            say("job " + std::to_string(job.id) + ": results not applied: " + e.what());
+            queue.mark_applied(job.id);
+            continue;
+        }
+        // A crash before this mark applies the job again next pass: the same rows, replaced.
+        queue.mark_applied(job.id);
+        ++applied;
+        say("job " + std::to_string(job.id) + ": results of subject " + std::to_string(job.subject_id) + " stored");
+    }
+    return applied;
 }
 
 void record_error(const fs::path& data_dir, const std::string& message) {
@@ -462,6 +534,8 @@ SyncReport sync_once(const fs::path& data_dir, const SyncOptions& options) {
         { CentralCatalogue::open(config.central, CentralOptions{config.station, 10, kCentralSchemaVersion}); }
         Pg pg(config.central);
         std::vector<std::int64_t> applied_here;
+        // 0. Results of this station's pool jobs in, before the outbox is read: they go up this pass.
+        report.results_applied = apply_job_results(data_dir, config, store, say);
         {
             Sqlite db(data_dir);
             // 1. Tombstones out.

@@ -31,6 +31,17 @@ gtest_discover_tests(fleet_ui_tests DISCOVERY_TIMEOUT 120 TEST_PREFIX "fleet." P
 gtest_discover_tests(fleet_sync_tests DISCOVERY_TIMEOUT 120 TEST_PREFIX "fleet." PROPERTIES
   FIXTURES_REQUIRED fleet_cluster RESOURCE_LOCK fleet_cluster TIMEOUT 120
   ENVIRONMENT "FACESTATION_FLEET_ENV=${CMAKE_BINARY_DIR}/fleet-cluster.env")
+# The processing pool (worker, submit, results back) end to end, on one simulated enrolment.
+add_executable(fleet_worker_tests worker_test.cpp)
+target_link_libraries(fleet_worker_tests PRIVATE GTest::gtest GTest::gtest_main facestation::storage facestation::capture
+                                                 SQLite::SQLite3 PkgConfig::PQXX nlohmann_json::nlohmann_json Threads::Threads)
+target_compile_definitions(fleet_worker_tests PRIVATE "FACESTATION_CLI=facestation_test_cli_path()")
+target_compile_options(fleet_worker_tests PRIVATE -include ${FACESTATION_TESTS_DIR}/cli_path.h)
+add_dependencies(fleet_worker_tests facestation)
+facestation_warnings(fleet_worker_tests)
+gtest_discover_tests(fleet_worker_tests DISCOVERY_TIMEOUT 120 TEST_PREFIX "fleet." PROPERTIES
+  FIXTURES_REQUIRED fleet_cluster RESOURCE_LOCK fleet_cluster TIMEOUT 120
+  ENVIRONMENT "FACESTATION_FLEET_ENV=${CMAKE_BINARY_DIR}/fleet-cluster.env")
 add_test(NAME fleet_cluster_up COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cluster up ${CMAKE_BINARY_DIR})
 set_tests_properties(fleet_cluster_up PROPERTIES FIXTURES_SETUP fleet_cluster TIMEOUT 240 RESOURCE_LOCK fleet_cluster)
 add_test(NAME fleet_cluster_down COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/cluster down ${CMAKE_BINARY_DIR})

@@ -1,16 +1,21 @@
-// `facestation fleet join|sync|status|subjects|show`: a station joins a fleet (configuration only),
-// sends its outbox to the centre with bounded exponential backoff, shows its backlog, and queries
-// the centre's subjects from every station. Thin: parse, call
-// storage/fleet_sync.h, print. Secrets come from --secrets FILE or the environment, never argv.
+// `facestation fleet join|sync|status|subjects|show|submit`: a station joins a fleet (configuration
+// only), sends its outbox to the centre with bounded exponential backoff (and takes its pool jobs'
+// results back), shows its backlog and its jobs at the centre, queries the centre's subjects from every
+// station, and submits subjects to the processing pool. Thin: parse, call storage/fleet_sync.h,
+// storage/fleet_jobs.h and capture/processing_jobs.h, print. Secrets come from --secrets FILE or the environment, never argv.
 #include <algorithm>
 #include <chrono>
 #include <iostream>
+#include <map>
 #include <memory>
 #include <thread>
 
 #include <unistd.h>
 
+#include "facestation/capture/processing_jobs.h"
 #include "facestation/core/error.h"
+#include "facestation/storage/catalogue.h"
+#include "facestation/storage/fleet_jobs.h"
 #include "facestation/storage/data_dir.h"
 #include "facestation/storage/fleet_sync.h"
 #include "facestation/ui/cli_support.h"
@@ -23,10 +28,10 @@ using nlohmann::json;
 namespace st = facestation::storage;
 
 struct FleetArgs {
-    std::string data, central, store, station, bucket = "facestation", subject;
-    std::vector<std::string> secrets;
+    std::string data, central, store, station, bucket = "facestation", subject, refine = "none";
+    std::vector<std::string> secrets, codes;
     bool json = false, once = false;
-    int retries = 6;
+    int retries = 6, max_attempts = 3;
     double backoff_s = 0.5, max_backoff_s = 30;
 };
 
@@ -83,19 +88,95 @@ int run_sync(const FleetArgs& a) {
                           {"objects", total.objects_sent},
                           {"bytes", total.bytes_sent},
                           {"tombstones_sent", total.tombstones_sent},
-                          {"tombstones_applied", total.tombstones_applied}}
+                          {"tombstones_applied", total.tombstones_applied},
+                          {"results_applied", total.results_applied}}
                          .dump()
                   << "\n";
     else
         std::cout << "sent " << total.subjects_sent << " subjects, " << total.objects_sent << " objects ("
                   << total.bytes_sent << " B), " << total.tombstones_sent << " erasures; applied "
-                  << total.tombstones_applied << " erasures\n";
+                  << total.tombstones_applied << " erasures and the results of " << total.results_applied << " pool jobs\n";
+    return 0;
+}
+
+json job_json(const st::FleetJob& j) {
+    const auto opt = [](const std::optional<std::int64_t>& v) { return v ? json(*v) : json(nullptr); };
+    return {{"job", j.id},
+            {"station", j.station},
+            {"subject", j.subject_id},
+            {"kind", j.kind},
+            {"options", json::parse(j.options_json, nullptr, false)},
+            {"state", st::to_string(j.state)},
+            {"attempts", j.attempts},
+            {"max_attempts", j.max_attempts},
+            {"lease_owner", j.lease_owner},
+            {"lease_expires_ms", opt(j.lease_expires_ms)},
+            {"last_error", j.last_error},
+            {"created_ms", j.created_ms},
+            {"finished_ms", opt(j.finished_ms)},
+            {"applied_ms", opt(j.applied_ms)},
+            {"results", j.results}};
+}
+
+// The station's jobs at the centre; an unreachable centre is reported, not fatal (status is local).
+json central_jobs(const st::FleetConfig& config, std::string& error) {
+    json list = json::array();
+    try {
+        st::apply_fleet_secrets(config.secrets);
+        auto queue = st::FleetJobQueue::open(config.central, config.station);
+        for (const auto& j : queue.jobs(config.station)) list.push_back(job_json(j));
+    } catch (const Error& e) {
+        error = e.what();
+    }
+    return list;
+}
+
+int run_submit(const FleetArgs& a) {
+    const auto refine = processing::parse_refine_method(a.refine);
+    if (!refine) throw_error(ErrorCode::kInvalidArgument, "--refine takes none, nicp, flow or both, not \"" + a.refine + "\"");
+    if (a.max_attempts < 1 || a.max_attempts > 100) throw_error(ErrorCode::kInvalidArgument, "--max-attempts must be between 1 and 100");
+    const auto dir = data_dir(a);
+    const auto config = st::load_fleet_config(dir);
+    // The worker reads the subject at the centre: what is pending here goes up first.
+    if (st::fleet_status(dir).backlog_subjects > 0) {
+        progress("sending the pending subjects to the centre first", a.json);
+        st::SyncOptions so;
+        so.progress = [&](const std::string& line) { progress(line, a.json); };
+        st::sync_once(dir, so);
+    }
+    st::CatalogueOptions co;
+    co.read_only = true;
+    const st::Catalogue catalogue(dir, co);
+    st::apply_fleet_secrets(config.secrets);
+    auto queue = st::FleetJobQueue::open(config.central, config.station);
+    processing::PipelineOptions po;
+    po.refine = *refine;
+    const auto options_json = capture::pipeline_options_json(po);
+    json list = json::array();
+    for (const auto& code : a.codes) {
+        const auto subject = catalogue.resolve_subject(code);
+        const auto inputs = capture::select_subject_inputs(catalogue, subject.id);
+        st::FleetJobSubmit s;
+        s.station = config.station;
+        s.subject_id = subject.id.value;
+        s.options_json = options_json;
+        s.inputs_sha256 = capture::subject_inputs_digest(inputs, options_json);
+        s.max_attempts = a.max_attempts;
+        const auto outcome = queue.submit(s);
+        list.push_back({{"job", outcome.job}, {"subject", subject.id.value}, {"pseudonym", subject.pseudonym}, {"created", outcome.created}});
+        if (!a.json)
+            std::cout << "subject " << subject.pseudonym << ": job " << outcome.job << (outcome.created ? " queued" : " already queued")
+                      << "\n";
+    }
+    if (a.json) std::cout << json{{"jobs", list}}.dump() << "\n";
     return 0;
 }
 
 int run_status(const FleetArgs& a) {
     const auto s = st::fleet_status(data_dir(a));
     const auto opt = [](const std::optional<std::int64_t>& v) { return v ? json(*v) : json(nullptr); };
+    std::string jobs_error;
+    const json jobs = s.joined ? central_jobs(s.config, jobs_error) : json::array();
     if (a.json) {
         std::cout << json{{"joined", s.joined},
                           {"station", s.config.station},
@@ -107,7 +188,9 @@ int run_status(const FleetArgs& a) {
                           {"lag_ms", opt(s.lag_ms)},
                           {"last_success_ms", opt(s.last_success_ms)},
                           {"last_error", s.last_error},
-                          {"last_error_ms", opt(s.last_error_ms)}}
+                          {"last_error_ms", opt(s.last_error_ms)},
+                          {"jobs", jobs},
+                          {"jobs_error", jobs_error}}
                          .dump()
                   << "\n";
         return 0;
@@ -121,6 +204,19 @@ int run_status(const FleetArgs& a) {
               << (s.last_success_ms ? std::to_string(*s.last_success_ms) + " (ms since epoch)" : std::string("never"))
               << "\n";
     if (!s.last_error.empty()) std::cout << "last error: " << s.last_error << "\n";
+    if (!s.joined) return 0;
+    if (!jobs_error.empty()) {
+        std::cout << "pool jobs: unknown (" << jobs_error << ")\n";
+        return 0;
+    }
+    std::map<std::string, int> by_state;
+    for (const auto& j : jobs) ++by_state[j["state"].get<std::string>()];
+    std::cout << "pool jobs: " << by_state["queued"] << " queued, " << by_state["leased"] << " leased, " << by_state["failed"]
+              << " waiting to retry, " << by_state["done"] << " done, " << by_state["dead"] << " dead\n";
+    for (const auto& j : jobs)
+        std::cout << "  job " << j["job"] << "  subject " << j["subject"] << "  " << j["state"].get<std::string>() << "  attempt "
+                  << j["attempts"] << "/" << j["max_attempts"]
+                  << (j["last_error"].get<std::string>().empty() ? "" : "  " + j["last_error"].get<std::string>()) << "\n";
     return 0;
 }
 
@@ -183,6 +279,7 @@ void add_fleet_command(CLI::App& app, int& exit_status) {
         {"subjects", "Every subject at the centre, from every station (--central URL, or this station's fleet)",
          run_subjects},
         {"show", "One subject at the centre: STATION/ID or a pseudonym", run_show},
+        {"submit", "Queue subjects for the fleet's processing pool (sends pending subjects first; idempotent)", run_submit},
     };
     for (const Spec& spec : specs) {
         auto args = std::make_shared<FleetArgs>();
@@ -207,6 +304,11 @@ void add_fleet_command(CLI::App& app, int& exit_status) {
             sub->add_option("--secrets", args->secrets,
                             "KEY=VALUE file with FACESTATION_S3_ACCESS_KEY/SECRET_KEY, PGPASSFILE or PGPASSWORD "
                             "(repeatable; its path is kept, never its contents)");
+        }
+        if (name == "submit") {
+            sub->add_option("CODE", args->codes, "subject pseudonym(s) or id(s)")->required();
+            sub->add_option("--refine", args->refine, "refinement: none, nicp, flow or both (default none)");
+            sub->add_option("--max-attempts", args->max_attempts, "attempts before the job is dead (default 3)");
         }
         if (name == "sync") {
             sub->add_flag("--once", args->once, "one pass, no retries");

@@ -5,15 +5,23 @@
 // transaction: reprocessing after new landmarks replaces the results at once, and a job killed halfway
 // leaves the previous results whole. Workers, one catalogue connection each, take jobs in parallel, so
 // different subjects are processed on different cores.
+//
+// The work splits in three so that a fleet worker (fleet_worker.h) runs exactly the same middle: the
+// inputs are chosen (select_subject_inputs) and their raw files read through a reader (the station's
+// file store, or the fleet's object store), the pipeline runs and its results become the catalogue's
+// records (compute_subject_results), and those are stored (storage::store_processing_results) or,
+// for the pool, encoded as blobs (storage::encode_processing_results).
 #pragma once
 
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
 #include "facestation/capture/events.h"
 #include "facestation/processing/pipeline.h"
 #include "facestation/storage/catalogue.h"
+#include "facestation/storage/processing_results.h"
 
 namespace facestation::capture {
 
@@ -26,6 +34,40 @@ struct SubjectProcessing {
     double load_ms = 0.0, store_ms = 0.0;
     std::vector<std::pair<std::string, processing::PoseAlignment>> alignments;
 };
+
+// What a subject's processing reads: the newest accepted capture of each pose (a redo in a later
+// session supersedes the earlier one), neutral first, each with its newest landmark set.
+struct SubjectInputs {
+    storage::SubjectId subject;
+    std::vector<storage::Capture> captures;       // neutral first, then by pose name
+    std::vector<storage::LandmarkSet> landmarks;  // one per capture, same order
+};
+
+// From all of a subject's captures and a lookup of a capture's landmark sets (oldest first). Throws
+// Error(kNotFound) when there is no accepted neutral or a chosen capture has no landmarks.
+SubjectInputs select_subject_inputs(storage::SubjectId subject, std::vector<storage::Capture> captures,
+                                    const std::function<std::vector<storage::LandmarkSet>(storage::CaptureId)>& landmarks_of);
+SubjectInputs select_subject_inputs(const storage::Catalogue& catalogue, storage::SubjectId subject);
+
+// The pipeline options a job carries, as JSON ({"refine": "nicp"}), and back. Throws kInvalidArgument.
+std::string pipeline_options_json(const processing::PipelineOptions& options);
+processing::PipelineOptions pipeline_options_from_json(const std::string& json);
+
+// SHA-256 (hex) of what processing reads: each chosen capture's id, pose and file hashes, its landmark
+// set's id, and the options' JSON. The same inputs give the same digest on a station and a worker.
+std::string subject_inputs_digest(const SubjectInputs& inputs, const std::string& options_json);
+
+// Reads a raw file's verified bytes (kNotFound, kCorrupt).
+using RawFileReader = std::function<std::string(const storage::RawFileRef&)>;
+
+struct SubjectComputation {
+    SubjectProcessing report;           // store_ms is 0 here
+    storage::ProcessingResults results; // as the catalogue stores them
+};
+// Decodes the inputs' scans (and colour images when the refinement reads them), runs the pipeline and
+// builds the meshes and matrices with their provenance. Throws what the reader and the pipeline throw.
+SubjectComputation compute_subject_results(const SubjectInputs& inputs, const RawFileReader& read,
+                                           const processing::PipelineOptions& options = {});
 
 // Processes one subject and stores the results (one transaction). Throws Error(kNotFound) when the
 // subject has no accepted neutral or a capture has no landmarks, and what the pipeline throws.

@@ -20,7 +20,7 @@
 
 namespace facestation::storage {
 
-inline constexpr int kCentralSchemaVersion = 3;
+inline constexpr int kCentralSchemaVersion = 4;
 
 struct CentralOptions {
     std::string actor = "central";  // who the audit log names for migrations through this handle

@@ -34,6 +34,10 @@ struct FleetConfig {
     std::vector<std::string> secrets;  // paths of KEY=VALUE files
 };
 
+// Applies KEY=VALUE secrets files to the environment (FACESTATION_S3_ACCESS_KEY, ..._SECRET_KEY,
+// PGPASSFILE, PGPASSWORD), the environment winning. Throws kNotFound for an unreadable file.
+void apply_fleet_secrets(const std::vector<std::string>& files);
+
 std::filesystem::path fleet_config_path(const std::filesystem::path& data_dir);
 // Throws kNotFound when the station has not joined a fleet.
 FleetConfig load_fleet_config(const std::filesystem::path& data_dir);
@@ -58,6 +62,7 @@ FleetStatus fleet_status(const std::filesystem::path& data_dir);
 
 struct SyncReport {
     int subjects_sent = 0, objects_sent = 0, tombstones_sent = 0, tombstones_applied = 0;
+    int results_applied = 0;  // finished pool jobs of this station whose results were stored here
     std::int64_t bytes_sent = 0;  // object bytes actually uploaded (not those already there)
 };
 struct SyncOptions {
@@ -65,7 +70,10 @@ struct SyncOptions {
     std::function<void(const std::string&)> progress;
 };
 
-// One pass: tombstones out, pending subjects out, tombstones of other stations in. On failure records
+// One pass: tombstones out (with the subject's pool jobs and their result blobs), the results of this
+// station's finished pool jobs in (fleet_jobs.h; each job's meshes and matrices stored in one
+// transaction through store_processing_results, then marked applied at the centre), pending subjects
+// out (so a subject's new results reach the centre in the same pass), tombstones of other stations in. On failure records
 // the error in the outbox state (fleet status shows it) and rethrows; what was done stays done.
 SyncReport sync_once(const std::filesystem::path& data_dir, const SyncOptions& options = {});
 

@@ -1,0 +1,202 @@
+// The processing pool's worker (fleet_worker.h): the queue's lease protocol around the processing
+// code that local processing runs.
+#include "facestation/capture/fleet_worker.h"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <condition_variable>
+#include <map>
+#include <mutex>
+#include <thread>
+
+#include "facestation/capture/processing_jobs.h"
+#include "facestation/core/error.h"
+#include "facestation/storage/fleet_jobs.h"
+#include "facestation/storage/fleet_sync.h"
+#include "facestation/storage/object_store.h"
+#include "facestation/storage/processing_results.h"
+
+namespace facestation::capture {
+namespace {
+
+namespace st = facestation::storage;
+
+constexpr int kMaxConnectionFailures = 10;
+
+bool stopping(const FleetWorkerOptions& o) { return o.stop && o.stop->load(); }
+
+// Extends the lease every lease_ms / 3 on a connection of its own until stopped; remembers a refusal
+// (the lease is no longer ours) so the worker does not commit. A heartbeat that cannot reach the
+// centre is retried at the next beat: the lease has two more beats of slack.
+class Heartbeat {
+public:
+    Heartbeat(const std::string& central, std::int64_t job, std::string token, std::int64_t lease_ms)
+        : thread_([this, central, job, token = std::move(token), lease_ms] {
+              std::optional<st::FleetJobQueue> queue;
+              const auto period = std::chrono::milliseconds(std::max<std::int64_t>(50, lease_ms / 3));
+              std::unique_lock lock(mutex_);
+              while (!done_) {
+                  if (cv_.wait_for(lock, period, [this] { return done_; })) break;
+                  lock.unlock();
+                  try {
+                      if (!queue) queue.emplace(st::FleetJobQueue::open(central, "worker"));
+                      if (!queue->heartbeat(job, token, lease_ms)) lost_ = true;
+                  } catch (const std::exception&) {
+                      queue.reset();
+                  }
+                  lock.lock();
+                  if (lost_) break;
+              }
+          }) {}
+    ~Heartbeat() {
+        {
+            std::lock_guard lock(mutex_);
+            done_ = true;
+        }
+        cv_.notify_all();
+        thread_.join();
+    }
+    bool lost() const { return lost_; }
+
+private:
+    std::mutex mutex_;
+    std::condition_variable cv_;
+    bool done_ = false;
+    std::atomic<bool> lost_{false};
+    std::thread thread_;
+};
+
+std::string default_name() {
+    char host[256] = {};
+    if (gethostname(host, sizeof host - 1) != 0) host[0] = '\0';
+    return std::string(host[0] ? host : "worker") + ":" + std::to_string(getpid());
+}
+
+struct Released {};  // a stop request arrived before the pipeline started
+
+}  // namespace
+
+int FleetWorkerReport::count(const std::string& outcome) const {
+    int n = 0;
+    for (const auto& j : jobs) n += j.outcome == outcome ? 1 : 0;
+    return n;
+}
+
+FleetWorkerReport run_fleet_worker(const FleetWorkerOptions& o, const std::function<void(const FleetWorkerJob&)>& on_job) {
+    if (o.lease_ms < 300) throw_error(ErrorCode::kInvalidArgument, "--lease-ms must be at least 300");
+    if (o.max_jobs < 0) throw_error(ErrorCode::kInvalidArgument, "--max-jobs must not be negative");
+    if (o.store.rfind("http://", 0) != 0 && o.store.rfind("https://", 0) != 0)
+        throw_error(ErrorCode::kInvalidArgument, "--store must be an http:// or https:// URL");
+    st::reject_password_in_url(o.central);
+    st::apply_fleet_secrets(o.secrets);
+    const auto say = [&](const std::string& line) {
+        if (o.progress) o.progress(line);
+    };
+    const std::string name = o.name.empty() ? default_name() : o.name;
+    st::ObjectStoreConfig sc;
+    sc.endpoint = o.store;
+    sc.bucket = o.bucket;
+    sc.credentials = st::s3_credentials_from();
+    const st::ObjectStore store(sc);
+
+    FleetWorkerReport report;
+    std::optional<st::FleetJobQueue> queue;
+    int connection_failures = 0;
+    bool connected = false;
+    int claims = 0;
+    while (!stopping(o) && (o.max_jobs == 0 || claims < o.max_jobs)) {
+        try {
+            if (!queue) queue.emplace(st::FleetJobQueue::open(o.central, name));
+            connected = true;
+            auto job = queue->claim(name, o.lease_ms);
+            connection_failures = 0;
+            if (!job) {
+                if (o.once && queue->pending_jobs() == 0) break;
+                // Idle: a submit wakes us at once; backoffs and lease expiries are looked at again
+                // after at most idle_wait_ms.
+                std::int64_t wait = o.idle_wait_ms;
+                if (const auto next = queue->next_claimable_ms()) wait = std::clamp<std::int64_t>(*next - queue->now_ms() + 5, 0, wait);
+                if (wait > 0) queue->wait_for_work(wait);
+                continue;
+            }
+            ++claims;
+            FleetWorkerJob seen;
+            seen.job = job->id;
+            seen.station = job->station;
+            seen.subject = job->subject_id;
+            seen.attempt = job->attempts;
+            seen.claimed_ms = job->updated_ms;
+            say("job " + std::to_string(job->id) + ": subject " + job->station + "/" + std::to_string(job->subject_id) +
+                ", attempt " + std::to_string(job->attempts) + " of " + std::to_string(job->max_attempts));
+            std::string error;
+            {
+                Heartbeat heartbeat(o.central, job->id, job->lease_token, o.lease_ms);
+                try {
+                    if (job->kind != st::kFleetProcessJob) throw_error(ErrorCode::kUnsupported, "unknown job kind " + job->kind);
+                    const auto pipeline = pipeline_options_from_json(job->options_json);
+                    const auto records = queue->subject_records(job->station, job->subject_id);
+                    std::map<std::int64_t, std::vector<st::LandmarkSet>> sets;
+                    for (const auto& s : records.landmark_sets) sets[s.capture.value].push_back(s);
+                    const auto inputs = select_subject_inputs(st::SubjectId(job->subject_id), records.captures,
+                                                              [&](st::CaptureId c) { return sets[c.value]; });
+                    if (subject_inputs_digest(inputs, job->options_json) != job->inputs_sha256)
+                        throw_error(ErrorCode::kInvalidArgument,
+                                    "the subject's captures or landmarks at the centre changed since the job was submitted");
+                    if (stopping(o)) throw Released{};
+                    const auto t0 = std::chrono::steady_clock::now();
+                    const auto computation = compute_subject_results(
+                        inputs, [&](const st::RawFileRef& f) { return store.get(f.sha256); }, pipeline);
+                    seen.pipeline_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+                    // Objects first: a result row at the centre always has its blob.
+                    std::vector<st::FleetJobResult> rows;
+                    for (const auto& b : st::encode_processing_results(computation.results)) {
+                        st::FleetJobResult r;
+                        r.kind = st::result_kind_name(b.kind);
+                        r.pose = b.pose;
+                        if (b.capture) r.capture_id = b.capture->value;
+                        r.level = b.level;
+                        r.object_key = store.put(b.blob);
+                        if (!b.topology.empty()) r.topology_key = store.put(b.topology);
+                        r.provenance_json = b.provenance_json;
+                        rows.push_back(std::move(r));
+                    }
+                    if (heartbeat.lost() || !queue->complete(job->id, job->lease_token, rows)) {
+                        seen.outcome = "lost";
+                    } else {
+                        seen.outcome = "done";
+                    }
+                } catch (const Released&) {
+                    queue->release(job->id, job->lease_token);
+                    seen.outcome = "released";
+                } catch (const Error& e) {
+                    // The centre went away: reconnect; the lease expires and the job is claimed again.
+                    if (e.code() == ErrorCode::kDisconnected) throw;
+                    error = e.what();
+                } catch (const std::exception& e) {
+                    error = e.what();
+                }
+            }
+            if (!error.empty()) {
+                seen.error = error;
+                const auto f = queue->fail(job->id, job->lease_token, error, o.backoff_ms);
+                seen.outcome = !f.applied ? "lost" : f.dead ? "dead" : "failed";
+            }
+            seen.finished_ms = queue->now_ms();
+            say("job " + std::to_string(job->id) + ": " + seen.outcome + (seen.error.empty() ? "" : ": " + seen.error));
+            if (on_job) on_job(seen);
+            report.jobs.push_back(std::move(seen));
+        } catch (const Error& e) {
+            // Never connected: a wrong URL or a centre that is not there, said at once.
+            if (e.code() != ErrorCode::kDisconnected || !connected || ++connection_failures >= kMaxConnectionFailures) throw;
+            // The centre went away: reconnect after a pause that grows with each failure in a row.
+            say(std::string("centre unreachable, retrying: ") + e.what());
+            queue.reset();
+            std::this_thread::sleep_for(std::chrono::milliseconds(std::min(5000, 200 << connection_failures)));
+        }
+    }
+    return report;
+}
+
+}  // namespace facestation::capture
