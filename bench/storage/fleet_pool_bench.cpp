@@ -10,6 +10,7 @@
 //   FACESTATION_FLEET_ENV=build/fleet-cluster.env build/bench/storage/fleet_pool_bench
 //   bash tests/fleet/cluster down build
 #include <benchmark/benchmark.h>
+#include <sys/resource.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -225,8 +226,15 @@ void BM_PoolThroughput(benchmark::State& state) {
     auto queue = st::FleetJobQueue::open(c->url, "bench");
     const st::Catalogue cat(s.dir / "station");
     const auto inputs = facestation::capture::select_subject_inputs(cat, st::SubjectId(s.id));
-    double total_s = 0.0;
+    double total_s = 0.0, cpu_s = 0.0;
     int done = 0;
+    // This process's CPU time (every worker thread): cores_used = CPU / wall says whether the machine
+    // gave the workers the cores, on a machine shared with other work.
+    const auto process_cpu_s = [] {
+        rusage u{};
+        getrusage(RUSAGE_SELF, &u);
+        return u.ru_utime.tv_sec + u.ru_stime.tv_sec + (u.ru_utime.tv_usec + u.ru_stime.tv_usec) / 1e6;
+    };
     for (auto _ : state) {
         state.PauseTiming();
         ++round;
@@ -240,6 +248,7 @@ void BM_PoolThroughput(benchmark::State& state) {
         }
         state.ResumeTiming();
         const auto t0 = Clock::now();
+        const double cpu0 = process_cpu_s();
         std::vector<std::thread> threads;
         std::atomic<int> finished{0};
         for (int w = 0; w < workers; ++w)
@@ -254,10 +263,12 @@ void BM_PoolThroughput(benchmark::State& state) {
             });
         for (auto& t : threads) t.join();
         total_s += std::chrono::duration<double>(Clock::now() - t0).count();
+        cpu_s += process_cpu_s() - cpu0;
         done += finished;
     }
     state.counters["jobs_per_s"] = done / total_s;
     state.counters["jobs_done"] = done;
+    state.counters["cores_used"] = cpu_s / total_s;
 }
 BENCHMARK(BM_PoolThroughput)->Args({1, 6})->Args({2, 6})->Unit(benchmark::kSecond)->UseRealTime()->Iterations(1);
 

@@ -102,6 +102,7 @@ FleetWorkerReport run_fleet_worker(const FleetWorkerOptions& o, const std::funct
     const st::ObjectStore store(sc);
 
     FleetWorkerReport report;
+    report.name = name;
     std::optional<st::FleetJobQueue> queue;
     int connection_failures = 0;
     bool connected = false;

@@ -340,6 +340,28 @@ TEST_F(FleetWorker, TwoWorkersNeverHoldTheSameJob) {
     }
 }
 
+TEST_F(FleetWorker, SigtermFinishesOrReleasesTheJobNeverLeavesItLeased) {
+    const auto job = std::to_string(submit()["job"].get<std::int64_t>());
+    const pid_t w = spawn_worker("wt", "");  // no --once: only the signal ends it
+    bool leased = false;
+    for (int i = 0; i < 600 && !leased; ++i) {  // bounded: 30 s
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+        try {
+            leased = central_text(url(), "SELECT state FROM fleet_jobs WHERE id = " + job) == "leased";
+        } catch (const std::exception&) {
+        }
+    }
+    ASSERT_TRUE(leased) << facestation::testing::slurp(tmp_.path() / "wt.err");
+    kill(w, SIGTERM);
+    int wstatus = 0;
+    waitpid(w, &wstatus, 0);
+    EXPECT_TRUE(WIFEXITED(wstatus) && WEXITSTATUS(wstatus) == 0) << facestation::testing::slurp(tmp_.path() / "wt.err");
+    EXPECT_TRUE(report_of("wt")["stopped"].get<bool>());
+    // Finished and committed (the pipeline had started), or given back uncounted (it had not).
+    const auto state = central_text(url(), "SELECT state || ' ' || attempts FROM fleet_jobs WHERE id = " + job);
+    EXPECT_TRUE(state == "done 1" || state == "queued 0") << state;
+}
+
 TEST_F(FleetWorker, BadArgumentsAreOneLineErrors) {
     auto r = run(kCli + " worker --store " + q(store_url_));
     EXPECT_NE(r.status, 0);

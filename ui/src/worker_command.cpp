@@ -43,7 +43,7 @@ void run(WorkerArgs& a) {
                         {"pipeline_ms", j.pipeline_ms}});
     });
     if (a.json)
-        std::cout << nlohmann::json{{"worker", a.options.name}, {"jobs", jobs}, {"done", report.count("done")},
+        std::cout << nlohmann::json{{"worker", report.name}, {"jobs", jobs}, {"done", report.count("done")},
                                     {"failed", report.count("failed") + report.count("dead")}, {"stopped", g_stop.load()}}
                          .dump()
                   << std::endl;

@@ -47,6 +47,7 @@ struct FleetWorkerJob {
 };
 
 struct FleetWorkerReport {
+    std::string name;  // the lease owner it used
     std::vector<FleetWorkerJob> jobs;
     int count(const std::string& outcome) const;
 };
