@@ -122,6 +122,28 @@ void BM_SelectRoundTrip(benchmark::State& state) {
 }
 BENCHMARK(BM_SelectRoundTrip)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(200);
 
+// Second baseline: one committed INSERT (a WAL flush), what a submit and a claim each cost at least.
+void BM_CommitRoundTrip(benchmark::State& state) {
+    auto* c = cluster();
+    if (!c) {
+        state.SkipWithError(kNoCluster);
+        return;
+    }
+    pqxx::connection conn(c->url);
+    pqxx::nontransaction(conn).exec("CREATE TABLE IF NOT EXISTS bench_commit(x bigint)");
+    std::vector<double> ms;
+    std::int64_t i = 0;
+    for (auto _ : state) {
+        const auto t0 = Clock::now();
+        pqxx::work tx(conn);
+        tx.exec_params("INSERT INTO bench_commit VALUES ($1)", ++i);
+        tx.commit();
+        ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+    }
+    report_latencies(state, ms);
+}
+BENCHMARK(BM_CommitRoundTrip)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(200);
+
 // Submit -> claimed by an idle worker thread. listen: woken by NOTIFY; otherwise polling every 50 ms.
 void dispatch(benchmark::State& state, bool listen) {
     auto* c = cluster();

@@ -391,5 +391,64 @@ TEST_F(FleetWorker, BadArgumentsAreOneLineErrors) {
     EXPECT_NE(r.out.find("--lease-ms"), std::string::npos);
 }
 
+// The lease protocol on the queue itself, without a pipeline: a worker whose lease was taken over cannot
+// commit, and a lease that expires on the last attempt buries the job.
+TEST(FleetJobQueueLease, TakenOverLeaseCannotCommitAndOnlyTheNewHoldersResultsExist) {
+    fleet_test::ScratchDatabase db;
+    fleet_test::pg_admin_url();  // PGPASSFILE for libpq
+    auto a = FleetJobQueue::open(db.url()), b = FleetJobQueue::open(db.url());
+    FleetJobSubmit s;
+    s.station = "a";
+    s.subject_id = 1;
+    s.inputs_sha256 = "x";
+    s.max_attempts = 2;
+    const auto id = a.submit(s).job;
+    const auto first = a.claim("A", 300);
+    ASSERT_TRUE(first);
+    EXPECT_FALSE(b.claim("B", 300)) << "a live lease was claimed";
+    std::this_thread::sleep_for(std::chrono::milliseconds(450));
+    const auto second = b.claim("B", 5000);
+    ASSERT_TRUE(second);
+    EXPECT_EQ(second->id, id);
+    EXPECT_EQ(second->attempts, 2);
+    EXPECT_NE(second->lease_token, first->lease_token);
+    FleetJobResult r;
+    r.kind = "matrix";
+    r.pose = "joy";
+    r.capture_id = 7;
+    r.object_key = std::string(64, 'a');
+    EXPECT_FALSE(a.heartbeat(id, first->lease_token, 300));
+    EXPECT_FALSE(a.complete(id, first->lease_token, {r, r}));
+    EXPECT_FALSE(a.fail(id, first->lease_token, "late", 0).applied);
+    r.object_key = std::string(64, 'b');
+    EXPECT_TRUE(b.complete(id, second->lease_token, {r}));
+    EXPECT_FALSE(b.complete(id, second->lease_token, {r})) << "a done job completed twice";
+    const auto results = a.results(id);
+    ASSERT_EQ(results.size(), 1u);
+    EXPECT_EQ(results[0].object_key, std::string(64, 'b'));
+    EXPECT_EQ(a.job(id).state, FleetJobState::kDone);
+}
+
+TEST(FleetJobQueueLease, LeaseExpiringOnTheLastAttemptMakesTheJobDead) {
+    fleet_test::ScratchDatabase db;
+    fleet_test::pg_admin_url();
+    auto q = FleetJobQueue::open(db.url());
+    FleetJobSubmit s;
+    s.station = "a";
+    s.subject_id = 1;
+    s.inputs_sha256 = "y";
+    s.max_attempts = 1;
+    const auto id = q.submit(s).job;
+    ASSERT_TRUE(q.claim("A", 300));
+    std::this_thread::sleep_for(std::chrono::milliseconds(450));
+    EXPECT_FALSE(q.claim("B", 300));
+    const auto job = q.job(id);
+    EXPECT_EQ(job.state, FleetJobState::kDead);
+    EXPECT_NE(job.last_error.find("lease expired after attempt 1 (worker A lost)"), std::string::npos) << job.last_error;
+    EXPECT_EQ(q.pending_jobs(), 0);
+    // Dead, it no longer holds the subject's inputs: the same submit queues a new job.
+    EXPECT_TRUE(q.submit(s).created);
+}
+
 }  // namespace
 }  // namespace facestation::storage
