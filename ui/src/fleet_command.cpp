@@ -155,6 +155,10 @@ int run_submit(const FleetArgs& a) {
     json list = json::array();
     for (const auto& code : a.codes) {
         const auto subject = catalogue.resolve_subject(code);
+        // A copy of another station's subject never goes to the centre under this station's name.
+        if (subject.provenance_json.find("fleet_origin") != std::string::npos)
+            throw_error(ErrorCode::kInvalidArgument, "subject " + subject.pseudonym +
+                                                         " is a copy of another station's subject: submit it at its own station");
         const auto inputs = capture::select_subject_inputs(catalogue, subject.id);
         st::FleetJobSubmit s;
         s.station = config.station;
