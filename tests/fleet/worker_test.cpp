@@ -314,8 +314,9 @@ TEST_F(FleetWorker, TwoWorkersNeverHoldTheSameJob) {
         }
     }
     ASSERT_EQ(jobs.size(), 4u);
-    const pid_t a = spawn_worker("c1", " --once");
-    const pid_t b = spawn_worker("c2", " --once");
+    // A lease shorter than a job under load: the heartbeats must hold it (each job done in 1 attempt).
+    const pid_t a = spawn_worker("c1", " --once --lease-ms 1500");
+    const pid_t b = spawn_worker("c2", " --once --lease-ms 1500");
     int sa = 0, sb = 0;
     waitpid(a, &sa, 0);
     waitpid(b, &sb, 0);
