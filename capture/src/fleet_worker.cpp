@@ -13,6 +13,7 @@
 
 #include "facestation/capture/processing_jobs.h"
 #include "facestation/core/error.h"
+#include "facestation/storage/central_catalogue.h"
 #include "facestation/storage/fleet_jobs.h"
 #include "facestation/storage/fleet_sync.h"
 #include "facestation/storage/object_store.h"

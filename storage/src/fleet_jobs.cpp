@@ -10,6 +10,7 @@
 #include <random>
 
 #include "facestation/core/error.h"
+#include "facestation/storage/central_catalogue.h"
 
 namespace facestation::storage {
 

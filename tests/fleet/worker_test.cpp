@@ -3,8 +3,10 @@
 // matrices are byte for byte those of local `facestation process`, and `fleet sync` stores them at the
 // station; submitting twice gives one job; a SIGKILLed worker's lease expires and another worker
 // finishes the job with one result set; a job that fails every time is dead after max_attempts with
-// its error; two workers never hold the same job; an erasure removes the subject's jobs and result
-// blobs at the centre; bad arguments give one-line errors.
+// its error; two workers never hold the same job; SIGTERM finishes or releases a job; an erasure
+// removes the subject's jobs and result blobs at the centre; bad arguments give one-line errors. And the
+// lease protocol on the queue alone: a taken-over lease cannot commit, an expiry on the last attempt
+// buries the job.
 #include <signal.h>
 #include <sqlite3.h>
 #include <sys/wait.h>

@@ -24,9 +24,9 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
-#include "facestation/storage/central_catalogue.h"
 #include "facestation/storage/records.h"
 
 namespace facestation::storage {

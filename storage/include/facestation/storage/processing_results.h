@@ -6,6 +6,7 @@
 // round trip encode -> object store -> decode -> store is exact.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <vector>
 
