@@ -27,7 +27,6 @@ add_library(facestation_storage
   src/fleet_sync.cpp
   src/central_fetch.cpp
   src/background_sync.cpp
-  src/fleet_secrets.cpp
   src/processing_results.cpp
   src/fleet_jobs.cpp
 )

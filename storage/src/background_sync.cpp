@@ -13,7 +13,7 @@
 #include <thread>
 
 #include "facestation/core/error.h"
-#include "facestation/storage/fleet_secrets.h"
+#include "facestation/storage/fleet_sync.h"
 #include "facestation/storage/fleet_sync.h"
 
 namespace facestation::storage {
@@ -108,7 +108,7 @@ BackgroundSync::BackgroundSync(fs::path data_dir, BackgroundSyncOptions options)
     if (!options.enabled || !fs::exists(fleet_config_path(data_dir), ec)) return;
     // Here, before the thread exists: its passes then find every secret set and leave the environment alone.
     try {
-        apply_fleet_secrets(load_fleet_config(data_dir));
+        apply_fleet_secrets(load_fleet_config(data_dir).secrets);
     } catch (const Error&) {
         // A broken fleet.json or a missing secrets file: the first pass records the error for fleet status.
     }

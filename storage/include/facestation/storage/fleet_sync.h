@@ -35,7 +35,11 @@ struct FleetConfig {
 };
 
 // Applies KEY=VALUE secrets files to the environment (FACESTATION_S3_ACCESS_KEY, ..._SECRET_KEY,
-// PGPASSFILE, PGPASSWORD), the environment winning. Throws kNotFound for an unreadable file.
+// PGPASSFILE, PGPASSWORD), the environment winning; no value is ever printed. Throws kNotFound for an
+// unreadable file. sync_once() applies them itself on whichever thread runs it; a program that runs it
+// on a background thread calls this first, before that thread starts, so that the background's later
+// setenv()s find every key present and change nothing while other threads read the environment
+// (setenv and getenv are not safe against each other).
 void apply_fleet_secrets(const std::vector<std::string>& files);
 
 std::filesystem::path fleet_config_path(const std::filesystem::path& data_dir);
