@@ -1,13 +1,18 @@
 // The central catalogue over libpqxx 6.4 (Debian's libpqxx-dev): connection, migrations, schema
-// description. libpqxx stays in this file; its exceptions become facestation::Error here.
+// description, integrity check. libpqxx stays in this file; its exceptions become facestation::Error here.
 #include "facestation/storage/central_catalogue.h"
 
+#include <algorithm>
 #include <chrono>
+#include <map>
 #include <pqxx/pqxx>
+#include <set>
+#include <tuple>
 
 #include "central_connection.h"
 #include "central_schema.h"
 #include "facestation/core/error.h"
+#include "facestation/storage/object_store.h"
 
 namespace facestation::storage {
 
@@ -158,6 +163,215 @@ std::vector<LiveTable> CentralCatalogue::describe_schema() {
     } catch (...) {
         rethrow_pq("cannot describe the central catalogue");
     }
+}
+
+namespace {
+
+// A foreign reference: child(columns) -> parent(columns). MATCH SIMPLE: a row with any NULL among its
+// referencing columns refers to nothing.
+struct Reference {
+    std::string child, columns, parent, parent_columns;  // columns comma-separated, in order
+    bool operator<(const Reference& o) const {
+        return std::tie(child, columns, parent, parent_columns) < std::tie(o.child, o.columns, o.parent, o.parent_columns);
+    }
+};
+
+// The references central_schema.cpp's steps declare. Written out here as well as read from the live
+// constraints: a constraint dropped (or never made) must be reported, not silently skip its check.
+const std::vector<Reference>& expected_references() {
+    static const std::vector<Reference> refs = {
+        {"consents", "station,subject_id", "subjects", "station,id"},
+        {"sessions", "station,subject_id", "subjects", "station,id"},
+        {"captures", "station,session_id", "sessions", "station,id"},
+        {"capture_files", "sha256", "raw_files", "sha256"},
+        {"capture_files", "station,capture_id", "captures", "station,id"},
+        {"landmark_sets", "station,capture_id", "captures", "station,id"},
+        {"landmarks", "station,set_id", "landmark_sets", "station,id"},
+        {"meshes", "station,capture_id", "captures", "station,id"},
+        {"meshes", "station,topology_id", "mesh_topologies", "station,id"},
+        {"displacements", "station,subject_id", "subjects", "station,id"},
+        {"displacements", "station,capture_id", "captures", "station,id"},
+        {"model_training_set", "station,model_id", "models", "station,id"},
+        {"model_training_set", "station,subject_id", "subjects", "station,id"},
+        {"jobs", "station,subject_id", "subjects", "station,id"},
+        {"jobs", "station,capture_id", "captures", "station,id"},
+    };
+    return refs;
+}
+
+std::vector<std::string> split_commas(const std::string& s) {
+    std::vector<std::string> out;
+    std::size_t start = 0;
+    while (start <= s.size()) {
+        const auto comma = s.find(',', start);
+        out.push_back(s.substr(start, comma == std::string::npos ? std::string::npos : comma - start));
+        if (comma == std::string::npos) break;
+        start = comma + 1;
+    }
+    return out;
+}
+
+// Errors of one kind, at most kMaxPerKind lines of them, then a count of the rest.
+class ErrorLog {
+public:
+    explicit ErrorLog(std::vector<std::string>& out) : out_(out) {}
+    ~ErrorLog() {
+        for (const auto& [kind, n] : counts_)
+            if (n > kMaxPerKind) out_.push_back(kind + ": " + std::to_string(n - kMaxPerKind) + " more");
+    }
+    ErrorLog(const ErrorLog&) = delete;
+    ErrorLog& operator=(const ErrorLog&) = delete;
+    void add(const std::string& kind, const std::string& line) {
+        if (++counts_[kind] <= kMaxPerKind) out_.push_back(line);
+    }
+
+private:
+    static constexpr int kMaxPerKind = 20;
+    std::vector<std::string>& out_;
+    std::map<std::string, int> counts_;
+};
+
+}  // namespace
+
+CentralCheckReport CentralCatalogue::check(const CentralCheckOptions& options) {
+    CentralCheckReport report;
+    std::vector<std::pair<std::string, std::int64_t>> raw_files;  // sha256, size
+    try {
+        ErrorLog errors(report.errors);
+        // One snapshot for every query, so that a sync landing meanwhile cannot look like damage.
+        pqxx::transaction<pqxx::repeatable_read, pqxx::read_only> tx(impl_->connection);
+
+        // 1. Migrations: exactly 1..latest, none missing, none newer.
+        report.schema_version = read_version(tx);
+        if (report.schema_version == 0) {
+            errors.add("schema", "the central catalogue has no schema (no migration applied)");
+            return report;
+        }
+        std::set<int> applied;
+        for (const auto& row : tx.exec("SELECT version FROM schema_migrations")) applied.insert(row[0].as<int>());
+        for (int v = 1; v <= kCentralSchemaVersion; ++v)
+            if (!applied.count(v))
+                errors.add("schema", "migration step " + std::to_string(v) + " of " +
+                                         std::to_string(kCentralSchemaVersion) + " is not applied");
+        if (report.schema_version > kCentralSchemaVersion)
+            errors.add("schema", "the schema is at step " + std::to_string(report.schema_version) +
+                                     ", newer than this build's " + std::to_string(kCentralSchemaVersion));
+
+        std::set<std::string> tables;
+        for (const auto& row : tx.exec("SELECT table_name FROM information_schema.tables WHERE table_schema = 'public'"))
+            tables.insert(row[0].as<std::string>());
+
+        // 2. Foreign references: the live constraints, and those the schema declares.
+        std::set<Reference> live;
+        for (const auto& row : tx.exec(
+                 "SELECT cl.relname, "
+                 "(SELECT string_agg(a.attname, ',' ORDER BY k.n) FROM unnest(con.conkey) WITH ORDINALITY k(attnum, n) "
+                 "  JOIN pg_attribute a ON a.attrelid = con.conrelid AND a.attnum = k.attnum), "
+                 "fcl.relname, "
+                 "(SELECT string_agg(a.attname, ',' ORDER BY k.n) FROM unnest(con.confkey) WITH ORDINALITY k(attnum, n) "
+                 "  JOIN pg_attribute a ON a.attrelid = con.confrelid AND a.attnum = k.attnum) "
+                 "FROM pg_constraint con JOIN pg_class cl ON cl.oid = con.conrelid "
+                 "JOIN pg_class fcl ON fcl.oid = con.confrelid JOIN pg_namespace ns ON ns.oid = cl.relnamespace "
+                 "WHERE con.contype = 'f' AND ns.nspname = 'public'"))
+            live.insert({row[0].as<std::string>(), row[1].as<std::string>(), row[2].as<std::string>(),
+                         row[3].as<std::string>()});
+        std::set<Reference> to_check = live;
+        for (const auto& ref : expected_references()) {
+            if (!tables.count(ref.child) || !tables.count(ref.parent)) {
+                errors.add("schema", "table " + (tables.count(ref.child) ? ref.parent : ref.child) + " is missing");
+                continue;
+            }
+            if (!live.count(ref)) {
+                errors.add("schema", "the foreign key " + ref.child + "(" + ref.columns + ") -> " + ref.parent + "(" +
+                                         ref.parent_columns + ") is missing");
+                to_check.insert(ref);
+            }
+        }
+        for (const auto& ref : to_check) {
+            const auto cols = split_commas(ref.columns), pcols = split_commas(ref.parent_columns);
+            std::string not_null, match, key;
+            for (std::size_t i = 0; i < cols.size(); ++i) {
+                not_null += (i ? " AND r." : "r.") + tx.quote_name(cols[i]) + " IS NOT NULL";
+                match += (i ? " AND p." : "p.") + tx.quote_name(pcols[i]) + " = r." + tx.quote_name(cols[i]);
+                key += (i ? " || '/' || r." : "r.") + tx.quote_name(cols[i]) + "::text";
+            }
+            const auto dangling =
+                tx.exec("SELECT " + key + " FROM " + tx.quote_name(ref.child) + " r WHERE " + not_null +
+                        " AND NOT EXISTS (SELECT 1 FROM " + tx.quote_name(ref.parent) + " p WHERE " + match + ")");
+            report.references_checked +=
+                tx.exec1("SELECT count(*) FROM " + tx.quote_name(ref.child) + " r WHERE " + not_null)[0].as<std::int64_t>();
+            for (const auto& row : dangling)
+                errors.add("reference " + ref.child + "->" + ref.parent,
+                           ref.child + " row (" + ref.columns + ") = (" + row[0].as<std::string>() + ") names no " +
+                               ref.parent + " row");
+        }
+
+        // Rows looked at: every table of the catalogue's concepts at the centre.
+        for (const auto& t : tables)
+            if (t != "schema_migrations")
+                report.rows += tx.exec1("SELECT count(*) FROM " + tx.quote_name(t))[0].as<std::int64_t>();
+
+        // 3. Tombstoned subjects: nothing of theirs left in any table keyed by (station, subject_id).
+        if (tables.count("fleet_tombstones")) {
+            report.tombstones_checked = tx.exec1("SELECT count(*) FROM fleet_tombstones")[0].as<std::int64_t>();
+            std::vector<std::pair<std::string, std::string>> keyed = {{"subjects", "id"}};
+            for (const auto& row : tx.exec(
+                     "SELECT c.table_name FROM information_schema.columns c JOIN information_schema.columns s "
+                     "ON s.table_schema = c.table_schema AND s.table_name = c.table_name AND s.column_name = 'station' "
+                     "WHERE c.table_schema = 'public' AND c.column_name = 'subject_id' AND c.table_name <> 'fleet_tombstones' "
+                     "ORDER BY 1"))
+                keyed.emplace_back(row[0].as<std::string>(), "subject_id");
+            for (const auto& [table, column] : keyed)
+                for (const auto& row : tx.exec("SELECT t.station, t.subject_id, count(*) FROM " + tx.quote_name(table) +
+                                               " r JOIN fleet_tombstones t ON t.station = r.station AND t.subject_id = r." +
+                                               tx.quote_name(column) + " GROUP BY 1, 2 ORDER BY 1, 2"))
+                    errors.add("tombstoned", table + " has " + row[2].as<std::string>() + " row(s) of the erased subject " +
+                                                 row[0].as<std::string>() + "/" + row[1].as<std::string>());
+        }
+
+        // 4. Raw files: well-formed, referenced, and (below, outside the transaction) in the store.
+        if (tables.count("raw_files") && tables.count("capture_files")) {
+            report.unreferenced_raw_files =
+                tx.exec1("SELECT count(*) FROM raw_files r WHERE NOT EXISTS "
+                         "(SELECT 1 FROM capture_files cf WHERE cf.sha256 = r.sha256)")[0]
+                    .as<std::int64_t>();
+            for (const auto& row : tx.exec("SELECT sha256, size FROM raw_files ORDER BY sha256"))
+                raw_files.emplace_back(row[0].as<std::string>(), row[1].as<std::int64_t>());
+        }
+        tx.commit();
+    } catch (...) {
+        rethrow_pq("cannot check the central catalogue");
+    }
+
+    if (options.store) {
+        ErrorLog errors(report.errors);
+        for (const auto& [sha, size] : raw_files) {
+            try {
+                const auto info = options.store->head_object(ObjectStore::key_of(sha));
+                ++report.objects_checked;
+                if (!info) {
+                    errors.add("object missing", "raw file " + sha + " has no object in the store");
+                    continue;
+                }
+                if (static_cast<std::int64_t>(info->size) != size) {
+                    errors.add("object size", "raw file " + sha + ": the object has " + std::to_string(info->size) +
+                                                  " bytes, the row says " + std::to_string(size));
+                    continue;
+                }
+                if (options.verify_hashes) {
+                    (void)options.store->get(sha);  // verified: kCorrupt on a mismatch
+                    ++report.objects_verified;
+                }
+            } catch (const Error& e) {
+                if (e.code() != ErrorCode::kCorrupt) throw;  // the store unreachable: no verdict
+                errors.add("object hash", "raw file " + sha + ": " + e.what());
+            }
+            if (options.progress && report.objects_checked % 50 == 0)
+                options.progress(std::to_string(report.objects_checked) + " of " + std::to_string(raw_files.size()) +
+                                 " objects checked");
+        }
+    }
+    return report;
 }
 
 }  // namespace facestation::storage

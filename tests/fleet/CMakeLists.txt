@@ -51,3 +51,27 @@ gtest_discover_tests(fleet_tests DISCOVERY_TIMEOUT 120 TEST_PREFIX "fleet." PROP
   ENVIRONMENT "FACESTATION_FLEET_ENV=${CMAKE_BINARY_DIR}/fleet-cluster.env")
 add_test(NAME fleet_scripts COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts_test.sh ${CMAKE_BINARY_DIR}/fleet-cluster.env)
 set_tests_properties(fleet_scripts PROPERTIES FIXTURES_REQUIRED fleet_cluster RESOURCE_LOCK fleet_cluster TIMEOUT 120)
+# The centre's integrity check (`catalogue check --central`), on a good and a damaged centre.
+add_executable(fleet_check_tests central_check_test.cpp)
+target_link_libraries(fleet_check_tests PRIVATE GTest::gtest GTest::gtest_main facestation::storage facestation::core
+                                                SQLite::SQLite3 PkgConfig::PQXX nlohmann_json::nlohmann_json Threads::Threads)
+target_compile_definitions(fleet_check_tests PRIVATE "FACESTATION_CLI=facestation_test_cli_path()")
+target_compile_options(fleet_check_tests PRIVATE -include ${FACESTATION_TESTS_DIR}/cli_path.h)
+add_dependencies(fleet_check_tests facestation)
+facestation_warnings(fleet_check_tests)
+gtest_discover_tests(fleet_check_tests DISCOVERY_TIMEOUT 120 TEST_PREFIX "fleet." PROPERTIES
+  FIXTURES_REQUIRED fleet_cluster RESOURCE_LOCK fleet_cluster TIMEOUT 120 LABELS fleet
+  ENVIRONMENT "FACESTATION_FLEET_ENV=${CMAKE_BINARY_DIR}/fleet-cluster.env")
+# Several hosts on one machine (tests/fleet/netns/run: network namespaces joined by a bridge, PostgreSQL,
+# the Ceph cluster and three stations each at its own address): a station's link cut mid-upload,
+# PostgreSQL restarted and the OSD restarted during sync. Its own fixture: run makes and always removes
+# the namespaces and daemons around the binary. Needs root (skipped otherwise).
+add_executable(fleet_netns_tests netns/fault_test.cpp)
+target_link_libraries(fleet_netns_tests PRIVATE GTest::gtest GTest::gtest_main facestation::storage facestation::core
+                                                SQLite::SQLite3 PkgConfig::PQXX nlohmann_json::nlohmann_json Threads::Threads)
+target_compile_definitions(fleet_netns_tests PRIVATE "FACESTATION_CLI=facestation_test_cli_path()")
+target_compile_options(fleet_netns_tests PRIVATE -include ${FACESTATION_TESTS_DIR}/cli_path.h)
+add_dependencies(fleet_netns_tests facestation)
+facestation_warnings(fleet_netns_tests)
+add_test(NAME fleet_netns COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/netns/run ${CMAKE_BINARY_DIR} $<TARGET_FILE:fleet_netns_tests>)
+set_tests_properties(fleet_netns PROPERTIES LABELS fleet TIMEOUT 280 SKIP_RETURN_CODE 77 RESOURCE_LOCK fleet_cluster)

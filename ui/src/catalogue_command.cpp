@@ -1,14 +1,20 @@
 // `facestation catalogue`: the station's catalogue from the command line: init, info, subjects,
 // show, export, import, erase, check, gc and backup, each on --data DIR (default: $FACESTATION_DATA,
-// then the per-user data directory). Thin: parse, call storage, print (STYLE.md section 10).
+// then the per-user data directory); `check --central URL` checks the fleet's central catalogue
+// instead. Thin: parse, call storage, print (STYLE.md section 10).
 #include <cstdio>
+#include <cstdlib>
 #include <ctime>
+#include <fstream>
 #include <iostream>
 #include <memory>
+#include <set>
 
 #include "facestation/core/error.h"
 #include "facestation/storage/catalogue.h"
+#include "facestation/storage/central_catalogue.h"
 #include "facestation/storage/data_dir.h"
+#include "facestation/storage/object_store.h"
 #include "facestation/storage/subject_archive.h"
 #include "facestation/ui/cli_support.h"
 
@@ -25,6 +31,8 @@ struct CatalogueArgs {
     std::string subject, folder, file, search;
     int limit = -1;
     bool yes = false, quick = false;
+    std::string central, store, bucket = "facestation";  // check --central
+    std::vector<std::string> secrets;
 };
 
 std::filesystem::path data_dir(const CatalogueArgs& a) {
@@ -225,7 +233,75 @@ int run_erase(const CatalogueArgs& a) {
     return 0;
 }
 
+// KEY=VALUE secrets files into the environment, the environment winning, as `fleet` does for a
+// station (storage/fleet_sync.h); only the keys libpq and the object store read.
+void apply_secrets(const std::vector<std::string>& files) {
+    static const std::set<std::string> kKeys = {"FACESTATION_S3_ACCESS_KEY", "FACESTATION_S3_SECRET_KEY", "PGPASSFILE",
+                                                "PGPASSWORD"};
+    for (const auto& path : files) {
+        std::ifstream in(path);
+        if (!in) throw_error(ErrorCode::kNotFound, "cannot read the secrets file " + path);
+        std::string line;
+        while (std::getline(in, line)) {
+            const auto eq = line.find('=');
+            if (eq == std::string::npos || line[0] == '#') continue;
+            const auto key = line.substr(0, eq);
+            if (kKeys.count(key)) setenv(key.c_str(), line.substr(eq + 1).c_str(), 0);
+        }
+    }
+}
+
+int run_central_check(const CatalogueArgs& a) {
+    apply_secrets(a.secrets);
+    st::CentralOptions options;
+    options.actor = "check";
+    options.schema_version = 0;  // look at the schema as it is: never migrate it
+    auto centre = st::CentralCatalogue::open(a.central, options);
+    std::optional<st::ObjectStore> store;
+    if (!a.store.empty()) {
+        st::ObjectStoreConfig config;
+        config.endpoint = a.store;
+        config.bucket = a.bucket;
+        config.credentials = st::s3_credentials_from();
+        store.emplace(config);
+    }
+    st::CentralCheckOptions check;
+    check.store = store ? &*store : nullptr;
+    check.verify_hashes = !a.quick;
+    check.progress = [&](const std::string& line) {
+        if (!a.json) std::fprintf(stderr, "%s\n", line.c_str());
+    };
+    const auto r = centre.check(check);
+    json j{{"ok", r.ok()},
+           {"errors", r.errors},
+           {"schema_version", r.schema_version},
+           {"rows", r.rows},
+           {"references_checked", r.references_checked},
+           {"objects_checked", r.objects_checked},
+           {"objects_verified", r.objects_verified},
+           {"tombstones_checked", r.tombstones_checked},
+           {"unreferenced_raw_files", r.unreferenced_raw_files}};
+    const std::string problem = r.ok() ? ""
+                                       : "central catalogue check found " + std::to_string(r.errors.size()) +
+                                             " problem(s), the first: " + r.errors.front();
+    if (!r.ok()) j["error"] = {{"code", error_code_name(ErrorCode::kCorrupt)}, {"message", problem}};
+    print(a, j, [&] {
+        for (const auto& e : r.errors) std::printf("error: %s\n", e.c_str());
+        std::printf("%s: schema step %d, %lld rows, %lld references, %lld tombstones, %lld objects (%lld verified)%s\n",
+                    r.ok() ? "ok" : "DAMAGED", r.schema_version, static_cast<long long>(r.rows),
+                    static_cast<long long>(r.references_checked), static_cast<long long>(r.tombstones_checked),
+                    static_cast<long long>(r.objects_checked), static_cast<long long>(r.objects_verified),
+                    store ? "" : " (no --store: objects not looked at)");
+    });
+    if (r.ok()) return 0;
+    if (!a.json) std::cerr << "facestation: corrupt: " << problem << std::endl;
+    return exit_status(ErrorCode::kCorrupt);
+}
+
 int run_check(const CatalogueArgs& a) {
+    if (!a.central.empty()) return run_central_check(a);
+    if (!a.store.empty() || !a.secrets.empty())
+        throw_error(ErrorCode::kInvalidArgument, "--store and --secrets go with --central");
     const auto c = open(a);
     const auto r = c.check(!a.quick);
     json j{{"ok", r.ok()},
@@ -292,8 +368,9 @@ void add_catalogue_command(CLI::App& app, int& exit_status) {
          false},
         {"import", "Import a subject folder written by export", run_import, false, true, false},
         {"erase", "Erase one subject and every trace of it (needs --yes)", run_erase, true, false, false},
-        {"check", "Integrity check: database, foreign keys, blobs, file checksums, orphans", run_check, false, false,
-         false},
+        {"check",
+         "Integrity check: database, foreign keys, blobs, file checksums, orphans (--central: the fleet's centre)",
+         run_check, false, false, false},
         {"gc", "Remove files and rows nothing references", run_gc, false, false, false},
         {"backup", "Online backup of the database to FILE (SQLite backup API)", run_backup, false, false, true},
     };
@@ -312,7 +389,16 @@ void add_catalogue_command(CLI::App& app, int& exit_status) {
             sub->add_option("--limit", args->limit, "at most this many");
         }
         if (std::string(spec.name) == "erase") sub->add_flag("--yes", args->yes, "confirm the erasure");
-        if (std::string(spec.name) == "check") sub->add_flag("--quick", args->quick, "skip file and blob checksums");
+        if (std::string(spec.name) == "check") {
+            sub->add_flag("--quick", args->quick, "skip file and blob checksums (with --central: read no object back)");
+            sub->add_option("--central", args->central,
+                            "check the fleet's central catalogue at this PostgreSQL URL (no password in it) instead");
+            sub->add_option("--secrets", args->secrets,
+                            "KEY=VALUE file with PGPASSFILE/PGPASSWORD and the S3 keys (repeatable)");
+            sub->add_option("--store", args->store,
+                            "with --central: the object store (http://HOST:PORT); every raw file's object is checked");
+            sub->add_option("--bucket", args->bucket, "with --store: the bucket (default facestation)");
+        }
         auto run = spec.run;
         sub->callback([args, run, &exit_status] {
             int status = 0;

@@ -14,6 +14,8 @@
 // kIo (any other failure of a statement).
 #pragma once
 
+#include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -25,8 +27,36 @@ inline constexpr int kCentralSchemaVersion = 4;
 struct CentralOptions {
     std::string actor = "central";  // who the audit log names for migrations through this handle
     int connect_timeout_s = 10;
-    // Migrate only up to this version (0: none); for the migration tests.
+    // Migrate only up to this version (0: none); for the migration tests and for `check`, which
+    // must see the schema as it is.
     int schema_version = kCentralSchemaVersion;
+};
+
+class ObjectStore;
+
+// What CentralCatalogue::check looks at and how far.
+struct CentralCheckOptions {
+    // The fleet's object store: every raw-file row's object must be there with the row's size (HEAD).
+    // nullptr: the objects are not looked at.
+    const ObjectStore* store = nullptr;
+    // With a store: also read every object back and verify its SHA-256 (a GET each).
+    bool verify_hashes = true;
+    // Called with a line of progress (objects checked so far).
+    std::function<void(const std::string&)> progress;
+};
+
+struct CentralCheckReport {
+    std::vector<std::string> errors;  // one line each, first ones first; capped per kind
+    int schema_version = 0;
+    std::int64_t rows = 0;                // rows of the catalogue's tables looked at
+    std::int64_t references_checked = 0;  // foreign references (row, reference) verified
+    std::int64_t objects_checked = 0;     // raw-file rows whose object was looked for
+    std::int64_t objects_verified = 0;    // of those, read back and hash-verified
+    std::int64_t tombstones_checked = 0;
+    // Raw-file rows no capture references any more (a capture's file replaced at the station): not an
+    // error, the station's gc has no counterpart at the centre yet.
+    std::int64_t unreferenced_raw_files = 0;
+    bool ok() const { return errors.empty(); }
 };
 
 // A column as the live database describes it (information_schema), for the schema-drift check.
@@ -53,6 +83,15 @@ public:
     int schema_version();
     // Every table of the public schema but the migration bookkeeping, sorted by name.
     std::vector<LiveTable> describe_schema();
+
+    // Integrity of the centre, read-only, in one repeatable-read snapshot: the migrations applied are
+    // exactly steps 1..kCentralSchemaVersion; every foreign reference of the schema has its row (the
+    // foreign-key constraints are present, and no row escaped them: a bulk load with triggers off, a
+    // dropped constraint); no row of a tombstoned subject remains; every capture file names a raw-file
+    // row, and with options.store every raw-file row's object is in the store with its size (and, with
+    // verify_hashes, its SHA-256). Open the handle with schema_version 0 to check without migrating.
+    // Throws only when the centre cannot be read (kDisconnected, kIo); damage is in the report.
+    CentralCheckReport check(const CentralCheckOptions& options = {});
 
 private:
     struct Impl;

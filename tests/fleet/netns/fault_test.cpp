@@ -1,0 +1,243 @@
+// The fleet's faults with several hosts on one machine (tests/fleet/netns/run makes the namespaces and
+// runs this inside the ctl host): three stations, each in its own network namespace with its own
+// address and an 80 Mbit/s uplink, sync to PostgreSQL and the Ceph cluster, each in theirs, while a
+// station's link is cut, PostgreSQL is restarted, or the OSD is stopped and started again. After each:
+// nothing acknowledged is lost (each station's subject tables equal its rows at the centre, every
+// object's bytes verify), nothing is duplicated (the centre's rows per station equal the station's; the
+// bucket holds exactly the distinct raw files), and `catalogue check` passes on every station and on
+// the centre. Every process started is waited for with a bound and killed by its PID past it.
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "../../cli_run.h"
+#include "../fleet_compare.h"
+#include "../fleet_support.h"
+#include "facestation/storage/object_store.h"
+
+namespace facestation::storage {
+namespace {
+
+namespace fs = std::filesystem;
+using facestation::testing::CliRun;
+using facestation::testing::run_shell;
+using Clock = std::chrono::steady_clock;
+
+const std::string kCli = FACESTATION_CLI;
+constexpr int kSubjects = 6;                  // per station
+constexpr std::size_t kRawBytes = 1536 * 1024;  // per capture (2 a subject): 18 MB a station, ~2 s at 80 Mbit/s
+
+std::string q(const std::string& s) { return "'" + s + "'"; }
+
+// A started command: its PID (ip netns exec execs the command itself, so this is the command's own).
+struct Child {
+    pid_t pid = -1;
+    std::string name;
+};
+
+// Starts `argv` without a shell, its output to `log`.
+Child spawn(const std::vector<std::string>& argv, const fs::path& log, const std::string& name) {
+    const pid_t pid = fork();
+    if (pid == 0) {
+        const auto fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+        if (fd >= 0) {
+            dup2(fd, 1);
+            dup2(fd, 2);
+        }
+        std::vector<char*> args;
+        for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+        args.push_back(nullptr);
+        execvp(args[0], args.data());
+        _exit(127);
+    }
+    return {pid, name};
+}
+
+// Waits at most `seconds` for the child; past that, SIGKILL by its PID and -1.
+int wait_for(const Child& c, double seconds) {
+    const auto deadline = Clock::now() + std::chrono::duration<double>(seconds);
+    int status = 0;
+    while (Clock::now() < deadline) {
+        const pid_t r = waitpid(c.pid, &status, WNOHANG);
+        if (r == c.pid) return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    kill(c.pid, SIGKILL);
+    waitpid(c.pid, &status, 0);
+    ADD_FAILURE() << c.name << " (PID " << c.pid << ") did not end within " << seconds << " s; killed";
+    return -1;
+}
+
+class NetnsFaults : public ::testing::Test {
+protected:
+    void SetUp() override {
+        env_ = fleet_test::cluster();
+        if (!env_.count("FACESTATION_NETNS_ID")) GTEST_SKIP() << "not inside tests/fleet/netns/run";
+        pg_env_ = env_["FACESTATION_PG_ENV"];
+        s3_env_ = env_["FACESTATION_S3_ENV"];
+        scripts_ = env_["FACESTATION_FLEET_SCRIPTS"];
+        store_url_ = fleet_test::read_env_file(s3_env_).at("FACESTATION_S3_URL");
+        bucket_ = "netns-" + std::to_string(getpid()) + "-" + std::to_string(counter_++);
+        url_ = db_.url();
+        for (int i = 1; i <= 3; ++i) {
+            const std::string name = "st" + std::to_string(i);
+            const auto dir = tmp_.path() / name;
+            fleet_compare::make_station(dir, name, kSubjects, kRawBytes, 1000 * counter_ + 100 * i);
+            const auto r = in(name, kCli + " fleet join --data " + q(dir) + " --central " + q(url_) + " --store " +
+                                        q(store_url_) + " --bucket " + bucket_ + " --station " + name + " --secrets " +
+                                        q(pg_env_) + " --secrets " + q(s3_env_));
+            ASSERT_EQ(r.status, 0) << r.err;
+            stations_.push_back({name, dir});
+        }
+    }
+    // `cmd` in host `host`'s namespace.
+    CliRun in(const std::string& host, const std::string& cmd) {
+        return run_shell(tmp_.path(), "ip netns exec " + ns(host) + " env -u PGPASSFILE " + cmd);
+    }
+    std::string ns(const std::string& host) {
+        std::string up = host;
+        for (auto& ch : up) ch = static_cast<char>(std::toupper(static_cast<unsigned char>(ch)));
+        return env_.at("FACESTATION_NETNS_" + up);
+    }
+    // `fleet sync` (retrying) on every station at once.
+    std::vector<Child> start_syncs() {
+        std::vector<Child> out;
+        for (const auto& [name, dir] : stations_)
+            out.push_back(spawn({"ip", "netns", "exec", ns(name), "env", "-u", "PGPASSFILE", kCli, "fleet", "sync",
+                                 "--retries", "12", "--backoff", "0.5", "--max-backoff", "2", "--data", dir.string()},
+                                tmp_.path() / (name + "-sync.log"), name + "'s fleet sync"));
+        return out;
+    }
+    std::int64_t subjects_at_centre(const std::string& station) {
+        try {
+            return fleet_compare::central_count(url_, "SELECT count(*) FROM subjects WHERE station = '" + station + "'");
+        } catch (const std::exception&) {
+            return -1;  // the centre is down (the restart test)
+        }
+    }
+    // Waits (bounded) until `station` has at least one subject at the centre; how many then.
+    std::int64_t wait_first_subject(const std::string& station) {
+        for (int i = 0; i < 1200; ++i) {
+            const auto n = subjects_at_centre(station);
+            if (n >= 1) return n;
+            std::this_thread::sleep_for(std::chrono::milliseconds(25));
+        }
+        ADD_FAILURE() << "no subject of " << station << " reached the centre within 30 s";
+        return 0;
+    }
+    void script(const std::string& host, const std::string& cmd) {
+        const auto r = run_shell(tmp_.path(), "ip netns exec " + ns(host) + " bash " + scripts_ + "/" + cmd);
+        ASSERT_EQ(r.status, 0) << cmd << ": " << r.err;
+    }
+    std::string log(const std::string& station) { return facestation::testing::slurp(tmp_.path() / (station + "-sync.log")); }
+
+    // Nothing lost, nothing duplicated, every catalogue checks.
+    void expect_whole() {
+        std::int64_t local_files = 0;
+        for (const auto& [name, dir] : stations_) {
+            SCOPED_TRACE(name);
+            // Another pass has nothing left to send.
+            auto r = in(name, kCli + " fleet sync --once --json --data " + q(dir));
+            ASSERT_EQ(r.status, 0) << r.err;
+            EXPECT_EQ(nlohmann::json::parse(r.out)["subjects"], 0) << "a subject was still pending";
+            r = in(name, kCli + " fleet status --json --data " + q(dir));
+            ASSERT_EQ(r.status, 0) << r.err;
+            const auto status = nlohmann::json::parse(r.out);
+            EXPECT_EQ(status["backlog_subjects"], 0);
+            EXPECT_EQ(status["last_error"], "");
+            // Every subject table, row for row (which is also: no row twice, none missing).
+            fleet_compare::expect_identical(dir, url_, name);
+            EXPECT_EQ(subjects_at_centre(name), kSubjects);
+            local_files += static_cast<std::int64_t>(
+                fleet_compare::local_rows(dir, catalogue_concepts()[4]).size());  // raw_files
+            r = run_shell(tmp_.path(), kCli + " catalogue check --json --data " + q(dir));
+            EXPECT_EQ(r.status, 0) << r.out << r.err;
+        }
+        // Every object's bytes, and exactly as many objects as distinct raw files.
+        EXPECT_EQ(fleet_compare::central_count(url_, "SELECT count(*) FROM raw_files"), local_files);
+        const ObjectStore store(fleet_test::object_store_config(bucket_));
+        pqxx::connection c(url_);
+        pqxx::read_transaction tx(c);
+        for (const auto& row : tx.exec("SELECT sha256 FROM raw_files"))
+            EXPECT_EQ(sha256_hex(store.get(row[0].c_str())), row[0].c_str());
+        const auto stats = run_shell(tmp_.path(), "ip netns exec " + ns("ceph") + " timeout 60 radosgw-admin -c " +
+                                                      q(env_["FACESTATION_CEPH_DIR"] + "/ceph.conf") +
+                                                      " -n client.admin bucket stats --bucket=" + bucket_);
+        ASSERT_EQ(stats.status, 0) << stats.err;
+        const auto j = nlohmann::json::parse(stats.out);
+        EXPECT_EQ(j["usage"]["rgw.main"]["num_objects"].get<std::int64_t>(), local_files);
+        // The centre's own check, with every object read back.
+        const auto r = in("ctl", kCli + " catalogue check --json --central " + q(url_) + " --secrets " + q(pg_env_) +
+                                     " --secrets " + q(s3_env_) + " --store " + q(store_url_) + " --bucket " + bucket_);
+        EXPECT_EQ(r.status, 0) << r.out << r.err;
+        if (r.status == 0) {
+            EXPECT_EQ(nlohmann::json::parse(r.out)["objects_verified"], local_files);
+        }
+    }
+
+    static inline int counter_ = 0;
+    std::map<std::string, std::string> env_;
+    fleet_test::ScratchDatabase db_;
+    testing::TempDir tmp_;
+    std::vector<std::pair<std::string, fs::path>> stations_;
+    std::string pg_env_, s3_env_, scripts_, store_url_, bucket_, url_;
+};
+
+TEST_F(NetnsFaults, StationLinkCutMidUpload) {
+    auto syncs = start_syncs();
+    const auto at_cut = wait_first_subject("st1");
+    // The station's end of its link goes down: its routes go, its open connections stall.
+    ASSERT_EQ(run_shell(tmp_.path(), "ip -n " + ns("st1") + " link set eth0 down").status, 0);
+    EXPECT_LT(at_cut, kSubjects) << "st1 had sent everything before the cut: make its uploads bigger";
+    // While it is cut: a new pass fails at once, its backlog kept, and the other stations carry on.
+    const auto cut = in("st1", kCli + " fleet sync --once --data " + q(stations_[0].second));
+    EXPECT_NE(cut.status, 0);
+    EXPECT_NE(cut.last_err_line().find("unreachable"), std::string::npos) << cut.err;
+    std::this_thread::sleep_for(std::chrono::seconds(3));
+    const auto during = subjects_at_centre("st1");
+    ASSERT_EQ(run_shell(tmp_.path(), "ip -n " + ns("st1") + " link set eth0 up").status, 0);
+    EXPECT_LT(during, kSubjects);
+    for (const auto& c : syncs) EXPECT_EQ(wait_for(c, 90), 0) << c.name << ":\n" << log(c.name.substr(0, 3));
+    expect_whole();
+}
+
+TEST_F(NetnsFaults, PostgresRestartedDuringSync) {
+    auto syncs = start_syncs();
+    wait_first_subject("st1");
+    const auto pg_dir = env_["FACESTATION_FLEET_DIR"] + "/pg";
+    script("pg", "pg-ctl " + q(pg_dir) + " stop");
+    std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+    script("pg", "pg-ctl " + q(pg_dir) + " start");
+    for (const auto& c : syncs) EXPECT_EQ(wait_for(c, 90), 0) << c.name << ":\n" << log(c.name.substr(0, 3));
+    // At least one station met the outage (a failed pass, retried).
+    bool retried = false;
+    for (const auto& [name, dir] : stations_) retried |= log(name).find("sync failed, retrying") != std::string::npos;
+    EXPECT_TRUE(retried) << "no station noticed the restart";
+    expect_whole();
+}
+
+TEST_F(NetnsFaults, OsdStoppedAndRestartedDuringSync) {
+    auto syncs = start_syncs();
+    wait_first_subject("st1");
+    const auto ceph_dir = env_["FACESTATION_CEPH_DIR"];
+    script("ceph", "ceph-osd " + q(ceph_dir) + " stop");
+    std::this_thread::sleep_for(std::chrono::seconds(2));
+    script("ceph", "ceph-osd " + q(ceph_dir) + " start");
+    for (const auto& c : syncs) EXPECT_EQ(wait_for(c, 120), 0) << c.name << ":\n" << log(c.name.substr(0, 3));
+    bool retried = false;
+    for (const auto& [name, dir] : stations_) retried |= log(name).find("sync failed, retrying") != std::string::npos;
+    EXPECT_TRUE(retried) << "no station noticed the OSD stop";
+    expect_whole();
+}
+
+// Workers (issue 13 item 4) join here once `facestation worker` exists: hosts w1 and w2 are made by
+// tests/fleet/netns/run already, with addresses FACESTATION_ADDR_W1/W2; the fault is "a worker killed
+// in the middle of a job" (kill by PID in its namespace, the lease expires, the job runs on the other).
+
+}  // namespace
+}  // namespace facestation::storage
