@@ -4,14 +4,17 @@
 // station's link is cut, PostgreSQL is restarted, or the OSD is stopped and started again. After each:
 // nothing acknowledged is lost (each station's subject tables equal its rows at the centre, every
 // object's bytes verify), nothing is duplicated (the centre's rows per station equal the station's; the
-// bucket holds exactly the distinct raw files), and `catalogue check` passes on every station and on
+// bucket's listing is exactly the raw files' keys), and `catalogue check` passes on every station and on
 // the centre. Every process started is waited for with a bound and killed by its PID past it.
 #include <fcntl.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cctype>
 #include <chrono>
+#include <fstream>
+#include <set>
 #include <nlohmann/json.hpp>
 #include <thread>
 
@@ -134,6 +137,43 @@ protected:
         const auto r = run_shell(tmp_.path(), "ip netns exec " + ns(host) + " bash " + scripts_ + "/" + cmd);
         ASSERT_EQ(r.status, 0) << cmd << ": " << r.err;
     }
+    // Every key of the test's bucket (ListObjectsV2 through curl's SigV4, keys from a 0600 file, never
+    // a command line).
+    std::set<std::string> list_keys() {
+        const auto s3 = fleet_test::read_env_file(s3_env_);
+        const auto conf = tmp_.path() / "curl.conf";
+        {
+            std::ofstream out(conf);
+            fs::permissions(conf, fs::perms::owner_read | fs::perms::owner_write);
+            out << "user = \"" << s3.at("FACESTATION_S3_ACCESS_KEY") << ":" << s3.at("FACESTATION_S3_SECRET_KEY") << "\"\n";
+        }
+        std::set<std::string> keys;
+        std::string token;
+        for (int page = 0; page < 100; ++page) {
+            const auto r = run_shell(tmp_.path(), "curl -sf -m 30 -K " + q(conf.string()) +
+                                                      " --aws-sigv4 aws:amz:us-east-1:s3 -H 'x-amz-content-sha256: "
+                                                      "UNSIGNED-PAYLOAD' " +
+                                                      q(store_url_ + "/" + bucket_ + "?list-type=2" + token));
+            EXPECT_EQ(r.status, 0) << r.err;
+            for (std::size_t at = r.out.find("<Key>"); at != std::string::npos; at = r.out.find("<Key>", at + 5)) {
+                const auto end = r.out.find("</Key>", at);
+                keys.insert(r.out.substr(at + 5, end - at - 5));
+            }
+            const auto next = r.out.find("<NextContinuationToken>");
+            if (r.status != 0 || next == std::string::npos) break;
+            const auto end = r.out.find("</NextContinuationToken>", next);
+            std::string t = r.out.substr(next + 23, end - next - 23);
+            std::string escaped;
+            for (const char ch : t) {
+                char buf[4];
+                std::snprintf(buf, sizeof buf, "%%%02X", static_cast<unsigned char>(ch));
+                escaped += std::isalnum(static_cast<unsigned char>(ch)) ? std::string(1, ch) : std::string(buf);
+            }
+            token = "&continuation-token=" + escaped;
+        }
+        fs::remove(conf);
+        return keys;
+    }
     std::string log(const std::string& station) { return facestation::testing::slurp(tmp_.path() / (station + "-sync.log")); }
 
     // Nothing lost, nothing duplicated, every catalogue checks.
@@ -165,12 +205,13 @@ protected:
         pqxx::read_transaction tx(c);
         for (const auto& row : tx.exec("SELECT sha256 FROM raw_files"))
             EXPECT_EQ(sha256_hex(store.get(row[0].c_str())), row[0].c_str());
-        const auto stats = run_shell(tmp_.path(), "ip netns exec " + ns("ceph") + " timeout 60 radosgw-admin -c " +
-                                                      q(env_["FACESTATION_CEPH_DIR"] + "/ceph.conf") +
-                                                      " -n client.admin bucket stats --bucket=" + bucket_);
-        ASSERT_EQ(stats.status, 0) << stats.err;
-        const auto j = nlohmann::json::parse(stats.out);
-        EXPECT_EQ(j["usage"]["rgw.main"]["num_objects"].get<std::int64_t>(), local_files);
+        // The bucket's listing is exactly the raw files' keys: no object twice under another name, none
+        // stray. (Not `radosgw-admin bucket stats`: after an OSD stop in the middle of a PUT its count
+        // lags the index by the PUTs whose completion the gateway could not record; the listing
+        // reconciles those entries, and GET finds the objects.)
+        std::set<std::string> expected;
+        for (const auto& row : tx.exec("SELECT sha256 FROM raw_files")) expected.insert(ObjectStore::key_of(row[0].c_str()));
+        EXPECT_EQ(list_keys(), expected);
         // The centre's own check, with every object read back.
         const auto r = in("ctl", kCli + " catalogue check --json --central " + q(url_) + " --secrets " + q(pg_env_) +
                                      " --secrets " + q(s3_env_) + " --store " + q(store_url_) + " --bucket " + bucket_);
