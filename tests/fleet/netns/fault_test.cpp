@@ -16,6 +16,7 @@
 #include <fstream>
 #include <set>
 #include <nlohmann/json.hpp>
+#include <iostream>
 #include <thread>
 
 #include "../../cli_run.h"
@@ -59,6 +60,12 @@ Child spawn(const std::vector<std::string>& argv, const fs::path& log, const std
         _exit(127);
     }
     return {pid, name};
+}
+
+// Whether the child is still running (not reaped: wait_for does that).
+bool running(const Child& c) {
+    siginfo_t info{};
+    return waitid(P_PID, static_cast<id_t>(c.pid), &info, WEXITED | WNOHANG | WNOWAIT) == 0 && info.si_pid == 0;
 }
 
 // Waits at most `seconds` for the child; past that, SIGKILL by its PID and -1.
@@ -235,6 +242,7 @@ TEST_F(NetnsFaults, StationLinkCutMidUpload) {
     // The station's end of its link goes down: its routes go, its open connections stall.
     ASSERT_EQ(run_shell(tmp_.path(), "ip -n " + ns("st1") + " link set eth0 down").status, 0);
     EXPECT_LT(at_cut, kSubjects) << "st1 had sent everything before the cut: make its uploads bigger";
+    EXPECT_TRUE(running(syncs[0])) << "st1's sync had ended before the cut";
     // While it is cut: a new pass fails at once, its backlog kept, and the other stations carry on.
     const auto cut = in("st1", kCli + " fleet sync --once --data " + q(stations_[0].second));
     EXPECT_NE(cut.status, 0);
@@ -244,6 +252,7 @@ TEST_F(NetnsFaults, StationLinkCutMidUpload) {
     ASSERT_EQ(run_shell(tmp_.path(), "ip -n " + ns("st1") + " link set eth0 up").status, 0);
     EXPECT_LT(during, kSubjects);
     for (const auto& c : syncs) EXPECT_EQ(wait_for(c, 90), 0) << c.name << ":\n" << log(c.name.substr(0, 3));
+    std::cout << "st1's sync across the cut:\n" << log("st1");
     expect_whole();
 }
 
