@@ -119,12 +119,33 @@ inline Rows central_rows(const std::string& url, const TableConcept& t, const st
     return rows;
 }
 
-// The station's subject tables equal the centre's rows of that station.
+// The station's subject tables equal the centre's rows of that station, as the sync defines them: a
+// session's own station column is the fleet's name for the station at the centre, and a raw file
+// (content-addressed, keyed by its hash alone) is one row whichever station sent it first, so those
+// are compared by hash, size and kind among all the centre's.
 inline void expect_identical(const fs::path& dir, const std::string& url, const std::string& station) {
     for (const auto& t : catalogue_concepts()) {
         const std::string name(t.name);
         if (name == "models" || name == "model_training_set" || name == "jobs" || name == "audit_log") continue;
         auto local = local_rows(dir, t);
+        if (name == "raw_files") {
+            Rows centre;
+            pqxx::connection c(url);
+            pqxx::read_transaction tx(c);
+            for (auto& row : local) {
+                const auto r = tx.exec("SELECT size::text, kind FROM raw_files WHERE sha256 = " + tx.quote(row[0]));
+                centre.push_back(r.empty() ? std::vector<std::string>{row[0], "missing"}
+                                           : std::vector<std::string>{row[0], r[0][0].c_str(), r[0][1].c_str()});
+                row = {row[0], row[1], row[2]};  // sha256, size, kind
+            }
+            EXPECT_EQ(centre, local) << name;
+            continue;
+        }
+        if (name == "sessions")
+            for (std::size_t i = 0; i < t.columns.size(); ++i)
+                if (t.columns[i].name == kStationColumn)
+                    for (auto& row : local) row[i] = station;
+        std::sort(local.begin(), local.end());
         EXPECT_EQ(central_rows(url, t, station), local) << name;
         if (name == "subjects") {
             EXPECT_FALSE(local.empty());
