@@ -74,6 +74,6 @@ target_compile_options(fleet_netns_tests PRIVATE -include ${FACESTATION_TESTS_DI
 add_dependencies(fleet_netns_tests facestation)
 facestation_warnings(fleet_netns_tests)
 add_test(NAME fleet_netns COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/netns/run ${CMAKE_BINARY_DIR} $<TARGET_FILE:fleet_netns_tests>)
-set_tests_properties(fleet_netns PROPERTIES LABELS fleet TIMEOUT 280 SKIP_RETURN_CODE 77 RESOURCE_LOCK fleet_cluster)
+set_tests_properties(fleet_netns PROPERTIES LABELS fleet TIMEOUT 320 SKIP_RETURN_CODE 77 RESOURCE_LOCK fleet_cluster)
 add_test(NAME fleet_netns_scripts COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/netns/scripts_test.sh)
 set_tests_properties(fleet_netns_scripts PROPERTIES LABELS fleet TIMEOUT 60 SKIP_RETURN_CODE 77 RESOURCE_LOCK fleet_cluster)

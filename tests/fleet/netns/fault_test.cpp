@@ -15,6 +15,7 @@
 #include <chrono>
 #include <fstream>
 #include <set>
+#include <sstream>
 #include <nlohmann/json.hpp>
 #include <iostream>
 #include <thread>
@@ -22,6 +23,7 @@
 #include "../../cli_run.h"
 #include "../fleet_compare.h"
 #include "../fleet_support.h"
+#include "facestation/storage/catalogue.h"
 #include "facestation/storage/object_store.h"
 
 namespace facestation::storage {
@@ -97,13 +99,18 @@ protected:
         for (int i = 1; i <= 3; ++i) {
             const std::string name = "st" + std::to_string(i);
             const auto dir = tmp_.path() / name;
-            fleet_compare::make_station(dir, name, kSubjects, kRawBytes, 1000 * counter_ + 100 * i);
+            make_station(dir, name, i);
+            if (::testing::Test::HasFatalFailure()) return;
             const auto r = in(name, kCli + " fleet join --data " + q(dir) + " --central " + q(url_) + " --store " +
                                         q(store_url_) + " --bucket " + bucket_ + " --station " + name + " --secrets " +
                                         q(pg_env_) + " --secrets " + q(s3_env_));
             ASSERT_EQ(r.status, 0) << r.err;
             stations_.push_back({name, dir});
         }
+    }
+    // A station's catalogue: synthetic subjects with big raw files (the sync faults).
+    virtual void make_station(const fs::path& dir, const std::string& name, int i) {
+        fleet_compare::make_station(dir, name, kSubjects, kRawBytes, 1000 * counter_ + 100 * i);
     }
     // `cmd` in host `host`'s namespace.
     CliRun in(const std::string& host, const std::string& cmd) {
@@ -185,7 +192,8 @@ protected:
 
     // Nothing lost, nothing duplicated, every catalogue checks.
     void expect_whole() {
-        std::int64_t local_files = 0;
+        // Raw files are content-addressed: stations holding the same bytes share one row and one object.
+        std::set<std::string> local_shas;
         for (const auto& [name, dir] : stations_) {
             SCOPED_TRACE(name);
             // Another pass has nothing left to send.
@@ -199,12 +207,13 @@ protected:
             EXPECT_EQ(status["last_error"], "");
             // Every subject table, row for row (which is also: no row twice, none missing).
             fleet_compare::expect_identical(dir, url_, name);
-            EXPECT_EQ(subjects_at_centre(name), kSubjects);
-            local_files += static_cast<std::int64_t>(
-                fleet_compare::local_rows(dir, catalogue_concepts()[4]).size());  // raw_files
+            EXPECT_EQ(subjects_at_centre(name), static_cast<std::int64_t>(Catalogue(dir).subjects().size()));
+            for (const auto& row : fleet_compare::local_rows(dir, catalogue_concepts()[4]))  // raw_files
+                local_shas.insert(row[0]);
             r = run_shell(tmp_.path(), kCli + " catalogue check --json --data " + q(dir));
             EXPECT_EQ(r.status, 0) << r.out << r.err;
         }
+        const auto local_files = static_cast<std::int64_t>(local_shas.size());
         // Every object's bytes, and exactly as many objects as distinct raw files.
         EXPECT_EQ(fleet_compare::central_count(url_, "SELECT count(*) FROM raw_files"), local_files);
         const ObjectStore store(fleet_test::object_store_config(bucket_));
@@ -220,6 +229,11 @@ protected:
         // objects; GET and HEAD see them): reported here with the repair tried, not failed.
         std::set<std::string> expected;
         for (const auto& row : tx.exec("SELECT sha256 FROM raw_files")) expected.insert(ObjectStore::key_of(row[0].c_str()));
+        // The processing pool's result blobs (meshes, topologies, matrices), when the centre has a pool.
+        if (tx.exec1("SELECT to_regclass('public.fleet_job_results') IS NOT NULL")[0].as<bool>())
+            for (const auto& row : tx.exec("SELECT object_key, topology_key FROM fleet_job_results"))
+                for (int k = 0; k < 2; ++k)
+                    if (!row[k].is_null()) expected.insert(ObjectStore::key_of(row[k].c_str()));
         auto listed = list_keys();
         for (const auto& key : listed) EXPECT_TRUE(expected.count(key)) << key << " is in the bucket but no row names it";
         std::vector<std::string> unlisted;
@@ -305,9 +319,103 @@ TEST_F(NetnsFaults, OsdStoppedAndRestartedDuringSync) {
     expect_whole();
 }
 
-// Workers (issue 13 item 4) join here once `facestation worker` exists: hosts w1 and w2 are made by
-// tests/fleet/netns/run already, with addresses FACESTATION_ADDR_W1/W2; the fault is "a worker killed
-// in the middle of a job" (kill by PID in its namespace, the lease expires, the job runs on the other).
+// The processing pool across hosts: st1..st3 each hold one simulated enrolment (two poses, the same
+// bytes: made once per CLI build and copied), and submit it; worker w1 takes a job and is SIGKILLed
+// in the middle of it; its lease expires and w2, on another host, does every job. Each job's effect
+// happens exactly once (done, one result set of distinct rows; the killed one in two attempts, by
+// w2), every station's next sync applies its results, and everything checks.
+class NetnsWorkers : public NetnsFaults {
+protected:
+    static void SetUpTestSuite() {
+        const auto env = fleet_test::read_env_file(std::getenv("FACESTATION_FLEET_ENV") ? std::getenv("FACESTATION_FLEET_ENV") : "");
+        if (!env.count("FACESTATION_BUILD_DIR")) return;
+        const auto stamp = fs::last_write_time(kCli).time_since_epoch().count();
+        enrolled_ = fs::path(env.at("FACESTATION_BUILD_DIR")) / ("fleet-netns-enrolment-" + std::to_string(stamp));
+        if (fs::exists(enrolled_ / "catalogue.db")) return;
+        for (const auto& e : fs::directory_iterator(enrolled_.parent_path()))  // made by an older CLI
+            if (e.path().filename().string().rfind("fleet-netns-enrolment-", 0) == 0) fs::remove_all(e.path());
+        const auto building = fs::path(enrolled_.string() + ".tmp-" + std::to_string(getpid()));
+        fs::remove_all(building);
+        const auto r = run_shell(enrolled_.parent_path(), kCli + " enrol --sim --poses neutral,joy --no-process --behaviour still "
+                                                                 "--subject-seed 7 --json --data " + q(building.string()));
+        if (r.status != 0) {
+            enrol_error_ = "enrol --sim failed: " + r.last_err_line();
+            return;
+        }
+        std::error_code ec;
+        fs::rename(building, enrolled_, ec);
+        if (ec) fs::remove_all(building);
+    }
+    void make_station(const fs::path& dir, const std::string&, int) override {
+        ASSERT_TRUE(enrol_error_.empty()) << enrol_error_;
+        ASSERT_TRUE(fs::exists(enrolled_ / "catalogue.db")) << "no enrolment";
+        fs::copy(enrolled_, dir, fs::copy_options::recursive);
+    }
+    std::string worker_cmd(const std::string& name) {
+        return kCli + " worker --central " + url_ + " --store " + store_url_ + " --bucket " + bucket_ + " --secrets " +
+               pg_env_ + " --secrets " + s3_env_ + " --name " + name + " --lease-ms 2000 --json";
+    }
+    Child spawn_worker(const std::string& name, const std::string& extra) {
+        std::vector<std::string> argv = {"ip", "netns", "exec", ns(name), "env", "-u", "PGPASSFILE"};
+        std::istringstream words(worker_cmd(name) + extra);
+        for (std::string w; words >> w;) argv.push_back(w);
+        return spawn(argv, tmp_.path() / (name + ".log"), name + "'s worker");
+    }
+    std::string central_text(const std::string& sql) {
+        pqxx::connection c(url_);
+        pqxx::read_transaction tx(c);
+        const auto r = tx.exec1(sql);
+        return r[0].is_null() ? "" : r[0].as<std::string>();
+    }
+    static inline fs::path enrolled_;
+    static inline std::string enrol_error_;
+};
+
+TEST_F(NetnsWorkers, WorkerKilledMidJobAndEveryJobRunsOnce) {
+    std::vector<std::string> jobs;
+    for (const auto& [name, dir] : stations_) {
+        const auto code = Catalogue(dir).subjects().at(0).pseudonym;
+        const auto r = in(name, kCli + " fleet submit --json --data " + q(dir) + " " + code);
+        ASSERT_EQ(r.status, 0) << r.err;
+        jobs.push_back(std::to_string(nlohmann::json::parse(r.out)["jobs"][0]["job"].get<std::int64_t>()));
+    }
+    // w1 takes a job (bounded wait), is killed in the middle of it, by its PID, in its namespace.
+    const auto w1 = spawn_worker("w1", "");
+    std::string held;
+    for (int i = 0; i < 1200 && held.empty(); ++i) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(25));
+        try {
+            held = central_text("SELECT min(id)::text FROM fleet_jobs WHERE state = 'leased' AND lease_owner = 'w1'");
+        } catch (const std::exception&) {
+        }
+    }
+    ASSERT_FALSE(held.empty()) << "w1 took no job within 30 s:\n" << facestation::testing::slurp(tmp_.path() / "w1.log");
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    kill(w1.pid, SIGKILL);
+    EXPECT_EQ(wait_for(w1, 10), 128 + SIGKILL);
+    EXPECT_EQ(central_text("SELECT state || ' ' || lease_owner FROM fleet_jobs WHERE id = " + held), "leased w1");
+    // w2, on its own host, drains the queue: the expired lease's job among them.
+    const auto w2 = spawn_worker("w2", " --once");
+    EXPECT_EQ(wait_for(w2, 150), 0) << facestation::testing::slurp(tmp_.path() / "w2.log");
+    for (const auto& job : jobs) {
+        SCOPED_TRACE("job " + job);
+        EXPECT_EQ(central_text("SELECT state FROM fleet_jobs WHERE id = " + job), "done");
+        // One result set, no row twice: 2 meshes and 1 matrix, each (kind, capture, pose) once.
+        EXPECT_EQ(central_text("SELECT count(*)::text FROM fleet_job_results WHERE job_id = " + job), "3");
+        EXPECT_EQ(central_text("SELECT count(DISTINCT (kind, coalesce(capture_id, 0), pose))::text FROM fleet_job_results "
+                               "WHERE job_id = " + job),
+                  "3");
+    }
+    EXPECT_EQ(central_text("SELECT attempts || ' ' || lease_owner FROM fleet_jobs WHERE id = " + held), "2 w2");
+    // Each station applies its results once.
+    for (const auto& [name, dir] : stations_) {
+        auto r = in(name, kCli + " fleet sync --once --json --data " + q(dir));
+        ASSERT_EQ(r.status, 0) << r.err;
+        EXPECT_EQ(nlohmann::json::parse(r.out)["results_applied"], 1) << name;
+        EXPECT_EQ(Catalogue(dir).info().displacements, 1) << name;
+    }
+    expect_whole();
+}
 
 }  // namespace
 }  // namespace facestation::storage
