@@ -36,26 +36,44 @@ int read_version(pqxx::transaction_base& tx) {
 
 namespace detail {
 
+std::string one_line(std::string message) {
+    for (auto& ch : message)
+        if (ch == '\n' || ch == '\t') ch = ' ';
+    std::string out;
+    for (const char ch : message)
+        if (!(ch == ' ' && !out.empty() && out.back() == ' ')) out += ch;
+    while (!out.empty() && out.back() == ' ') out.pop_back();
+    return out;
+}
+
 [[noreturn]] void rethrow_pq(const std::string& what) {
     try {
         throw;
     } catch (const Error&) {
         throw;
     } catch (const pqxx::broken_connection& e) {
-        throw_error(ErrorCode::kDisconnected, what + ": " + e.what());
-    } catch (const pqxx::sql_error& e) {
-        throw_error(ErrorCode::kIo, what + ": " + e.what());
+        throw_error(ErrorCode::kDisconnected, one_line(what + ": " + e.what()));
     } catch (const std::exception& e) {
-        throw_error(ErrorCode::kIo, what + ": " + e.what());
+        throw_error(ErrorCode::kIo, one_line(what + ": " + e.what()));
     }
 }
 
 std::string central_conninfo(const std::string& url, int connect_timeout_s) {
     reject_password_in_url(url);
-    // libpq appends key=value settings to a URL only in its "?key=value" form.
-    const std::string timeout = "connect_timeout=" + std::to_string(connect_timeout_s);
-    if (url.find("://") != std::string::npos) return url + (url.find('?') == std::string::npos ? "?" : "&") + timeout;
-    return url + " " + timeout;
+    // Bounded waits on a link that goes quiet: without them a statement sent just before a cable is cut
+    // waits for the kernel's TCP retries (about 15 minutes). tcp_user_timeout bounds unacknowledged
+    // sends; the keepalives notice a dead peer while a connection idles (a worker's during a job).
+    const std::vector<std::string> settings = {"connect_timeout=" + std::to_string(connect_timeout_s), "tcp_user_timeout=30000",
+                                               "keepalives=1", "keepalives_idle=10", "keepalives_interval=5", "keepalives_count=3"};
+    // libpq appends key=value settings to a URL only in its "?key=value&..." form.
+    const bool is_url = url.find("://") != std::string::npos;
+    std::string conninfo = url;
+    char separator = is_url ? (url.find('?') == std::string::npos ? '?' : '&') : ' ';
+    for (const auto& setting : settings) {
+        conninfo += separator + setting;
+        separator = is_url ? '&' : ' ';
+    }
+    return conninfo;
 }
 
 }  // namespace detail

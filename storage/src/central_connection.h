@@ -11,8 +11,11 @@ namespace facestation::storage::detail {
 // Throws Error(kInvalidArgument) when the URL carries a password.
 std::string central_conninfo(const std::string& url, int connect_timeout_s);
 
-// Inside a catch block: rethrows the current exception as Error, prefixed by `what`
+// Inside a catch block: rethrows the current exception as Error, prefixed by `what`, on one line
 // (kDisconnected for a lost or refused connection, kIo for any other failure).
 [[noreturn]] void rethrow_pq(const std::string& what);
+
+// `message` on one line: libpq's messages run over several (newlines and tabs become single spaces).
+std::string one_line(std::string message);
 
 }  // namespace facestation::storage::detail

@@ -17,6 +17,8 @@ namespace facestation::storage {
 
 namespace {
 
+using detail::one_line;
+
 std::string bytes_of(const pqxx::field& f) {
     const pqxx::binarystring b(f);
     return std::string(b.get(), b.size());
@@ -38,16 +40,6 @@ std::int64_t neutral_capture_of(const std::string& who, const StoredDisplacement
     return detail["neutral_capture"].get<std::int64_t>();
 }
 
-// libpq's messages run over several lines; the CLI's errors are one line.
-std::string one_line(const std::string& m) {
-    std::string out;
-    for (char ch : m) {
-        if (ch == '\n' || ch == '\t' || ch == '\r') ch = ' ';
-        if (!(ch == ' ' && !out.empty() && out.back() == ' ')) out += ch;
-    }
-    while (!out.empty() && out.back() == ' ') out.pop_back();
-    return out;
-}
 
 }  // namespace
 

@@ -9,12 +9,16 @@
 #include <pqxx/pqxx>
 #include <random>
 
+#include "central_connection.h"
 #include "facestation/core/error.h"
 #include "facestation/storage/central_catalogue.h"
 
 namespace facestation::storage {
 
 namespace {
+
+using detail::one_line;
+using detail::rethrow_pq;
 
 // The database server's clock in ms: every lease and backoff is measured against it.
 constexpr const char* kNow = "(extract(epoch from clock_timestamp()) * 1000)::bigint";
@@ -23,28 +27,6 @@ constexpr const char* kJobColumns =
     "coalesce(lease_owner, ''), coalesce(lease_token, ''), lease_expires_ms, heartbeat_ms, finished_ms, applied_ms, "
     "last_error, created_ms, updated_ms";
 constexpr std::int64_t kMaxBackoffMs = 60000;
-
-std::string one_line(std::string m) {
-    for (auto& ch : m)
-        if (ch == '\n' || ch == '\t') ch = ' ';
-    std::string out;
-    for (const char ch : m)
-        if (!(ch == ' ' && !out.empty() && out.back() == ' ')) out += ch;
-    while (!out.empty() && out.back() == ' ') out.pop_back();
-    return out;
-}
-
-[[noreturn]] void rethrow_pq(const std::string& what) {
-    try {
-        throw;
-    } catch (const Error&) {
-        throw;
-    } catch (const pqxx::broken_connection& e) {
-        throw_error(ErrorCode::kDisconnected, one_line(what + ": " + e.what()));
-    } catch (const std::exception& e) {
-        throw_error(ErrorCode::kIo, one_line(what + ": " + e.what()));
-    }
-}
 
 FleetJobState parse_state(const std::string& s) {
     if (s == "queued") return FleetJobState::kQueued;
@@ -136,13 +118,7 @@ FleetJobQueue FleetJobQueue::open(const std::string& url, const std::string& act
         throw Error(e.code(), one_line(e.what()));  // libpq's messages run over several lines
     }
     try {
-        const std::string timeout = "connect_timeout=10";
-        std::string conninfo = url;
-        if (url.find("://") != std::string::npos)
-            conninfo += (url.find('?') == std::string::npos ? "?" : "&") + timeout;
-        else
-            conninfo += " " + timeout;
-        return FleetJobQueue(std::make_unique<Impl>(conninfo));
+        return FleetJobQueue(std::make_unique<Impl>(detail::central_conninfo(url, 10)));
     } catch (...) {
         rethrow_pq("cannot connect to the central catalogue");
     }

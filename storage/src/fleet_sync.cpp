@@ -17,6 +17,7 @@
 #include <nlohmann/json.hpp>
 #include <set>
 
+#include "central_connection.h"
 #include "facestation/core/atomic_file.h"
 #include "facestation/core/error.h"
 #include "facestation/storage/catalogue.h"
@@ -30,6 +31,7 @@
 namespace facestation::storage {
 
 namespace fs = std::filesystem;
+using detail::one_line;
 
 namespace {
 
@@ -136,10 +138,7 @@ std::optional<std::string> state(const Sqlite& db, const std::string& key) {
 struct Pg {
     PGconn* conn = nullptr;
     explicit Pg(const std::string& url) {
-        reject_password_in_url(url);
-        const std::string conninfo =
-            url + (url.find("://") != std::string::npos ? (url.find('?') == std::string::npos ? "?" : "&") : " ") +
-            "connect_timeout=10";
+        const std::string conninfo = detail::central_conninfo(url, 10);  // refuses a password in the URL
         conn = PQconnectdb(conninfo.c_str());
         if (PQstatus(conn) != CONNECTION_OK)
             throw_error(ErrorCode::kDisconnected, "cannot connect to the central catalogue: " + message());
@@ -433,16 +432,6 @@ void record_error(const fs::path& data_dir, const std::string& message) {
     }
 }
 
-// libpq's messages run over several lines; the CLI's errors are one line.
-std::string one_line(std::string m) {
-    for (auto& ch : m)
-        if (ch == '\n' || ch == '\t') ch = ' ';
-    std::string out;
-    for (const char ch : m)
-        if (!(ch == ' ' && !out.empty() && out.back() == ' ')) out += ch;
-    while (!out.empty() && out.back() == ' ') out.pop_back();
-    return out;
-}
 
 template <typename F>
 auto one_line_errors(F&& body) {
