@@ -2,7 +2,7 @@
 // correspondence of the same scan (BVH + four levels) in the same run, with each sparse backend:
 // conjugate gradients (the default), Eigen's SimplicialLDLT and CHOLMOD's supernodal LLT; and the
 // photometric refinement (DIS optical flow, photometric_refinement.h) of the same pair.
-// Run: build/bench/processing/processing_bench --benchmark_filter='Refine|BareCorrespondence|Flow'
+// Run: taskset -c 0 build/bench/processing/processing_bench --benchmark_filter='Refine|BareCorrespondence|Flow|Misregistration'
 #include <benchmark/benchmark.h>
 
 #include "facestation/processing/correspondence.h"
@@ -46,7 +46,7 @@ void BM_BareCorrespondence(benchmark::State& state) {
         benchmark::DoNotOptimize(correspond(scan, p.joy.truth.landmarks, o));
     }
 }
-BENCHMARK(BM_BareCorrespondence)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_BareCorrespondence)->Unit(benchmark::kMillisecond)->MeasureProcessCPUTime();
 
 void BM_Refine(benchmark::State& state) {
     const Pair& p = pair();
@@ -64,8 +64,12 @@ void BM_Refine(benchmark::State& state) {
                    : state.range(0) == static_cast<int>(SparseSolver::kSimplicialLdlt) ? "SimplicialLDLT"
                                                                                          : "CHOLMOD supernodal");
 }
-// The whole photometric refinement (two BVHs, two passes of resampling and forward + backward DIS
-// on 640 x 480, smoothing, back-projection); DIS alone as a counter.
+// The whole photometric refinement (both scans' misregistration estimates, two BVHs, two passes of
+// resampling and forward + backward DIS on the face's box of the 640 x 480 image, smoothing,
+// back-projection, fold guard); DIS alone as a counter. CPU time is the process's (OpenCV's threads
+// included): run under `taskset -c 0` for one core. The second case reuses the neutral's estimate
+// (FlowScan::misregistration), as the expressions of one subject can.
+
 void BM_FlowRefine(benchmark::State& state) {
     const Pair& p = pair();
     double flow_ms = 0.0;
@@ -77,7 +81,29 @@ void BM_FlowRefine(benchmark::State& state) {
     }
     state.counters["dis_ms"] = flow_ms;
 }
-BENCHMARK(BM_FlowRefine)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_FlowRefine)->Unit(benchmark::kMillisecond)->Iterations(3)->MeasureProcessCPUTime();
+
+void BM_FlowRefineNeutralReused(benchmark::State& state) {
+    const Pair& p = pair();
+    const Misregistration neutral = estimate_misregistration(p.neutral.scan.scan.raw, p.neutral.scan.scan.colour);
+    double flow_ms = 0.0;
+    for (auto _ : state) {
+        const PhotometricResult r =
+            refine_photometric(p.neutral_corr.mesh.V, p.neutral_corr.mesh.F, {&p.neutral.scan.scan.raw, &p.neutral.scan.scan.colour, &neutral},
+                               p.joy_corr, {&p.joy.scan.scan.raw, &p.joy.scan.scan.colour});
+        flow_ms = r.flow_ms;
+        benchmark::DoNotOptimize(r.V.data());
+    }
+    state.counters["dis_ms"] = flow_ms;
+}
+BENCHMARK(BM_FlowRefineNeutralReused)->Unit(benchmark::kMillisecond)->Iterations(3)->MeasureProcessCPUTime();
+
+// The misregistration estimate of one scan alone.
+void BM_Misregistration(benchmark::State& state) {
+    const Pair& p = pair();
+    for (auto _ : state) benchmark::DoNotOptimize(estimate_misregistration(p.joy.scan.scan.raw, p.joy.scan.scan.colour).mean_px);
+}
+BENCHMARK(BM_Misregistration)->Unit(benchmark::kMillisecond)->Iterations(5)->MeasureProcessCPUTime();
 
 BENCHMARK(BM_Refine)
     ->Arg(static_cast<int>(SparseSolver::kConjugateGradient))

@@ -72,6 +72,23 @@ Triangles moved_triangles(const Triangles& F, const std::vector<char>& kept) {
     return out;
 }
 
+// Triangles that break the fold guard's bound (photometric_refinement.h): turned over against the
+// input mesh, or a smallest angle under min(10 degrees, half the input's).
+int folded_triangles(const Positions& V, const Positions& input, const Triangles& F) {
+    int folded = 0;
+    for (Eigen::Index f = 0; f < F.rows(); ++f) {
+        const Triangles one = F.middleRows(f, 1);
+        const Eigen::Vector3d a = V.row(F(f, 0)), b = V.row(F(f, 1)), c = V.row(F(f, 2));
+        const Eigen::Vector3d a0 = input.row(F(f, 0)), b0 = input.row(F(f, 1)), c0 = input.row(F(f, 2));
+        const Eigen::Vector3d n0 = (b0 - a0).cross(c0 - a0);
+        if (n0.squaredNorm() < 1e-18) continue;
+        const bool flipped = (b - a).cross(c - a).dot(n0) <= 0.0;
+        const bool thin = min_angle_deg(V, one) < std::min(10.0, 0.5 * min_angle_deg(input, one)) - 1e-9;
+        folded += flipped || thin ? 1 : 0;
+    }
+    return folded;
+}
+
 // Triangles whose normal turns against the reference mesh's.
 int flipped_triangles(const Positions& V, const Positions& reference, const Triangles& F) {
     int flipped = 0;
@@ -131,10 +148,53 @@ TEST(PhotometricRefinement, FlowAndBothStayNearTheBareCorrespondenceInEveryExpre
                         r->total_ms);
             EXPECT_LT(after.overall.mean, 1.15 * before.overall.mean) << name << " " << sim::pose_name(pose);
             EXPECT_LT(after.overall.p95, 1.15 * before.overall.p95) << name << " " << sim::pose_name(pose);
-            EXPECT_LE(flips, 0.01 * static_cast<double>(moved.rows())) << name << " " << sim::pose_name(pose);
+            // The fold guard's bound, against the flow's input (the bare result, or NICP's for both).
+            const Positions& input = r == &flow ? bare.mesh.V : nicp.V;
+            EXPECT_EQ(folded_triangles(r->V, input, bare.mesh.F), 0) << name << " " << sim::pose_name(pose);
             EXPECT_LE(thin, bare_thin + 0.02) << name << " " << sim::pose_name(pose);
             EXPECT_LT(r->kept_count, r->V.rows() / 2) << name << " " << sim::pose_name(pose);
         }
+    }
+}
+
+// The simulator's truth of a scan's colour-to-range misregistration: where the colour image (taken at
+// colour_time_s) shows the skin point each raw vertex measured, minus the vertex's own pixel.
+std::vector<Eigen::Vector2d> true_misregistration(const sim::PersonScan& s) {
+    const sim::ScanTruth& t = s.scan.truth;
+    const auto project = [&](const Eigen::Vector3d& X) {
+        const double k = t.image_distance_mm / -X.z() / t.pixel_pitch_mm;
+        return Eigen::Vector2d(X.x() * k + 0.5 * t.width - 0.5, -X.y() * k + 0.5 * t.height - 0.5);
+    };
+    const Mesh& raw = s.scan.scan.raw;
+    std::vector<Eigen::Vector2d> out(static_cast<std::size_t>(raw.V.rows()));
+    for (Eigen::Index i = 0; i < raw.V.rows(); ++i) {
+        const Eigen::Vector3d X = raw.V.row(i).transpose();
+        out[static_cast<std::size_t>(i)] = project(t.motion.pose_at(t.colour_time_s) * t.to_model(X)) - project(X);
+    }
+    return out;
+}
+
+// The shading-based estimate against the truth, beside the naive one (no misregistration), on the
+// neutral and three expressions of the test person: the mean pixel error at most half the naive's.
+TEST(PhotometricRefinement, EstimatesEachScansColourMisregistrationFromItsShading) {
+    FACESTATION_REQUIRE_MODEL(model);
+    const Subject& s = subject(model);
+    for (const auto pose : {sim::Pose::kNeutral, sim::Pose::kJoy, sim::Pose::kSurprise, sim::Pose::kDisgust}) {
+        const sim::PersonScan e = pose == sim::Pose::kNeutral ? s.neutral : sim::scan_person(model, s.person, s.albedo, pose, 0);
+        const auto truth = true_misregistration(e);
+        const Misregistration m = estimate_misregistration(e.scan.scan.raw, e.scan.scan.colour);
+        double naive = 0.0, err = 0.0, largest = 0.0;
+        for (std::size_t i = 0; i < truth.size(); ++i) {
+            naive += truth[i].norm();
+            err += (truth[i] - m.offset_px[i]).norm();
+            largest = std::max(largest, truth[i].norm());
+        }
+        naive /= static_cast<double>(truth.size());
+        err /= static_cast<double>(truth.size());
+        std::printf("%-9s misregistration: true %.2f px mean (%.2f max), estimate off by %.2f px (used %d, residual %.4f -> %.4f)\n",
+                    std::string(sim::pose_name(pose)).c_str(), naive, largest, err, m.used ? 1 : 0, m.residual_before, m.residual_after);
+        EXPECT_TRUE(m.used) << sim::pose_name(pose);
+        EXPECT_LT(err, 0.5 * naive) << sim::pose_name(pose);
     }
 }
 

@@ -41,6 +41,7 @@ struct EvalCorrArgs {
     int flow_iterations = 0;
     double flow_smoothing = -1.0, flow_sigma = -1.0, flow_inconsistency = -1.0;
     int flow_landmarks = -1;  // -1: the default; 0: hold the 48 landmark vertices; 1: move them
+    int flow_misregistration = -1;  // -1: the default; 0: no per-scan misregistration estimate; 1: estimate it
     bool json = false;
 };
 
@@ -166,6 +167,7 @@ void run(const EvalCorrArgs& a) {
     if (a.flow_sigma > 0.0) po.photometric.normalise_sigma_px = a.flow_sigma;
     if (a.flow_inconsistency > 0.0) po.photometric.max_inconsistency_px = a.flow_inconsistency;
     if (a.flow_landmarks >= 0) po.photometric.move_landmarks = a.flow_landmarks == 1;
+    if (a.flow_misregistration >= 0) po.photometric.estimate_misregistration = a.flow_misregistration == 1;
     processing::validate_photometric_options(po.photometric);
     // The bare pass is refined by each method afterwards: it keeps the colour images when any method reads them.
     processing::PipelineOptions bare_options = po;
@@ -276,7 +278,10 @@ void run(const EvalCorrArgs& a) {
                         {"smoothing", po.photometric.smoothing},
                         {"normalise_sigma_px", po.photometric.normalise_sigma_px},
                         {"max_inconsistency_px", po.photometric.max_inconsistency_px},
-                        {"move_landmarks", po.photometric.move_landmarks}};
+                        {"move_landmarks", po.photometric.move_landmarks},
+                        {"estimate_misregistration", po.photometric.estimate_misregistration},
+                        {"min_angle_deg", po.photometric.min_angle_deg},
+                        {"min_angle_fraction", po.photometric.min_angle_fraction}};
     for (const auto& [key, cell] : cells) j["results"][key] = cell_json(cell);
     j["skipped"] = skipped;
     if (!a.out.empty()) write_file_atomically(a.out, j.dump(2) + "\n");
@@ -331,6 +336,8 @@ void add_eval_correspondence_command(CLI::App& app, int& exit_status) {
     cmd->add_option("--flow-sigma", a->flow_sigma, "flow: sigma (pixels) of the local contrast normalisation");
     cmd->add_option("--flow-inconsistency", a->flow_inconsistency, "flow: largest forward-backward residual (pixels)");
     cmd->add_option("--flow-landmarks", a->flow_landmarks, "flow: 1 moves the 48 landmark vertices too, 0 holds them");
+    cmd->add_option("--flow-misregistration", a->flow_misregistration,
+                    "flow: 1 estimates each scan's colour-to-range misregistration from its shading first, 0 does not");
     cmd->add_flag("--json", a->json, "print the figures as one JSON object");
     cmd->callback([a, &exit_status] { exit_status = run_reporting_errors(a->json, [&] { run(*a); }); });
 }
