@@ -115,7 +115,8 @@ TEST(NonrigidRefinement, BeatsTheBareCorrespondenceInEveryExpressionWithoutFoldi
                     std::string(sim::pose_name(pose)).c_str(), before.overall.mean, before.overall.p95, after.overall.mean,
                     after.overall.p95, flips, bare_flips, angle, 100 * thin, 100 * bare_thin, r.kept_count, r.total_ms);
         // Every expression's mean improves. The p95 is asserted pooled: surprise's alone rose (3.68 -> 3.81 mm
-        // on this person), which is why nicp is not the station's default (README, Correspondence refinement).
+        // on this tuning person); on the 10 held-out people every expression's p95 fell too, so nicp is the
+        // station's default (README, Correspondence refinement).
         EXPECT_LT(after.overall.mean, before.overall.mean) << sim::pose_name(pose);
         pooled_before.insert(pooled_before.end(), before.error_mm.begin(), before.error_mm.end());
         pooled_after.insert(pooled_after.end(), after.error_mm.begin(), after.error_mm.end());

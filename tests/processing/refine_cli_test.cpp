@@ -11,6 +11,7 @@
 #include "facestation/core/image_io.h"
 #include "facestation/core/mesh_io.h"
 #include "facestation/processing/landmark_file.h"
+#include "facestation/processing/pipeline.h"
 #include "facestation/sim/person_scan.h"
 #include "test_data.h"
 
@@ -38,6 +39,11 @@ TEST(RefineCli, EveryMethodNameIsAcceptedAndAnUnknownOneIsAOneLineError) {
     ASSERT_EQ(neutral.status, 0) << neutral.err;
     const std::string joy = cli + " correspond --scan " + d("joy_raw.ply") + " --landmarks " + d("joy.json") + " --neutral " + d("neutral.ply") +
                             " --colour " + d("joy.png") + " --neutral-scan " + d("neutral_raw.ply") + " --neutral-colour " + d("neutral.png");
+    // The default: nicp when a neutral is given (the station's default, PipelineOptions::refine).
+    const testing::CliRun by_default = testing::run_shell(dir, joy + " --json --out " + d("joy_default.ply"));
+    EXPECT_EQ(by_default.status, 0) << by_default.err;
+    EXPECT_NE(by_default.out.find("\"method\":\"nicp\""), std::string::npos) << by_default.out;
+    EXPECT_EQ(processing::PipelineOptions{}.refine, processing::RefineMethod::kNicp);
     for (const std::string method : {"none", "nicp", "flow", "both"}) {
         const auto out = dir / ("joy_" + method + ".ply");
         const testing::CliRun r = testing::run_shell(dir, joy + " --json --refine " + method + " --out '" + out.string() + "'");

@@ -21,7 +21,9 @@ namespace {
 
 struct CorrespondArgs {
     std::string scan, landmarks, out;
-    std::string refine = "none", neutral;  // the refinement and its template (the subject's corresponded neutral)
+    // The refinement and its template (the subject's corresponded neutral); by default nicp when a
+    // neutral is given (the station's default), none otherwise (a neutral itself).
+    std::string refine, neutral;
     std::string colour, neutral_scan, neutral_colour;  // flow, both: the two colour images and the neutral's raw scan
     int levels = 4;
     bool demo = false, json = false;
@@ -47,15 +49,16 @@ void run(const CorrespondArgs& a) {
     processing::CorrespondenceOptions options;
     options.levels = a.levels;
     if (a.levels < 0 || a.levels > 4) throw_error(ErrorCode::kInvalidArgument, "--levels must be between 0 and 4");
-    const auto refine = processing::parse_refine_method(a.refine);
+    const std::string method = !a.refine.empty() ? a.refine : a.neutral.empty() ? "none" : "nicp";
+    const auto refine = processing::parse_refine_method(method);
     if (!refine) throw_error(ErrorCode::kInvalidArgument, "--refine takes none, nicp, flow or both, not \"" + a.refine + "\"");
     const bool nicp = *refine == processing::RefineMethod::kNicp || *refine == processing::RefineMethod::kBoth;
     const bool flow = processing::refine_method_uses_colour(*refine);
     if (flow && (a.colour.empty() || a.neutral_scan.empty() || a.neutral_colour.empty()))
-        throw_error(ErrorCode::kInvalidArgument, "--refine " + a.refine +
+        throw_error(ErrorCode::kInvalidArgument, "--refine " + method +
                                                      " needs --colour (the scan's colour image), --neutral-scan (the neutral's raw scan, with uv) and --neutral-colour");
     if (*refine != processing::RefineMethod::kNone && (a.demo || a.neutral.empty()))
-        throw_error(ErrorCode::kInvalidArgument, "--refine " + a.refine + " needs --neutral (the subject's corresponded neutral) and a --scan");
+        throw_error(ErrorCode::kInvalidArgument, "--refine " + method + " needs --neutral (the subject's corresponded neutral) and a --scan");
     if (a.demo) {
         progress("loading the face model", a.json);
         const auto& model = processing::default_face_model();
@@ -117,7 +120,7 @@ void run(const CorrespondArgs& a) {
     write_ply(a.out, result.mesh);
     if (a.json) {
         auto j = report_json(result, seconds);
-        j["refine"] = {{"method", a.refine}};
+        j["refine"] = {{"method", method}};
         if (refined)
             j["refine"].update({{"data_mm", to_json(refined->data_mm)},
                                 {"landmark_mm", to_json(refined->landmark_mm)},
@@ -135,7 +138,7 @@ void run(const CorrespondArgs& a) {
         print_table(result);
         if (refined)
             std::printf("refined (%s): moved %.3f mean / %.3f max mm, point-to-plane residual %.3f mm, %d vertices kept (holes), %.0f ms\n",
-                        a.refine.c_str(), refined->moved_mm.mean, refined->moved_mm.max, refined->data_mm.mean, refined->kept_count,
+                        method.c_str(), refined->moved_mm.mean, refined->moved_mm.max, refined->data_mm.mean, refined->kept_count,
                         refined->total_ms);
         if (photometric)
             std::printf("refined (flow): moved %.3f mean / %.3f max mm, %.0f %% of the vertices with a consistent flow, %d kept, %.0f ms\n",
@@ -156,7 +159,7 @@ void add_correspond_command(CLI::App& app, int& exit_status) {
     cmd->add_option("--landmarks", args->landmarks, "landmark file: {\"units\":\"mm\",\"landmarks\":[{\"name\":..,\"position\":[x,y,z]}]}");
     cmd->add_option("--out", args->out, "output mesh (.ply); with --demo optional");
     cmd->add_option("--levels", args->levels, "subdivision levels after the base mesh (0-4)")->capture_default_str();
-    cmd->add_option("--refine", args->refine, "refine an expression against its neutral: none, nicp (non-rigid ICP), flow (optical flow between the colour images) or both (nicp, then flow)")
+    cmd->add_option("--refine", args->refine, "refine an expression against its neutral: none, nicp (non-rigid ICP), flow (optical flow between the colour images) or both (nicp, then flow); default nicp with --neutral, none without")
         ->capture_default_str();
     cmd->add_option("--neutral", args->neutral, "with --refine: the subject's corresponded neutral (.ply from correspond)");
     cmd->add_option("--colour", args->colour, "with --refine flow|both: the scan's registered colour image (.png; the scan's uv index it)");

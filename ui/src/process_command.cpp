@@ -15,7 +15,7 @@ namespace {
 struct ProcessArgs {
     std::string data;
     int workers = 2;
-    std::string refine = "none";
+    std::string refine = "nicp";  // the station's default (PipelineOptions::refine)
     std::vector<std::string> reprocess;  // subject codes to queue again first
     bool json = false;
 };
@@ -57,7 +57,7 @@ void add_process_command(CLI::App& app, int& exit_status) {
     auto* cmd = app.add_subcommand("process", "Run the queued processing jobs (correspondence, alignment, displacement matrices)");
     cmd->add_option("--data", args->data, "data directory (default: $FACESTATION_DATA, else the XDG data folder)");
     cmd->add_option("--workers", args->workers, "parallel workers")->capture_default_str();
-    cmd->add_option("--refine", args->refine, "refine each expression's correspondence against the neutral: none, nicp (non-rigid ICP), flow (optical flow between the colour images) or both")
+    cmd->add_option("--refine", args->refine, "refine each expression's correspondence against the neutral: none, nicp (non-rigid ICP), flow (optical flow between the colour images) or both (default nicp)")
         ->capture_default_str();
     cmd->add_option("--reprocess", args->reprocess, "subject code(s) to queue again first (with or without --refine)");
     cmd->add_flag("--json", args->json, "one JSON object with the jobs run");

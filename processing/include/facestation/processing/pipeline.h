@@ -28,7 +28,9 @@ struct PipelineOptions {
     QualityOptions quality;
     // The refinement of each expression's correspondence against the neutral: kNicp (nonrigid_refinement.h),
     // kFlow (photometric_refinement.h; needs both scans' colour images), kBoth (NICP, then flow from its result).
-    RefineMethod refine = RefineMethod::kNone;
+    // NICP is the default: on 10 held-out simulated people it beat the bare correspondence on mean and
+    // p95 in every expression, landmark mode and lens (24 of 24; flow and both did not: README).
+    RefineMethod refine = RefineMethod::kNicp;
     NonrigidOptions nonrigid;
     PhotometricOptions photometric;
 };
