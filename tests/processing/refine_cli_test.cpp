@@ -64,6 +64,13 @@ TEST(RefineCli, EveryMethodNameIsAcceptedAndAnUnknownOneIsAOneLineError) {
     EXPECT_NE(colourless.status, 0);
     EXPECT_NE(colourless.last_err_line().find("needs --colour"), std::string::npos) << colourless.err;
     EXPECT_FALSE(fs::exists(dir / "joy_bad.ply"));
+    // Every command that processes takes the same choice, and refuses a bad one before doing anything.
+    for (const std::string command : {"process", "enrol --sim", "serve --sim --port 0", "fleet submit S-X"}) {
+        const testing::CliRun r = testing::run_shell(dir, cli + " " + command + " --refine optical --data " + d("station"));
+        EXPECT_NE(r.status, 0) << command;
+        EXPECT_NE(r.last_err_line().find("--refine takes none, nicp, flow or both"), std::string::npos) << command << ": " << r.err;
+    }
+    EXPECT_FALSE(fs::exists(dir / "station" / "catalogue.db"));
     fs::remove_all(dir);
 }
 

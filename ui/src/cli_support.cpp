@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "facestation/core/error.h"
+#include "facestation/processing/pipeline.h"
 
 namespace facestation::ui {
 
@@ -53,6 +54,13 @@ void progress(const std::string& what, bool quiet) {
 
 nlohmann::json to_json(const DistanceStats& stats) {
     return {{"mean", stats.mean}, {"p95", stats.p95}, {"max", stats.max}};
+}
+
+processing::RefineMethod parse_refine_option(const std::string& text) {
+    if (text.empty()) return processing::PipelineOptions{}.refine;
+    const auto method = processing::parse_refine_method(text);
+    if (!method) throw_error(ErrorCode::kInvalidArgument, "--refine takes none, nicp, flow or both, not \"" + text + "\"");
+    return *method;
 }
 
 }  // namespace facestation::ui

@@ -24,6 +24,7 @@ struct EnrolArgs {
     std::string truth;
     std::string behaviour = "scripted";
     std::string poses, auto_landmarks = "auto", landmarks_model;
+    std::string refine;  // empty: the pipeline's default
     bool kiosk = false;
     int auto_landmarks_min_subjects = 10;
     double landmark_review_below = -1.0;
@@ -57,6 +58,7 @@ void run(const EnrolArgs& a) {
         throw_error(ErrorCode::kUnsupported,
                     "enrol without --sim needs the station's hardware and an operator screen (the web UI); use --sim here");
     if (!(a.time_scale > 0.0 && a.time_scale <= 10.0)) throw_error(ErrorCode::kInvalidArgument, "--time-scale must be in (0, 10]");
+    const auto refine = parse_refine_option(a.refine);
     const auto dir = a.data.empty() ? storage::default_data_dir() : std::filesystem::path(a.data);
     storage::CatalogueOptions co;
     co.create = true;
@@ -109,6 +111,7 @@ void run(const EnrolArgs& a) {
     if (!a.no_process && result.summary.step == capture::EnrolmentStep::kProcessingQueued) {
         capture::JobRunOptions jo;
         jo.events = &events;
+        jo.pipeline.refine = refine;
         jobs = capture::run_processing_jobs(dir, jo);
         for (const auto& j : jobs)
             if (!j.succeeded) throw_error(ErrorCode::kInternal, "processing failed: " + j.error);
@@ -167,6 +170,7 @@ void add_enrol_command(CLI::App& app, int& exit_status) {
     cmd->add_option("--landmarks-model", args->landmarks_model, "the landmarks model's name (default: the newest)");
     cmd->add_option("--landmark-review-below", args->landmark_review_below, "ask for a review of fits whose confidence is below this (default: the fit's 0.5)");
     cmd->add_flag("--no-process", args->no_process, "leave the processing job queued");
+    cmd->add_option("--refine", args->refine, "the processing's refinement: none, nicp, flow or both (default: as `process`, nicp)");
     cmd->add_flag("--no-fleet-sync", args->no_fleet_sync, "on a station in a fleet, do not send to the centre in the background (fleet sync does it later)");
     cmd->add_flag("--json", args->json, "every event as a JSON line, then a summary object");
     cmd->callback([args, &exit_status] { exit_status = run_reporting_errors(args->json, [&] { run(*args); }); });

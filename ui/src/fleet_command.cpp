@@ -28,7 +28,7 @@ using nlohmann::json;
 namespace st = facestation::storage;
 
 struct FleetArgs {
-    std::string data, central, store, station, bucket = "facestation", subject, refine = "none";
+    std::string data, central, store, station, bucket = "facestation", subject, refine;  // refine: empty is the pipeline's default
     std::vector<std::string> secrets, codes;
     bool json = false, once = false;
     int retries = 6, max_attempts = 3;
@@ -132,8 +132,8 @@ json central_jobs(const st::FleetConfig& config, std::string& error) {
 }
 
 int run_submit(const FleetArgs& a) {
-    const auto refine = processing::parse_refine_method(a.refine);
-    if (!refine) throw_error(ErrorCode::kInvalidArgument, "--refine takes none, nicp, flow or both, not \"" + a.refine + "\"");
+    // The same default as local `process`, so that a pooled job's results equal the local ones.
+    const auto refine = parse_refine_option(a.refine);
     if (a.max_attempts < 1 || a.max_attempts > 100) throw_error(ErrorCode::kInvalidArgument, "--max-attempts must be between 1 and 100");
     const auto dir = data_dir(a);
     const auto config = st::load_fleet_config(dir);
@@ -150,7 +150,7 @@ int run_submit(const FleetArgs& a) {
     st::apply_fleet_secrets(config.secrets);
     auto queue = st::FleetJobQueue::open(config.central, config.station);
     processing::PipelineOptions po;
-    po.refine = *refine;
+    po.refine = refine;
     const auto options_json = capture::pipeline_options_json(po);
     json list = json::array();
     for (const auto& code : a.codes) {
@@ -311,7 +311,7 @@ void add_fleet_command(CLI::App& app, int& exit_status) {
         }
         if (name == "submit") {
             sub->add_option("CODE", args->codes, "subject pseudonym(s) or id(s)")->required();
-            sub->add_option("--refine", args->refine, "refinement: none, nicp, flow or both (default none)");
+            sub->add_option("--refine", args->refine, "refinement: none, nicp, flow or both (default: as `process`, nicp)");
             sub->add_option("--max-attempts", args->max_attempts, "attempts before the job is dead (default 3)");
         }
         if (name == "sync") {

@@ -15,7 +15,7 @@ namespace {
 struct ProcessArgs {
     std::string data;
     int workers = 2;
-    std::string refine = "nicp";  // the station's default (PipelineOptions::refine)
+    std::string refine;  // empty: the station's default (PipelineOptions::refine)
     std::vector<std::string> reprocess;  // subject codes to queue again first
     bool json = false;
 };
@@ -25,8 +25,7 @@ void run(const ProcessArgs& a) {
     const auto dir = a.data.empty() ? storage::default_data_dir() : std::filesystem::path(a.data);
     capture::EventBus events;
     if (!a.json) events.subscribe([](const capture::Event& e) { progress(e.message); });
-    const auto refine = processing::parse_refine_method(a.refine);
-    if (!refine) throw_error(ErrorCode::kInvalidArgument, "--refine takes none, nicp, flow or both, not \"" + a.refine + "\"");
+    const auto refine = parse_refine_option(a.refine);
     if (!a.reprocess.empty()) {
         storage::Catalogue catalogue(dir);
         for (const auto& code : a.reprocess) {
@@ -37,7 +36,7 @@ void run(const ProcessArgs& a) {
     }
     capture::JobRunOptions o;
     o.workers = a.workers;
-    o.pipeline.refine = *refine;
+    o.pipeline.refine = refine;
     o.events = &events;
     const auto outcomes = capture::run_processing_jobs(dir, o);
     int failed = 0;

@@ -23,7 +23,7 @@ struct ServeArgs {
     int countdown_s = 3;
     std::uint64_t subject_seed = 1;
     std::vector<std::string> sim_retake;
-    std::string auto_landmarks = "auto", landmarks_model;
+    std::string auto_landmarks = "auto", landmarks_model, refine;
     int auto_landmarks_min_subjects = 10;
 };
 
@@ -32,6 +32,7 @@ void run(const ServeArgs& a) {
         throw_error(ErrorCode::kUnsupported, "serve without --sim needs the station's hardware; use --sim here");
     if (!(a.time_scale > 0.0 && a.time_scale <= 10.0)) throw_error(ErrorCode::kInvalidArgument, "--time-scale must be in (0, 10]");
     if (a.port < 0 || a.port > 65535) throw_error(ErrorCode::kInvalidArgument, "--port must be 0-65535");
+    parse_refine_option(a.refine);  // a bad value is a one-line error before anything is created
     server::ServerOptions o;
     o.data_dir = a.data.empty() ? storage::default_data_dir() : std::filesystem::path(a.data);
     {
@@ -55,6 +56,7 @@ void run(const ServeArgs& a) {
     o.sim_still = a.sim_still;
     o.operator_wait_s = a.operator_wait_s;
     o.process = !a.no_process;
+    o.refine = a.refine;
     o.fleet_sync = !a.no_fleet_sync;
     if (!capture::parse_auto_landmark_mode(a.auto_landmarks))
         throw_error(ErrorCode::kInvalidArgument, "--auto-landmarks must be on, off or auto, not \"" + a.auto_landmarks + "\"");
@@ -105,6 +107,7 @@ void add_serve_command(CLI::App& app, int& exit_status) {
     cmd->add_option("--operator-wait", a->operator_wait_s, "seconds a pose out of attempts waits for the console before it is accepted anyway")
         ->capture_default_str();
     cmd->add_flag("--no-process", a->no_process, "leave processing jobs queued");
+    cmd->add_option("--refine", a->refine, "the processing's refinement: none, nicp, flow or both (default: as `process`, nicp)");
     cmd->add_flag("--no-fleet-sync", a->no_fleet_sync,
                   "on a station in a fleet, do not send to the centre in the background (GET /api/fleet still shows the backlog)");
     cmd->add_option("--auto-landmarks", a->auto_landmarks,

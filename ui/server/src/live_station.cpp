@@ -8,6 +8,7 @@
 
 #include "facestation/capture/processing_jobs.h"
 #include "facestation/core/error.h"
+#include "facestation/ui/cli_support.h"
 #include "facestation/drivers/device_factory.h"
 #include "facestation/drivers/sim_camera.h"
 #include "facestation/processing/face_model.h"
@@ -420,6 +421,7 @@ void LiveStation::processing_loop() {
             capture::JobRunOptions jo;
             jo.workers = 1;  // the other core serves the station
             jo.events = &processing_events_;
+            jo.pipeline.refine = ui::parse_refine_option(options_.refine);  // checked by serve before the start
             const auto outcomes = capture::run_processing_jobs(options_.data_dir, jo);
             if (!outcomes.empty()) fleet_sync_.wake();  // the matrices go to the centre too
         } catch (const std::exception& e) {

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "facestation/core/stats.h"
+#include "facestation/processing/nonrigid_refinement.h"
 
 namespace facestation::ui {
 
@@ -21,6 +22,11 @@ int run_reporting_errors(bool json, const std::function<void()>& body);
 void progress(const std::string& what, bool quiet = false);
 
 nlohmann::json to_json(const DistanceStats& stats);
+
+// A --refine value: none, nicp, flow or both; empty is the pipeline's default (PipelineOptions::refine),
+// so that every command that processes (process, enrol, serve, fleet submit) defaults alike. Throws
+// Error(kInvalidArgument) naming the bad value.
+processing::RefineMethod parse_refine_option(const std::string& text);
 
 // The registry of subcommands. A command file registers a function that adds its subcommand to the
 // app and, when the subcommand runs, stores its exit status:

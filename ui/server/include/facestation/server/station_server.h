@@ -35,6 +35,7 @@ struct ServerOptions {
     bool sim_still = false;               // the simulated person spoils nothing else (deterministic tests)
     double operator_wait_s = 30.0;        // how long a pose out of attempts waits for the console, then accepted anyway
     bool process = true;                  // run queued processing jobs
+    std::string refine;                   // their refinement: none | nicp | flow | both; empty: the pipeline's default
     std::string auto_landmarks = "auto";  // off | auto (when the catalogue has a landmarks model) | on (capture/station.h)
     int auto_landmarks_min_subjects = 10; // the smallest landmarks model the station uses
     std::string landmarks_model;          // its name; empty: the newest
