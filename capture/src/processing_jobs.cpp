@@ -29,36 +29,6 @@ nlohmann::json stats_json(const DistanceStats& s) { return {{"mean", s.mean}, {"
 
 }  // namespace
 
-SubjectInputs select_subject_inputs(storage::SubjectId subject, std::vector<storage::Capture> captures,
-                                    const std::function<std::vector<storage::LandmarkSet>(storage::CaptureId)>& landmarks_of) {
-    SubjectInputs in;
-    in.subject = subject;
-    std::map<std::string, storage::Capture> chosen;
-    for (auto& c : captures) {
-        if (c.verdict != storage::CaptureVerdict::kAccepted) continue;
-        const auto it = chosen.find(c.pose);
-        if (it == chosen.end() || it->second.id < c.id) chosen[c.pose] = std::move(c);
-    }
-    if (!chosen.count("neutral"))
-        throw_error(ErrorCode::kNotFound, "subject " + std::to_string(subject.value) + " has no accepted neutral capture");
-    auto add = [&](const storage::Capture& c) {
-        auto sets = landmarks_of(c.id);
-        if (sets.empty())
-            throw_error(ErrorCode::kNotFound, "capture " + std::to_string(c.id.value) + " (" + c.pose + ") has no landmarks: set them with `facestation landmarks set`");
-        in.captures.push_back(c);
-        in.landmarks.push_back(std::move(sets.back()));
-    };
-    add(chosen.at("neutral"));
-    for (const auto& [pose, c] : chosen)
-        if (pose != "neutral") add(c);
-    return in;
-}
-
-SubjectInputs select_subject_inputs(const storage::Catalogue& catalogue, storage::SubjectId subject) {
-    return select_subject_inputs(subject, catalogue.subject_captures(subject),
-                                 [&](storage::CaptureId c) { return catalogue.landmarks(c); });
-}
-
 std::string pipeline_options_json(const processing::PipelineOptions& options) {
     return nlohmann::json{{"refine", processing::refine_method_name(options.refine)}}.dump();
 }
@@ -72,18 +42,6 @@ processing::PipelineOptions pipeline_options_from_json(const std::string& text) 
     if (!refine) throw_error(ErrorCode::kInvalidArgument, "job options: unknown refinement \"" + name + "\"");
     options.refine = *refine;
     return options;
-}
-
-std::string subject_inputs_digest(const SubjectInputs& inputs, const std::string& options_json) {
-    nlohmann::json j{{"subject", inputs.subject.value}, {"options", options_json}};
-    auto& caps = j["captures"] = nlohmann::json::array();
-    for (std::size_t i = 0; i < inputs.captures.size(); ++i) {
-        const auto& c = inputs.captures[i];
-        nlohmann::json files = nlohmann::json::object();
-        for (const auto& f : c.files) files[f.role] = f.sha256;
-        caps.push_back({{"id", c.id.value}, {"pose", c.pose}, {"files", files}, {"landmarks", inputs.landmarks[i].id.value}});
-    }
-    return storage::sha256_hex(j.dump());
 }
 
 SubjectComputation compute_subject_results(const SubjectInputs& inputs, const RawFileReader& read,

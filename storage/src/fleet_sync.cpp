@@ -390,6 +390,20 @@ int apply_job_results(const fs::path& data_dir, const FleetConfig& config, const
             queue.mark_applied(job.id);  // erased here meanwhile: nothing to apply
             continue;
         }
+        // Results of inputs this station no longer has (new landmarks, a redo since the submission)
+        // would overwrite the newer ones' results: they are set aside, and the subject is submitted again.
+        std::string current;
+        try {
+            current = subject_inputs_digest(select_subject_inputs(catalogue, subject), job.options_json);
+        } catch (const Error& e) {
+            if (e.code() != ErrorCode::kNotFound) throw;
+        }
+        if (current != job.inputs_sha256) {
+            say("job " + std::to_string(job.id) + ": results not applied: subject " + std::to_string(job.subject_id) +
+                "'s captures or landmarks changed since it was submitted (submit it again)");
+            queue.mark_applied(job.id);
+            continue;
+        }
         std::vector<ResultBlob> blobs;
         for (const auto& row : queue.results(job.id)) {
             ResultBlob b;

@@ -2,10 +2,12 @@
 // blob form (processing_results.h).
 #include "facestation/storage/processing_results.h"
 
+#include <map>
 #include <nlohmann/json.hpp>
 
 #include "facestation/core/error.h"
 #include "facestation/storage/blob_format.h"
+#include "facestation/storage/sha256.h"
 
 namespace facestation::storage {
 
@@ -71,6 +73,48 @@ ProcessingResults decode_processing_results(SubjectId subject, const std::vector
         r.displacements.push_back(std::move(d));
     }
     return r;
+}
+
+SubjectInputs select_subject_inputs(SubjectId subject, std::vector<Capture> captures,
+                                    const std::function<std::vector<LandmarkSet>(CaptureId)>& landmarks_of) {
+    SubjectInputs in;
+    in.subject = subject;
+    std::map<std::string, Capture> chosen;
+    for (auto& c : captures) {
+        if (c.verdict != CaptureVerdict::kAccepted) continue;
+        const auto it = chosen.find(c.pose);
+        if (it == chosen.end() || it->second.id < c.id) chosen[c.pose] = std::move(c);
+    }
+    if (!chosen.count("neutral"))
+        throw_error(ErrorCode::kNotFound, "subject " + std::to_string(subject.value) + " has no accepted neutral capture");
+    auto add = [&](const Capture& c) {
+        auto sets = landmarks_of(c.id);
+        if (sets.empty())
+            throw_error(ErrorCode::kNotFound, "capture " + std::to_string(c.id.value) + " (" + c.pose + ") has no landmarks: set them with `facestation landmarks set`");
+        in.captures.push_back(c);
+        in.landmarks.push_back(std::move(sets.back()));
+    };
+    add(chosen.at("neutral"));
+    for (const auto& [pose, c] : chosen)
+        if (pose != "neutral") add(c);
+    return in;
+}
+
+SubjectInputs select_subject_inputs(const Catalogue& catalogue, SubjectId subject) {
+    return select_subject_inputs(subject, catalogue.subject_captures(subject),
+                                 [&](CaptureId c) { return catalogue.landmarks(c); });
+}
+
+std::string subject_inputs_digest(const SubjectInputs& inputs, const std::string& options_json) {
+    nlohmann::json j{{"subject", inputs.subject.value}, {"options", options_json}};
+    auto& caps = j["captures"] = nlohmann::json::array();
+    for (std::size_t i = 0; i < inputs.captures.size(); ++i) {
+        const auto& c = inputs.captures[i];
+        nlohmann::json files = nlohmann::json::object();
+        for (const auto& f : c.files) files[f.role] = f.sha256;
+        caps.push_back({{"id", c.id.value}, {"pose", c.pose}, {"files", files}, {"landmarks", inputs.landmarks[i].id.value}});
+    }
+    return sha256_hex(j.dump());
 }
 
 }  // namespace facestation::storage

@@ -232,6 +232,37 @@ TEST_F(FleetWorker, ResultsEqualLocalProcessingByteForByteAndReachTheStation) {
     for (const auto& key : vertex_keys) EXPECT_FALSE(store.contains(key)) << key;
 }
 
+TEST_F(FleetWorker, ResultsOfInputsTheStationNoLongerHasAreNotApplied) {
+    submit();
+    auto r = run(kCli + worker_args("w1") + " --once --json");
+    ASSERT_EQ(r.status, 0) << r.err;
+    ASSERT_EQ(nlohmann::json::parse(r.out)["done"], 1);
+    // Meanwhile the operator corrects the neutral's landmarks at the station: a newer set.
+    {
+        Catalogue cat(station_);
+        for (const auto& capture : cat.subject_captures(storage::SubjectId(subject_)))
+            if (capture.pose == "neutral") {
+                auto set = cat.landmarks(capture.id).back();
+                set.source = storage::LandmarkSource::kManual;
+                cat.add_landmarks(set);
+            }
+    }
+    r = run(kCli + " fleet sync --once --data " + q(station_));  // not --json: the progress lines say why
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_NE(r.err.find("changed since it was submitted"), std::string::npos) << r.err;
+    storage::CatalogueOptions ro;
+    ro.read_only = true;
+    EXPECT_EQ(Catalogue(station_, ro).info().displacements, 0);  // nothing of the old inputs stored
+    // Submitted again, the new inputs are a new job, and its results are applied.
+    submit();
+    r = run(kCli + worker_args("w1") + " --once --json");
+    ASSERT_EQ(r.status, 0) << r.err;
+    r = run(kCli + " fleet sync --once --json --data " + q(station_));
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_EQ(nlohmann::json::parse(r.out)["results_applied"], 1);
+    EXPECT_EQ(Catalogue(station_, ro).info().displacements, 1);
+}
+
 TEST_F(FleetWorker, KilledWorkersLeaseExpiresAndAnotherFinishesTheJobOnce) {
     const auto job = std::to_string(submit()["job"].get<std::int64_t>());
     const pid_t a = spawn_worker("wa", " --lease-ms 1500");

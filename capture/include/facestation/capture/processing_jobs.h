@@ -35,27 +35,16 @@ struct SubjectProcessing {
     std::vector<std::pair<std::string, processing::PoseAlignment>> alignments;
 };
 
-// What a subject's processing reads: the newest accepted capture of each pose (a redo in a later
-// session supersedes the earlier one), neutral first, each with its newest landmark set.
-struct SubjectInputs {
-    storage::SubjectId subject;
-    std::vector<storage::Capture> captures;       // neutral first, then by pose name
-    std::vector<storage::LandmarkSet> landmarks;  // one per capture, same order
-};
-
-// From all of a subject's captures and a lookup of a capture's landmark sets (oldest first). Throws
-// Error(kNotFound) when there is no accepted neutral or a chosen capture has no landmarks.
-SubjectInputs select_subject_inputs(storage::SubjectId subject, std::vector<storage::Capture> captures,
-                                    const std::function<std::vector<storage::LandmarkSet>(storage::CaptureId)>& landmarks_of);
-SubjectInputs select_subject_inputs(const storage::Catalogue& catalogue, storage::SubjectId subject);
+// What a subject's processing reads, its selection and its digest live in storage (processing_results.h),
+// where `fleet sync` checks a pooled job's inputs against the station's before storing its results.
+using storage::select_subject_inputs;
+using storage::subject_inputs_digest;
+using storage::SubjectInputs;
 
 // The pipeline options a job carries, as JSON ({"refine": "nicp"}), and back. Throws kInvalidArgument.
 std::string pipeline_options_json(const processing::PipelineOptions& options);
 processing::PipelineOptions pipeline_options_from_json(const std::string& json);
 
-// SHA-256 (hex) of what processing reads: each chosen capture's id, pose and file hashes, its landmark
-// set's id, and the options' JSON. The same inputs give the same digest on a station and a worker.
-std::string subject_inputs_digest(const SubjectInputs& inputs, const std::string& options_json);
 
 // Reads a raw file's verified bytes (kNotFound, kCorrupt).
 using RawFileReader = std::function<std::string(const storage::RawFileRef&)>;

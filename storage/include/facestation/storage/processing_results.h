@@ -6,6 +6,7 @@
 // round trip encode -> object store -> decode -> store is exact.
 #pragma once
 
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -31,6 +32,24 @@ struct ProcessingResults {
 // Stores every mesh and matrix in one transaction (replacing earlier results). Throws kNotFound for an
 // unknown subject or capture (erased meanwhile), and what the catalogue throws.
 void store_processing_results(Catalogue& catalogue, const ProcessingResults& results);
+
+// What a subject's processing reads: the newest accepted capture of each pose (a redo in a later
+// session supersedes the earlier one), neutral first, each with its newest landmark set.
+struct SubjectInputs {
+    SubjectId subject;
+    std::vector<Capture> captures;       // neutral first, then by pose name
+    std::vector<LandmarkSet> landmarks;  // one per capture, same order
+};
+
+// From all of a subject's captures and a lookup of a capture's landmark sets (oldest first). Throws
+// Error(kNotFound) when there is no accepted neutral or a chosen capture has no landmarks.
+SubjectInputs select_subject_inputs(SubjectId subject, std::vector<Capture> captures,
+                                    const std::function<std::vector<LandmarkSet>(CaptureId)>& landmarks_of);
+SubjectInputs select_subject_inputs(const Catalogue& catalogue, SubjectId subject);
+
+// SHA-256 (hex) of what processing reads: each chosen capture's id, pose and file hashes, its landmark
+// set's id, and the options' JSON. The same inputs give the same digest on a station and a worker.
+std::string subject_inputs_digest(const SubjectInputs& inputs, const std::string& options_json);
 
 // One result as a blob: a mesh's vertex blob (encode_vertices) with its topology blob, or a matrix's
 // blob (encode_displacements) with its provenance.
