@@ -3,7 +3,6 @@
 // nothing, a SIGKILLed sync resumed, the centre stopped in the middle, an erasure carried to the
 // centre and to another station, and no secret in the configuration or the output.
 #include <signal.h>
-#include <sqlite3.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -17,6 +16,7 @@
 #include "facestation/storage/catalogue.h"
 #include "facestation/storage/schema_concepts.h"
 #include "facestation/storage/sha256.h"
+#include "fleet_compare.h"
 #include "fleet_support.h"
 
 namespace facestation::storage {
@@ -25,125 +25,15 @@ namespace {
 namespace fs = std::filesystem;
 using facestation::testing::CliRun;
 using facestation::testing::run_shell;
-using Rows = std::vector<std::vector<std::string>>;
 
 const std::string kCli = FACESTATION_CLI;
 
 std::string q(const std::string& s) { return "'" + s + "'"; }
 
-std::string render_real(double v) {
-    char buf[40];
-    std::snprintf(buf, sizeof buf, "%.17g", v);
-    return buf;
-}
-
-// A station's data dir with `subjects` subjects: consent, a session, two accepted captures with a
-// raw file each (`raw_bytes`), landmarks, a mesh and a displacement matrix.
-void make_station(const fs::path& dir, const std::string& station, int subjects, std::size_t raw_bytes,
-                  std::uint64_t seed) {
-    Catalogue cat(dir, testing::create_options());
-    for (int i = 0; i < subjects; ++i) {
-        const auto s = cat.add_subject({"", "Person " + std::to_string(seed + i)});
-        cat.record_consent(s, {"capture", "research"}, "op");
-        const auto session = cat.open_session({s, station, "op", SessionMode::kOperator, std::nullopt});
-        CaptureId first;
-        for (int k = 0; k < 2; ++k) {
-            const auto c =
-                cat.add_capture(testing::synthetic_capture(session, k ? "smile" : "neutral", 1, seed * 100 + i * 2 + k, raw_bytes));
-            if (k == 0) first = c;
-        }
-        LandmarkSet set;
-        set.capture = first;
-        set.author = "test";
-        set.names = testing::landmark_names(8);
-        set.positions = testing::random_landmarks(seed + i, 8);
-        cat.add_landmarks(set);
-        cat.put_mesh(first, 0, testing::grid_mesh(seed + i, 6));
-        NewDisplacements d;
-        d.subject = s;
-        d.pose = "smile";
-        d.capture = first;
-        d.D = testing::random_displacements(seed + i, 200);
-        cat.put_displacements(d);
-        cat.set_session_state(session, SessionState::kCompleted);
-    }
-}
-
-// One table's rows, rendered alike on both sides: blobs by their SHA-256, reals as %.17g.
-Rows local_rows(const fs::path& dir, const TableConcept& t) {
-    sqlite3* db = nullptr;
-    sqlite3_open_v2((dir / "catalogue.db").c_str(), &db, SQLITE_OPEN_READONLY, nullptr);
-    std::string cols;
-    for (const auto& c : t.columns) cols += (cols.empty() ? "" : ", ") + std::string(c.name);
-    sqlite3_stmt* st = nullptr;
-    EXPECT_EQ(sqlite3_prepare_v2(db, ("SELECT " + cols + " FROM " + std::string(t.name)).c_str(), -1, &st, nullptr),
-              SQLITE_OK);
-    Rows rows;
-    while (sqlite3_step(st) == SQLITE_ROW) {
-        std::vector<std::string> row;
-        for (std::size_t i = 0; i < t.columns.size(); ++i) {
-            const int c = static_cast<int>(i);
-            if (sqlite3_column_type(st, c) == SQLITE_NULL) {
-                row.push_back("NULL");
-                continue;
-            }
-            const auto* p = static_cast<const char*>(sqlite3_column_blob(st, c));
-            const std::string bytes(p ? p : "", static_cast<std::size_t>(sqlite3_column_bytes(st, c)));
-            switch (t.columns[i].type) {
-                case ColumnType::kReal: row.push_back(render_real(sqlite3_column_double(st, c))); break;
-                case ColumnType::kBlob: row.push_back(sha256_hex(bytes)); break;
-                default: row.push_back(bytes);
-            }
-        }
-        rows.push_back(row);
-    }
-    sqlite3_finalize(st);
-    sqlite3_close(db);
-    std::sort(rows.begin(), rows.end());
-    return rows;
-}
-
-Rows central_rows(const std::string& url, const TableConcept& t, const std::string& station) {
-    std::string cols;
-    for (const auto& c : t.columns)
-        cols += (cols.empty() ? "" : ", ") +
-                (c.type == ColumnType::kBlob ? "encode(sha256(" + std::string(c.name) + "), 'hex')" : std::string(c.name));
-    pqxx::connection conn(url);
-    pqxx::read_transaction tx(conn);
-    const auto result = tx.exec("SELECT " + cols + " FROM " + std::string(t.name) + " WHERE station = " + tx.quote(station));
-    Rows rows;
-    for (const auto& r : result) {
-        std::vector<std::string> row;
-        for (std::size_t i = 0; i < t.columns.size(); ++i) {
-            const auto& f = r[static_cast<int>(i)];
-            if (f.is_null()) row.push_back("NULL");
-            else if (t.columns[i].type == ColumnType::kReal) row.push_back(render_real(f.as<double>()));
-            else row.push_back(f.c_str());
-        }
-        rows.push_back(row);
-    }
-    std::sort(rows.begin(), rows.end());
-    return rows;
-}
-
-// The station's subject tables equal the centre's rows of that station.
-void expect_identical(const fs::path& dir, const std::string& url, const std::string& station) {
-    for (const auto& t : catalogue_concepts()) {
-        const std::string name(t.name);
-        if (name == "models" || name == "model_training_set" || name == "jobs" || name == "audit_log") continue;
-        auto local = local_rows(dir, t);
-        EXPECT_EQ(central_rows(url, t, station), local) << name;
-        if (name == "subjects") {
-            EXPECT_FALSE(local.empty());
-        }
-    }
-}
-
-int central_count(const std::string& url, const std::string& sql) {
-    pqxx::connection c(url);
-    pqxx::read_transaction tx(c);
-    return tx.exec1(sql)[0].as<int>();
-}
+using fleet_compare::central_count;
+using fleet_compare::expect_identical;
+using fleet_compare::local_rows;
+using fleet_compare::make_station;
 
 class FleetSync : public ::testing::Test {
 protected:

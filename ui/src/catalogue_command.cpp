@@ -5,15 +5,14 @@
 #include <cstdio>
 #include <cstdlib>
 #include <ctime>
-#include <fstream>
 #include <iostream>
 #include <memory>
-#include <set>
 
 #include "facestation/core/error.h"
 #include "facestation/storage/catalogue.h"
 #include "facestation/storage/central_catalogue.h"
 #include "facestation/storage/data_dir.h"
+#include "facestation/storage/fleet_sync.h"
 #include "facestation/storage/object_store.h"
 #include "facestation/storage/subject_archive.h"
 #include "facestation/ui/cli_support.h"
@@ -233,26 +232,8 @@ int run_erase(const CatalogueArgs& a) {
     return 0;
 }
 
-// KEY=VALUE secrets files into the environment, the environment winning, as `fleet` does for a
-// station (storage/fleet_sync.h); only the keys libpq and the object store read.
-void apply_secrets(const std::vector<std::string>& files) {
-    static const std::set<std::string> kKeys = {"FACESTATION_S3_ACCESS_KEY", "FACESTATION_S3_SECRET_KEY", "PGPASSFILE",
-                                                "PGPASSWORD"};
-    for (const auto& path : files) {
-        std::ifstream in(path);
-        if (!in) throw_error(ErrorCode::kNotFound, "cannot read the secrets file " + path);
-        std::string line;
-        while (std::getline(in, line)) {
-            const auto eq = line.find('=');
-            if (eq == std::string::npos || line[0] == '#') continue;
-            const auto key = line.substr(0, eq);
-            if (kKeys.count(key)) setenv(key.c_str(), line.substr(eq + 1).c_str(), 0);
-        }
-    }
-}
-
 int run_central_check(const CatalogueArgs& a) {
-    apply_secrets(a.secrets);
+    st::apply_fleet_secrets(a.secrets);  // the same files and rules as a station's `fleet` commands
     st::CentralOptions options;
     options.actor = "check";
     options.schema_version = 0;  // look at the schema as it is: never migrate it
