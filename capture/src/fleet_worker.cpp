@@ -33,9 +33,11 @@ bool stopping(const FleetWorkerOptions& o) { return o.stop && o.stop->load(); }
 // centre is retried at the next beat: the lease has two more beats of slack.
 class Heartbeat {
 public:
-    Heartbeat(const std::string& central, std::int64_t job, std::string token, std::int64_t lease_ms)
-        : thread_([this, central, job, token = std::move(token), lease_ms] {
-              std::optional<st::FleetJobQueue> queue;
+    // `queue` is the worker's heartbeat connection, kept from job to job (opening one checks the
+    // centre's migrations); only this thread uses it while the job runs.
+    Heartbeat(const std::string& central, std::optional<st::FleetJobQueue>& queue, std::int64_t job, std::string token,
+              std::int64_t lease_ms)
+        : thread_([this, central, &queue, job, token = std::move(token), lease_ms] {
               const auto period = std::chrono::milliseconds(std::max<std::int64_t>(50, lease_ms / 3));
               std::unique_lock lock(mutex_);
               while (!done_) {
@@ -104,7 +106,7 @@ FleetWorkerReport run_fleet_worker(const FleetWorkerOptions& o, const std::funct
 
     FleetWorkerReport report;
     report.name = name;
-    std::optional<st::FleetJobQueue> queue;
+    std::optional<st::FleetJobQueue> queue, heartbeat_queue;
     int connection_failures = 0;
     bool connected = false;
     int claims = 0;
@@ -134,7 +136,7 @@ FleetWorkerReport run_fleet_worker(const FleetWorkerOptions& o, const std::funct
                 ", attempt " + std::to_string(job->attempts) + " of " + std::to_string(job->max_attempts));
             std::string error;
             {
-                Heartbeat heartbeat(o.central, job->id, job->lease_token, o.lease_ms);
+                Heartbeat heartbeat(o.central, heartbeat_queue, job->id, job->lease_token, o.lease_ms);
                 try {
                     if (job->kind != st::kFleetProcessJob) throw_error(ErrorCode::kUnsupported, "unknown job kind " + job->kind);
                     const auto pipeline = pipeline_options_from_json(job->options_json);
