@@ -2,9 +2,9 @@
 //  - dispatch latency: a job submitted (commit) until an idle worker's claim returns it, p50/p95, for
 //    a worker woken by LISTEN/NOTIFY and for one polling every 50 ms; baseline: a bare `SELECT 1`
 //    round trip on the same server in the same run. Target p95 <= 50 ms.
-//  - throughput: N jobs of one simulated subject (enrolled once by the built CLI, sent to the centre
-//    by `fleet sync`), finished by one worker and by two (threads of this process, each with its own
-//    connections, as separate machines would have). Target: two workers >= 1.8x the rate of one.
+//  - throughput: one job for each of N simulated subjects (8 FINE scans each, enrolled once by the
+//    built CLI, sent to the centre by `fleet sync`, queued by `fleet submit`), finished by one
+//    `facestation worker` process and by two. Target: two workers >= 1.8x the rate of one.
 // Without FACESTATION_FLEET_ENV every benchmark is skipped with a message.
 //   bash tests/fleet/cluster up build
 //   FACESTATION_FLEET_ENV=build/fleet-cluster.env build/bench/storage/fleet_pool_bench
@@ -28,8 +28,6 @@
 #include <thread>
 #include <vector>
 
-#include "facestation/capture/fleet_worker.h"
-#include "facestation/capture/processing_jobs.h"
 #include "facestation/core/stats.h"
 #include "facestation/storage/catalogue.h"
 #include "facestation/storage/fleet_jobs.h"
@@ -200,99 +198,124 @@ void BM_DispatchLatency_Poll50ms(benchmark::State& state) { dispatch(state, fals
 BENCHMARK(BM_DispatchLatency_ListenNotify)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(100);
 BENCHMARK(BM_DispatchLatency_Poll50ms)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(100);
 
-// One simulated subject, enrolled by the CLI and sent to the centre, for the throughput runs.
-struct Subject {
+// The throughput runs' subjects: kSubjects simulated people (neutral, six expressions and eyes
+// closed, 8 FINE scans each), enrolled by the CLI without processing and sent to the centre once.
+constexpr int kSubjects = 4;
+struct Subjects {
     fs::path dir;
-    std::int64_t id = 0;
+    std::vector<std::string> codes;
     std::string error;
 };
-const Subject& subject() {
-    static const Subject s = [] {
-        Subject s;
+const Subjects& subjects() {
+    static const Subjects s = [] {
+        Subjects s;
         auto* c = cluster();
         s.dir = fs::temp_directory_path() / ("facestation-pool-bench-" + std::to_string(getpid()));
         fs::remove_all(s.dir);
         fs::create_directories(s.dir);
         const std::string cli = FACESTATION_CLI_PATH;
         const std::string data = (s.dir / "station").string();
-        const std::string quiet = " >" + (s.dir / "log.txt").string() + " 2>&1";
-        if (std::system((cli + " enrol --sim --poses neutral,joy --no-process --behaviour still --subject-seed 9 --data " +
-                         data + quiet).c_str()) != 0 ||
-            std::system((cli + " fleet join --data " + data + " --central " + c->url + " --store " + c->s3_url +
-                         " --bucket pool-bench --station bench --secrets " + c->pg_env + " --secrets " + c->s3_env + quiet).c_str()) != 0 ||
-            std::system((cli + " fleet sync --once --data " + data + quiet).c_str()) != 0) {
-            s.error = "cannot enrol and sync the benchmark's subject (see " + (s.dir / "log.txt").string() + ")";
+        const std::string quiet = " >>" + (s.dir / "log.txt").string() + " 2>&1";
+        const auto run = [&](const std::string& args) { return std::system((cli + " " + args + quiet).c_str()) == 0; };
+        bool ok = true;
+        for (int i = 0; ok && i < kSubjects; ++i) {
+            std::fprintf(stderr, "fleet_pool_bench: enrolling subject %d of %d\n", i + 1, kSubjects);
+            ok = run("enrol --sim --no-process --behaviour still --subject-seed " + std::to_string(20 + i) + " --data " + data);
+        }
+        ok = ok && run("fleet join --data " + data + " --central " + c->url + " --store " + c->s3_url +
+                       " --bucket pool-bench --station bench --secrets " + c->pg_env + " --secrets " + c->s3_env) &&
+             run("fleet sync --once --data " + data);
+        if (!ok) {
+            s.error = "cannot enrol and sync the benchmark's subjects (see " + (s.dir / "log.txt").string() + ")";
             return s;
         }
-        s.id = st::Catalogue(s.dir / "station").subjects().at(0).id.value;
+        for (const auto& subject : st::Catalogue(s.dir / "station").subjects()) s.codes.push_back(subject.pseudonym);
         return s;
     }();
     return s;
 }
 
-// N jobs (arg 1) of the subject, finished by `workers` (arg 0) worker threads.
+// Busy CPU seconds of the whole machine (every core, /proc/stat), for cores_used_machine: it says
+// whether the machine had the cores to give, and how much the gateway and PostgreSQL took.
+double machine_busy_s() {
+    std::ifstream in("/proc/stat");
+    std::string cpu;
+    double user = 0, nice = 0, system = 0, idle = 0, iowait = 0, irq = 0, softirq = 0;
+    in >> cpu >> user >> nice >> system >> idle >> iowait >> irq >> softirq;
+    return (user + nice + system + irq + softirq) / static_cast<double>(sysconf(_SC_CLK_TCK));
+}
+
+double children_cpu_s() {
+    rusage u{};
+    getrusage(RUSAGE_CHILDREN, &u);
+    return u.ru_utime.tv_sec + u.ru_stime.tv_sec + (u.ru_utime.tv_usec + u.ru_stime.tv_usec) / 1e6;
+}
+
+// One job per subject (the subject's whole processing, as `fleet submit` queues it: the pipeline's
+// default refinement), finished by `workers` (arg 0) `facestation worker --once` processes: separate
+// processes, as separate machines would be, each with its own connections and no shared memory.
 void BM_PoolThroughput(benchmark::State& state) {
     auto* c = cluster();
     if (!c) {
         state.SkipWithError(kNoCluster);
         return;
     }
-    const auto& s = subject();
+    const auto& s = subjects();
     if (!s.error.empty()) {
         state.SkipWithError(s.error.c_str());
         return;
     }
     const int workers = static_cast<int>(state.range(0));
-    const int jobs = static_cast<int>(state.range(1));
-    static int round = 0;
-    auto queue = st::FleetJobQueue::open(c->url, "bench");
-    const st::Catalogue cat(s.dir / "station");
-    const auto inputs = facestation::capture::select_subject_inputs(cat, st::SubjectId(s.id));
-    double total_s = 0.0, cpu_s = 0.0;
+    const std::string cli = FACESTATION_CLI_PATH;
+    const std::string data = (s.dir / "station").string();
+    std::string codes;
+    for (const auto& code : s.codes) codes += " " + code;
+    double total_s = 0.0, worker_cpu_s = 0.0, machine_s = 0.0;
     int done = 0;
-    // This process's CPU time (every worker thread): cores_used = CPU / wall says whether the machine
-    // gave the workers the cores, on a machine shared with other work.
-    const auto process_cpu_s = [] {
-        rusage u{};
-        getrusage(RUSAGE_SELF, &u);
-        return u.ru_utime.tv_sec + u.ru_stime.tv_sec + (u.ru_utime.tv_usec + u.ru_stime.tv_usec) / 1e6;
-    };
     for (auto _ : state) {
         state.PauseTiming();
-        ++round;
-        for (int i = 0; i < jobs; ++i) {
-            st::FleetJobSubmit j;
-            j.station = "bench";
-            j.subject_id = s.id;
-            j.options_json = "{\"refine\":\"none\",\"round\":" + std::to_string(round) + ",\"i\":" + std::to_string(i) + "}";
-            j.inputs_sha256 = facestation::capture::subject_inputs_digest(inputs, j.options_json);
-            queue.submit(j);
+        // A subject whose last job is done gets a new one: the queue only merges jobs still open.
+        if (std::system((cli + " fleet submit --data " + data + codes + " >>" + (s.dir / "log.txt").string() + " 2>&1").c_str()) != 0) {
+            state.SkipWithError("fleet submit failed");
+            return;
         }
         state.ResumeTiming();
         const auto t0 = Clock::now();
-        const double cpu0 = process_cpu_s();
+        const double cpu0 = children_cpu_s(), busy0 = machine_busy_s();
         std::vector<std::thread> threads;
-        std::atomic<int> finished{0};
+        std::vector<fs::path> reports;
+        for (int w = 0; w < workers; ++w) reports.push_back(s.dir / ("worker-" + std::to_string(w) + ".json"));
+        std::atomic<int> failures{0};
         for (int w = 0; w < workers; ++w)
             threads.emplace_back([&, w] {
-                facestation::capture::FleetWorkerOptions o;
-                o.central = c->url;
-                o.store = c->s3_url;
-                o.bucket = "pool-bench";
-                o.name = "bench-" + std::to_string(w);
-                o.once = true;
-                finished += facestation::capture::run_fleet_worker(o).count("done");
+                const std::string cmd = cli + " worker --once --json --central " + c->url + " --store " + c->s3_url +
+                                        " --bucket pool-bench --secrets " + c->pg_env + " --secrets " + c->s3_env +
+                                        " --name bench-" + std::to_string(w) + " >" + reports[w].string() + " 2>>" +
+                                        (s.dir / "log.txt").string();
+                if (std::system(cmd.c_str()) != 0) ++failures;
             });
         for (auto& t : threads) t.join();
         total_s += std::chrono::duration<double>(Clock::now() - t0).count();
-        cpu_s += process_cpu_s() - cpu0;
-        done += finished;
+        worker_cpu_s += children_cpu_s() - cpu0;
+        machine_s += machine_busy_s() - busy0;
+        if (failures > 0) {
+            state.SkipWithError("a worker failed");
+            return;
+        }
+        for (const auto& r : reports) {
+            std::ifstream in(r);
+            const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+            // The report's "done" count: `"done":N`.
+            const auto at = text.find("\"done\":");
+            if (at != std::string::npos) done += std::atoi(text.c_str() + at + 7);
+        }
     }
-    state.counters["jobs_per_s"] = done / total_s;
+    state.counters["subjects_per_min"] = 60.0 * done / total_s;
     state.counters["jobs_done"] = done;
-    state.counters["cores_used"] = cpu_s / total_s;
+    state.counters["cores_used_workers"] = worker_cpu_s / total_s;
+    state.counters["cores_used_machine"] = machine_s / total_s;
 }
-BENCHMARK(BM_PoolThroughput)->Args({1, 6})->Args({2, 6})->Unit(benchmark::kSecond)->UseRealTime()->Iterations(1);
+BENCHMARK(BM_PoolThroughput)->Arg(1)->Arg(2)->Unit(benchmark::kSecond)->UseRealTime()->Iterations(1);
 
 }  // namespace
 

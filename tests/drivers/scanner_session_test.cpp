@@ -168,10 +168,20 @@ TEST(ScannerSession, TheDeviceAbandonsAScanWithoutKeepAlive) {
     auto station = fast_station({}, 5.0);
     auto scanner = make_range_scanner(sim_options(station));
     scanner->start_scan();
-    // 5 device seconds of silence (50 ms here) exceed the keep-alive timeout.
-    std::this_thread::sleep_for(std::chrono::milliseconds(80));
+    // 5 device seconds would be 50 ms here: the real-time floor (1 s) is what the silence must exceed.
+    std::this_thread::sleep_for(std::chrono::milliseconds(1200));
     const auto e = expect_error([&] { scanner->fetch(); });
     EXPECT_EQ(e.code(), ErrorCode::kDevice) << describe(e);
+}
+
+TEST(ScannerSession, AHostStalledByALoadedMachineKeepsItsScan) {
+    // The firmware's 5 s at 1/100 of real time is 50 ms: a host held off the CPU for 300 ms (a loaded
+    // machine, a page-in) keeps its scan, because the device's patience does not shrink below 1 s.
+    auto station = fast_station({}, 5.0);
+    auto scanner = make_range_scanner(sim_options(station));
+    scanner->start_scan();
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    EXPECT_EQ(scanner->fetch().range.width, 640);
 }
 
 }  // namespace

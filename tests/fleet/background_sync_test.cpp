@@ -199,6 +199,24 @@ TEST_F(BackgroundSyncTest, EnrolmentReachesTheCentreWithoutFleetSync) {
     ASSERT_EQ(a.status, 0) << a.err;
     // Equal bytes: an untextured render (no images from the store) would differ in every face pixel.
     EXPECT_EQ(testing::slurp(tmp_.path() / "centre.png"), testing::slurp(tmp_.path() / "local.png"));
+
+    // A station that has not joined: --central alone gives an untextured picture and says why;
+    // with --store and --bucket (and the store's keys in --secrets) the same picture again.
+    const auto loose = tmp_.path() / "loose";
+    ASSERT_EQ(run(kCli + " catalogue init --data " + q(loose)).status, 0);
+    const std::string from_centre = " --subject st-1/" + std::to_string(id) + " --pose joy --to 0.7 --data " + q(loose) +
+                                    " --central " + q(db_.url()) + " --secrets " + q(pg_env_);
+    a = run(kCli + " animate" + from_centre + " --out " + q(tmp_.path() / "bare.png"));
+    ASSERT_EQ(a.status, 0) << a.err;
+    EXPECT_NE(a.err.find("no texture for"), std::string::npos) << a.err;
+    EXPECT_NE(testing::slurp(tmp_.path() / "bare.png"), testing::slurp(tmp_.path() / "local.png"));
+    a = run(kCli + " animate" + from_centre + " --secrets " + q(s3_env_) + " --store " + q(store_url_) +
+            " --bucket fleet-background --out " + q(tmp_.path() / "loose.png"));
+    ASSERT_EQ(a.status, 0) << a.err;
+    EXPECT_EQ(testing::slurp(tmp_.path() / "loose.png"), testing::slurp(tmp_.path() / "local.png"));
+    a = run(kCli + " animate" + from_centre + " --store ftp://x --out " + q(tmp_.path() / "bad.png"));
+    EXPECT_NE(a.status, 0);
+    EXPECT_NE(a.last_err_line().find("--store must be an http:// or https:// URL"), std::string::npos) << a.err;
 }
 
 TEST_F(BackgroundSyncTest, EnrolmentWithTheCentreDownCompletesAndServeSendsItLater) {

@@ -20,7 +20,13 @@ void add_central_options(CLI::App* cmd, CentralArgs& a, const std::string& what)
     cmd->add_option("--central", a.central,
                     "take " + what + " from the fleet's central catalogue at this PostgreSQL URL (no password in it); "
                     "STATION/ID or a pseudonym. Default for STATION/ID: the joined fleet's centre");
-    cmd->add_option("--secrets", a.secrets, "KEY=VALUE file with PGPASSFILE or PGPASSWORD for --central (repeatable)");
+    cmd->add_option("--secrets", a.secrets,
+                    "KEY=VALUE file with PGPASSFILE or PGPASSWORD for --central, FACESTATION_S3_ACCESS_KEY/SECRET_KEY for --store "
+                    "(repeatable)");
+    cmd->add_option("--store", a.store,
+                    "the fleet's object store (S3 endpoint, http://HOST:PORT) for the textures of " + what +
+                        " from the centre (default: the joined fleet's)");
+    cmd->add_option("--bucket", a.bucket, "the object store's bucket (default: the joined fleet's, else facestation)");
 }
 
 namespace {
@@ -37,17 +43,20 @@ std::optional<CentralSource> central_source(const CentralArgs& args, const fs::p
     if (args.central.empty() && !is_station_key(key)) return std::nullopt;
     if (args.central.empty() && !joined)
         throw_error(ErrorCode::kNotFound, key + " names a fleet subject but this station has not joined a fleet: give --central URL");
-    CentralSource source{args.central, args.secrets, "", ""};
+    if (!args.store.empty() && args.store.rfind("http://", 0) != 0 && args.store.rfind("https://", 0) != 0)
+        throw_error(ErrorCode::kInvalidArgument, "--store must be an http:// or https:// URL");
+    CentralSource source{args.central, args.secrets, args.store, args.bucket};
     if (joined) {
         const auto config = storage::load_fleet_config(data_dir);
         if (source.central.empty()) source.central = config.central;
         // The joined fleet's store serves textures when the centre is the fleet's own.
         if (source.central == config.central) {
-            source.store = config.store;
-            source.bucket = config.bucket;
+            if (source.store.empty()) source.store = config.store;
+            if (source.bucket.empty()) source.bucket = config.bucket;
             source.secrets.insert(source.secrets.end(), config.secrets.begin(), config.secrets.end());
         }
     }
+    if (source.bucket.empty()) source.bucket = storage::ObjectStoreConfig{}.bucket;
     return source;
 }
 
@@ -78,7 +87,7 @@ SubjectFace load_central_face(const CentralSource& source, const std::string& ke
     if (!with_texture) return face;
     const auto range = c.neutral_files.find("range"), colour = c.neutral_files.find("colour");
     if (source.store.empty() || colour == c.neutral_files.end()) {
-        progress("no texture for " + c.pseudonym + (source.store.empty() ? ": the object store is known on a joined station (fleet join)"
+        progress("no texture for " + c.pseudonym + (source.store.empty() ? ": give --store (the object store is known on a joined station)"
                                                                           : ": its neutral has no colour image at the centre"),
                  quiet);
         return face;

@@ -15,12 +15,14 @@
 
 namespace facestation::ui {
 
-// The --central URL and --secrets files a command was given.
+// The --central URL, --secrets files and --store/--bucket a command was given.
 struct CentralArgs {
     std::string central;
     std::vector<std::string> secrets;
+    std::string store, bucket;  // empty: the joined fleet's (fleet.json), if any
 };
-// Adds --central and --secrets to `cmd`; `what` names the option(s) they apply to ("--base").
+// Adds --central, --secrets, --store and --bucket to `cmd`; `what` names the option(s) they apply to
+// ("--base").
 void add_central_options(CLI::App* cmd, CentralArgs& a, const std::string& what);
 
 struct CentralSource {
@@ -29,7 +31,8 @@ struct CentralSource {
     std::string store, bucket;  // the object store, known on a joined station (fleet.json): for textures
 };
 // Where `key` is looked up: the centre given by --central; the joined fleet's centre (DATA/fleet.json)
-// for a "STATION/ID" key; nullopt (the local catalogue) otherwise. Throws Error(kNotFound) for a
+// for a "STATION/ID" key; nullopt (the local catalogue) otherwise. The object store for textures:
+// --store (and --bucket), else the joined fleet's when the centre is the fleet's own. Throws Error(kNotFound) for a
 // "STATION/ID" key on a station that has not joined a fleet and was given no --central.
 std::optional<CentralSource> central_source(const CentralArgs& args, const std::filesystem::path& data_dir, const std::string& key);
 

@@ -34,7 +34,7 @@ double SimScannerDevice::sweep_seconds() const {
 void SimScannerDevice::update(Clock::time_point now) {
     const double idle = std::chrono::duration<double>(now - last_packet_).count();
     if ((state_ == ScannerState::kScanning || state_ == ScannerState::kReady) &&
-        idle > options_.keepalive_timeout_s * options_.time_scale) {
+        idle > std::max(options_.keepalive_timeout_s * options_.time_scale, options_.keepalive_floor_real_s)) {
         // The host went quiet: like the real firmware, give the scan up rather than hold the laser on.
         state_ = ScannerState::kAborted;
         blob_.clear();

@@ -27,6 +27,10 @@ struct SimScannerOptions {
     double fine_sweep_s = 2.5;
     double fast_sweep_s = 0.3;
     double keepalive_timeout_s = 5.0;  // no packet for this long during a scan: the scan is abandoned
+    // ... but never sooner than this many real seconds: the simulation's clock runs time_scale times
+    // faster, the host's scheduling does not (at 0.02, 5 s would be 100 ms, less than a loaded
+    // machine may keep a process waiting).
+    double keepalive_floor_real_s = 1.0;
     std::uint32_t chunk_size = static_cast<std::uint32_t>(protocol::kDefaultChunkSize);
     FrameSource source;                                  // empty: make_synthetic_head_source()
     std::function<std::vector<double>()> lamp_levels;    // empty: two lamps at full output
