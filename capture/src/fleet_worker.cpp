@@ -79,6 +79,33 @@ std::string default_name() {
 
 struct Released {};  // a stop request arrived before the pipeline started
 
+// The job's raw files, fetched from the store before the computation starts, kFetchStreams GETs at a
+// time: one stream of the gateway gives about half of what several do (README, capacity model), and
+// the computation reads every file before it starts anyway. Each get() verifies its SHA-256.
+constexpr std::size_t kFetchStreams = 4;
+std::map<std::string, std::string> fetch_all(const st::ObjectStore& store, const std::vector<st::RawFileRef>& files) {
+    std::vector<std::string> keys;
+    for (const auto& f : files)
+        if (std::find(keys.begin(), keys.end(), f.sha256) == keys.end()) keys.push_back(f.sha256);
+    std::vector<std::string> bytes(keys.size());
+    std::vector<std::exception_ptr> errors(kFetchStreams);
+    std::vector<std::thread> streams;
+    for (std::size_t s = 0; s < std::min(kFetchStreams, keys.size()); ++s)
+        streams.emplace_back([&, s] {
+            try {
+                for (std::size_t i = s; i < keys.size(); i += kFetchStreams) bytes[i] = store.get(keys[i]);
+            } catch (...) {
+                errors[s] = std::current_exception();
+            }
+        });
+    for (auto& t : streams) t.join();
+    for (const auto& e : errors)
+        if (e) std::rethrow_exception(e);
+    std::map<std::string, std::string> by_key;
+    for (std::size_t i = 0; i < keys.size(); ++i) by_key.emplace(keys[i], std::move(bytes[i]));
+    return by_key;
+}
+
 }  // namespace
 
 int FleetWorkerReport::count(const std::string& outcome) const {
@@ -150,8 +177,17 @@ FleetWorkerReport run_fleet_worker(const FleetWorkerOptions& o, const std::funct
                                     "the subject's captures or landmarks at the centre changed since the job was submitted");
                     if (stopping(o)) throw Released{};
                     const auto t0 = std::chrono::steady_clock::now();
+                    auto fetched = fetch_all(store, raw_files_read(inputs, pipeline));
                     const auto computation = compute_subject_results(
-                        inputs, [&](const st::RawFileRef& f) { return store.get(f.sha256); }, pipeline);
+                        inputs,
+                        [&](const st::RawFileRef& f) {
+                            const auto it = fetched.find(f.sha256);
+                            if (it == fetched.end()) return store.get(f.sha256);  // read twice: fetched again
+                            std::string bytes = std::move(it->second);
+                            fetched.erase(it);
+                            return bytes;
+                        },
+                        pipeline);
                     seen.pipeline_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
                     // Objects first: a result row at the centre always has its blob.
                     std::vector<st::FleetJobResult> rows;

@@ -44,26 +44,39 @@ processing::PipelineOptions pipeline_options_from_json(const std::string& text) 
     return options;
 }
 
+namespace {
+const storage::RawFileRef& capture_file(const storage::Capture& c, const std::string& role) {
+    for (const auto& f : c.files)
+        if (f.role == role) return f;
+    throw_error(ErrorCode::kNotFound, "capture " + std::to_string(c.id.value) + " has no " + role + " file");
+}
+}  // namespace
+
+std::vector<storage::RawFileRef> raw_files_read(const SubjectInputs& inputs, const processing::PipelineOptions& options) {
+    // The photometric refinement needs the registered colour images; the other methods do without.
+    const bool flow = processing::refine_method_uses_colour(options.refine);
+    std::vector<storage::RawFileRef> files;
+    for (const auto& c : inputs.captures) {
+        files.push_back(capture_file(c, "range"));
+        if (flow) files.push_back(capture_file(c, "colour"));
+    }
+    return files;
+}
+
 SubjectComputation compute_subject_results(const SubjectInputs& inputs, const RawFileReader& read,
                                            const processing::PipelineOptions& options) {
     SubjectComputation computation;
     SubjectProcessing& out = computation.report;
     out.subject = inputs.subject;
     auto start = std::chrono::steady_clock::now();
-    const auto file = [&](const storage::Capture& c, const std::string& role) -> const storage::RawFileRef& {
-        for (const auto& f : c.files)
-            if (f.role == role) return f;
-        throw_error(ErrorCode::kNotFound, "capture " + std::to_string(c.id.value) + " has no " + role + " file");
-    };
     std::vector<processing::PoseScan> scans;
     std::vector<storage::CaptureId> capture_of;
-    // The photometric refinement needs the registered colour images; the other methods do without.
-    const bool flow = processing::refine_method_uses_colour(options.refine);
+    const bool flow = processing::refine_method_uses_colour(options.refine);  // as raw_files_read
     for (std::size_t i = 0; i < inputs.captures.size(); ++i) {
         const auto& c = inputs.captures[i];
         const std::string what = "capture " + std::to_string(c.id.value);
-        scans.push_back({c.pose, decode_range_image(read(file(c, "range")), what),
-                         flow ? std::optional<ColourImage>(decode_png(read(file(c, "colour")), what)) : std::nullopt,
+        scans.push_back({c.pose, decode_range_image(read(capture_file(c, "range")), what),
+                         flow ? std::optional<ColourImage>(decode_png(read(capture_file(c, "colour")), what)) : std::nullopt,
                          inputs.landmarks[i].positions});
         capture_of.push_back(c.id);
         out.poses.push_back(c.pose);

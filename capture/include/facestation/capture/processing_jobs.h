@@ -58,6 +58,10 @@ struct SubjectComputation {
 SubjectComputation compute_subject_results(const SubjectInputs& inputs, const RawFileReader& read,
                                            const processing::PipelineOptions& options = {});
 
+// The raw files compute_subject_results reads for these inputs and options, in the order it reads
+// them (a reader that fetches them ahead, as the pool's worker does, asks for no more and no less).
+std::vector<storage::RawFileRef> raw_files_read(const SubjectInputs& inputs, const processing::PipelineOptions& options = {});
+
 // Processes one subject and stores the results (one transaction). Throws Error(kNotFound) when the
 // subject has no accepted neutral or a capture has no landmarks, and what the pipeline throws.
 SubjectProcessing process_subject_in_catalogue(storage::Catalogue& catalogue, storage::SubjectId subject,
