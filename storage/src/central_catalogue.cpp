@@ -210,9 +210,10 @@ const std::vector<Reference>& expected_references() {
         {"displacements", "station,subject_id", "subjects", "station,id"},
         {"displacements", "station,capture_id", "captures", "station,id"},
         {"model_training_set", "station,model_id", "models", "station,id"},
-        {"model_training_set", "station,subject_id", "subjects", "station,id"},
-        {"jobs", "station,subject_id", "subjects", "station,id"},
-        {"jobs", "station,capture_id", "captures", "station,id"},
+        // Not model_training_set(station, subject_id) -> subjects nor jobs -> subjects / captures:
+        // central step 5 drops them (a subject's sync would cascade into those rows; a training
+        // subject may be a copy of another station's). Erased subjects' rows there are found by the
+        // tombstone check below instead.
     };
     return refs;
 }

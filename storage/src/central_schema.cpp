@@ -251,7 +251,21 @@ CREATE TABLE fleet_job_results(
   PRIMARY KEY(job_id, seq));
 )sql";
 
-constexpr CentralStep kSteps[] = {{1, kCentral1}, {2, kCentral2}, {3, kCentral3}, {4, kCentral4}};
+// Step 5: models, their training sets and the stations' jobs travel as station-level tables (not with
+// a subject's tree: fleet_sync.cpp sends them when their fingerprint changes). Each subject sync
+// deletes and reinserts the subject's tree, so a foreign key from these rows to subjects or captures
+// with ON DELETE CASCADE would wipe them on every sync; and a training subject may be another
+// station's subject copied here, or not yet at the centre. The keys go, the indexes stay; erasure
+// (send_tombstone) deletes the erased subject's training-set rows and jobs explicitly and marks its
+// models stale, as the station's own erasure does. The kinds of models.kind are the station's
+// ('average_face','pca'; a landmarks model is a pca with purpose 'landmarks'), so no CHECK changes.
+constexpr const char* kCentral5 = R"sql(
+ALTER TABLE model_training_set DROP CONSTRAINT model_training_set_station_subject_id_fkey;
+ALTER TABLE jobs DROP CONSTRAINT jobs_station_subject_id_fkey;
+ALTER TABLE jobs DROP CONSTRAINT jobs_station_capture_id_fkey;
+)sql";
+
+constexpr CentralStep kSteps[] = {{1, kCentral1}, {2, kCentral2}, {3, kCentral3}, {4, kCentral4}, {5, kCentral5}};
 static_assert(sizeof(kSteps) / sizeof(kSteps[0]) == kCentralSchemaVersion, "one step per schema version");
 
 }  // namespace

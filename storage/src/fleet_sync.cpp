@@ -27,6 +27,7 @@
 #include "facestation/storage/processing_results.h"
 #include "facestation/storage/object_store.h"
 #include "facestation/storage/schema_concepts.h"
+#include "facestation/storage/sha256.h"
 
 namespace facestation::storage {
 
@@ -188,7 +189,8 @@ struct Table {
     std::string where;  // SQLite condition on the subject, ?1 = subject id
 };
 // In insertion order (the centre's foreign keys: raw files before the captures' files, topologies
-// before meshes). Models and jobs are not a subject's rows; they travel with the worker pool.
+// before meshes). Models, jobs and the audit log are not a subject's rows: they travel as
+// station-level tables (send_station_tables).
 const std::vector<Table>& subject_tables() {
     static const std::string kCaptures =
         "(SELECT c.id FROM captures c JOIN sessions s ON s.id = c.session_id WHERE s.subject_id = ?1)";
@@ -330,6 +332,16 @@ void send_tombstone(Pg& pg, const ObjectStore& store, const std::string& station
         "(SELECT c.id FROM captures c JOIN sessions s ON s.station = c.station AND s.id = c.session_id "
         "WHERE s.station = $1 AND s.subject_id = $2)",
         {text(station), integer(t.subject_id)});
+    // As the station's erasure does: the models trained on the subject marked stale, its training-set
+    // memberships and its jobs (those of its captures too) gone. Central step 5 took these tables'
+    // cascades from subjects, so the delete below would not.
+    pg.exec("UPDATE models SET stale = 1 WHERE station = $1 AND stale = 0 AND id IN "
+            "(SELECT model_id FROM model_training_set WHERE station = $1 AND subject_id = $2)",
+            {text(station), integer(t.subject_id)});
+    pg.exec("DELETE FROM model_training_set WHERE station = $1 AND subject_id = $2", {text(station), integer(t.subject_id)});
+    pg.exec("DELETE FROM jobs WHERE station = $1 AND (subject_id = $2 OR capture_id IN (SELECT c.id FROM captures c "
+            "JOIN sessions s ON s.station = c.station AND s.id = c.session_id WHERE s.station = $1 AND s.subject_id = $2))",
+            {text(station), integer(t.subject_id)});
     pg.exec("DELETE FROM subjects WHERE station = $1 AND id = $2", {text(station), integer(t.subject_id)});
     // As the station's erasure does: topologies no mesh of the station uses any more.
     pg.exec("DELETE FROM mesh_topologies t WHERE t.station = $1 AND NOT EXISTS "
@@ -435,6 +447,316 @@ int apply_job_results(const fs::path& data_dir, const FleetConfig& config, const
         say("job " + std::to_string(job.id) + ": results of subject " + std::to_string(job.subject_id) + " stored");
     }
     return applied;
+}
+
+// ---- station-level tables: models with their training sets, the station's jobs, its audit log.
+// They are not a subject's rows, so they do not ride with a subject's tree: a model spans many
+// subjects (and may be trained on copies of other stations' subjects); a job's subject may be NULL,
+// and a job's state changes (queued, running, done) fire no outbox trigger, so a job sent with its
+// subject would keep the state it had when the subject last changed. Instead each table is sent whole
+// when its fingerprint (a SHA-256 of its rows, computed each pass: one scan of a small table, cheaper
+// than the round trip it saves) differs from the one last sent, which fleet_state keeps; an idle pass
+// sends nothing. Upserts by (station, id) change only rows that differ, so a crash between the
+// centre's commit and the fingerprint's mark is harmless. The audit log is append-only: a high-water
+// mark on its id (SQLite writers are serialised, so a committed row never gets a lower id than one
+// already read), ON CONFLICT DO NOTHING for the rows a crash sends twice.
+
+// A table's rows as read through its concept, blob columns as their length when `blob_length`
+// (models' blobs never change after the insert, so their length stands in for them).
+std::vector<Row> read_rows(const Sqlite& db, const TableConcept& concept_, const std::string& tail, bool blob_length) {
+    std::string cols;
+    for (const auto& c : concept_.columns) {
+        const std::string name(c.name);
+        cols += (cols.empty() ? "" : ", ") + (c.type == ColumnType::kBlob && blob_length ? "length(" + name + ")" : name);
+    }
+    Stmt s(db, "SELECT " + cols + " FROM " + std::string(concept_.name) + " " + tail);
+    std::vector<Row> out;
+    while (s.step()) {
+        Row row;
+        for (std::size_t i = 0; i < concept_.columns.size(); ++i) {
+            const int c = static_cast<int>(i);
+            if (s.null(c)) {
+                row.values.push_back({std::nullopt, false});
+                continue;
+            }
+            switch (concept_.columns[i].type) {
+                case ColumnType::kInteger: row.values.push_back(integer(s.i64(c))); break;
+                case ColumnType::kReal: row.values.push_back(text(real_text(sqlite3_column_double(s.st, c)))); break;
+                case ColumnType::kText: row.values.push_back(text(s.text(c))); break;
+                case ColumnType::kBlob:
+                    row.values.push_back(blob_length ? integer(s.i64(c)) : Pg::Param{s.text(c), true});
+                    break;
+            }
+        }
+        out.push_back(std::move(row));
+    }
+    return out;
+}
+
+// Rows rendered unambiguously (each value length-prefixed, NULL distinct from ""), then hashed.
+void add_to_fingerprint(std::string& into, const std::vector<Row>& rows) {
+    into += std::to_string(rows.size()) + ";";
+    for (const auto& row : rows)
+        for (const auto& v : row.values)
+            into += v.value ? std::to_string(v.value->size()) + ":" + *v.value : std::string("N");
+}
+
+std::size_t column_index(const TableConcept& concept_, std::string_view name) {
+    for (std::size_t i = 0; i < concept_.columns.size(); ++i)
+        if (concept_.columns[i].name == name) return i;
+    throw_error(ErrorCode::kInternal, "no column " + std::string(name) + " in " + std::string(concept_.name));
+}
+
+// Rows as a JSON array of objects for jsonb_to_recordset: one statement for a whole table instead of
+// one round trip per row. Invalid UTF-8 (a job's error message naming a path) is replaced, not refused.
+std::string rows_json(const TableConcept& concept_, const std::vector<Row>& rows) {
+    auto out = nlohmann::json::array();
+    for (const auto& row : rows) {
+        nlohmann::json o = nlohmann::json::object();
+        for (std::size_t i = 0; i < concept_.columns.size(); ++i) {
+            const auto& c = concept_.columns[i];
+            const auto& v = row.values[i].value;
+            const std::string name(c.name);
+            if (!v) o[name] = nullptr;
+            else if (c.type == ColumnType::kInteger) o[name] = std::stoll(*v);
+            else if (c.type == ColumnType::kReal) o[name] = std::stod(*v);
+            else o[name] = *v;
+        }
+        out.push_back(std::move(o));
+    }
+    return out.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+}
+
+// "x(id bigint, kind text, ...)": the record type jsonb_to_recordset reads the rows as.
+std::string record_type(const TableConcept& concept_) {
+    std::string out;
+    for (const auto& c : concept_.columns)
+        out += (out.empty() ? "" : ", ") + std::string(c.name) + " " + std::string(postgres_type_name(c.type));
+    return "x(" + out + ")";
+}
+
+std::string id_array(const TableConcept& concept_, const std::vector<Row>& rows) {
+    const auto id = column_index(concept_, "id");
+    std::string out;
+    for (const auto& row : rows) out += (out.empty() ? "" : ",") + *row.values[id].value;
+    return "{" + out + "}";
+}
+
+int affected(const std::unique_ptr<PGresult, void (*)(PGresult*)>& r) {
+    const char* n = PQcmdTuples(r.get());
+    return n && *n ? std::atoi(n) : 0;
+}
+
+template <typename F>
+void in_transaction(Pg& pg, F&& body) {
+    pg.exec("BEGIN");
+    try {
+        body();
+        pg.exec("COMMIT");
+    } catch (...) {
+        PQexec(pg.conn, "ROLLBACK");
+        throw;
+    }
+}
+
+// The station's models and training sets. A model's blob goes up once, when the centre lacks the
+// row; afterwards only its other columns (the stale flag) are compared and updated. The station is
+// the truth for its own rows: a model or membership the centre has and the station no longer has goes.
+void send_models(Pg& pg, const Sqlite& db, const std::string& station, SyncReport& report) {
+    const auto& models = concept_of("models");
+    const auto& training = concept_of("model_training_set");
+    std::vector<Row> model_rows, training_rows;
+    db.exec("BEGIN");  // both tables from one snapshot
+    try {
+        model_rows = read_rows(db, models, "ORDER BY id", true);
+        training_rows = read_rows(db, training, "ORDER BY model_id, subject_id", false);
+        db.exec("COMMIT");
+    } catch (...) {
+        sqlite3_exec(db.db, "ROLLBACK", nullptr, nullptr, nullptr);
+        throw;
+    }
+    std::string rendered;
+    add_to_fingerprint(rendered, model_rows);
+    add_to_fingerprint(rendered, training_rows);
+    const auto fingerprint = sha256_hex(rendered);
+    if (state(db, "models_fingerprint") == fingerprint) return;
+
+    const auto id = column_index(models, "id");
+    in_transaction(pg, [&] {
+        std::set<std::string> at_centre;
+        const auto existing = pg.exec("SELECT id FROM models WHERE station = $1", {text(station)});
+        for (int i = 0; i < PQntuples(existing.get()); ++i) at_centre.insert(PQgetvalue(existing.get(), i, 0));
+        std::string cols = "station", params = "$1", set_cols, set_params, old_cols;
+        int n = 1;
+        for (const auto& c : models.columns) {
+            cols += ", " + std::string(c.name);
+            params += ", $" + std::to_string(++n);
+        }
+        // The update: every column but the key and the blob, changed only when one differs.
+        int m = 2;
+        for (const auto& c : models.columns) {
+            if (c.name == "id" || c.type == ColumnType::kBlob) continue;
+            const std::string comma = set_cols.empty() ? "" : ", ";
+            set_cols += comma + std::string(c.name);
+            old_cols += comma + "models." + std::string(c.name);
+            set_params += comma + "$" + std::to_string(++m) + "::" + std::string(postgres_type_name(c.type));
+        }
+        const std::string insert = "INSERT INTO models(" + cols + ") VALUES (" + params + ") ON CONFLICT DO NOTHING";
+        const std::string update = "UPDATE models SET (" + set_cols + ") = ROW(" + set_params +
+                                   ") WHERE station = $1 AND id = $2 AND (" + old_cols + ") IS DISTINCT FROM (" +
+                                   set_params + ")";
+        for (const auto& row : model_rows) {
+            const auto& model_id = *row.values[id].value;
+            std::vector<Pg::Param> values{text(station)};
+            if (!at_centre.count(model_id)) {
+                for (std::size_t i = 0; i < models.columns.size(); ++i) {
+                    if (models.columns[i].type != ColumnType::kBlob) {
+                        values.push_back(row.values[i]);
+                        continue;
+                    }
+                    Stmt b(db, "SELECT " + std::string(models.columns[i].name) + " FROM models WHERE id = ?");
+                    b.bind(1, std::stoll(model_id));
+                    if (!b.step()) throw_error(ErrorCode::kNotFound, "model " + model_id + " vanished while sent");
+                    values.push_back({b.text(0), true});
+                }
+                report.models_sent += affected(pg.exec(insert, values));
+                continue;
+            }
+            values.push_back(text(model_id));
+            for (std::size_t i = 0; i < models.columns.size(); ++i)
+                if (models.columns[i].name != "id" && models.columns[i].type != ColumnType::kBlob)
+                    values.push_back(row.values[i]);
+            report.models_sent += affected(pg.exec(update, values));
+        }
+        report.models_sent += affected(pg.exec("DELETE FROM models WHERE station = $1 AND NOT (id = ANY($2::bigint[]))",
+                                               {text(station), text(id_array(models, model_rows))}));
+        // Memberships: the station's set exactly (erased subjects' rows go with their tombstone too).
+        const auto rows = text(rows_json(training, training_rows));
+        const std::string x = "jsonb_to_recordset($2::jsonb) AS " + record_type(training);
+        report.training_rows_sent += affected(pg.exec(
+            "DELETE FROM model_training_set t WHERE t.station = $1 AND NOT EXISTS (SELECT 1 FROM " + x +
+                " WHERE x.model_id = t.model_id AND x.subject_id = t.subject_id)",
+            {text(station), rows}));
+        report.training_rows_sent += affected(pg.exec(
+            "INSERT INTO model_training_set(station, model_id, subject_id) SELECT $1, x.model_id, x.subject_id FROM " + x +
+                " ON CONFLICT DO NOTHING",
+            {text(station), rows}));
+    });
+    set_state(db, "models_fingerprint", fingerprint);
+}
+
+// The station's local processing jobs with their state, the whole table in one upsert.
+void send_jobs(Pg& pg, const Sqlite& db, const std::string& station, SyncReport& report) {
+    const auto& jobs = concept_of("jobs");
+    const auto rows = read_rows(db, jobs, "ORDER BY id", false);
+    std::string rendered;
+    add_to_fingerprint(rendered, rows);
+    const auto fingerprint = sha256_hex(rendered);
+    if (state(db, "jobs_fingerprint") == fingerprint) return;
+    std::string cols, set_cols, new_cols, old_cols;
+    for (const auto& c : jobs.columns) {
+        const std::string name(c.name);
+        cols += (cols.empty() ? "" : ", ") + name;
+        if (name == "id") continue;
+        const std::string comma = set_cols.empty() ? "" : ", ";
+        set_cols += comma + name;
+        new_cols += comma + "excluded." + name;
+        old_cols += comma + "jobs." + name;
+    }
+    in_transaction(pg, [&] {
+        std::string x_cols;
+        for (const auto& c : jobs.columns) x_cols += ", x." + std::string(c.name);
+        report.jobs_sent += affected(pg.exec(
+            "INSERT INTO jobs(station, " + cols + ") SELECT $1" + x_cols + " FROM jsonb_to_recordset($2::jsonb) AS " +
+                record_type(jobs) + " ON CONFLICT (station, id) DO UPDATE SET (" + set_cols + ") = ROW(" + new_cols +
+                ") WHERE (" + old_cols + ") IS DISTINCT FROM (" + new_cols + ")",
+            {text(station), text(rows_json(jobs, rows))}));
+        // Jobs the station no longer has (their capture replaced or their subject erased there).
+        report.jobs_sent += affected(pg.exec("DELETE FROM jobs WHERE station = $1 AND NOT (id = ANY($2::bigint[]))",
+                                             {text(station), text(id_array(jobs, rows))}));
+    });
+    set_state(db, "jobs_fingerprint", fingerprint);
+}
+
+// An audit row as the centre keeps it. The station's rows name what was done to which id, and who did
+// it: the actor is a role ("station", "kiosk", "enrol", "fleet:STATION") or a person ("operator:NAME",
+// or the login name of whoever ran a catalogue command), and a person's name is personal data that the
+// station keeps and the fleet does not need. So the actor goes as its role; the detail (ids, counts and
+// enumerations in the code today, but record_action takes any JSON) keeps numbers, booleans and the
+// values of the enumeration keys below, and says how many other values it dropped.
+std::pair<std::string, std::string> audit_for_centre(const std::string& actor, const std::string& detail) {
+    static const std::set<std::string> kRoles = {"station", "server", "kiosk", "demo", "enrol", "serve", "check", "worker"};
+    std::string role;
+    if (kRoles.count(actor) || actor.rfind("fleet:", 0) == 0) role = actor;  // a station's name is no person's
+    else if (actor.rfind("operator:", 0) == 0 || actor == "operator") role = "operator";
+    else role = "user";
+    static const std::set<std::string> kEnumerations = {"kind", "state", "verdict", "review", "decision", "lang", "to", "pose", "source"};
+    const auto in = nlohmann::json::parse(detail, nullptr, false);
+    nlohmann::json out = nlohmann::json::object();
+    int dropped = 0;
+    if (in.is_object()) {
+        for (const auto& [key, value] : in.items()) {
+            const bool enumeration = value.is_string() && kEnumerations.count(key) && value.get<std::string>().size() <= 32 &&
+                                     value.get<std::string>().find_first_not_of("abcdefghijklmnopqrstuvwxyz0123456789_-.") ==
+                                         std::string::npos;
+            if (value.is_number() || value.is_boolean() || value.is_null() || enumeration) out[key] = value;
+            else ++dropped;
+        }
+    } else if (!in.is_discarded() || !detail.empty()) {
+        ++dropped;
+    }
+    if (dropped) out["stripped"] = dropped;
+    return {role, out.dump()};
+}
+
+// The audit rows written since the last pass, in batches, each batch one statement and then the mark.
+void send_audit(Pg& pg, const Sqlite& db, const std::string& station, SyncReport& report) {
+    const auto& audit = concept_of("audit_log");
+    const auto actor = column_index(audit, "actor"), detail = column_index(audit, "detail"),
+               id = column_index(audit, "id");
+    std::int64_t mark = std::stoll(state(db, "audit_sent_id").value_or("0"));
+    {
+        Stmt top(db, "SELECT coalesce(max(id), 0) FROM audit_log");
+        top.step();
+        if (top.i64(0) <= mark) return;  // the idle pass: one query, nothing sent
+    }
+    std::string cols, x_cols;
+    for (const auto& c : audit.columns) {
+        cols += ", " + std::string(c.name);
+        x_cols += ", x." + std::string(c.name);
+    }
+    constexpr int kBatch = 2000;
+    for (;;) {
+        auto rows = read_rows(db, audit, "WHERE id > " + std::to_string(mark) + " ORDER BY id LIMIT " + std::to_string(kBatch),
+                              false);
+        if (rows.empty()) break;
+        for (auto& row : rows) {
+            auto [role, clean] = audit_for_centre(row.values[actor].value.value_or(""), row.values[detail].value.value_or("{}"));
+            row.values[actor] = text(role);
+            row.values[detail] = text(clean);
+        }
+        report.audit_sent += affected(pg.exec("INSERT INTO audit_log(station" + cols + ") SELECT $1" + x_cols +
+                                                  " FROM jsonb_to_recordset($2::jsonb) AS " + record_type(audit) +
+                                                  " ON CONFLICT DO NOTHING",
+                                              {text(station), text(rows_json(audit, rows))}));
+        mark = std::stoll(*rows.back().values[id].value);
+        set_state(db, "audit_sent_id", std::to_string(mark));  // after the centre has them: at least once
+        if (static_cast<int>(rows.size()) < kBatch) break;
+    }
+}
+
+// Every station-level table, after the pass's subjects (a training set's subjects usually there by then,
+// though nothing depends on it).
+void send_station_tables(Pg& pg, const Sqlite& db, const std::string& station, SyncReport& report,
+                         const std::function<void(const std::string&)>& say) {
+    const auto before = report.models_sent + report.training_rows_sent + report.jobs_sent + report.audit_sent;
+    send_models(pg, db, station, report);
+    send_jobs(pg, db, station, report);
+    send_audit(pg, db, station, report);
+    if (report.models_sent + report.training_rows_sent + report.jobs_sent + report.audit_sent > before)
+        say("station tables sent: " + std::to_string(report.models_sent) + " model rows, " +
+            std::to_string(report.training_rows_sent) + " training-set rows, " + std::to_string(report.jobs_sent) +
+            " job rows, " + std::to_string(report.audit_sent) + " audit rows");
 }
 
 void record_error(const fs::path& data_dir, const std::string& message) {
@@ -587,6 +909,8 @@ SyncReport sync_once(const fs::path& data_dir, const SyncOptions& options) {
                 ++report.subjects_sent;
                 say("subject " + std::to_string(subject) + " sent (" + std::to_string(snap.files.size()) + " files)");
             }
+            // 2b. The station-level tables: models, training sets, jobs, the audit log.
+            send_station_tables(pg, db, config.station, report, say);
             // 3. Other stations' tombstones in: our copies of their subjects (provenance fleet_origin).
             const auto last = std::stoll(state(db, "last_tombstone_seq").value_or("0"));
             const auto r = pg.exec(

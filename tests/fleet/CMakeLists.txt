@@ -9,8 +9,9 @@ add_executable(fleet_tests schema_drift_test.cpp central_migration_test.cpp obje
 target_link_libraries(fleet_tests PRIVATE GTest::gtest GTest::gtest_main facestation::storage SQLite::SQLite3
                                           PkgConfig::PQXX Threads::Threads)
 facestation_warnings(fleet_tests)
-# The station's fleet commands end to end (join, sync, status, erasure), through the built CLI.
-add_executable(fleet_sync_tests sync_test.cpp)
+# The station's fleet commands end to end (join, sync, status, erasure, the station-level tables:
+# models, jobs, the audit log), through the built CLI.
+add_executable(fleet_sync_tests sync_test.cpp station_tables_test.cpp)
 target_link_libraries(fleet_sync_tests PRIVATE GTest::gtest GTest::gtest_main facestation::storage SQLite::SQLite3
                                                PkgConfig::PQXX nlohmann_json::nlohmann_json Threads::Threads)
 target_compile_definitions(fleet_sync_tests PRIVATE "FACESTATION_CLI=facestation_test_cli_path()")

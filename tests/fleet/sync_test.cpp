@@ -274,9 +274,12 @@ TEST_F(FleetSync, ErasurePropagatesToTheCentreAndToOtherStations) {
                                        std::to_string(erased_id)),
               0);
     EXPECT_EQ(central_count(url(), "SELECT count(*) FROM subjects WHERE station = 'a'"), 1);
-    EXPECT_EQ(central_count(url(), "SELECT count(*) FROM audit_log WHERE action = 'subject.erase' AND target_id = " +
-                                       std::to_string(erased_id)),
-              1);
+    // The centre's own record of the erasure it did, and the station's (its audit log travels too).
+    for (const auto* who : {"central", "a"})
+        EXPECT_EQ(central_count(url(), "SELECT count(*) FROM audit_log WHERE action = 'subject.erase' AND station = '" +
+                                           std::string(who) + "' AND target_id = " + std::to_string(erased_id)),
+                  1)
+            << who;
     EXPECT_EQ(central_count(url(), "SELECT count(*) FROM raw_files WHERE sha256 = '" + erased_sha + "'"), 0);
     EXPECT_FALSE(store.contains(erased_sha));
     // No personal data in the tombstone or the audit row: the display name appears nowhere.

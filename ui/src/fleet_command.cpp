@@ -89,13 +89,19 @@ int run_sync(const FleetArgs& a) {
                           {"bytes", total.bytes_sent},
                           {"tombstones_sent", total.tombstones_sent},
                           {"tombstones_applied", total.tombstones_applied},
-                          {"results_applied", total.results_applied}}
+                          {"results_applied", total.results_applied},
+                          {"models", total.models_sent},
+                          {"training_rows", total.training_rows_sent},
+                          {"jobs", total.jobs_sent},
+                          {"audit", total.audit_sent}}
                          .dump()
                   << "\n";
     else
         std::cout << "sent " << total.subjects_sent << " subjects, " << total.objects_sent << " objects ("
                   << total.bytes_sent << " B), " << total.tombstones_sent << " erasures; applied "
-                  << total.tombstones_applied << " erasures and the results of " << total.results_applied << " pool jobs\n";
+                  << total.tombstones_applied << " erasures and the results of " << total.results_applied << " pool jobs; "
+                  << total.models_sent << " model, " << total.training_rows_sent << " training-set, " << total.jobs_sent
+                  << " job and " << total.audit_sent << " audit rows\n";
     return 0;
 }
 

@@ -22,7 +22,7 @@
 
 namespace facestation::storage {
 
-inline constexpr int kCentralSchemaVersion = 4;
+inline constexpr int kCentralSchemaVersion = 5;
 
 struct CentralOptions {
     std::string actor = "central";  // who the audit log names for migrations through this handle

@@ -10,7 +10,9 @@
 // replaced at the centre in one PostgreSQL transaction (delete the subject's tree, insert it again:
 // idempotent, and it carries updates and replacements too), then the outbox is marked with the
 // generation that was read. A crash or a cut link anywhere leaves the subject pending; the next pass
-// sends it again and ends in the same state.
+// sends it again and ends in the same state. After the subjects, the station-level tables (models with
+// their training sets, jobs, the audit log with people's names stripped) go whole when their
+// fingerprint changed, the audit log from a high-water mark.
 //
 // Secrets never live in fleet.json or on a command line: the configuration names files (KEY=VALUE:
 // FACESTATION_S3_ACCESS_KEY, FACESTATION_S3_SECRET_KEY, PGPASSFILE, PGPASSWORD), and the environment
@@ -68,6 +70,10 @@ struct SyncReport {
     int subjects_sent = 0, objects_sent = 0, tombstones_sent = 0, tombstones_applied = 0;
     int results_applied = 0;  // finished pool jobs of this station whose results were stored here
     std::int64_t bytes_sent = 0;  // object bytes actually uploaded (not those already there)
+    // Station-level tables (models, their training sets, jobs, the audit log): rows the centre gained,
+    // changed or lost this pass. Each is sent when its fingerprint changed since the last pass (the
+    // audit log from a high-water mark), so an idle pass sends none.
+    int models_sent = 0, training_rows_sent = 0, jobs_sent = 0, audit_sent = 0;
 };
 struct SyncOptions {
     // Called with a line of progress (a subject sent, ...).
