@@ -645,37 +645,69 @@ void send_models(Pg& pg, const Sqlite& db, const std::string& station, SyncRepor
     set_state(db, "models_fingerprint", fingerprint);
 }
 
-// The station's local processing jobs with their state, the whole table in one upsert.
+// The station's local processing jobs with their state. A station that processes changes a few jobs
+// of a table that only grows, so the fingerprint is kept per bucket of kJobBucket ids and only the
+// buckets whose rows changed go, each as one upsert and one delete: a job's new state costs its
+// bucket, not the table (a 20,000-job table: 1.9 s a pass sent whole, see README).
 void send_jobs(Pg& pg, const Sqlite& db, const std::string& station, SyncReport& report) {
+    constexpr std::int64_t kJobBucket = 1024;
     const auto& jobs = concept_of("jobs");
-    const auto rows = read_rows(db, jobs, "ORDER BY id", false);
-    std::string rendered;
-    add_to_fingerprint(rendered, rows);
-    const auto fingerprint = sha256_hex(rendered);
-    if (state(db, "jobs_fingerprint") == fingerprint) return;
-    std::string cols, set_cols, new_cols, old_cols;
+    const auto id = column_index(jobs, "id");
+    std::map<std::int64_t, std::vector<Row>> buckets;
+    for (auto& row : read_rows(db, jobs, "ORDER BY id", false))
+        buckets[std::stoll(*row.values[id].value) / kJobBucket].push_back(std::move(row));
+    nlohmann::json now = nlohmann::json::object();
+    for (const auto& [bucket, rows] : buckets) {
+        std::string rendered;
+        add_to_fingerprint(rendered, rows);
+        now[std::to_string(bucket)] = sha256_hex(rendered);
+    }
+    const auto saved = state(db, "jobs_buckets");
+    auto before = nlohmann::json::parse(saved.value_or(""), nullptr, false);
+    const bool first = !before.is_object();  // never sent (or the mark lost): the centre may hold anything
+    if (first) before = nlohmann::json::object();
+    if (!first && before == now) return;
+    std::string cols, set_cols, new_cols, old_cols, x_cols;
     for (const auto& c : jobs.columns) {
         const std::string name(c.name);
         cols += (cols.empty() ? "" : ", ") + name;
+        x_cols += ", x." + name;
         if (name == "id") continue;
         const std::string comma = set_cols.empty() ? "" : ", ";
         set_cols += comma + name;
         new_cols += comma + "excluded." + name;
         old_cols += comma + "jobs." + name;
     }
+    const std::string upsert = "INSERT INTO jobs(station, " + cols + ") SELECT $1" + x_cols +
+                               " FROM jsonb_to_recordset($2::jsonb) AS " + record_type(jobs) +
+                               " ON CONFLICT (station, id) DO UPDATE SET (" + set_cols + ") = ROW(" + new_cols +
+                               ") WHERE (" + old_cols + ") IS DISTINCT FROM (" + new_cols + ")";
+    // Jobs the station no longer has in a bucket (their capture replaced or their subject erased there).
+    const std::string remove =
+        "DELETE FROM jobs WHERE station = $1 AND id >= $2 AND id < $3 AND NOT (id = ANY($4::bigint[]))";
     in_transaction(pg, [&] {
-        std::string x_cols;
-        for (const auto& c : jobs.columns) x_cols += ", x." + std::string(c.name);
-        report.jobs_sent += affected(pg.exec(
-            "INSERT INTO jobs(station, " + cols + ") SELECT $1" + x_cols + " FROM jsonb_to_recordset($2::jsonb) AS " +
-                record_type(jobs) + " ON CONFLICT (station, id) DO UPDATE SET (" + set_cols + ") = ROW(" + new_cols +
-                ") WHERE (" + old_cols + ") IS DISTINCT FROM (" + new_cols + ")",
-            {text(station), text(rows_json(jobs, rows))}));
-        // Jobs the station no longer has (their capture replaced or their subject erased there).
-        report.jobs_sent += affected(pg.exec("DELETE FROM jobs WHERE station = $1 AND NOT (id = ANY($2::bigint[]))",
-                                             {text(station), text(id_array(jobs, rows))}));
+        for (const auto& [bucket, rows] : buckets) {
+            const auto key = std::to_string(bucket);
+            if (before.contains(key) && before[key] == now[key]) continue;
+            report.jobs_sent += affected(pg.exec(upsert, {text(station), text(rows_json(jobs, rows))}));
+            report.jobs_sent += affected(pg.exec(remove, {text(station), integer(bucket * kJobBucket),
+                                                          integer((bucket + 1) * kJobBucket), text(id_array(jobs, rows))}));
+        }
+        for (const auto& [key, hash] : before.items())
+            if (!now.contains(key))
+                report.jobs_sent += affected(pg.exec(remove, {text(station), integer(std::stoll(key) * kJobBucket),
+                                                              integer((std::stoll(key) + 1) * kJobBucket), text("{}")}));
+        if (first) {
+            std::string ids;
+            for (const auto& [bucket, rows] : buckets) {
+                const auto part = id_array(jobs, rows);
+                ids += (ids.empty() ? "" : ",") + part.substr(1, part.size() - 2);
+            }
+            report.jobs_sent += affected(pg.exec("DELETE FROM jobs WHERE station = $1 AND NOT (id = ANY($2::bigint[]))",
+                                                 {text(station), text("{" + ids + "}")}));
+        }
     });
-    set_state(db, "jobs_fingerprint", fingerprint);
+    set_state(db, "jobs_buckets", now.dump());
 }
 
 // An audit row as the centre keeps it. The station's rows name what was done to which id, and who did

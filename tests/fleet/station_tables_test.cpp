@@ -2,6 +2,8 @@
 // their blobs and training sets, its jobs with their state and its audit log (without the names of
 // people) arrive through `fleet sync`, survive a resync of a training subject's tree, follow an
 // erasure (membership gone, model stale) and a job's state change, and an idle pass sends nothing.
+#include <sqlite3.h>
+
 #include <nlohmann/json.hpp>
 
 #include "../cli_run.h"
@@ -133,8 +135,24 @@ TEST_F(FleetStationTables, ModelsJobsAndAuditTravelAndFollowErasure) {
               1);
     expect_tables_identical(dir);
 
-    // Erasure of a training subject: its membership gone at the centre, the model stale, the other
-    // model untouched, its jobs gone, the station's erase audit row there with counts only.
+    // A job the station no longer has and a model flagged stale there outside an erasure (written
+    // directly, as no catalogue call does either alone): the centre follows.
+    {
+        sqlite3* db = nullptr;
+        ASSERT_EQ(sqlite3_open_v2((dir / "catalogue.db").c_str(), &db, SQLITE_OPEN_READWRITE, nullptr), SQLITE_OK);
+        const std::string sql = "DELETE FROM jobs WHERE id = " + std::to_string(claimed.value) +
+                                "; UPDATE models SET stale = 1 WHERE id = " + std::to_string(average_model.value);
+        EXPECT_EQ(sqlite3_exec(db, sql.c_str(), nullptr, nullptr, nullptr), SQLITE_OK);
+        sqlite3_close(db);
+    }
+    report = sync(dir);
+    EXPECT_EQ(report["jobs"], 1);
+    EXPECT_EQ(report["models"], 1);
+    EXPECT_EQ(count("SELECT count(*) FROM jobs WHERE station = 'a' AND id = " + std::to_string(claimed.value)), 0);
+    EXPECT_EQ(count("SELECT stale FROM models WHERE station = 'a' AND id = " + std::to_string(average_model.value)), 1);
+    expect_tables_identical(dir);
+
+    // Erasure of a training subject: its membership gone at the centre, the model stale, its jobs gone, the station's erase audit row there with counts only.
     r = run(kCli + " catalogue erase --yes --data " + q(dir) + " " + std::to_string(subjects[0].value));
     ASSERT_EQ(r.status, 0) << r.err;
     report = sync(dir);
@@ -143,7 +161,6 @@ TEST_F(FleetStationTables, ModelsJobsAndAuditTravelAndFollowErasure) {
     EXPECT_EQ(count("SELECT count(*) FROM model_training_set WHERE station = 'a' AND subject_id = " + s0), 0);
     EXPECT_EQ(count("SELECT count(*) FROM jobs WHERE station = 'a' AND subject_id = " + s0), 0);
     EXPECT_EQ(count("SELECT stale FROM models WHERE station = 'a' AND id = " + std::to_string(landmarks_model.value)), 1);
-    EXPECT_EQ(count("SELECT stale FROM models WHERE station = 'a' AND id = " + std::to_string(average_model.value)), 0);
     EXPECT_EQ(count("SELECT count(*) FROM audit_log WHERE station = 'a' AND action = 'subject.erase' AND target_id = " + s0 +
                     " AND (detail::jsonb) ? 'models_marked_stale'"),
               1);
