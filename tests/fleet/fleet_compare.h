@@ -119,15 +119,26 @@ inline Rows central_rows(const std::string& url, const TableConcept& t, const st
     return rows;
 }
 
-// The station's subject tables equal the centre's rows of that station, as the sync defines them: a
-// session's own station column is the fleet's name for the station at the centre, and a raw file
-// (content-addressed, keyed by its hash alone) is one row whichever station sent it first, so those
-// are compared by hash, size and kind among all the centre's.
+// The station's tables equal the centre's rows of that station, as the sync defines them: a session's
+// own station column is the fleet's name for the station at the centre; a raw file (content-addressed,
+// keyed by its hash alone) is one row whichever station sent it first, so those are compared by hash,
+// size and kind among all the centre's; an audit row's actor and detail travel as a role and without
+// free text (fleet_sync.cpp), so the audit log is compared without those two columns.
 inline void expect_identical(const fs::path& dir, const std::string& url, const std::string& station) {
     for (const auto& t : catalogue_concepts()) {
         const std::string name(t.name);
-        if (name == "models" || name == "model_training_set" || name == "jobs" || name == "audit_log") continue;
         auto local = local_rows(dir, t);
+        if (name == "audit_log") {
+            auto centre = central_rows(url, t, station);
+            for (auto* rows : {&local, &centre})
+                for (auto& row : *rows)
+                    for (std::size_t i = 0; i < t.columns.size(); ++i)
+                        if (t.columns[i].name == "actor" || t.columns[i].name == "detail") row[i].clear();
+            std::sort(centre.begin(), centre.end());
+            std::sort(local.begin(), local.end());
+            EXPECT_EQ(centre, local) << name;
+            continue;
+        }
         if (name == "raw_files") {
             Rows centre;
             pqxx::connection c(url);
