@@ -232,6 +232,41 @@ std::string real_text(double v) {
     return buf;
 }
 
+// A table's rows as read through its concept, blob columns as their length when `blob_length`
+// (models' blobs never change after the insert, so their length stands in for them).
+// `tail` follows FROM; ?1 in it is `bound`, when given.
+std::vector<Row> read_rows(const Sqlite& db, const TableConcept& concept_, const std::string& tail, bool blob_length,
+                           std::optional<std::int64_t> bound = std::nullopt) {
+    std::string cols;
+    for (const auto& c : concept_.columns) {
+        const std::string name(c.name);
+        cols += (cols.empty() ? "" : ", ") + (c.type == ColumnType::kBlob && blob_length ? "length(" + name + ")" : name);
+    }
+    Stmt s(db, "SELECT " + cols + " FROM " + std::string(concept_.name) + " " + tail);
+    if (bound) s.bind(1, *bound);
+    std::vector<Row> out;
+    while (s.step()) {
+        Row row;
+        for (std::size_t i = 0; i < concept_.columns.size(); ++i) {
+            const int c = static_cast<int>(i);
+            if (s.null(c)) {
+                row.values.push_back({std::nullopt, false});
+                continue;
+            }
+            switch (concept_.columns[i].type) {
+                case ColumnType::kInteger: row.values.push_back(integer(s.i64(c))); break;
+                case ColumnType::kReal: row.values.push_back(text(real_text(sqlite3_column_double(s.st, c)))); break;
+                case ColumnType::kText: row.values.push_back(text(s.text(c))); break;
+                case ColumnType::kBlob:
+                    row.values.push_back(blob_length ? integer(s.i64(c)) : Pg::Param{s.text(c), true});
+                    break;
+            }
+        }
+        out.push_back(std::move(row));
+    }
+    return out;
+}
+
 SubjectSnapshot read_subject(const Sqlite& db, std::int64_t subject) {
     SubjectSnapshot snap;
     db.exec("BEGIN");  // one read transaction: a consistent snapshot of the subject
@@ -241,31 +276,8 @@ SubjectSnapshot read_subject(const Sqlite& db, std::int64_t subject) {
             g.bind(1, subject);
             snap.generation = g.step() ? g.i64(0) : 0;
         }
-        for (const auto& table : subject_tables()) {
-            const auto& concept_ = concept_of(table.name);
-            std::string cols;
-            for (const auto& c : concept_.columns) cols += (cols.empty() ? "" : ", ") + std::string(c.name);
-            Stmt s(db, "SELECT " + cols + " FROM " + table.name + " WHERE " + table.where);
-            s.bind(1, subject);
-            auto& out = snap.rows[table.name];
-            while (s.step()) {
-                Row row;
-                for (std::size_t i = 0; i < concept_.columns.size(); ++i) {
-                    const int c = static_cast<int>(i);
-                    if (s.null(c)) {
-                        row.values.push_back({std::nullopt, false});
-                        continue;
-                    }
-                    switch (concept_.columns[i].type) {
-                        case ColumnType::kInteger: row.values.push_back(integer(s.i64(c))); break;
-                        case ColumnType::kReal: row.values.push_back(text(real_text(sqlite3_column_double(s.st, c)))); break;
-                        case ColumnType::kText: row.values.push_back(text(s.text(c))); break;
-                        case ColumnType::kBlob: row.values.push_back({s.text(c), true}); break;
-                    }
-                }
-                out.push_back(std::move(row));
-            }
-        }
+        for (const auto& table : subject_tables())
+            snap.rows[table.name] = read_rows(db, concept_of(table.name), "WHERE " + table.where, false, subject);
         for (const auto& row : snap.rows["raw_files"])
             snap.files.emplace_back(*row.values[0].value, std::stoll(*row.values[1].value));
         if (!snap.rows["subjects"].empty()) {
@@ -460,38 +472,6 @@ int apply_job_results(const fs::path& data_dir, const FleetConfig& config, const
 // centre's commit and the fingerprint's mark is harmless. The audit log is append-only: a high-water
 // mark on its id (SQLite writers are serialised, so a committed row never gets a lower id than one
 // already read), ON CONFLICT DO NOTHING for the rows a crash sends twice.
-
-// A table's rows as read through its concept, blob columns as their length when `blob_length`
-// (models' blobs never change after the insert, so their length stands in for them).
-std::vector<Row> read_rows(const Sqlite& db, const TableConcept& concept_, const std::string& tail, bool blob_length) {
-    std::string cols;
-    for (const auto& c : concept_.columns) {
-        const std::string name(c.name);
-        cols += (cols.empty() ? "" : ", ") + (c.type == ColumnType::kBlob && blob_length ? "length(" + name + ")" : name);
-    }
-    Stmt s(db, "SELECT " + cols + " FROM " + std::string(concept_.name) + " " + tail);
-    std::vector<Row> out;
-    while (s.step()) {
-        Row row;
-        for (std::size_t i = 0; i < concept_.columns.size(); ++i) {
-            const int c = static_cast<int>(i);
-            if (s.null(c)) {
-                row.values.push_back({std::nullopt, false});
-                continue;
-            }
-            switch (concept_.columns[i].type) {
-                case ColumnType::kInteger: row.values.push_back(integer(s.i64(c))); break;
-                case ColumnType::kReal: row.values.push_back(text(real_text(sqlite3_column_double(s.st, c)))); break;
-                case ColumnType::kText: row.values.push_back(text(s.text(c))); break;
-                case ColumnType::kBlob:
-                    row.values.push_back(blob_length ? integer(s.i64(c)) : Pg::Param{s.text(c), true});
-                    break;
-            }
-        }
-        out.push_back(std::move(row));
-    }
-    return out;
-}
 
 // Rows rendered unambiguously (each value length-prefixed, NULL distinct from ""), then hashed.
 void add_to_fingerprint(std::string& into, const std::vector<Row>& rows) {

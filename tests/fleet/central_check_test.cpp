@@ -37,10 +37,7 @@ std::string all_errors(const CentralCheckReport& r) {
 class CentralCheck : public ::testing::Test {
 protected:
     void SetUp() override {
-        auto cluster = fleet_test::cluster();
-        pg_env_ = cluster["FACESTATION_PG_ENV"];
-        s3_env_ = cluster["FACESTATION_S3_ENV"];
-        store_url_ = fleet_test::read_env_file(s3_env_).at("FACESTATION_S3_URL");
+        std::tie(pg_env_, s3_env_, store_url_) = fleet_test::cluster_files();
         bucket_ = "check-" + std::to_string(getpid()) + "-" + std::to_string(counter_++);
         url_ = db_.url();  // ScratchDatabase set PGPASSFILE
     }

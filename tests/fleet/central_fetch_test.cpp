@@ -75,10 +75,7 @@ SubjectId add_face(Catalogue& cat, const std::string& station, std::uint64_t see
 class CentralFetch : public ::testing::Test {
 protected:
     void SetUp() override {
-        auto cluster = fleet_test::cluster();
-        pg_env_ = cluster["FACESTATION_PG_ENV"];
-        s3_env_ = cluster["FACESTATION_S3_ENV"];
-        store_url_ = fleet_test::read_env_file(s3_env_).at("FACESTATION_S3_URL");
+        std::tie(pg_env_, s3_env_, store_url_) = fleet_test::cluster_files();
         unsetenv("PGPASSFILE");  // the commands must take it from --secrets or fleet.json
     }
     CliRun run(const std::string& cmd) { return run_shell(tmp_.path(), "env -u PGPASSFILE " + cmd); }

@@ -12,6 +12,7 @@
 #include <map>
 #include <pqxx/pqxx>
 #include <string>
+#include <tuple>
 
 #include "facestation/storage/object_store.h"
 
@@ -36,6 +37,14 @@ inline std::map<std::string, std::string> cluster() {
     auto values = read_env_file(path ? path : "");
     if (values.empty()) ADD_FAILURE() << "no fleet cluster settings in " << (path ? path : "(unset)");
     return values;
+}
+
+// The fixture's secrets files and the object store's URL: {PostgreSQL env file, S3 env file, S3 URL}.
+inline std::tuple<std::string, std::string, std::string> cluster_files() {
+    auto values = cluster();
+    const auto s3_env = values["FACESTATION_S3_ENV"];
+    const auto s3 = read_env_file(s3_env);
+    return {values["FACESTATION_PG_ENV"], s3_env, s3.count("FACESTATION_S3_URL") ? s3.at("FACESTATION_S3_URL") : ""};
 }
 
 // The PostgreSQL server's URL (database `postgres`), with PGPASSFILE set for libpq.

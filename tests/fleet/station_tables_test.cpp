@@ -37,10 +37,7 @@ const TableConcept& table(std::string_view name) {
 class FleetStationTables : public ::testing::Test {
 protected:
     void SetUp() override {
-        auto cluster = fleet_test::cluster();
-        pg_env_ = cluster["FACESTATION_PG_ENV"];
-        s3_env_ = cluster["FACESTATION_S3_ENV"];
-        store_url_ = fleet_test::read_env_file(s3_env_).at("FACESTATION_S3_URL");
+        std::tie(pg_env_, s3_env_, store_url_) = fleet_test::cluster_files();
         setenv("PGPASSFILE", fleet_test::read_env_file(pg_env_).at("PGPASSFILE").c_str(), 1);
     }
     CliRun run(const std::string& cmd) { return run_shell(tmp_.path(), cmd); }
