@@ -232,6 +232,14 @@ const Subjects& subjects() {
         for (const auto& subject : st::Catalogue(s.dir / "station").subjects()) s.codes.push_back(subject.pseudonym);
         return s;
     }();
+    // Removed at exit; kept when the set-up failed, for its log.
+    static const struct Cleanup {
+        fs::path dir;
+        ~Cleanup() {
+            std::error_code ec;
+            if (!dir.empty()) fs::remove_all(dir, ec);
+        }
+    } cleanup{s.error.empty() ? s.dir : fs::path()};
     return s;
 }
 
@@ -315,7 +323,9 @@ void BM_PoolThroughput(benchmark::State& state) {
     state.counters["cores_used_workers"] = worker_cpu_s / total_s;
     state.counters["cores_used_machine"] = machine_s / total_s;
 }
-BENCHMARK(BM_PoolThroughput)->Arg(1)->Arg(2)->Unit(benchmark::kSecond)->UseRealTime()->Iterations(1);
+// Three rounds each (a round of one worker is about 45 s here): the spread says how much the machine's
+// other work moved the figures.
+BENCHMARK(BM_PoolThroughput)->Arg(1)->Arg(2)->Unit(benchmark::kSecond)->UseRealTime()->Iterations(1)->Repetitions(3);
 
 }  // namespace
 
