@@ -850,6 +850,10 @@ FleetStatus fleet_status(const fs::path& data_dir) {
     Stmt t(db, "SELECT count(*) FROM fleet_tombstones WHERE sent_ms IS NULL");
     t.step();
     s.backlog_tombstones = t.i64(0);
+    Stmt audit(db, "SELECT count(*) FROM audit_log WHERE id > ?");
+    audit.bind(1, std::stoll(state(db, "audit_sent_id").value_or("0")));  // send_audit's high-water mark
+    audit.step();
+    s.backlog_audit_rows = audit.i64(0);
     if (auto v = state(db, "last_success_ms")) s.last_success_ms = std::stoll(*v);
     if (auto v = state(db, "last_error")) s.last_error = *v;
     if (auto v = state(db, "last_error_ms")) s.last_error_ms = std::stoll(*v);

@@ -92,7 +92,15 @@ TEST_F(FleetStationTables, ModelsJobsAndAuditTravelAndFollowErasure) {
                  " --bucket fleet-tables --station a --secrets " + q(pg_env_) + " --secrets " + q(s3_env_));
     ASSERT_EQ(r.status, 0) << r.err;
 
+    // fleet status counts the audit entries waiting (all of them before the first pass, none after).
+    const auto audit_backlog = [&] {
+        const auto st = run(kCli + " fleet status --json --data " + q(dir));
+        EXPECT_EQ(st.status, 0) << st.err;
+        return st.status == 0 ? nlohmann::json::parse(st.out)["backlog_audit_rows"].get<std::int64_t>() : -1;
+    };
+    EXPECT_EQ(audit_backlog(), static_cast<std::int64_t>(local_rows(dir, table("audit_log")).size()));
     auto report = sync(dir);
+    EXPECT_EQ(audit_backlog(), 0);
     EXPECT_EQ(report["subjects"], 3);
     EXPECT_EQ(report["models"], 2);
     EXPECT_EQ(report["training_rows"], 4);

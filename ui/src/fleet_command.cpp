@@ -195,6 +195,7 @@ int run_status(const FleetArgs& a) {
                           {"backlog_subjects", s.backlog_subjects},
                           {"backlog_bytes", s.backlog_bytes},
                           {"backlog_tombstones", s.backlog_tombstones},
+                          {"backlog_audit_rows", s.backlog_audit_rows},
                           {"lag_ms", opt(s.lag_ms)},
                           {"last_success_ms", opt(s.last_success_ms)},
                           {"last_error", s.last_error},
@@ -208,7 +209,7 @@ int run_status(const FleetArgs& a) {
     if (!s.joined) std::cout << "not joined to a fleet (fleet join)\n";
     else std::cout << "station " << s.config.station << " -> " << s.config.central << ", " << s.config.store << "\n";
     std::cout << "backlog: " << s.backlog_subjects << " subjects, " << s.backlog_bytes << " B of files, "
-              << s.backlog_tombstones << " erasures\n";
+              << s.backlog_tombstones << " erasures, " << s.backlog_audit_rows << " audit entries\n";
     std::cout << "lag: " << (s.lag_ms ? std::to_string(*s.lag_ms / 1000.0) + " s" : std::string("none")) << "\n";
     std::cout << "last sync: "
               << (s.last_success_ms ? std::to_string(*s.last_success_ms) + " (ms since epoch)" : std::string("never"))

@@ -170,7 +170,7 @@ struct StationServer::Impl {
             const auto s = storage::fleet_status(options.data_dir);
             const auto opt = [](const std::optional<std::int64_t>& v) { return v ? json(*v) : json(nullptr); };
             j = {{"joined", s.joined},
-                 {"backlog", {{"subjects", s.backlog_subjects}, {"bytes", s.backlog_bytes}, {"erasures", s.backlog_tombstones}}},
+                 {"backlog", {{"subjects", s.backlog_subjects}, {"bytes", s.backlog_bytes}, {"erasures", s.backlog_tombstones}, {"audit_rows", s.backlog_audit_rows}}},
                  {"lag_ms", opt(s.lag_ms)},
                  {"last_success_ms", opt(s.last_success_ms)},
                  {"last_error", s.last_error},

@@ -59,6 +59,7 @@ struct FleetStatus {
     std::int64_t backlog_subjects = 0;
     std::int64_t backlog_bytes = 0;  // raw files of the pending subjects (rows not counted)
     std::int64_t backlog_tombstones = 0;
+    std::int64_t backlog_audit_rows = 0;  // the station's audit entries not yet at the centre
     std::optional<std::int64_t> lag_ms;  // age of the oldest unsent change
     std::optional<std::int64_t> last_success_ms;
     std::string last_error;
