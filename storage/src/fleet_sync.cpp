@@ -901,9 +901,10 @@ SyncReport sync_once(const fs::path& data_dir, const SyncOptions& options) {
                 auto snap = read_subject(db, subject);
                 if (snap.rows["subjects"].empty()) continue;  // erased meanwhile: its tombstone goes next pass
                 if (!snap.fleet_copy) {
-                    // Objects first: a row at the centre always has its object.
+                    // Objects first: a row at the centre always has its object. Present means in the
+                    // bucket's listing: an object an interrupted PUT left out of the index goes again.
                     for (const auto& [sha, size] : snap.files) {
-                        if (store.contains(sha)) continue;
+                        if (store.listed(sha)) continue;
                         store.put(files.get(sha));  // FileStore::get verifies the bytes against the hash
                         ++report.objects_sent;
                         report.bytes_sent += size;

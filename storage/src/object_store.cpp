@@ -2,8 +2,9 @@
 // (CURLOPT_AWS_SIGV4). Why hand-written requests rather than an S3 library: Debian 12 has no
 // maintained C++ S3 SDK package (no AWS SDK for C++, no MinIO C++ client); its only C library, libs3
 // 2.0, predates SigV4 and is unmaintained. The five S3 operations used here (PUT, GET, HEAD, DELETE
-// and the three multipart steps) are plain HTTP, and libcurl signs them. The two XML answers read
-// (UploadId, an error's Code) are one element each, found by hand rather than with an XML parser.
+// and the three multipart steps, ListObjectsV2) are plain HTTP, and libcurl signs them. The XML
+// answers read (UploadId, an error's Code, a listing's Key, Size and ETag) are flat elements, found
+// by hand rather than with an XML parser.
 #include "facestation/storage/object_store.h"
 
 #include <curl/curl.h>
@@ -85,6 +86,26 @@ std::string xml_element(const std::string& xml, const std::string& name) {
     const auto start = open + name.size() + 2;
     const auto close = xml.find("</" + name + ">", start);
     return close == std::string::npos ? std::string{} : xml.substr(start, close - start);
+}
+
+// The five entities XML escapes text with (S3 listings escape keys and ETags).
+std::string xml_unescape(const std::string& text) {
+    static const std::pair<const char*, char> kEntities[] = {
+        {"&amp;", '&'}, {"&lt;", '<'}, {"&gt;", '>'}, {"&quot;", '"'}, {"&apos;", '\''}};
+    std::string out;
+    for (std::size_t i = 0; i < text.size();) {
+        bool replaced = false;
+        if (text[i] == '&')
+            for (const auto& [entity, ch] : kEntities)
+                if (text.compare(i, std::char_traits<char>::length(entity), entity) == 0) {
+                    out += ch;
+                    i += std::char_traits<char>::length(entity);
+                    replaced = true;
+                    break;
+                }
+        if (!replaced) out += text[i++];
+    }
+    return out;
 }
 
 void init_curl_once() {
@@ -231,7 +252,9 @@ void ObjectStore::ensure_bucket() const {
 std::string ObjectStore::put(std::string_view bytes) const {
     const auto sha = sha256_hex(bytes);
     const auto key = key_of(sha);
-    const auto present = head_object(key);
+    // The listing, not HEAD: an object an interrupted PUT left out of the bucket index is readable by
+    // HEAD, and only a new PUT adds its entry (object_store.h).
+    const auto present = listed_object(key);
     if (present && present->size == bytes.size()) return sha;
     put_object(key, bytes);
     return sha;
@@ -248,6 +271,8 @@ std::string ObjectStore::get(std::string_view sha256) const {
 }
 
 bool ObjectStore::contains(std::string_view sha256) const { return head_object(key_of(sha256)).has_value(); }
+
+bool ObjectStore::listed(std::string_view sha256) const { return listed_object(key_of(sha256)).has_value(); }
 
 void ObjectStore::remove(std::string_view sha256) const { delete_object(key_of(sha256)); }
 
@@ -316,6 +341,63 @@ std::optional<ObjectStore::ObjectInfo> ObjectStore::head_object(const std::strin
     const auto etag = response.headers.find("etag");
     if (etag != response.headers.end()) info.etag = etag->second;
     return info;
+}
+
+namespace {
+
+struct ListPage {
+    std::vector<std::pair<std::string, ObjectStore::ObjectInfo>> entries;
+    std::string next_token;  // empty: the last page
+};
+
+ListPage list_page(const ObjectStoreConfig& config, const std::string& prefix, int max_keys, const std::string& token) {
+    // The query's parameters in canonical (sorted) order: curl signs it as written.
+    std::string query;
+    if (!token.empty()) query += "continuation-token=" + uri_encode(token, false) + "&";
+    query += "list-type=2&max-keys=" + std::to_string(max_keys);
+    if (!prefix.empty()) query += "&prefix=" + uri_encode(prefix, false);
+    const auto what = describe("list", prefix);
+    const auto response = request(config, "GET", "", query, {}, what);
+    require_success(response, what);
+    ListPage page;
+    const auto& xml = response.body;
+    for (auto at = xml.find("<Contents>"); at != std::string::npos; at = xml.find("<Contents>", at + 10)) {
+        const auto end = xml.find("</Contents>", at);
+        if (end == std::string::npos) throw_error(ErrorCode::kProtocol, what + ": a truncated listing");
+        const auto entry = xml.substr(at, end - at);
+        ObjectStore::ObjectInfo info;
+        info.size = static_cast<std::size_t>(std::stoull("0" + xml_element(entry, "Size")));
+        info.etag = xml_unescape(xml_element(entry, "ETag"));
+        page.entries.emplace_back(xml_unescape(xml_element(entry, "Key")), std::move(info));
+    }
+    if (xml_element(xml, "IsTruncated") == "true") {
+        page.next_token = xml_unescape(xml_element(xml, "NextContinuationToken"));
+        if (page.next_token.empty()) throw_error(ErrorCode::kProtocol, what + ": truncated without a continuation token");
+    }
+    return page;
+}
+
+}  // namespace
+
+std::optional<ObjectStore::ObjectInfo> ObjectStore::listed_object(const std::string& key) const {
+    if (key.empty()) throw_error(ErrorCode::kInvalidArgument, "object store: listing an empty key");
+    // Keys sort in byte order and a key is a prefix of itself, so when it is listed it comes first.
+    auto page = list_page(config_, key, 1, {});
+    if (page.entries.empty() || page.entries.front().first != key) return std::nullopt;
+    return std::move(page.entries.front().second);
+}
+
+std::vector<std::string> ObjectStore::list_keys(const std::string& prefix) const {
+    std::vector<std::string> keys;
+    std::string token;
+    // Bounded: 10,000 pages of 1,000 keys.
+    for (int pages = 0; pages < 10000; ++pages) {
+        auto page = list_page(config_, prefix, 1000, token);
+        for (auto& [key, info] : page.entries) keys.push_back(std::move(key));
+        if (page.next_token.empty()) return keys;
+        token = std::move(page.next_token);
+    }
+    throw_error(ErrorCode::kIo, describe("list", prefix) + ": more than 10,000 pages");
 }
 
 void ObjectStore::delete_object(const std::string& key) const {

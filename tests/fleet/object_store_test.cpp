@@ -1,10 +1,15 @@
 // The S3 object store against Ceph's RADOS Gateway on 127.0.0.1 (the fleet_cluster fixture):
-// content-addressed round trips, multipart uploads, verification on read, refusals, and what a
-// client sees while the cluster's only OSD is down and after it comes back.
+// content-addressed round trips, multipart uploads, verification on read, refusals, an object
+// missing from the bucket's index sent again, and what a client sees while the cluster's only OSD is
+// down and after it comes back.
 #include <chrono>
 #include <cstdlib>
+#include <nlohmann/json.hpp>
 #include <random>
+#include <sstream>
+#include <thread>
 
+#include "../cli_run.h"
 #include "facestation/core/error.h"
 #include "facestation/storage/object_store.h"
 #include "facestation/storage/sha256.h"
@@ -81,7 +86,7 @@ TEST_F(ObjectStoreTest, CorruptObjectIsRefusedOnRead) {
     std::string message;
     EXPECT_EQ(code_of([&] { store_.get(sha); }, &message), ErrorCode::kCorrupt);
     EXPECT_NE(message.find(sha), std::string::npos) << message;
-    // Putting the right bytes repairs it (same size, so put trusts the HEAD; put_object overwrites).
+    // Putting the right bytes repairs it (same size, so put trusts the listing; put_object overwrites).
     store_.put_object(ObjectStore::key_of(sha), good);
     EXPECT_EQ(store_.get(sha), good);
 }
@@ -92,6 +97,74 @@ TEST_F(ObjectStoreTest, PutReplacesAnObjectOfTheWrongSize) {
     store_.put_object(ObjectStore::key_of(sha), good.substr(0, 1000));  // a truncated upload
     EXPECT_EQ(store_.put(good), sha);
     EXPECT_EQ(store_.get(sha), good);
+}
+
+// The gap a PUT cut short by an OSD stop can leave (object_store.h): the object readable, its entry
+// in the bucket's index missing. The fault itself needs the OSD to stop at one moment of a PUT (one
+// fault-test run in three); here the entry is removed from the index shard's omap with the rados
+// tool, which leaves exactly that state. put() must send the object again, and that PUT must bring
+// the entry back.
+TEST_F(ObjectStoreTest, ObjectMissingFromTheBucketIndexIsPutAgainAndListedAfter) {
+    const auto bytes = random_bytes(70'000, 10);
+    const auto sha = store_.put(bytes);
+    const auto key = ObjectStore::key_of(sha);
+    ASSERT_TRUE(store_.listed(sha));
+    EXPECT_EQ(store_.list_keys(key), std::vector<std::string>{key});
+    auto settings = fleet_test::cluster();
+    const std::string admin = " -c '" + settings["FACESTATION_CEPH_DIR"] + "/ceph.conf' -n client.admin ";
+    auto r = facestation::testing::run_shell(
+        "/tmp", "timeout 60 radosgw-admin" + admin + "bucket stats --bucket=" + store_.config().bucket);
+    ASSERT_EQ(r.status, 0) << r.err;
+    const auto id = nlohmann::json::parse(r.out).at("id").get<std::string>();
+    r = facestation::testing::run_shell("/tmp", "timeout 60 rados" + admin + "-p default.rgw.buckets.index ls");
+    ASSERT_EQ(r.status, 0) << r.err;
+    std::istringstream objects(r.out);
+    int shards = 0;
+    for (std::string name; std::getline(objects, name);) {
+        // The bucket's index objects: .dir.<id> or, sharded, .dir.<id>.<n>.
+        const auto base = ".dir." + id;
+        if (name != base && (name.rfind(base + ".", 0) != 0 ||
+                             name.find_first_not_of("0123456789", base.size() + 1) != std::string::npos))
+            continue;
+        ++shards;
+        r = facestation::testing::run_shell(
+            "/tmp", "timeout 60 rados" + admin + "-p default.rgw.buckets.index rmomapkey '" + name + "' '" + key + "'");
+        ASSERT_EQ(r.status, 0) << r.err;
+    }
+    ASSERT_GT(shards, 0) << "no index object of bucket " << id;
+    // The gap: readable by HEAD and GET, not listed.
+    ASSERT_TRUE(store_.contains(sha));
+    ASSERT_FALSE(store_.listed(sha));
+    EXPECT_TRUE(store_.list_keys(key).empty());
+    EXPECT_EQ(store_.get(sha), bytes);
+    // put() trusts the listing, so it sends the object again, and the gateway indexes it.
+    EXPECT_EQ(store_.put(bytes), sha);
+    EXPECT_TRUE(store_.listed(sha));
+    EXPECT_EQ(store_.list_keys(key), std::vector<std::string>{key});
+    EXPECT_EQ(store_.get(sha), bytes);
+}
+
+TEST_F(ObjectStoreTest, ListingPagesThroughEveryKeyUnderAPrefix) {
+    auto config = fleet_test::object_store_config("fleet-list-" + std::to_string(getpid()));
+    const ObjectStore store(config);
+    store.ensure_bucket();
+    std::vector<std::string> keys;
+    for (int i = 0; i < 1005; ++i) keys.push_back("p/" + std::to_string(100000 + i));
+    // Written in parallel: a thousand small PUTs one after another take about half a minute here.
+    std::vector<std::thread> writers;
+    for (int t = 0; t < 8; ++t)
+        writers.emplace_back([&, t] {
+            for (std::size_t i = static_cast<std::size_t>(t); i < keys.size(); i += 8) store.put_object(keys[i], "x");
+        });
+    for (auto& w : writers) w.join();
+    store.put_object("q/other", "y");
+    EXPECT_EQ(store.list_keys("p/"), keys);  // two pages of at most 1,000, in order
+    EXPECT_EQ(store.list_keys().size(), keys.size() + 1);
+    EXPECT_FALSE(store.listed_object("p/1"));  // a prefix of listed keys is not itself listed
+    const auto info = store.listed_object("q/other");
+    ASSERT_TRUE(info);
+    EXPECT_EQ(info->size, 1u);
+    EXPECT_EQ(info->etag, "\"" + std::string("415290769594460e2e485922904f345d") + "\"");  // MD5 of "y"
 }
 
 TEST_F(ObjectStoreTest, MissingObjectIsNotFound) {

@@ -5,6 +5,12 @@
 // body's SHA-256), so the gateway also checks each body it receives. Bodies above
 // multipart_threshold go up as a multipart upload of part_size parts.
 //
+// "Already there" means listed in the bucket's index (ListObjectsV2), not merely readable (HEAD):
+// a PUT cut short by the gateway's OSD stopping can leave an object that GET and HEAD serve but the
+// bucket index lacks (seen on Ceph 16.2 in the fleet's fault test), so listings, `bucket stats`,
+// lifecycle rules and multisite replication would skip it. put() sends such an object again, and
+// the new PUT completes its index entry.
+//
 // Credentials come from the environment or a KEY=VALUE file (s3_credentials_from), never from a
 // command line; no message names them.
 //
@@ -22,6 +28,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 namespace facestation::storage {
 
@@ -55,12 +62,15 @@ public:
     // Creates the bucket when it does not exist (idempotent).
     void ensure_bucket() const;
 
-    // Stores `bytes` under their SHA-256 and returns it (hex). An object already present under that key
-    // is not sent again (one HEAD).
+    // Stores `bytes` under their SHA-256 and returns it (hex). An object already listed under that key
+    // with that size is not sent again (one listing request); one readable but unlisted is.
     std::string put(std::string_view bytes) const;
     // The bytes stored under `sha256`, verified: Error(kCorrupt) when they do not match.
     std::string get(std::string_view sha256) const;
+    // Readable (HEAD), whether or not the bucket's index lists it.
     bool contains(std::string_view sha256) const;
+    // In the bucket's listing (what put() trusts).
+    bool listed(std::string_view sha256) const;
     void remove(std::string_view sha256) const;
 
     static std::string key_of(std::string_view sha256);
@@ -76,6 +86,10 @@ public:
         std::string etag;
     };
     std::optional<ObjectInfo> head_object(const std::string& key) const;
+    // The key's entry in the bucket's listing (ListObjectsV2 with prefix = key), or nullopt.
+    std::optional<ObjectInfo> listed_object(const std::string& key) const;
+    // Every key the bucket lists under `prefix`, in order (ListObjectsV2, page by page).
+    std::vector<std::string> list_keys(const std::string& prefix = {}) const;
     void delete_object(const std::string& key) const;
 
 private:
