@@ -3,8 +3,8 @@
 // address and an 80 Mbit/s uplink, sync to PostgreSQL and the Ceph cluster, each in theirs, while a
 // station's link is cut, PostgreSQL is restarted, or the OSD is stopped and started again. After each:
 // nothing acknowledged is lost (each station's subject tables equal its rows at the centre, every
-// object's bytes verify), nothing is duplicated (the centre's rows per station equal the station's; the
-// bucket lists no key that no row names), and `catalogue check` passes on every station and on
+// object's bytes verify and the bucket lists it), nothing is duplicated (the centre's rows per station
+// equal the station's; the bucket lists no key that no row names), and `catalogue check` passes on every station and on
 // the centre. Every process started is waited for with a bound and killed by its PID past it.
 #include <fcntl.h>
 #include <signal.h>
@@ -222,11 +222,11 @@ protected:
         for (const auto& row : tx.exec("SELECT sha256 FROM raw_files"))
             EXPECT_EQ(sha256_hex(store.get(row[0].c_str())), row[0].c_str());
         // Nothing stray, nothing under a second name: every key the bucket lists is a raw file's (or a
-        // pool result's), and every raw file's object is there (GET above). The listing may lack a key
-        // whose object is there: a PUT cut by the OSD stop can leave the object written but its bucket
-        // index entry not completed, and the retried sync, finding the object by HEAD, does not PUT it
-        // again. That gap is RGW's (listing, `bucket stats`, lifecycle and multisite sync miss such
-        // objects; GET and HEAD see them): reported here with the repair tried, not failed.
+        // pool result's). And nothing unlisted: every row's object is in the bucket's listing, not only
+        // readable (GET above). A PUT cut by the OSD stop can leave an object written but missing from
+        // the bucket index (listings, `bucket stats`, lifecycle and multisite sync would skip it); the
+        // uploader decides "already there" by the listing, so its retry PUTs such an object again and
+        // the gateway indexes it (ObjectStore::put). The listing here is curl's, not the code's under test.
         std::set<std::string> expected;
         for (const auto& row : tx.exec("SELECT sha256 FROM raw_files")) expected.insert(ObjectStore::key_of(row[0].c_str()));
         // The processing pool's result blobs (meshes, topologies, matrices), when the centre has a pool.
@@ -234,25 +234,10 @@ protected:
             for (const auto& row : tx.exec("SELECT object_key, topology_key FROM fleet_job_results"))
                 for (int k = 0; k < 2; ++k)
                     if (!row[k].is_null()) expected.insert(ObjectStore::key_of(row[k].c_str()));
-        auto listed = list_keys();
+        const auto listed = list_keys();
         for (const auto& key : listed) EXPECT_TRUE(expected.count(key)) << key << " is in the bucket but no row names it";
-        std::vector<std::string> unlisted;
         for (const auto& key : expected)
-            if (!listed.count(key)) unlisted.push_back(key);
-        if (!unlisted.empty()) {
-            const auto fix = run_shell(tmp_.path(), "ip netns exec " + ns("ceph") + " timeout 60 radosgw-admin -c " +
-                                                        q(env_["FACESTATION_CEPH_DIR"] + "/ceph.conf") +
-                                                        " -n client.admin bucket check --fix --check-objects --bucket=" +
-                                                        bucket_);
-            listed = list_keys();
-            std::size_t still = 0;
-            for (const auto& key : unlisted) still += listed.count(key) ? 0 : 1;
-            std::cout << unlisted.size() << " object(s) present but missing from the bucket's listing (first " << unlisted[0]
-                      << "); after `radosgw-admin bucket check --fix --check-objects` (exit " << fix.status << "): " << still
-                      << " still missing\n";
-            RecordProperty("unlisted_objects", static_cast<int>(unlisted.size()));
-            RecordProperty("unlisted_after_bucket_check_fix", static_cast<int>(still));
-        }
+            EXPECT_TRUE(listed.count(key)) << key << " is readable but missing from the bucket's listing (its index entry)";
         // The centre's own check, with every object read back.
         const auto r = in("ctl", kCli + " catalogue check --json --central " + q(url_) + " --secrets " + q(pg_env_) +
                                      " --secrets " + q(s3_env_) + " --store " + q(store_url_) + " --bucket " + bucket_);
