@@ -18,6 +18,7 @@
 #include "facestation/storage/fleet_sync.h"
 #include "facestation/storage/object_store.h"
 #include "facestation/storage/processing_results.h"
+#include "facestation/storage/sha256.h"
 
 namespace facestation::capture {
 namespace {
@@ -162,6 +163,7 @@ FleetWorkerReport run_fleet_worker(const FleetWorkerOptions& o, const std::funct
             say("job " + std::to_string(job->id) + ": subject " + job->station + "/" + std::to_string(job->subject_id) +
                 ", attempt " + std::to_string(job->attempts) + " of " + std::to_string(job->max_attempts));
             std::string error;
+            std::vector<std::string> stored;  // result blobs this attempt put in the store
             {
                 Heartbeat heartbeat(o.central, heartbeat_queue, job->id, job->lease_token, o.lease_ms);
                 try {
@@ -189,20 +191,33 @@ FleetWorkerReport run_fleet_worker(const FleetWorkerOptions& o, const std::funct
                         },
                         pipeline);
                     seen.pipeline_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-                    // Objects first: a result row at the centre always has its blob.
                     std::vector<st::FleetJobResult> rows;
-                    for (const auto& b : st::encode_processing_results(computation.results)) {
+                    std::map<std::string, std::string> blobs;  // by SHA-256
+                    for (auto& b : st::encode_processing_results(computation.results)) {
                         st::FleetJobResult r;
                         r.kind = st::result_kind_name(b.kind);
                         r.pose = b.pose;
                         if (b.capture) r.capture_id = b.capture->value;
                         r.level = b.level;
-                        r.object_key = store.put(b.blob);
-                        if (!b.topology.empty()) r.topology_key = store.put(b.topology);
+                        r.object_key = st::sha256_hex(b.blob);
+                        blobs.emplace(r.object_key, std::move(b.blob));
+                        if (!b.topology.empty()) {
+                            r.topology_key = st::sha256_hex(b.topology);
+                            blobs.emplace(r.topology_key, std::move(b.topology));
+                        }
                         r.provenance_json = b.provenance_json;
                         rows.push_back(std::move(r));
                     }
-                    if (heartbeat.lost() || !queue->complete(job->id, job->lease_token, rows)) {
+                    // Objects first, inside complete(): each result row at the centre has its blob, and a
+                    // worker whose lease was lost or whose job was erased meanwhile stores nothing.
+                    const auto store_blobs = [&](const st::FleetJobResult& r) {
+                        for (const auto* key : {&r.object_key, &r.topology_key}) {
+                            if (key->empty()) continue;
+                            stored.push_back(*key);  // before the PUT: a failed one may leave an object
+                            store.put(blobs.at(*key));
+                        }
+                    };
+                    if (heartbeat.lost() || !queue->complete(job->id, job->lease_token, rows, store_blobs)) {
                         seen.outcome = "lost";
                     } else {
                         seen.outcome = "done";
@@ -222,6 +237,19 @@ FleetWorkerReport run_fleet_worker(const FleetWorkerOptions& o, const std::funct
                 seen.error = error;
                 const auto f = queue->fail(job->id, job->lease_token, error, o.backoff_ms);
                 seen.outcome = !f.applied ? "lost" : f.dead ? "dead" : "failed";
+            }
+            // An attempt that stored blobs and committed no row naming them (its upload or commit
+            // failed) removes those nothing else names, so none stays unreferenced.
+            if (seen.outcome != "done" && !stored.empty()) {
+                try {
+                    const int removed = queue->remove_unreferenced_blobs(store, stored);
+                    if (removed > 0)
+                        say("job " + std::to_string(job->id) + ": " + std::to_string(removed) +
+                            " result blob(s) no row names removed from the store");
+                } catch (const Error& e) {
+                    if (e.code() == ErrorCode::kDisconnected) throw;
+                    say("job " + std::to_string(job->id) + ": result blobs left in the store: " + e.what());
+                }
             }
             seen.finished_ms = queue->now_ms();
             say("job " + std::to_string(job->id) + ": " + seen.outcome + (seen.error.empty() ? "" : ": " + seen.error));

@@ -8,10 +8,12 @@
 #include <map>
 #include <pqxx/pqxx>
 #include <random>
+#include <set>
 
 #include "central_connection.h"
 #include "facestation/core/error.h"
 #include "facestation/storage/central_catalogue.h"
+#include "facestation/storage/object_store.h"
 
 namespace facestation::storage {
 
@@ -27,6 +29,10 @@ constexpr const char* kJobColumns =
     "coalesce(lease_owner, ''), coalesce(lease_token, ''), lease_expires_ms, heartbeat_ms, finished_ms, applied_ms, "
     "last_error, created_ms, updated_ms";
 constexpr std::int64_t kMaxBackoffMs = 60000;
+// A result blob's advisory lock (fleet_jobs.h): the two-key form, in a class of its own ("FSB1"), on
+// the first 32 bits of the blob's SHA-256 ($1). Two blobs sharing those bits only make a removal
+// skip or a completion wait: never wrong.
+constexpr const char* kBlobLock = "1179861553, ('x' || substr($1, 1, 8))::bit(32)::int";
 
 FleetJobState parse_state(const std::string& s) {
     if (s == "queued") return FleetJobState::kQueued;
@@ -208,19 +214,29 @@ bool FleetJobQueue::heartbeat(std::int64_t job, const std::string& token, std::i
     }
 }
 
-bool FleetJobQueue::complete(std::int64_t job, const std::string& token, const std::vector<FleetJobResult>& results) {
+bool FleetJobQueue::complete(std::int64_t job, const std::string& token, const std::vector<FleetJobResult>& results,
+                             const std::function<void(const FleetJobResult&)>& store_blobs) {
     try {
         pqxx::work tx(impl_->connection);
-        // The row lock serialises this with a claim that would take the lease over.
+        // The row lock serialises this with a claim that would take the lease over, and with an
+        // erasure (send_tombstone locks the subject's jobs before it reads their results).
         const auto r = tx.exec_params("SELECT state, coalesce(lease_token, '') FROM fleet_jobs WHERE id = $1 FOR UPDATE", job);
         if (r.empty() || r[0][0].as<std::string>() != "leased" || r[0][1].as<std::string>() != token) return false;
         std::int64_t seq = 0;
-        for (const auto& res : results)
+        for (const auto& res : results) {
+            if (store_blobs) {
+                // Held until the commit: a removal of these keys skips them meanwhile (and one under
+                // way makes this wait, after which the blob is stored again).
+                for (const auto* key : {&res.object_key, &res.topology_key})
+                    if (!key->empty()) tx.exec_params(std::string("SELECT pg_advisory_xact_lock_shared(") + kBlobLock + ")", *key);
+                store_blobs(res);
+            }
             tx.exec_params(
                 "INSERT INTO fleet_job_results(job_id, seq, pose, kind, capture_id, level, object_key, topology_key, "
                 "provenance) VALUES ($1, $2, $3, $4, NULLIF($5, 0), $6, $7, NULLIF($8, ''), $9)",
                 job, ++seq, res.pose, res.kind, res.capture_id.value_or(0), res.level, res.object_key, res.topology_key,
                 res.provenance_json);
+        }
         tx.exec_params(std::string("UPDATE fleet_jobs SET state = 'done', last_error = '', lease_expires_ms = NULL, finished_ms = ") +
                            kNow + ", updated_ms = " + kNow + " WHERE id = $1",
                        job);
@@ -390,6 +406,27 @@ void FleetJobQueue::mark_applied(std::int64_t job) {
     } catch (...) {
         rethrow_pq("cannot mark job " + std::to_string(job) + " applied");
     }
+}
+
+int FleetJobQueue::remove_unreferenced_blobs(const ObjectStore& store, const std::vector<std::string>& keys) {
+    int removed = 0;
+    for (const auto& key : std::set<std::string>(keys.begin(), keys.end())) {
+        if (key.empty()) continue;
+        try {
+            pqxx::work tx(impl_->connection);
+            // Not waiting: a completion holding the key is about to name it.
+            if (!tx.exec_params1(std::string("SELECT pg_try_advisory_xact_lock(") + kBlobLock + ")", key)[0].as<bool>()) continue;
+            if (!tx.exec_params("SELECT 1 FROM fleet_job_results WHERE object_key = $1 OR topology_key = $1 LIMIT 1", key).empty())
+                continue;
+            // Still under the lock: a completion naming the key meanwhile waits, then stores it again.
+            store.remove(key);
+            tx.commit();
+            ++removed;
+        } catch (...) {
+            rethrow_pq("cannot remove the result blob " + key);
+        }
+    }
+    return removed;
 }
 
 CentralSubjectRecords FleetJobQueue::subject_records(const std::string& station, std::int64_t subject_id) {

@@ -337,7 +337,8 @@ struct Tombstone {
 
 // Erases the subject at the centre: its rows, the raw files nothing else references (rows and
 // objects: a scan is personal data), one audit row with ids only, the tombstone for other stations.
-void send_tombstone(Pg& pg, const ObjectStore& store, const std::string& station, const Tombstone& t) {
+void send_tombstone(Pg& pg, const ObjectStore& store, FleetJobQueue& queue, const std::string& station,
+                    const Tombstone& t) {
     pg.exec("BEGIN");
     const auto files = pg.exec(
         "SELECT DISTINCT cf.sha256 FROM capture_files cf WHERE cf.station = $1 AND cf.capture_id IN "
@@ -378,29 +379,31 @@ void send_tombstone(Pg& pg, const ObjectStore& store, const std::string& station
             "VALUES ('central', nextval('central_ids'), $1, $2, 'subject.erase', 'subject', $3, $4)",
             {integer(wall_ms()), text(station), integer(t.subject_id),
              text(nlohmann::json{{"station", station}, {"files", unreferenced.size()}}.dump())});
-    // The subject's pool jobs and their results go too (fleet_jobs.h). Their vertex and matrix blobs
-    // are the subject's geometry: removed below unless another result names them. Topologies (the
-    // base face's triangles, shared by every subject, no personal data) stay: a job of another subject
-    // may be committing a row that names one right now.
+    // The subject's pool jobs and their results go too (fleet_jobs.h). The jobs are locked first: a
+    // worker committing one's results holds its row, so its results are read here once it has
+    // committed, never missed. Their blobs (vertices, matrices: the subject's geometry; topologies)
+    // are removed after the commit, each unless another result names it or a completing job holds it
+    // (FleetJobQueue::remove_unreferenced_blobs). A worker still running a job of this subject finds
+    // the job gone when it completes, and stores nothing.
+    pg.exec("SELECT id FROM fleet_jobs WHERE station = $1 AND subject_id = $2 FOR UPDATE",
+            {text(station), integer(t.subject_id)});
     const auto result_keys = pg.exec(
-        "SELECT DISTINCT r.object_key FROM fleet_job_results r JOIN fleet_jobs j ON j.id = r.job_id "
-        "WHERE j.station = $1 AND j.subject_id = $2",
+        "SELECT r.object_key FROM fleet_job_results r JOIN fleet_jobs j ON j.id = r.job_id "
+        "WHERE j.station = $1 AND j.subject_id = $2 UNION SELECT r.topology_key FROM fleet_job_results r "
+        "JOIN fleet_jobs j ON j.id = r.job_id WHERE j.station = $1 AND j.subject_id = $2 AND r.topology_key IS NOT NULL",
         {text(station), integer(t.subject_id)});
+    std::vector<std::string> result_blobs;
+    for (int i = 0; i < PQntuples(result_keys.get()); ++i) result_blobs.emplace_back(PQgetvalue(result_keys.get(), i, 0));
     pg.exec("DELETE FROM fleet_jobs WHERE station = $1 AND subject_id = $2", {text(station), integer(t.subject_id)});
-    for (int i = 0; i < PQntuples(result_keys.get()); ++i) {
-        const std::string sha = PQgetvalue(result_keys.get(), i, 0);
-        if (PQntuples(pg.exec("SELECT 1 FROM fleet_job_results WHERE object_key = $1 LIMIT 1", {text(sha)}).get()) == 0)
-            unreferenced.push_back(sha);
-    }
     pg.exec("COMMIT");
     // After the commit: a crash here leaves objects nothing references, never a row without its object.
     for (const auto& sha : unreferenced) store.remove(sha);
+    queue.remove_unreferenced_blobs(store, result_blobs);
 }
 
 // The results of this station's finished pool jobs, stored here as local processing stores its own.
-int apply_job_results(const fs::path& data_dir, const FleetConfig& config, const ObjectStore& store,
+int apply_job_results(const fs::path& data_dir, const FleetConfig& config, const ObjectStore& store, FleetJobQueue& queue,
                       const std::function<void(const std::string&)>& say) {
-    auto queue = FleetJobQueue::open(config.central, config.station);
     const auto jobs = queue.unapplied(config.station);
     if (jobs.empty()) return 0;
     CatalogueOptions o;
@@ -453,6 +456,15 @@ int apply_job_results(const fs::path& data_dir, const FleetConfig& config, const
             queue.mark_applied(job.id);
             continue;
         }
+        // The station's own queued job for the subject (left by `enrol --no-process`, say) is done
+        // now: `facestation process` would otherwise run it again. Through the catalogue, so the audit
+        // log has its job.done; a job a local run holds (running) is left to finish.
+        for (const auto& local : catalogue.jobs())
+            if (local.kind == kFleetProcessJob && local.subject == subject && local.state == JobState::kQueued) {
+                catalogue.finish_job(local.id, true);
+                say("job " + std::to_string(job.id) + ": the station's queued job " + std::to_string(local.id.value) +
+                    " of subject " + std::to_string(job.subject_id) + " closed: the pool ran it");
+            }
         // A crash before this mark applies the job again next pass: the same rows, replaced.
         queue.mark_applied(job.id);
         ++applied;
@@ -876,7 +888,8 @@ SyncReport sync_once(const fs::path& data_dir, const SyncOptions& options) {
         Pg pg(config.central);
         std::vector<std::int64_t> applied_here;
         // 0. Results of this station's pool jobs in, before the outbox is read: they go up this pass.
-        report.results_applied = apply_job_results(data_dir, config, store, say);
+        auto queue = FleetJobQueue::open(config.central, config.station);
+        report.results_applied = apply_job_results(data_dir, config, store, queue, say);
         {
             Sqlite db(data_dir);
             // 1. Tombstones out.
@@ -886,7 +899,7 @@ SyncReport sync_once(const fs::path& data_dir, const SyncOptions& options) {
                 while (q.step()) tombstones.push_back({q.i64(0), q.i64(1)});
             }
             for (const auto& t : tombstones) {
-                send_tombstone(pg, store, config.station, t);
+                send_tombstone(pg, store, queue, config.station, t);
                 Stmt(db, "UPDATE fleet_tombstones SET sent_ms = ? WHERE subject_id = ?").bind(1, wall_ms()).bind(2, t.subject_id).step();
                 ++report.tombstones_sent;
                 say("erasure of subject " + std::to_string(t.subject_id) + " sent");

@@ -4,9 +4,11 @@
 // station; submitting twice gives one job; a SIGKILLed worker's lease expires and another worker
 // finishes the job with one result set; a job that fails every time is dead after max_attempts with
 // its error; two workers never hold the same job; SIGTERM finishes or releases a job; an erasure
-// removes the subject's jobs and result blobs at the centre; bad arguments give one-line errors. And the
-// lease protocol on the queue alone: a taken-over lease cannot commit, an expiry on the last attempt
-// buries the job.
+// removes the subject's jobs and result blobs at the centre, also while a worker runs its job (the
+// worker then stores nothing); the station's own queued job for the subject is closed when the pool's
+// results arrive; bad arguments give one-line errors. And the lease protocol on the queue alone: a
+// taken-over lease cannot commit, an expiry on the last attempt buries the job; and result blobs are
+// removed only when no row names them and no completion holds them.
 #include <signal.h>
 #include <sqlite3.h>
 #include <sys/wait.h>
@@ -167,6 +169,17 @@ TEST_F(FleetWorker, ResultsEqualLocalProcessingByteForByteAndReachTheStation) {
     const auto expected = result_blobs(local);
     ASSERT_EQ(expected.size(), 5u);  // 2 meshes, their topologies, 1 matrix
     EXPECT_TRUE(result_blobs(station_).empty());
+    // `enrol --no-process` left the station a queued job for the subject.
+    const auto queued_here = [&] {
+        storage::CatalogueOptions ro;
+        ro.read_only = true;
+        std::vector<Job> out;
+        for (const auto& j : Catalogue(station_, ro).jobs())
+            if (j.kind == "process_subject" && j.subject == SubjectId(subject_) && j.state == JobState::kQueued) out.push_back(j);
+        return out;
+    };
+    const auto local_jobs = queued_here();
+    ASSERT_EQ(local_jobs.size(), 1u);
 
     // Submitted twice while queued: one job.
     const auto first = submit();
@@ -211,6 +224,24 @@ TEST_F(FleetWorker, ResultsEqualLocalProcessingByteForByteAndReachTheStation) {
     ASSERT_EQ(r.status, 0) << r.err;
     EXPECT_EQ(nlohmann::json::parse(r.out)["results_applied"], 1);
     EXPECT_EQ(result_blobs(station_), expected);
+    // The pool ran the station's queued job: it is done, the audit log says so, and `process` has
+    // nothing left to run.
+    EXPECT_TRUE(queued_here().empty());
+    {
+        storage::CatalogueOptions ro;
+        ro.read_only = true;
+        const Catalogue cat(station_, ro);
+        bool done = false;
+        for (const auto& j : cat.jobs()) done |= j.id == local_jobs[0].id && j.state == JobState::kDone;
+        EXPECT_TRUE(done);
+        bool audited = false;
+        for (const auto& e : cat.audit_log(1000))
+            audited |= e.action == "job.done" && e.target_id == local_jobs[0].id.value && e.actor == "fleet:a";
+        EXPECT_TRUE(audited) << "no job.done audit entry for job " << local_jobs[0].id.value;
+    }
+    r = run(kCli + " process --json --data " + q(station_));
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_TRUE(nlohmann::json::parse(r.out)["jobs"].empty()) << r.out;
     // The outbox sent the new results up in the same pass; a second sync applies nothing again.
     EXPECT_EQ(central_count(url(), "SELECT count(*) FROM displacements WHERE station = 'a'"), 1);
     r = run(kCli + " fleet sync --once --json --data " + q(station_));
@@ -230,6 +261,55 @@ TEST_F(FleetWorker, ResultsEqualLocalProcessingByteForByteAndReachTheStation) {
     EXPECT_EQ(central_count(url(), "SELECT count(*) FROM fleet_jobs"), 0);
     EXPECT_EQ(central_count(url(), "SELECT count(*) FROM fleet_job_results"), 0);
     for (const auto& key : vertex_keys) EXPECT_FALSE(store.contains(key)) << key;
+}
+
+// The subject erased while a worker runs its job: the worker is frozen (SIGSTOP) in the middle of the
+// job while the station erases the subject and sends the tombstone, then resumed. Its completion finds
+// the job gone, so it stores no result blob; nothing of the subject stays in the bucket.
+TEST_F(FleetWorker, ErasureWhileItsJobRunsLeavesNoResultBlob) {
+    const auto job = std::to_string(submit()["job"].get<std::int64_t>());
+    const pid_t w = spawn_worker("we", " --once");
+    bool leased = false;
+    for (int i = 0; i < 600 && !leased; ++i) {  // bounded: 30 s
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+        try {
+            leased = central_text(url(), "SELECT state FROM fleet_jobs WHERE id = " + job) == "leased";
+        } catch (const std::exception&) {
+        }
+    }
+    if (!leased) kill(w, SIGKILL);
+    ASSERT_TRUE(leased) << facestation::testing::slurp(tmp_.path() / "we.err");
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));  // past the inputs, into the pipeline
+    kill(w, SIGSTOP);
+    auto r = run(kCli + " catalogue erase --yes --data " + q(station_) + " " + std::to_string(subject_));
+    const bool erased = r.status == 0;
+    if (erased) r = run(kCli + " fleet sync --once --data " + q(station_));
+    kill(w, SIGCONT);
+    int wstatus = 0;
+    bool ended = false;
+    for (int i = 0; i < 1200 && !ended; ++i) {  // bounded: 60 s
+        ended = waitpid(w, &wstatus, WNOHANG) == w;
+        if (!ended) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    if (!ended) {
+        kill(w, SIGKILL);
+        waitpid(w, &wstatus, 0);
+    }
+    ASSERT_TRUE(erased) << r.err;
+    ASSERT_EQ(r.status, 0) << r.err;
+    ASSERT_TRUE(ended) << "the worker did not end";
+    EXPECT_TRUE(WIFEXITED(wstatus) && WEXITSTATUS(wstatus) == 0) << facestation::testing::slurp(tmp_.path() / "we.err");
+    const auto report = report_of("we");
+    ASSERT_TRUE(report.is_object()) << facestation::testing::slurp(tmp_.path() / "we.err");
+    ASSERT_EQ(report["jobs"].size(), 1u);
+    EXPECT_EQ(report["jobs"][0]["outcome"], "lost") << report.dump();
+    EXPECT_GT(report["jobs"][0]["pipeline_ms"].get<double>(), 0.0) << "the erasure came before the pipeline ran";
+    EXPECT_EQ(central_count(url(), "SELECT count(*) FROM fleet_jobs"), 0);
+    EXPECT_EQ(central_count(url(), "SELECT count(*) FROM fleet_job_results"), 0);
+    // The tombstone removed the subject's raw files; no result blob came after it.
+    const ObjectStore store(fleet_test::object_store_config(bucket_));
+    const auto keys = store.list_keys();
+    EXPECT_TRUE(keys.empty()) << keys.size() << " object(s) left, the first " << keys.front();
 }
 
 TEST_F(FleetWorker, ResultsOfInputsTheStationNoLongerHasAreNotApplied) {
@@ -482,6 +562,68 @@ TEST(FleetJobQueueLease, LeaseExpiringOnTheLastAttemptMakesTheJobDead) {
     EXPECT_EQ(q.pending_jobs(), 0);
     // Dead, it no longer holds the subject's inputs: the same submit queues a new job.
     EXPECT_TRUE(q.submit(s).created);
+}
+
+// Result blobs on the queue alone: a completion stores its blobs only once its lease is known to be
+// ours (a lost one stores nothing), and stores one again that a removal took meanwhile; a removal takes
+// only blobs no row names and no completion holds (the blob lock, fleet_jobs.h).
+TEST(FleetJobQueueBlobs, RemovedOnlyWhenNoRowNamesThemAndNoCompletionHoldsThem) {
+    fleet_test::ScratchDatabase db;
+    fleet_test::pg_admin_url();
+    auto queue = FleetJobQueue::open(db.url());
+    const ObjectStore store(fleet_test::object_store_config("fleet-blobs-" + std::to_string(getpid())));
+    store.ensure_bucket();
+    std::map<std::string, std::string> bytes;
+    std::vector<std::string> keys;  // a: named by a result, b: nothing, c: held by a completion, d: below
+    for (const std::string name : {"a", "b", "c", "d"}) {
+        std::string blob = "result blob " + name + " " + std::to_string(getpid()) + " " +
+                           std::to_string(std::chrono::steady_clock::now().time_since_epoch().count());
+        keys.push_back(sha256_hex(blob));
+        bytes[keys.back()] = blob;
+        store.put(blob);
+    }
+    const auto claim = [&](const std::string& inputs) {
+        FleetJobSubmit s;
+        s.station = "a";
+        s.subject_id = 1;
+        s.inputs_sha256 = inputs;
+        queue.submit(s);
+        return *queue.claim("A", 30000);
+    };
+    const auto result_naming = [](const std::string& key) {
+        FleetJobResult r;
+        r.kind = "matrix";
+        r.pose = "joy";
+        r.object_key = key;
+        return r;
+    };
+    const auto put_blobs = [&](const FleetJobResult& r) { store.put(bytes.at(r.object_key)); };
+    // A completion whose lease is not ours stores nothing.
+    const auto first = claim("1");
+    bool called = false;
+    EXPECT_FALSE(queue.complete(first.id, "not-the-token", {result_naming(keys[0])}, [&](const FleetJobResult&) { called = true; }));
+    EXPECT_FALSE(called);
+    ASSERT_TRUE(queue.complete(first.id, first.lease_token, {result_naming(keys[0])}, put_blobs));
+    {
+        // A completion in progress holding c (the lock complete() takes for each key it stores).
+        pqxx::connection other(db.url());
+        pqxx::work holding(other);
+        holding.exec_params("SELECT pg_advisory_xact_lock_shared(1179861553, ('x' || substr($1, 1, 8))::bit(32)::int)", keys[2]);
+        EXPECT_EQ(queue.remove_unreferenced_blobs(store, {keys[0], keys[1], keys[2], keys[1]}), 1);
+        EXPECT_TRUE(store.listed(keys[0])) << "a blob a result names was removed";
+        EXPECT_FALSE(store.contains(keys[1])) << "a blob nothing names stayed";
+        EXPECT_TRUE(store.contains(keys[2])) << "a blob a completion holds was removed";
+        holding.commit();
+    }
+    EXPECT_EQ(queue.remove_unreferenced_blobs(store, {keys[2]}), 1);
+    EXPECT_FALSE(store.contains(keys[2]));
+    // A blob removed between its upload and its completion is stored again by the completion.
+    EXPECT_EQ(queue.remove_unreferenced_blobs(store, {keys[3]}), 1);
+    ASSERT_FALSE(store.contains(keys[3]));
+    const auto second = claim("2");
+    ASSERT_TRUE(queue.complete(second.id, second.lease_token, {result_naming(keys[3])}, put_blobs));
+    EXPECT_EQ(store.get(keys[3]), bytes[keys[3]]);
+    EXPECT_EQ(queue.remove_unreferenced_blobs(store, {keys[3]}), 0);
 }
 
 }  // namespace

@@ -12,6 +12,16 @@
 // inputs (inputs_sha256) that is still queued, leased or failed is returned instead of a new one.
 // Every time is the database server's clock, so machines never compare their own clocks.
 //
+// Result blobs live in the object store under their SHA-256. complete() stores them (through the
+// caller's callback) inside its transaction, after the lease check, so a worker whose lease was lost
+// or whose job was erased meanwhile uploads nothing; and it holds each blob's key (a shared
+// transaction-level advisory lock) from before the blob is stored until its row commits.
+// remove_unreferenced_blobs() takes that lock exclusively, without waiting, before it removes a
+// blob no row names, so it never removes one a completing job is about to name (the same bytes may
+// come from another job: content addressing), and a complete() that waited for it stores the blob
+// again. Erasure and a failed attempt that had stored some blobs call it, so no blob stays that
+// nothing references.
+//
 // Waiting: submit() notifies channel fleet_jobs; wait_for_work() LISTENs on it, so an idle worker
 // wakes within one round trip instead of a polling period.
 //
@@ -21,6 +31,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -30,6 +41,8 @@
 #include "facestation/storage/records.h"
 
 namespace facestation::storage {
+
+class ObjectStore;
 
 inline constexpr const char* kFleetProcessJob = "process_subject";
 
@@ -109,7 +122,11 @@ public:
     bool heartbeat(std::int64_t job, const std::string& token, std::int64_t lease_ms);
     // Writes the results and marks the job done in one transaction, if the lease is still ours
     // (it may have expired as long as nobody took it over). False, and nothing written, otherwise.
-    bool complete(std::int64_t job, const std::string& token, const std::vector<FleetJobResult>& results);
+    // `store_blobs`, when given, is called for each result once the lease is known to be ours and the
+    // result's keys are held, before its row is written: it stores the result's blobs (objects first).
+    // An exception from it rolls everything back and propagates.
+    bool complete(std::int64_t job, const std::string& token, const std::vector<FleetJobResult>& results,
+                  const std::function<void(const FleetJobResult&)>& store_blobs = {});
     // Records a failed attempt: back to the queue after backoff_ms * 2^(attempts-1) (at most 60 s), or
     // dead after max_attempts.
     FailOutcome fail(std::int64_t job, const std::string& token, const std::string& error, std::int64_t backoff_ms);
@@ -132,6 +149,10 @@ public:
     // A station's done jobs whose results it has not applied yet, oldest first.
     std::vector<FleetJob> unapplied(const std::string& station);
     void mark_applied(std::int64_t job);
+
+    // Removes from `store` each of `keys` (result blobs' SHA-256) that no result row names and no
+    // complete() holds; returns how many it removed.
+    int remove_unreferenced_blobs(const ObjectStore& store, const std::vector<std::string>& keys);
 
     // The subject's rows a worker needs. Throws kNotFound when the centre has no such subject.
     CentralSubjectRecords subject_records(const std::string& station, std::int64_t subject_id);
