@@ -2,7 +2,8 @@
 // with their colour images and results, at the sizes of a `facestation enrol --sim` enrolment:
 // range image 3,993,616 B, colour image ~350 KB two per capture, results ~430 KB per capture from the
 // catalogue's 3.4 MB of meshes and matrices), target <= 2 s; the same upload again when every object
-// is already there (what a resumed upload costs: one HEAD each); and the naive baseline, the same
+// is already there (what a resumed upload costs: one listing request each, since "present" is decided
+// by the bucket index), beside the HEAD per object it replaced; and the naive baseline, the same
 // bytes into the station's local file store (fsync per file). Needs a running cluster:
 //   bash tests/fleet/cluster up build
 //   FACESTATION_FLEET_ENV=build/fleet-cluster.env build/bench/storage/object_store_bench
@@ -119,7 +120,7 @@ void BM_UploadSubject_ObjectStore(benchmark::State& state) {
 }
 BENCHMARK(BM_UploadSubject_ObjectStore)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(5);
 
-// A resumed upload of a subject whose objects all arrived: one HEAD per object, no body sent.
+// A resumed upload of a subject whose objects all arrived: one listing request per object, no body sent.
 void BM_ResendSubject_ObjectStore(benchmark::State& state) {
     auto store = cluster_store();
     if (!store) {
@@ -134,6 +135,23 @@ void BM_ResendSubject_ObjectStore(benchmark::State& state) {
     for (const auto& key : keys) store->remove(key);
 }
 BENCHMARK(BM_ResendSubject_ObjectStore)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(5);
+
+// What the resumed upload's check cost before it read the bucket index: one HEAD per object (which
+// misses an object the index lacks). The same 32 objects.
+void BM_ResendSubject_HeadOnly(benchmark::State& state) {
+    auto store = cluster_store();
+    if (!store) {
+        state.SkipWithError("no cluster: set FACESTATION_FLEET_ENV (tests/fleet/cluster up BUILD)");
+        return;
+    }
+    const auto blobs = subject_blobs(++g_round);
+    std::vector<std::string> keys;
+    for (const auto& blob : blobs) keys.push_back(store->put(blob));
+    for (auto _ : state)
+        for (const auto& key : keys) benchmark::DoNotOptimize(store->contains(key));
+    for (const auto& key : keys) store->remove(key);
+}
+BENCHMARK(BM_ResendSubject_HeadOnly)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(5);
 
 // Baseline: the same bytes into the station's own file store (atomic, fsync'd files).
 void BM_UploadSubject_LocalFileStore(benchmark::State& state) {

@@ -915,10 +915,13 @@ SyncReport sync_once(const fs::path& data_dir, const SyncOptions& options) {
                 if (snap.rows["subjects"].empty()) continue;  // erased meanwhile: its tombstone goes next pass
                 if (!snap.fleet_copy) {
                     // Objects first: a row at the centre always has its object. Present means in the
-                    // bucket's listing: an object an interrupted PUT left out of the index goes again.
+                    // bucket's listing with its size: an object an interrupted PUT left out of the index
+                    // (readable by HEAD) goes again, and so does a truncated one.
                     for (const auto& [sha, size] : snap.files) {
-                        if (store.listed(sha)) continue;
-                        store.put(files.get(sha));  // FileStore::get verifies the bytes against the hash
+                        const auto key = ObjectStore::key_of(sha);
+                        if (const auto listed = store.listed_object(key); listed && listed->size == static_cast<std::size_t>(size))
+                            continue;
+                        store.put_object(key, files.get(sha));  // FileStore::get verifies the bytes against the hash
                         ++report.objects_sent;
                         report.bytes_sent += size;
                     }

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <gtest/gtest.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -92,6 +93,27 @@ inline storage::ObjectStoreConfig object_store_config(const std::string& bucket 
     config.bucket = bucket;
     config.credentials = storage::s3_credentials_from(s3_env);
     return config;
+}
+
+// Removes `key`'s entry from `bucket`'s index on the fixture's gateway (the omap of the bucket's index
+// shards, with the rados tool and the cluster's admin key), leaving the object readable by GET and
+// HEAD but missing from the listing: the state an OSD stopped in the middle of a PUT can leave. False
+// when no index object of the bucket was found or a tool failed.
+inline bool remove_index_entry(const std::string& bucket, const std::string& key) {
+    const std::string admin = "-c '" + cluster()["FACESTATION_CEPH_DIR"] + "/ceph.conf' -n client.admin";
+    const std::string script =
+        "set -e; id=$(timeout 60 radosgw-admin " + admin + " bucket stats --bucket='" + bucket +
+        "' | python3 -c 'import json,sys; print(json.load(sys.stdin)[\"id\"])'); n=0; "
+        "for o in $(timeout 60 rados " + admin + " -p default.rgw.buckets.index ls); do case \"$o\" in "
+        "\".dir.$id\"|\".dir.$id\".[0-9]*) timeout 60 rados " + admin +
+        " -p default.rgw.buckets.index rmomapkey \"$o\" '" + key + "'; n=$((n+1));; esac; done; [ \"$n\" -gt 0 ]";
+    const pid_t pid = fork();
+    if (pid == 0) {
+        execl("/bin/bash", "bash", "-c", script.c_str(), static_cast<char*>(nullptr));
+        _exit(127);
+    }
+    int status = 0;
+    return pid > 0 && waitpid(pid, &status, 0) == pid && WIFEXITED(status) && WEXITSTATUS(status) == 0;
 }
 
 }  // namespace facestation::fleet_test

@@ -4,12 +4,9 @@
 // down and after it comes back.
 #include <chrono>
 #include <cstdlib>
-#include <nlohmann/json.hpp>
 #include <random>
-#include <sstream>
 #include <thread>
 
-#include "../cli_run.h"
 #include "facestation/core/error.h"
 #include "facestation/storage/object_store.h"
 #include "facestation/storage/sha256.h"
@@ -110,28 +107,7 @@ TEST_F(ObjectStoreTest, ObjectMissingFromTheBucketIndexIsPutAgainAndListedAfter)
     const auto key = ObjectStore::key_of(sha);
     ASSERT_TRUE(store_.listed(sha));
     EXPECT_EQ(store_.list_keys(key), std::vector<std::string>{key});
-    auto settings = fleet_test::cluster();
-    const std::string admin = " -c '" + settings["FACESTATION_CEPH_DIR"] + "/ceph.conf' -n client.admin ";
-    auto r = facestation::testing::run_shell(
-        "/tmp", "timeout 60 radosgw-admin" + admin + "bucket stats --bucket=" + store_.config().bucket);
-    ASSERT_EQ(r.status, 0) << r.err;
-    const auto id = nlohmann::json::parse(r.out).at("id").get<std::string>();
-    r = facestation::testing::run_shell("/tmp", "timeout 60 rados" + admin + "-p default.rgw.buckets.index ls");
-    ASSERT_EQ(r.status, 0) << r.err;
-    std::istringstream objects(r.out);
-    int shards = 0;
-    for (std::string name; std::getline(objects, name);) {
-        // The bucket's index objects: .dir.<id> or, sharded, .dir.<id>.<n>.
-        const auto base = ".dir." + id;
-        if (name != base && (name.rfind(base + ".", 0) != 0 ||
-                             name.find_first_not_of("0123456789", base.size() + 1) != std::string::npos))
-            continue;
-        ++shards;
-        r = facestation::testing::run_shell(
-            "/tmp", "timeout 60 rados" + admin + "-p default.rgw.buckets.index rmomapkey '" + name + "' '" + key + "'");
-        ASSERT_EQ(r.status, 0) << r.err;
-    }
-    ASSERT_GT(shards, 0) << "no index object of bucket " << id;
+    ASSERT_TRUE(fleet_test::remove_index_entry(store_.config().bucket, key));
     // The gap: readable by HEAD and GET, not listed.
     ASSERT_TRUE(store_.contains(sha));
     ASSERT_FALSE(store_.listed(sha));

@@ -8,7 +8,8 @@
 // worker then stores nothing); the station's own queued job for the subject is closed when the pool's
 // results arrive; bad arguments give one-line errors. And the lease protocol on the queue alone: a
 // taken-over lease cannot commit, an expiry on the last attempt buries the job; and result blobs are
-// removed only when no row names them and no completion holds them.
+// removed only when no row names them and no completion holds them. Besides, the sync's objects-first
+// part on this fixture's station: an object the bucket index lacks is sent again.
 #include <signal.h>
 #include <sqlite3.h>
 #include <sys/wait.h>
@@ -310,6 +311,42 @@ TEST_F(FleetWorker, ErasureWhileItsJobRunsLeavesNoResultBlob) {
     const ObjectStore store(fleet_test::object_store_config(bucket_));
     const auto keys = store.list_keys();
     EXPECT_TRUE(keys.empty()) << keys.size() << " object(s) left, the first " << keys.front();
+}
+
+// The objects-first part of `fleet sync` (here for its joined station): a raw file's object readable but
+// missing from the bucket's index (what an OSD stopped in the middle of a PUT can leave) is sent again
+// when the subject next goes up, and is listed after, instead of being taken as present by HEAD.
+TEST_F(FleetWorker, SyncSendsAgainAnObjectTheBucketIndexLacks) {
+    auto r = run(kCli + " fleet sync --once --json --data " + q(station_));
+    ASSERT_EQ(r.status, 0) << r.err;
+    const auto first = nlohmann::json::parse(r.out);
+    ASSERT_GT(first["objects"].get<int>(), 0) << r.out;
+    std::string sha;
+    {
+        Catalogue cat(station_);
+        sha = cat.subject_captures(SubjectId(subject_)).at(0).files.at(0).sha256;
+    }
+    const ObjectStore store(fleet_test::object_store_config(bucket_));
+    const auto key = ObjectStore::key_of(sha);
+    ASSERT_TRUE(fleet_test::remove_index_entry(bucket_, key));
+    ASSERT_TRUE(store.contains(sha));
+    ASSERT_FALSE(store.listed(sha));
+    // The subject changes (a new generation in the outbox), so the next pass sends it again.
+    {
+        sqlite3* db = nullptr;
+        ASSERT_EQ(sqlite3_open((station_ / "catalogue.db").c_str(), &db), SQLITE_OK);
+        EXPECT_EQ(sqlite3_exec(db, ("UPDATE fleet_outbox SET generation = generation + 1 WHERE subject_id = " +
+                                    std::to_string(subject_)).c_str(), nullptr, nullptr, nullptr),
+                  SQLITE_OK);
+        sqlite3_close(db);
+    }
+    r = run(kCli + " fleet sync --once --json --data " + q(station_));
+    ASSERT_EQ(r.status, 0) << r.err;
+    const auto second = nlohmann::json::parse(r.out);
+    EXPECT_EQ(second["subjects"], 1);
+    EXPECT_EQ(second["objects"], 1) << "the unindexed object alone goes again: " << r.out;
+    EXPECT_TRUE(store.listed(sha));
+    EXPECT_EQ(sha256_hex(store.get(sha)), sha);
 }
 
 TEST_F(FleetWorker, ResultsOfInputsTheStationNoLongerHasAreNotApplied) {
