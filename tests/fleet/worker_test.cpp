@@ -304,13 +304,74 @@ TEST_F(FleetWorker, ErasureWhileItsJobRunsLeavesNoResultBlob) {
     ASSERT_TRUE(report.is_object()) << facestation::testing::slurp(tmp_.path() / "we.err");
     ASSERT_EQ(report["jobs"].size(), 1u);
     EXPECT_EQ(report["jobs"][0]["outcome"], "lost") << report.dump();
-    EXPECT_GT(report["jobs"][0]["pipeline_ms"].get<double>(), 0.0) << "the erasure came before the pipeline ran";
     EXPECT_EQ(central_count(url(), "SELECT count(*) FROM fleet_jobs"), 0);
     EXPECT_EQ(central_count(url(), "SELECT count(*) FROM fleet_job_results"), 0);
     // The tombstone removed the subject's raw files; no result blob came after it.
     const ObjectStore store(fleet_test::object_store_config(bucket_));
     const auto keys = store.list_keys();
     EXPECT_TRUE(keys.empty()) << keys.size() << " object(s) left, the first " << keys.front();
+}
+
+// The same, made deterministic at the moment that matters: the worker has run the pipeline and is about
+// to complete when its job goes (the test holds the job's row, as an erasure's transaction does, sees
+// the worker's completion wait for it, and deletes the job). The completion finds no job and stores no
+// blob: the bucket holds the subject's raw files and nothing else; the real erasure then empties it.
+TEST_F(FleetWorker, CompletionOfAJobErasedMeanwhileStoresNoBlob) {
+    const auto job = std::to_string(submit()["job"].get<std::int64_t>());
+    const ObjectStore store(fleet_test::object_store_config(bucket_));
+    const auto raw_keys = store.list_keys();  // submit synced the subject: its raw files
+    ASSERT_FALSE(raw_keys.empty());
+    const pid_t w = spawn_worker("wd", " --once");
+    const auto stop_worker = [&] {
+        kill(w, SIGKILL);
+        waitpid(w, nullptr, 0);
+    };
+    bool leased = false;
+    for (int i = 0; i < 600 && !leased; ++i) {  // bounded: 30 s
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+        try {
+            leased = central_text(url(), "SELECT state FROM fleet_jobs WHERE id = " + job) == "leased";
+        } catch (const std::exception&) {
+        }
+    }
+    if (!leased) stop_worker();
+    ASSERT_TRUE(leased) << facestation::testing::slurp(tmp_.path() / "wd.err");
+    {
+        pqxx::connection c(url());
+        pqxx::work tx(c);
+        tx.exec("SELECT id FROM fleet_jobs WHERE id = " + job + " FOR UPDATE");
+        bool waiting = false;
+        for (int i = 0; i < 1200 && !waiting; ++i) {  // bounded: 60 s for the pipeline
+            std::this_thread::sleep_for(std::chrono::milliseconds(50));
+            pqxx::connection watch(url());
+            pqxx::read_transaction wtx(watch);
+            waiting = wtx.exec1("SELECT count(*) FROM pg_stat_activity WHERE datname = current_database() AND "
+                                "wait_event_type = 'Lock' AND query LIKE 'SELECT state, coalesce(lease_token%FOR UPDATE'")[0]
+                          .as<int>() > 0;
+        }
+        if (!waiting) stop_worker();
+        ASSERT_TRUE(waiting) << "the worker never reached its completion: " << facestation::testing::slurp(tmp_.path() / "wd.err");
+        tx.exec("DELETE FROM fleet_jobs WHERE id = " + job);
+        tx.commit();
+    }
+    int wstatus = 0;
+    bool ended = false;
+    for (int i = 0; i < 600 && !ended; ++i) {  // bounded: 30 s
+        ended = waitpid(w, &wstatus, WNOHANG) == w;
+        if (!ended) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    if (!ended) stop_worker();
+    ASSERT_TRUE(ended) << "the worker did not end";
+    const auto report = report_of("wd");
+    ASSERT_TRUE(report.is_object()) << facestation::testing::slurp(tmp_.path() / "wd.err");
+    ASSERT_EQ(report["jobs"].size(), 1u);
+    EXPECT_EQ(report["jobs"][0]["outcome"], "lost") << report.dump();
+    EXPECT_GT(report["jobs"][0]["pipeline_ms"].get<double>(), 0.0);
+    EXPECT_EQ(store.list_keys(), raw_keys) << "the worker stored result blobs for a job that was gone";
+    auto r = run(kCli + " catalogue erase --yes --data " + q(station_) + " " + std::to_string(subject_));
+    ASSERT_EQ(r.status, 0) << r.err;
+    ASSERT_EQ(run(kCli + " fleet sync --once --data " + q(station_)).status, 0);
+    EXPECT_TRUE(store.list_keys().empty());
 }
 
 // The objects-first part of `fleet sync` (here for its joined station): a raw file's object readable but
