@@ -2,9 +2,10 @@
 //  - dispatch latency: a job submitted (commit) until an idle worker's claim returns it, p50/p95, for
 //    a worker woken by LISTEN/NOTIFY and for one polling every 50 ms; baseline: a bare `SELECT 1`
 //    round trip on the same server in the same run. Target p95 <= 50 ms.
-//  - throughput: one job for each of N simulated subjects (8 FINE scans each, enrolled once by the
+//  - scaling: one job for each of N simulated subjects (8 FINE scans each, enrolled once by the
 //    built CLI, sent to the centre by `fleet sync`, queued by `fleet submit`), finished by one
-//    `facestation worker` process and by two. Target: two workers >= 1.8x the rate of one.
+//    `facestation worker` process and by two, in alternating rounds. Target: two workers >= 1.8x the
+//    rate of one.
 // Without FACESTATION_FLEET_ENV every benchmark is skipped with a message.
 //   bash tests/fleet/cluster up build
 //   FACESTATION_FLEET_ENV=build/fleet-cluster.env build/bench/storage/fleet_pool_bench
@@ -22,6 +23,7 @@
 #include <fstream>
 #include <map>
 #include <mutex>
+#include <numeric>
 #include <pqxx/pqxx>
 #include <random>
 #include <string>
@@ -259,10 +261,57 @@ double children_cpu_s() {
     return u.ru_utime.tv_sec + u.ru_stime.tv_sec + (u.ru_utime.tv_usec + u.ru_stime.tv_usec) / 1e6;
 }
 
-// One job per subject (the subject's whole processing, as `fleet submit` queues it: the pipeline's
-// default refinement), finished by `workers` (arg 0) `facestation worker --once` processes: separate
-// processes, as separate machines would be, each with its own connections and no shared memory.
-void BM_PoolThroughput(benchmark::State& state) {
+// One round: one job per subject (the subject's whole processing, as `fleet submit` queues it: the
+// pipeline's default refinement), finished by `workers` `facestation worker --once` processes:
+// separate processes, as separate machines would be, each with its own connections and no shared memory.
+struct Round {
+    double wall_s = 0, worker_cores = 0, machine_cores = 0;
+    int done = 0;
+    std::string error;
+};
+Round pool_round(const Cluster& c, const Subjects& s, int workers) {
+    Round round;
+    const std::string cli = FACESTATION_CLI_PATH;
+    const std::string log = (s.dir / "log.txt").string();
+    std::string codes;
+    for (const auto& code : s.codes) codes += " " + code;
+    // A subject whose last job is done gets a new one: the queue only merges jobs still open.
+    if (std::system((cli + " fleet submit --data " + (s.dir / "station").string() + codes + " >>" + log + " 2>&1").c_str()) != 0) {
+        round.error = "fleet submit failed (see " + log + ")";
+        return round;
+    }
+    const auto t0 = Clock::now();
+    const double cpu0 = children_cpu_s(), busy0 = machine_busy_s();
+    std::vector<fs::path> reports;
+    for (int w = 0; w < workers; ++w) reports.push_back(s.dir / ("worker-" + std::to_string(w) + ".json"));
+    std::atomic<int> failures{0};
+    std::vector<std::thread> threads;
+    for (int w = 0; w < workers; ++w)
+        threads.emplace_back([&, w] {
+            const std::string cmd = cli + " worker --once --json --central " + c.url + " --store " + c.s3_url +
+                                    " --bucket pool-bench --secrets " + c.pg_env + " --secrets " + c.s3_env + " --name bench-" +
+                                    std::to_string(w) + " >" + reports[w].string() + " 2>>" + log;
+            if (std::system(cmd.c_str()) != 0) ++failures;
+        });
+    for (auto& t : threads) t.join();
+    round.wall_s = std::chrono::duration<double>(Clock::now() - t0).count();
+    round.worker_cores = (children_cpu_s() - cpu0) / round.wall_s;
+    round.machine_cores = (machine_busy_s() - busy0) / round.wall_s;
+    if (failures > 0) round.error = "a worker failed (see " + log + ")";
+    for (const auto& r : reports) {
+        std::ifstream in(r);
+        const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+        const auto at = text.find("\"done\":");  // the report's count of jobs done
+        if (at != std::string::npos) round.done += std::atoi(text.c_str() + at + 7);
+    }
+    return round;
+}
+
+// Two workers against one: kPairs pairs of rounds, one worker then two, so a drift of the machine's
+// speed over the run (seen here: rounds of the same work 37-48 s apart) falls on both sides of each
+// pair's ratio. The baseline is the one-worker round of the same pair.
+constexpr int kPairs = 3;
+void BM_PoolScaling_TwoWorkersOverOne(benchmark::State& state) {
     auto* c = cluster();
     if (!c) {
         state.SkipWithError(kNoCluster);
@@ -273,59 +322,40 @@ void BM_PoolThroughput(benchmark::State& state) {
         state.SkipWithError(s.error.c_str());
         return;
     }
-    const int workers = static_cast<int>(state.range(0));
-    const std::string cli = FACESTATION_CLI_PATH;
-    const std::string data = (s.dir / "station").string();
-    std::string codes;
-    for (const auto& code : s.codes) codes += " " + code;
-    double total_s = 0.0, worker_cpu_s = 0.0, machine_s = 0.0;
+    std::vector<double> ratios, one_rate, two_rate, one_cores, two_cores, machine_two;
     int done = 0;
     for (auto _ : state) {
-        state.PauseTiming();
-        // A subject whose last job is done gets a new one: the queue only merges jobs still open.
-        if (std::system((cli + " fleet submit --data " + data + codes + " >>" + (s.dir / "log.txt").string() + " 2>&1").c_str()) != 0) {
-            state.SkipWithError("fleet submit failed");
-            return;
-        }
-        state.ResumeTiming();
-        const auto t0 = Clock::now();
-        const double cpu0 = children_cpu_s(), busy0 = machine_busy_s();
-        std::vector<std::thread> threads;
-        std::vector<fs::path> reports;
-        for (int w = 0; w < workers; ++w) reports.push_back(s.dir / ("worker-" + std::to_string(w) + ".json"));
-        std::atomic<int> failures{0};
-        for (int w = 0; w < workers; ++w)
-            threads.emplace_back([&, w] {
-                const std::string cmd = cli + " worker --once --json --central " + c->url + " --store " + c->s3_url +
-                                        " --bucket pool-bench --secrets " + c->pg_env + " --secrets " + c->s3_env +
-                                        " --name bench-" + std::to_string(w) + " >" + reports[w].string() + " 2>>" +
-                                        (s.dir / "log.txt").string();
-                if (std::system(cmd.c_str()) != 0) ++failures;
-            });
-        for (auto& t : threads) t.join();
-        total_s += std::chrono::duration<double>(Clock::now() - t0).count();
-        worker_cpu_s += children_cpu_s() - cpu0;
-        machine_s += machine_busy_s() - busy0;
-        if (failures > 0) {
-            state.SkipWithError("a worker failed");
-            return;
-        }
-        for (const auto& r : reports) {
-            std::ifstream in(r);
-            const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-            // The report's "done" count: `"done":N`.
-            const auto at = text.find("\"done\":");
-            if (at != std::string::npos) done += std::atoi(text.c_str() + at + 7);
+        for (int pair = 0; pair < kPairs; ++pair) {
+            const Round one = pool_round(*c, s, 1);
+            const Round two = one.error.empty() ? pool_round(*c, s, 2) : Round{};
+            for (const auto* r : {&one, &two})
+                if (!r->error.empty()) {
+                    state.SkipWithError(r->error.c_str());
+                    return;
+                }
+            one_rate.push_back(60.0 * one.done / one.wall_s);
+            two_rate.push_back(60.0 * two.done / two.wall_s);
+            ratios.push_back(two_rate.back() / one_rate.back());
+            one_cores.push_back(one.worker_cores);
+            two_cores.push_back(two.worker_cores);
+            machine_two.push_back(two.machine_cores);
+            done += one.done + two.done;
+            std::fprintf(stderr, "fleet_pool_bench: pair %d: one worker %.2f subjects/min (%.2f cores), two %.2f (%.2f cores): %.2fx\n",
+                         pair + 1, one_rate.back(), one.worker_cores, two_rate.back(), two.worker_cores, ratios.back());
         }
     }
-    state.counters["subjects_per_min"] = 60.0 * done / total_s;
+    const auto mean = [](const std::vector<double>& v) { return std::accumulate(v.begin(), v.end(), 0.0) / v.size(); };
+    state.counters["ratio_mean"] = mean(ratios);
+    state.counters["ratio_min"] = *std::min_element(ratios.begin(), ratios.end());
+    state.counters["ratio_max"] = *std::max_element(ratios.begin(), ratios.end());
+    state.counters["one_subjects_per_min"] = mean(one_rate);
+    state.counters["two_subjects_per_min"] = mean(two_rate);
+    state.counters["one_cores"] = mean(one_cores);
+    state.counters["two_cores"] = mean(two_cores);
+    state.counters["machine_cores_two"] = mean(machine_two);
     state.counters["jobs_done"] = done;
-    state.counters["cores_used_workers"] = worker_cpu_s / total_s;
-    state.counters["cores_used_machine"] = machine_s / total_s;
 }
-// Three rounds each (a round of one worker is about 45 s here): the spread says how much the machine's
-// other work moved the figures.
-BENCHMARK(BM_PoolThroughput)->Arg(1)->Arg(2)->Unit(benchmark::kSecond)->UseRealTime()->Iterations(1)->Repetitions(3);
+BENCHMARK(BM_PoolScaling_TwoWorkersOverOne)->Unit(benchmark::kSecond)->UseRealTime()->Iterations(1);
 
 }  // namespace
 

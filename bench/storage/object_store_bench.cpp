@@ -120,8 +120,10 @@ void BM_UploadSubject_ObjectStore(benchmark::State& state) {
 }
 BENCHMARK(BM_UploadSubject_ObjectStore)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(5);
 
-// A resumed upload of a subject whose objects all arrived: one listing request per object, no body sent.
-void BM_ResendSubject_ObjectStore(benchmark::State& state) {
+// A resumed upload of a subject whose objects all arrived: one listing request per object, no body
+// sent (put()'s check). Baseline (by_head): what the check cost before it read the bucket index, one
+// HEAD per object, which misses an object the index lacks. The same 32 objects.
+void resend_subject(benchmark::State& state, bool by_head) {
     auto store = cluster_store();
     if (!store) {
         state.SkipWithError("no cluster: set FACESTATION_FLEET_ENV (tests/fleet/cluster up BUILD)");
@@ -131,26 +133,15 @@ void BM_ResendSubject_ObjectStore(benchmark::State& state) {
     std::vector<std::string> keys;
     for (const auto& blob : blobs) keys.push_back(store->put(blob));
     for (auto _ : state)
-        for (const auto& blob : blobs) benchmark::DoNotOptimize(store->put(blob));
+        for (std::size_t i = 0; i < blobs.size(); ++i) {
+            if (by_head) benchmark::DoNotOptimize(store->contains(keys[i]));
+            else benchmark::DoNotOptimize(store->put(blobs[i]));
+        }
     for (const auto& key : keys) store->remove(key);
 }
+void BM_ResendSubject_ObjectStore(benchmark::State& state) { resend_subject(state, false); }
+void BM_ResendSubject_HeadOnly(benchmark::State& state) { resend_subject(state, true); }
 BENCHMARK(BM_ResendSubject_ObjectStore)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(5);
-
-// What the resumed upload's check cost before it read the bucket index: one HEAD per object (which
-// misses an object the index lacks). The same 32 objects.
-void BM_ResendSubject_HeadOnly(benchmark::State& state) {
-    auto store = cluster_store();
-    if (!store) {
-        state.SkipWithError("no cluster: set FACESTATION_FLEET_ENV (tests/fleet/cluster up BUILD)");
-        return;
-    }
-    const auto blobs = subject_blobs(++g_round);
-    std::vector<std::string> keys;
-    for (const auto& blob : blobs) keys.push_back(store->put(blob));
-    for (auto _ : state)
-        for (const auto& key : keys) benchmark::DoNotOptimize(store->contains(key));
-    for (const auto& key : keys) store->remove(key);
-}
 BENCHMARK(BM_ResendSubject_HeadOnly)->Unit(benchmark::kMillisecond)->UseRealTime()->Iterations(5);
 
 // Baseline: the same bytes into the station's own file store (atomic, fsync'd files).

@@ -135,6 +135,17 @@ protected:
         setenv("PGPASSFILE", fleet_test::read_env_file(pg_env_).at("PGPASSFILE").c_str(), 1);
         return db_.url();
     }
+    // Polls (every 20 ms, at most 30 s) until `sql` gives `expected`; a failed query counts as not yet.
+    bool wait_for_central(const std::string& sql, const std::string& expected) {
+        for (int i = 0; i < 1500; ++i) {
+            try {
+                if (central_text(url(), sql) == expected) return true;
+            } catch (const std::exception&) {
+            }
+            std::this_thread::sleep_for(std::chrono::milliseconds(20));
+        }
+        return false;
+    }
     // A worker process started in the background (its JSON report in OUT.json).
     pid_t spawn_worker(const std::string& name, const std::string& extra) {
         const pid_t pid = fork();
@@ -270,14 +281,7 @@ TEST_F(FleetWorker, ResultsEqualLocalProcessingByteForByteAndReachTheStation) {
 TEST_F(FleetWorker, ErasureWhileItsJobRunsLeavesNoResultBlob) {
     const auto job = std::to_string(submit()["job"].get<std::int64_t>());
     const pid_t w = spawn_worker("we", " --once");
-    bool leased = false;
-    for (int i = 0; i < 600 && !leased; ++i) {  // bounded: 30 s
-        std::this_thread::sleep_for(std::chrono::milliseconds(20));
-        try {
-            leased = central_text(url(), "SELECT state FROM fleet_jobs WHERE id = " + job) == "leased";
-        } catch (const std::exception&) {
-        }
-    }
+    const bool leased = wait_for_central("SELECT state FROM fleet_jobs WHERE id = " + job, "leased");
     if (!leased) kill(w, SIGKILL);
     ASSERT_TRUE(leased) << facestation::testing::slurp(tmp_.path() / "we.err");
     std::this_thread::sleep_for(std::chrono::milliseconds(200));  // past the inputs, into the pipeline
@@ -326,14 +330,7 @@ TEST_F(FleetWorker, CompletionOfAJobErasedMeanwhileStoresNoBlob) {
         kill(w, SIGKILL);
         waitpid(w, nullptr, 0);
     };
-    bool leased = false;
-    for (int i = 0; i < 600 && !leased; ++i) {  // bounded: 30 s
-        std::this_thread::sleep_for(std::chrono::milliseconds(20));
-        try {
-            leased = central_text(url(), "SELECT state FROM fleet_jobs WHERE id = " + job) == "leased";
-        } catch (const std::exception&) {
-        }
-    }
+    const bool leased = wait_for_central("SELECT state FROM fleet_jobs WHERE id = " + job, "leased");
     if (!leased) stop_worker();
     ASSERT_TRUE(leased) << facestation::testing::slurp(tmp_.path() / "wd.err");
     {
@@ -445,14 +442,8 @@ TEST_F(FleetWorker, KilledWorkersLeaseExpiresAndAnotherFinishesTheJobOnce) {
     const auto job = std::to_string(submit()["job"].get<std::int64_t>());
     const pid_t a = spawn_worker("wa", " --lease-ms 1500");
     ASSERT_GT(a, 0);
-    bool leased = false;
-    for (int i = 0; i < 600 && !leased; ++i) {  // bounded: 30 s
-        std::this_thread::sleep_for(std::chrono::milliseconds(50));
-        try {
-            leased = central_text(url(), "SELECT coalesce(lease_owner, '') FROM fleet_jobs WHERE id = " + job + " AND state = 'leased'") == "wa";
-        } catch (const std::exception&) {
-        }
-    }
+    const bool leased =
+        wait_for_central("SELECT coalesce(lease_owner, '') FROM fleet_jobs WHERE id = " + job + " AND state = 'leased'", "wa");
     ASSERT_TRUE(leased) << facestation::testing::slurp(tmp_.path() / "wa.err");
     std::this_thread::sleep_for(std::chrono::milliseconds(200));  // in the middle of the job
     kill(a, SIGKILL);
@@ -555,14 +546,7 @@ TEST_F(FleetWorker, TwoWorkersNeverHoldTheSameJob) {
 TEST_F(FleetWorker, SigtermFinishesOrReleasesTheJobNeverLeavesItLeased) {
     const auto job = std::to_string(submit()["job"].get<std::int64_t>());
     const pid_t w = spawn_worker("wt", "");  // no --once: only the signal ends it
-    bool leased = false;
-    for (int i = 0; i < 600 && !leased; ++i) {  // bounded: 30 s
-        std::this_thread::sleep_for(std::chrono::milliseconds(20));
-        try {
-            leased = central_text(url(), "SELECT state FROM fleet_jobs WHERE id = " + job) == "leased";
-        } catch (const std::exception&) {
-        }
-    }
+    const bool leased = wait_for_central("SELECT state FROM fleet_jobs WHERE id = " + job, "leased");
     ASSERT_TRUE(leased) << facestation::testing::slurp(tmp_.path() / "wt.err");
     kill(w, SIGTERM);
     int wstatus = 0;
