@@ -255,6 +255,7 @@ private:
 CentralCheckReport CentralCatalogue::check(const CentralCheckOptions& options) {
     CentralCheckReport report;
     std::vector<std::pair<std::string, std::int64_t>> raw_files;  // sha256, size
+    std::vector<std::pair<std::string, std::int64_t>> result_blobs;  // sha256, the pool job naming it
     try {
         ErrorLog errors(report.errors);
         // One snapshot for every query, so that a sync landing meanwhile cannot look like damage.
@@ -357,6 +358,11 @@ CentralCheckReport CentralCatalogue::check(const CentralCheckOptions& options) {
             for (const auto& row : tx.exec("SELECT sha256, size FROM raw_files ORDER BY sha256"))
                 raw_files.emplace_back(row[0].as<std::string>(), row[1].as<std::int64_t>());
         }
+        // 5. The pool's result blobs (a finished job's meshes and matrices, until its station applies them).
+        if (tables.count("fleet_job_results"))
+            for (const auto& row : tx.exec("SELECT DISTINCT k, job_id FROM fleet_job_results, LATERAL (VALUES (object_key), "
+                                           "(topology_key)) AS v(k) WHERE k IS NOT NULL ORDER BY 1, 2"))
+                result_blobs.emplace_back(row[0].as<std::string>(), row[1].as<std::int64_t>());
         tx.commit();
     } catch (...) {
         rethrow_pq("cannot check the central catalogue");
@@ -389,6 +395,23 @@ CentralCheckReport CentralCatalogue::check(const CentralCheckOptions& options) {
                 options.progress(std::to_string(report.objects_checked) + " of " + std::to_string(raw_files.size()) +
                                  " objects checked");
         }
+        for (const auto& [sha, job] : result_blobs) {
+            ++report.result_objects_checked;
+            if (!options.store->head_object(ObjectStore::key_of(sha)))
+                errors.add("result object missing",
+                           "pool job " + std::to_string(job) + ": result blob " + sha + " has no object in the store");
+        }
+        // Objects no row names. Not an error: an upload sends its objects before its rows, so a sync or a
+        // worker running now shows its new objects here; what stays between two checks was left by an
+        // interrupted erasure or upload (the keys are listed after the snapshot, so rows committed since
+        // can only add to the count, never hide an object).
+        std::set<std::string> named;
+        for (const auto& [sha, size] : raw_files) named.insert(ObjectStore::key_of(sha));
+        for (const auto& [sha, job] : result_blobs) named.insert(ObjectStore::key_of(sha));
+        for (const auto& key : options.store->list_keys())
+            if (!named.count(key)) {
+                if (report.stray_objects++ == 0) report.first_stray_object = key;
+            }
     }
     return report;
 }

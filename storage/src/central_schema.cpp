@@ -265,7 +265,15 @@ ALTER TABLE jobs DROP CONSTRAINT jobs_station_subject_id_fkey;
 ALTER TABLE jobs DROP CONSTRAINT jobs_station_capture_id_fkey;
 )sql";
 
-constexpr CentralStep kSteps[] = {{1, kCentral1}, {2, kCentral2}, {3, kCentral3}, {4, kCentral4}, {5, kCentral5}};
+// Step 6: the pool's result keys indexed. Removing a result blob (fleet_jobs.cpp
+// remove_unreferenced_blobs, after an erasure or a failed attempt) asks whether any row still names
+// the key; without these that question scans every result row of the fleet.
+constexpr const char* kCentral6 = R"sql(
+CREATE INDEX fleet_job_results_object_key ON fleet_job_results(object_key);
+CREATE INDEX fleet_job_results_topology_key ON fleet_job_results(topology_key);
+)sql";
+
+constexpr CentralStep kSteps[] = {{1, kCentral1}, {2, kCentral2}, {3, kCentral3}, {4, kCentral4}, {5, kCentral5}, {6, kCentral6}};
 static_assert(sizeof(kSteps) / sizeof(kSteps[0]) == kCentralSchemaVersion, "one step per schema version");
 
 }  // namespace

@@ -8,7 +8,9 @@
 #include "../cli_run.h"
 #include "facestation/core/error.h"
 #include "facestation/storage/central_catalogue.h"
+#include "facestation/storage/fleet_jobs.h"
 #include "facestation/storage/object_store.h"
+#include "facestation/storage/sha256.h"
 #include "fleet_compare.h"
 #include "fleet_support.h"
 
@@ -97,6 +99,7 @@ TEST_F(CentralCheck, ACentreFilledBySyncPasses) {
     // Every capture file's reference and the captures' and sessions' own, at least.
     EXPECT_GE(r.references_checked, 8 + 8 + 4);
     EXPECT_EQ(r.unreferenced_raw_files, 0);
+    EXPECT_EQ(r.stray_objects, 0);  // every object of the bucket is a raw file's
     EXPECT_EQ(check(false).objects_checked, 0);
     EXPECT_EQ(check(true, false).objects_verified, 0);
 
@@ -105,6 +108,51 @@ TEST_F(CentralCheck, ACentreFilledBySyncPasses) {
     const auto j = nlohmann::json::parse(cli.out);
     EXPECT_EQ(j["ok"], true);
     EXPECT_EQ(j["objects_verified"], raw);
+}
+
+// The pool's result blobs are looked for like the raw files; objects no row names are counted and
+// named, not errors (an upload sends objects before rows, so a running sync shows some).
+TEST_F(CentralCheck, PoolResultBlobsAreCheckedAndStrayObjectsCounted) {
+    fill();
+    const ObjectStore store(fleet_test::object_store_config(bucket_));
+    auto queue = FleetJobQueue::open(url_, "check-test");
+    FleetJobSubmit submit;
+    submit.station = "a";
+    submit.subject_id = 1;
+    submit.inputs_sha256 = std::string(64, 'c');
+    queue.submit(submit);
+    const auto job = queue.claim("check-test", 30000);
+    ASSERT_TRUE(job);
+    const std::string blob = "a mesh's bytes";
+    FleetJobResult result;
+    result.pose = "neutral";
+    result.kind = "mesh";
+    result.level = 4;
+    result.object_key = sha256_hex(blob);
+    ASSERT_TRUE(queue.complete(job->id, job->lease_token, {result}, [&](const FleetJobResult&) { store.put(blob); }));
+    auto r = check();
+    EXPECT_TRUE(r.ok()) << all_errors(r);
+    EXPECT_EQ(r.result_objects_checked, 1);
+    EXPECT_EQ(r.stray_objects, 0);
+
+    const auto stray = store.put("nobody's object");
+    r = check();
+    EXPECT_TRUE(r.ok()) << all_errors(r);
+    EXPECT_EQ(r.stray_objects, 1);
+    EXPECT_EQ(r.first_stray_object, ObjectStore::key_of(stray));
+    auto cli = run(cli_check());
+    ASSERT_EQ(cli.status, 0) << cli.err;
+    EXPECT_EQ(nlohmann::json::parse(cli.out)["stray_objects"], 1);
+
+    store.remove(result.object_key);
+    r = check();
+    EXPECT_TRUE(any_error_has(r, "pool job " + std::to_string(job->id) + ": result blob " + result.object_key +
+                                     " has no object in the store"))
+        << all_errors(r);
+    cli = run(kCli + " catalogue check --central " + q(url_) + " --secrets " + q(pg_env_) + " --secrets " + q(s3_env_) +
+              " --store " + q(store_url_) + " --bucket " + bucket_);
+    EXPECT_EQ(cli.status, exit_status(ErrorCode::kCorrupt));
+    EXPECT_NE(cli.out.find("note: 1 object(s) in the store that no row names"), std::string::npos) << cli.out;
 }
 
 TEST_F(CentralCheck, EveryKindOfDamageIsReported) {

@@ -261,7 +261,10 @@ int run_central_check(const CatalogueArgs& a) {
            {"objects_checked", r.objects_checked},
            {"objects_verified", r.objects_verified},
            {"tombstones_checked", r.tombstones_checked},
-           {"unreferenced_raw_files", r.unreferenced_raw_files}};
+           {"unreferenced_raw_files", r.unreferenced_raw_files},
+           {"result_objects_checked", r.result_objects_checked},
+           {"stray_objects", r.stray_objects},
+           {"first_stray_object", r.first_stray_object}};
     const std::string problem = r.ok() ? ""
                                        : "central catalogue check found " + std::to_string(r.errors.size()) +
                                              " problem(s), the first: " + r.errors.front();
@@ -273,6 +276,10 @@ int run_central_check(const CatalogueArgs& a) {
                     static_cast<long long>(r.references_checked), static_cast<long long>(r.tombstones_checked),
                     static_cast<long long>(r.objects_checked), static_cast<long long>(r.objects_verified),
                     store ? "" : " (no --store: objects not looked at)");
+        if (r.stray_objects > 0)
+            std::printf("note: %lld object(s) in the store that no row names (an upload in progress, or left by an "
+                        "interrupted erasure), e.g. %s\n",
+                        static_cast<long long>(r.stray_objects), r.first_stray_object.c_str());
     });
     if (r.ok()) return 0;
     if (!a.json) std::cerr << "facestation: corrupt: " << problem << std::endl;

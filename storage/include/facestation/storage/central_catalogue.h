@@ -22,7 +22,7 @@
 
 namespace facestation::storage {
 
-inline constexpr int kCentralSchemaVersion = 5;
+inline constexpr int kCentralSchemaVersion = 6;
 
 struct CentralOptions {
     std::string actor = "central";  // who the audit log names for migrations through this handle
@@ -56,6 +56,11 @@ struct CentralCheckReport {
     // Raw-file rows no capture references any more (a capture's file replaced at the station): not an
     // error, the station's gc has no counterpart at the centre yet.
     std::int64_t unreferenced_raw_files = 0;
+    std::int64_t result_objects_checked = 0;  // the pool's result blobs looked for in the store
+    // Objects in the bucket that no row names (with a store): an upload in progress, or what an
+    // interrupted erasure or upload left. Reported, not an error; first_stray_object is one of them.
+    std::int64_t stray_objects = 0;
+    std::string first_stray_object;
     bool ok() const { return errors.empty(); }
 };
 
