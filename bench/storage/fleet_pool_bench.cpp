@@ -33,6 +33,7 @@
 #include "facestation/core/stats.h"
 #include "facestation/storage/catalogue.h"
 #include "facestation/storage/fleet_jobs.h"
+#include "facestation/core/error.h"
 #include "facestation/storage/fleet_sync.h"
 
 namespace {
@@ -41,15 +42,13 @@ namespace st = facestation::storage;
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
+// The cluster's KEY=VALUE settings; none when the file cannot be read (the benchmark then says why).
 std::map<std::string, std::string> read_env_file(const std::string& path) {
-    std::map<std::string, std::string> values;
-    std::ifstream in(path);
-    std::string line;
-    while (std::getline(in, line)) {
-        const auto eq = line.find('=');
-        if (eq != std::string::npos && !line.empty() && line[0] != '#') values[line.substr(0, eq)] = line.substr(eq + 1);
+    try {
+        return st::read_key_value_file(path);
+    } catch (const facestation::Error&) {
+        return {};
     }
-    return values;
 }
 
 // The cluster's settings and a throw-away database for this run (dropped at exit).

@@ -19,7 +19,9 @@
 #include <string>
 #include <vector>
 
+#include "facestation/core/error.h"
 #include "facestation/storage/file_store.h"
+#include "facestation/storage/fleet_sync.h"
 #include "facestation/storage/object_store.h"
 
 namespace {
@@ -32,15 +34,13 @@ constexpr std::size_t kRangeBytes = 3'993'616;
 constexpr std::size_t kColourBytes = 350'000;
 constexpr std::size_t kResultBytes = 430'000;
 
+// The cluster's KEY=VALUE settings; none when the file cannot be read (the benchmark then says why).
 std::map<std::string, std::string> read_env_file(const std::string& path) {
-    std::map<std::string, std::string> values;
-    std::ifstream in(path);
-    std::string line;
-    while (std::getline(in, line)) {
-        const auto eq = line.find('=');
-        if (eq != std::string::npos) values[line.substr(0, eq)] = line.substr(eq + 1);
+    try {
+        return st::read_key_value_file(path);
+    } catch (const facestation::Error&) {
+        return {};
     }
-    return values;
 }
 
 // The object store of the running cluster, or nullopt (the benchmark then reports why).

@@ -49,17 +49,22 @@ void apply_secrets(const FleetConfig& config) { apply_fleet_secrets(config.secre
 void apply_fleet_secrets(const std::vector<std::string>& files) {
     static const std::set<std::string> kKeys = {"FACESTATION_S3_ACCESS_KEY", "FACESTATION_S3_SECRET_KEY", "PGPASSFILE",
                                                 "PGPASSWORD"};
-    for (const auto& path : files) {
-        std::ifstream in(path);
-        if (!in) throw_error(ErrorCode::kNotFound, "cannot read the secrets file " + path);
-        std::string line;
-        while (std::getline(in, line)) {
-            const auto eq = line.find('=');
-            if (eq == std::string::npos || line.empty() || line[0] == '#') continue;
-            const auto key = line.substr(0, eq);
-            if (kKeys.count(key)) setenv(key.c_str(), line.substr(eq + 1).c_str(), 0);
-        }
+    for (const auto& path : files)
+        for (const auto& [key, value] : read_key_value_file(path, "secrets file"))
+            if (kKeys.count(key)) setenv(key.c_str(), value.c_str(), 0);
+}
+
+std::map<std::string, std::string> read_key_value_file(const std::string& path, const std::string& what) {
+    std::ifstream in(path);
+    if (!in) throw_error(ErrorCode::kNotFound, "cannot read the " + what + " " + path);
+    std::map<std::string, std::string> values;
+    std::string line;
+    while (std::getline(in, line)) {
+        const auto eq = line.find('=');
+        if (eq == std::string::npos || line[0] == '#') continue;
+        values[line.substr(0, eq)] = line.substr(eq + 1);
     }
+    return values;
 }
 
 namespace {

@@ -15,20 +15,19 @@
 #include <string>
 #include <tuple>
 
+#include "facestation/core/error.h"
+#include "facestation/storage/fleet_sync.h"
 #include "facestation/storage/object_store.h"
 
 namespace facestation::fleet_test {
 
-// KEY=VALUE lines of a file.
+// KEY=VALUE lines of a file; none when it cannot be read (the callers say what is missing).
 inline std::map<std::string, std::string> read_env_file(const std::string& path) {
-    std::map<std::string, std::string> values;
-    std::ifstream in(path);
-    std::string line;
-    while (std::getline(in, line)) {
-        const auto eq = line.find('=');
-        if (eq != std::string::npos && !line.empty() && line[0] != '#') values[line.substr(0, eq)] = line.substr(eq + 1);
+    try {
+        return storage::read_key_value_file(path);
+    } catch (const Error&) {
+        return {};
     }
-    return values;
 }
 
 // The fixture's settings; fails the test when the fixture did not run (run through ctest).

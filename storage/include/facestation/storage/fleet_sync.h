@@ -21,6 +21,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <map>
 #include <functional>
 #include <optional>
 #include <string>
@@ -43,6 +44,10 @@ struct FleetConfig {
 // setenv()s find every key present and change nothing while other threads read the environment
 // (setenv and getenv are not safe against each other).
 void apply_fleet_secrets(const std::vector<std::string>& files);
+
+// The KEY=VALUE lines of a file (the secrets files; the test cluster's settings files): lines without
+// '=' and '#' comments skipped. Throws Error(kNotFound) "cannot read the WHAT PATH" when it cannot be read.
+std::map<std::string, std::string> read_key_value_file(const std::string& path, const std::string& what = "file");
 
 std::filesystem::path fleet_config_path(const std::filesystem::path& data_dir);
 // Throws kNotFound when the station has not joined a fleet.
