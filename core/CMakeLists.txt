@@ -10,6 +10,8 @@ add_library(facestation_core
   src/range_image_io.cpp
   src/image_io.cpp
   src/video_writer.cpp
+  src/pose.cpp
+  src/file_role.cpp
 )
 # OpenCV's codecs for PNG (image_io.cpp only; kept out of the headers).
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)

@@ -67,6 +67,7 @@ add_library(facestation_processing
   src/face_landmarks_2d.cpp
   src/landmark_model.cpp
   src/auto_landmarks.cpp
+  src/texture_coordinates.cpp
 )
 add_library(facestation::processing ALIAS facestation_processing)
 target_include_directories(facestation_processing

@@ -28,6 +28,7 @@ add_library(facestation_storage
   src/central_fetch.cpp
   src/background_sync.cpp
   src/processing_results.cpp
+  src/capture_files.cpp
   src/fleet_jobs.cpp
 )
 add_library(facestation::storage ALIAS facestation_storage)

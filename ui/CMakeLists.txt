@@ -1,8 +1,8 @@
 # facestation::ui: the command-line front end (CLI11). Commands are thin: parse, call the modules, print.
 # Each subcommand lives in src/<name>_command.cpp and registers itself (see cli_support.h), so adding a
 # command touches no shared file. The library is an OBJECT library so that no registration is dropped
-# by the linker. server/ is the web server of `facestation serve` (issue 11): its sources join this
-# library because it shares the animation exports (src/animation_io.h) with the commands.
+# by the linker. server/ is the web server of `facestation serve`; like the commands it writes faces
+# through facestation::faces.
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 pkg_check_modules(SODIUM REQUIRED IMPORTED_TARGET libsodium)
@@ -13,7 +13,7 @@ add_library(facestation::ui ALIAS facestation_ui)
 target_include_directories(facestation_ui PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include ${CMAKE_CURRENT_SOURCE_DIR}/server/include)
 target_link_libraries(facestation_ui
   PUBLIC facestation::core facestation::processing facestation::sim facestation::storage
-         facestation::drivers facestation::capture CLI11::CLI11 nlohmann_json::nlohmann_json spdlog::spdlog
+         facestation::drivers facestation::capture facestation::faces CLI11::CLI11 nlohmann_json::nlohmann_json spdlog::spdlog
   PRIVATE PkgConfig::HTTPLIB PkgConfig::SODIUM opencv_core opencv_imgproc opencv_imgcodecs)
 # The front end (ui/web) and three.js (.tools/node_modules) are served from the source tree by default.
 target_compile_definitions(facestation_ui PRIVATE FACESTATION_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

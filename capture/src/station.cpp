@@ -14,6 +14,7 @@
 #include "facestation/core/image_io.h"
 #include "facestation/core/range_image_io.h"
 #include "facestation/processing/base_face.h"
+#include "facestation/storage/capture_files.h"
 
 namespace facestation::capture {
 namespace {
@@ -66,12 +67,6 @@ std::string settings_json(const drivers::ScannerConfig& c, const std::vector<dou
 
 std::string capture_key(storage::CaptureId id) { return std::to_string(id.value); }
 
-const storage::RawFileRef& file_of(const storage::Capture& capture, const std::string& role) {
-    for (const auto& f : capture.files)
-        if (f.role == role) return f;
-    throw_error(ErrorCode::kNotFound, "capture " + std::to_string(capture.id.value) + " has no " + role + " file");
-}
-
 nlohmann::json confidences_json(const std::vector<double>& c) {
     nlohmann::json out = nlohmann::json::array();
     for (double v : c) out.push_back(std::round(v * 1000.0) / 1000.0);
@@ -81,11 +76,11 @@ nlohmann::json confidences_json(const std::vector<double>& c) {
 }  // namespace
 
 RangeImage capture_range_image(const storage::Catalogue& catalogue, const storage::Capture& capture) {
-    return decode_range_image(catalogue.read_raw_file(file_of(capture, "range")), "capture " + std::to_string(capture.id.value));
+    return storage::read_capture_range_image(catalogue, capture);
 }
 
 ColourImage capture_colour_image(const storage::Catalogue& catalogue, const storage::Capture& capture) {
-    return decode_png(catalogue.read_raw_file(file_of(capture, "colour")), "capture " + std::to_string(capture.id.value));
+    return storage::read_capture_colour_image(catalogue, capture);
 }
 
 EnrolmentStation::EnrolmentStation(storage::Catalogue& catalogue, StationDevices devices, StationOptions options, EventBus& events,

@@ -351,15 +351,18 @@ Mesh read_mesh(const std::filesystem::path& path, const MeshReadOptions& options
     return mesh;
 }
 
-void write_ply(const std::filesystem::path& path, const Mesh& mesh, PlyEncoding encoding) {
+void write_ply(const std::filesystem::path& path, const Mesh& mesh, PlyEncoding encoding, const std::string& texture_file) {
     const bool rgb = mesh.colours.rows() == mesh.V.rows() && mesh.colours.rows() > 0;
     const bool uv = mesh.uv.rows() == mesh.V.rows() && mesh.uv.rows() > 0;
     std::ostringstream out;
     out << "ply\nformat " << (encoding == PlyEncoding::kBinary ? "binary_little_endian" : "ascii") << " 1.0\n"
-        << "comment written by facestation\n"
-        << "element vertex " << mesh.V.rows() << "\nproperty float x\nproperty float y\nproperty float z\n";
+        << "comment written by facestation\n";
+    // MeshLab's convention for the image the uv point into; importers that know it load the texture.
+    if (!texture_file.empty()) out << "comment TextureFile " << texture_file << "\n";
+    out << "element vertex " << mesh.V.rows() << "\nproperty float x\nproperty float y\nproperty float z\n";
     if (rgb) out << "property uchar red\nproperty uchar green\nproperty uchar blue\n";
-    if (uv) out << "property float u\nproperty float v\n";
+    // s, t: the names Blender's importer reads as texture coordinates (MeshLab's too; our reader takes both).
+    if (uv) out << "property float s\nproperty float t\n";
     out << "element face " << mesh.F.rows() << "\nproperty list uchar int vertex_indices\nend_header\n";
     if (encoding == PlyEncoding::kBinary) {
         auto put = [&out](const auto& value) { out.write(reinterpret_cast<const char*>(&value), sizeof value); };

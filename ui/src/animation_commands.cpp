@@ -1,7 +1,7 @@
-// `facestation animate | blend | transfer | caricature | export`: the animation functions of processing/
-// on catalogue subjects, written as .glb (morph targets, texture, animation), .ply, .png renders or
-// .mp4 video (issue 7 item 6). Thin: parse, load through animation_io.h (or from the fleet's centre
-// through central_subject.h), call processing, write, print.
+// `facestation animate | blend | transfer | caricature | export | figures`: catalogue faces animated,
+// blended, transferred or caricatured, written as .glb (morph targets, texture, animation), .ply, .png
+// renders or .mp4 video. Thin: parse, load a Face (faces/catalogue_faces.h, or from the fleet's centre
+// through central_subject.h), make it (faces/face_edits.h), write it (faces/face_export.h), print.
 #include <array>
 #include <cmath>
 #include <fstream>
@@ -9,20 +9,23 @@
 #include <map>
 #include <sstream>
 
-#include "animation_io.h"
 #include "central_subject.h"
 #include "facestation/core/error.h"
 #include "facestation/core/image_io.h"
-#include "facestation/core/mesh_io.h"
+#include "facestation/faces/catalogue_faces.h"
+#include "facestation/faces/face_edits.h"
+#include "facestation/faces/face_export.h"
+#include "facestation/faces/figures.h"
 #include "facestation/processing/caricature.h"
 #include "facestation/processing/face_regions.h"
-#include "facestation/processing/transfer.h"
 #include "facestation/ui/cli_support.h"
 
 namespace facestation::ui {
 namespace {
 
 namespace fs = std::filesystem;
+using faces::Face;
+using faces::OutputFormat;
 using nlohmann::json;
 using processing::PoseBasis;
 
@@ -35,26 +38,25 @@ struct CommonArgs {
     CentralArgs central;  // where a fleet subject comes from (the commands that take one)
 };
 
-// A subject from the centre (a "STATION/ID" key, or any with --central) or from the local catalogue.
-// `origin` is set to the fleet_origin provenance for a centre's subject, textured from the object store
-// when the station has joined the fleet.
-SubjectFace load_face(const CommonArgs& c, const std::string& key, bool with_texture, bool require_matrices, nlohmann::json& origin) {
+// A subject from the centre (a "STATION/ID" key, or any with --central; face.origin set, textured from
+// the object store when the station has joined the fleet) or from the local catalogue.
+Face load_face(const CommonArgs& c, const std::string& key, bool with_texture, bool require_matrices) {
     const auto dir = data_dir_or_default(c.data);
     if (const auto source = central_source(c.central, dir, key)) {
         progress("fetching " + key + " from the centre", c.json);
-        return load_central_face(*source, key, require_matrices, with_texture, origin, c.json);
+        return load_central_face(*source, key, require_matrices, with_texture, c.json);
     }
-    const auto catalogue = open_catalogue_read_only(dir);
-    return require_matrices ? load_subject_face(catalogue, key, with_texture) : load_subject_neutral(catalogue, key, with_texture);
+    const auto catalogue = faces::open_catalogue_read_only(dir);
+    return require_matrices ? faces::load_face(catalogue, key, with_texture) : faces::load_neutral(catalogue, key, with_texture);
 }
 
 // The result's provenance: where a centre's subject came from.
-void add_origin(nlohmann::json& result, const char* key, const nlohmann::json& origin) {
-    if (!origin.is_null()) result[key] = origin;
+void add_origin(nlohmann::json& result, const char* key, const std::optional<faces::FleetOrigin>& origin) {
+    if (origin) result[key] = fleet_origin_json(*origin);
 }
-std::string origin_text(const nlohmann::json& origin) {
-    if (origin.is_null()) return "";
-    return "; from the centre: " + origin["station"].get<std::string>() + "/" + std::to_string(origin["id"].get<std::int64_t>());
+std::string origin_text(const std::optional<faces::FleetOrigin>& origin) {
+    if (!origin) return "";
+    return "; from the centre: " + origin->station + "/" + std::to_string(origin->id);
 }
 
 void add_common(CLI::App* cmd, CommonArgs& a, const std::string& out_help, bool timeline) {
@@ -62,19 +64,6 @@ void add_common(CLI::App* cmd, CommonArgs& a, const std::string& out_help, bool 
     cmd->add_option("--out", a.out, out_help)->required();
     if (timeline) cmd->add_option("--timeline", a.timeline, "keyframed weights (JSON, see `facestation animate --help`) instead of the default animation");
     cmd->add_flag("--json", a.json, "one JSON object describing what was written");
-}
-
-// Throws Error(kInvalidArgument) unless `out` ends in one of `kinds`.
-std::string require_kind(const fs::path& out, const std::vector<std::string>& kinds) {
-    const std::string kind = output_kind(out);
-    if (std::find(kinds.begin(), kinds.end(), kind) != kinds.end()) return kind;
-    std::string list;
-    for (const auto& k : kinds) list += (list.empty() ? "." : ", .") + k;
-    throw_error(ErrorCode::kInvalidArgument, "--out " + out.string() + ": the file must end in " + list);
-}
-
-void make_parent(const fs::path& out) {
-    if (out.has_parent_path()) fs::create_directories(out.parent_path());
 }
 
 // Parses a number option given as text so that a bad value gets our one-line error, not CLI11's.
@@ -93,13 +82,6 @@ double parse_number(const std::string& option, const std::string& text) {
 
 void check_fps(double fps) {
     if (!(fps > 0 && fps <= 240)) throw_error(ErrorCode::kInvalidArgument, "--fps must be above 0 and at most 240");
-}
-
-Mesh with_positions(const Mesh& topology, const Positions& V) {
-    Mesh m;
-    m.V = V;
-    m.F = topology.F;
-    return m;
 }
 
 std::string slurp_file(const fs::path& p) {
@@ -128,72 +110,56 @@ struct AnimateArgs {
 
 void run_animate(const AnimateArgs& a) {
     const fs::path out(a.c.out);
-    const std::string kind = require_kind(out, {"glb", "mp4", "png", "ply"});
+    const OutputFormat kind = faces::output_format(out, {OutputFormat::kGlb, OutputFormat::kMp4, OutputFormat::kPng, OutputFormat::kPly});
     check_fps(a.fps);
     const bool timeline = !a.c.timeline.empty();
     if (timeline && !a.pose.empty()) throw_error(ErrorCode::kInvalidArgument, "give --pose or --timeline, not both");
     if (!timeline && a.pose.empty()) throw_error(ErrorCode::kInvalidArgument, "animate needs --pose NAME (or --timeline FILE.json)");
-    if (timeline && kind == "png") throw_error(ErrorCode::kInvalidArgument, "a timeline is written as .glb, .mp4 or .ply (one per frame), not .png");
+    if (timeline && kind == OutputFormat::kPng)
+        throw_error(ErrorCode::kInvalidArgument, "a timeline is written as .glb, .mp4 or .ply (one per frame), not .png");
     const double to = parse_number("--to", a.to);
     if (to < 0 || to > 1) throw_error(ErrorCode::kInvalidArgument, "--to must be between 0 and 1, got " + a.to);
     if (a.frames < 0 || a.frames > 100000) throw_error(ErrorCode::kInvalidArgument, "--frames must be between 1 and 100000");
     const auto curve = a.ease ? processing::Curve::kEaseInOut : processing::Curve::kLinear;
-    const processing::Timeline tl = timeline ? read_timeline_file(a.c.timeline) : processing::Timeline{};
+    const processing::Timeline tl = timeline ? faces::read_timeline_file(a.c.timeline) : processing::Timeline{};
 
     progress("loading " + a.subject, a.c.json);
-    const bool textured = kind != "ply";
-    json origin;
-    const SubjectFace face = load_face(a.c, a.subject, textured, true, origin);
-    const auto& b = face.basis;
+    const bool still = kind == OutputFormat::kPng || kind == OutputFormat::kPly;
+    const Face face = load_face(a.c, a.subject, kind != OutputFormat::kPly, true);
 
     // The frames: a timeline's samples, or `frames` steps from rest to `to` of the pose (default 1 s).
-    FrameWeights frames;
-    const double fps = timeline && !a.fps_given ? tl.fps : a.fps;
+    faces::Animation animation;
+    animation.basis = face.basis;
+    animation.fps = timeline && !a.fps_given ? tl.fps : a.fps;
+    animation.name = timeline ? fs::path(a.c.timeline).stem().string() : a.pose;
+    auto& frames = animation.frames;
     if (timeline) {
-        frames = timeline_frames(b, tl, fps);
+        frames = faces::timeline_frames(face.basis, tl, animation.fps);
     } else {
-        const int k = processing::pose_index(b, a.pose);
-        const int n = kind == "png" || kind == "ply" ? 1 : (a.frames > 0 ? a.frames : static_cast<int>(std::lround(a.fps)) + 1);
-        frames.weights = Eigen::MatrixXd::Zero(n, static_cast<Eigen::Index>(b.names.size()));
+        const int k = processing::pose_index(face.basis, a.pose);
+        const int n = still ? 1 : (a.frames > 0 ? a.frames : static_cast<int>(std::lround(a.fps)) + 1);
+        frames.weights = Eigen::MatrixXd::Zero(n, static_cast<Eigen::Index>(face.basis.names.size()));
         for (int i = 0; i < n; ++i) {
             const double amount = n == 1 ? to : to * i / (n - 1);
-            frames.times_s.push_back(i / fps);
+            frames.times_s.push_back(i / animation.fps);
             frames.weights(i, k) = processing::apply_curve(amount, curve);
         }
     }
     const Eigen::Index n = frames.weights.rows();
-    make_parent(out);
     progress("writing " + out.string() + " (" + std::to_string(n) + (n == 1 ? " frame)" : " frames)"), a.c.json);
-    if (kind == "glb") {
-        auto g = gltf_face(face.mesh, b, face.texture);
-        g.animations.push_back(to_gltf_animation(frames, timeline ? fs::path(a.c.timeline).stem().string() : a.pose));
-        processing::write_glb(out, g);
-    } else if (kind == "mp4") {
-        write_video(out, face.mesh, b, texture_colours(face.mesh, face.texture), frames, fps);
+    if (still && !timeline) {
+        // Exact arithmetic for one pose (0 gives the neutral bit for bit); the packed float path of
+        // write_face for timelines, where speed matters and 1e-6 mm does not.
+        faces::write_face_shape(out, kind, face, processing::interpolate(face.basis, a.pose, to, curve), faces::framing_box(face.basis));
     } else {
-        Positions V;
-        const auto packed = processing::pack_poses(b);
-        for (Eigen::Index f = 0; f < n; ++f) {
-            // Exact arithmetic for one pose (0 gives the neutral bit for bit); the packed float path
-            // for timelines, where speed matters and 1e-6 mm does not.
-            if (timeline) processing::blend_into(packed, frames.weights.row(f).transpose(), V);
-            else V = processing::interpolate(b, a.pose, to, curve);
-            if (kind == "png") {
-                write_png(out, render_face(face.mesh, V, texture_colours(face.mesh, face.texture), framing_box(b)));
-            } else {
-                char suffix[32];
-                std::snprintf(suffix, sizeof suffix, "-%04lld", static_cast<long long>(f));
-                const fs::path file = n == 1 ? out : out.parent_path() / (out.stem().string() + suffix + ".ply");
-                write_ply(file, with_positions(face.mesh, V));
-            }
-        }
+        faces::write_face(out, kind, face, animation);
     }
-    json r{{"subject", face.subject.pseudonym}, {"out", out.string()}, {"format", kind}, {"frames", n}, {"fps", fps}};
+    json r{{"subject", face.subject.pseudonym}, {"out", out.string()}, {"format", faces::output_format_name(kind)}, {"frames", n}, {"fps", animation.fps}};
     if (timeline) r["timeline"] = a.c.timeline;
     else r.update({{"pose", a.pose}, {"to", to}, {"curve", processing::curve_name(curve)}});
-    add_origin(r, "fleet_origin", origin);
+    add_origin(r, "fleet_origin", face.origin);
     print_result(a.c.json, r, "wrote " + out.string() + " (" + face.subject.pseudonym + ", " + (timeline ? a.c.timeline : a.pose + " to " + a.to) +
-                                  ", " + std::to_string(n) + (n == 1 ? " frame" : " frames") + origin_text(origin) + ")");
+                                  ", " + std::to_string(n) + (n == 1 ? " frame" : " frames") + origin_text(face.origin) + ")");
 }
 
 void add_animate_command(CLI::App& app, int& exit_status) {
@@ -226,29 +192,17 @@ struct BlendArgs {
 
 void run_blend(const BlendArgs& a) {
     const fs::path out(a.c.out);
-    const std::string kind = require_kind(out, {"glb", "ply", "png"});
+    const OutputFormat kind = faces::output_format(out, {OutputFormat::kGlb, OutputFormat::kPly, OutputFormat::kPng});
     const auto weights = processing::parse_pose_weights(a.weights);
     if (weights.empty()) throw_error(ErrorCode::kInvalidArgument, "--weights is empty: give e.g. joy=0.6,surprise=0.3");
     progress("loading " + a.subject, a.c.json);
-    json origin;
-    const SubjectFace face = load_face(a.c, a.subject, kind != "ply", true, origin);
-    const Positions V = processing::blend(face.basis, weights);
-    make_parent(out);
-    if (kind == "ply") {
-        write_ply(out, with_positions(face.mesh, V));
-    } else if (kind == "png") {
-        write_png(out, render_face(face.mesh, V, texture_colours(face.mesh, face.texture), framing_box(face.basis)));
-    } else {
-        // The blend itself as the file's geometry (textured, no morph targets): what opens is what was asked for.
-        PoseBasis blended;
-        blended.neutral = V;
-        processing::write_glb(out, gltf_face(face.mesh, blended, face.texture));
-    }
+    const Face face = load_face(a.c, a.subject, kind != OutputFormat::kPly, true);
+    faces::write_face_shape(out, kind, face, processing::blend(face.basis, weights), faces::framing_box(face.basis));
     json w = json::object();
     for (const auto& pw : weights) w[pw.pose] = pw.weight;
-    json r{{"subject", face.subject.pseudonym}, {"out", out.string()}, {"format", kind}, {"weights", w}};
-    add_origin(r, "fleet_origin", origin);
-    print_result(a.c.json, r, "wrote " + out.string() + " (" + face.subject.pseudonym + ", " + a.weights + origin_text(origin) + ")");
+    json r{{"subject", face.subject.pseudonym}, {"out", out.string()}, {"format", faces::output_format_name(kind)}, {"weights", w}};
+    add_origin(r, "fleet_origin", face.origin);
+    print_result(a.c.json, r, "wrote " + out.string() + " (" + face.subject.pseudonym + ", " + a.weights + origin_text(face.origin) + ")");
 }
 
 void add_blend_command(CLI::App& app, int& exit_status) {
@@ -271,71 +225,62 @@ struct TransferArgs {
 
 void run_transfer(const TransferArgs& a) {
     const fs::path out(a.c.out);
-    const std::string kind = require_kind(out, {"glb", "ply", "png", "mp4"});
-    if (kind == "ply" && a.pose.empty()) throw_error(ErrorCode::kInvalidArgument, "a .ply holds one pose: give --pose NAME");
-    if (!a.c.timeline.empty() && kind != "glb" && kind != "mp4")
+    const OutputFormat kind = faces::output_format(out, {OutputFormat::kGlb, OutputFormat::kPly, OutputFormat::kPng, OutputFormat::kMp4});
+    if (kind == OutputFormat::kPly && a.pose.empty()) throw_error(ErrorCode::kInvalidArgument, "a .ply holds one pose: give --pose NAME");
+    if (!a.c.timeline.empty() && kind != OutputFormat::kGlb && kind != OutputFormat::kMp4)
         throw_error(ErrorCode::kInvalidArgument, "--timeline needs a .glb or .mp4 output");
-    const auto catalogue = open_catalogue_read_only(data_dir_or_default(a.c.data));
+    const auto catalogue = faces::open_catalogue_read_only(data_dir_or_default(a.c.data));
     progress("loading the target " + a.to, a.c.json);
-    const SubjectFace target = load_subject_neutral(catalogue, a.to, kind != "ply");
+    const Face target = faces::load_neutral(catalogue, a.to, kind != OutputFormat::kPly);
 
     PoseBasis base;
-    json base_json, origin;
+    json base_json;
+    std::optional<faces::FleetOrigin> origin;
     if (a.base == "average") {
-        // Every processed subject but the target: a person's own expressions must not help predict them.
-        std::vector<PoseBasis> bases;
         std::vector<std::string> names;
-        for (const auto& s : processed_subjects(catalogue)) {
-            if (s.id == target.subject.id) continue;
-            progress("loading " + s.pseudonym + " for the average base", a.c.json);
-            bases.push_back(load_subject_face(catalogue, s, false).basis);
-            names.push_back(s.pseudonym);
-        }
-        if (bases.empty())
-            throw_error(ErrorCode::kNotFound, "--base average needs at least one processed subject besides " + target.subject.pseudonym);
-        base = processing::average_pose_basis(bases);
+        base = faces::average_base(catalogue, target.subject, &names, [&](const std::string& m) { progress(m, a.c.json); });
         base_json = {{"average_of", names}};
     } else if (const auto source = central_source(a.c.central, data_dir_or_default(a.c.data), a.base)) {
-        // The base from the fleet's centre (issue 13 item 5): only its neutral and matrices are needed.
+        // The base from the fleet's centre: only its neutral and matrices are needed.
         progress("fetching the base " + a.base + " from the centre", a.c.json);
-        const auto b = load_central_face(*source, a.base, true, false, origin, a.c.json);
+        const auto b = load_central_face(*source, a.base, true, false, a.c.json);
         base = b.basis;
         base_json = b.subject.pseudonym;
+        origin = b.origin;
     } else {
-        const auto b = load_subject_face(catalogue, a.base, false);
+        const auto b = faces::load_face(catalogue, a.base, false);
         base = b.basis;
         base_json = b.subject.pseudonym;
     }
-    const auto r = processing::transfer_poses(base, target.mesh.V);
-    const PoseBasis& t = r.target;
-    make_parent(out);
+    processing::TransferResult fit;
+    Face moved = faces::transferred(base, target, &fit);
+    const PoseBasis& t = moved.basis;
     progress("writing " + out.string(), a.c.json);
-    const Colours colours = texture_colours(target.mesh, target.texture);
-    if (kind == "ply") {
-        write_ply(out, with_positions(target.mesh, processing::interpolate(t, a.pose, 1.0)));
-    } else if (kind == "png") {
-        const auto box = framing_box(t);
+    if (kind == OutputFormat::kPly) {
+        faces::write_face_shape(out, kind, moved, processing::interpolate(t, a.pose, 1.0));
+    } else if (kind == OutputFormat::kPng) {
+        const auto box = faces::framing_box(t);
         if (!a.pose.empty()) {
-            write_png(out, render_face(target.mesh, processing::interpolate(t, a.pose, 1.0), colours, box));
+            faces::write_face_shape(out, kind, moved, processing::interpolate(t, a.pose, 1.0), box);
         } else {
             // The target's neutral and every transferred pose, in a row.
-            std::vector<ColourImage> tiles{render_face(target.mesh, t.neutral, colours, box, {256, 320})};
-            for (const auto& p : t.names) tiles.push_back(render_face(target.mesh, processing::interpolate(t, p, 1.0), colours, box, {256, 320}));
-            write_png(out, tile_grid(tiles, static_cast<int>(tiles.size())));
+            const Colours colours = faces::texture_colours(moved);
+            std::vector<ColourImage> tiles{faces::render_face(moved, t.neutral, colours, box, {256, 320})};
+            for (const auto& p : t.names) tiles.push_back(faces::render_face(moved, processing::interpolate(t, p, 1.0), colours, box, {256, 320}));
+            if (out.has_parent_path()) fs::create_directories(out.parent_path());
+            write_png(out, faces::tile_grid(tiles, static_cast<int>(tiles.size())));
         }
     } else {
-        const auto tl = a.c.timeline.empty() ? demo_timeline(t.names) : read_timeline_file(a.c.timeline);
-        const auto frames = timeline_frames(t, tl, tl.fps);
-        if (kind == "mp4") {
-            write_video(out, target.mesh, t, colours, frames, tl.fps);
-        } else {
-            auto g = gltf_face(target.mesh, t, target.texture);
-            g.animations.push_back(to_gltf_animation(frames, a.c.timeline.empty() ? "every pose in turn" : fs::path(a.c.timeline).stem().string()));
-            processing::write_glb(out, g);
-        }
+        const auto tl = a.c.timeline.empty() ? faces::every_pose_in_turn(t.names) : faces::read_timeline_file(a.c.timeline);
+        faces::Animation animation;
+        animation.basis = t;
+        animation.fps = tl.fps;
+        animation.frames = faces::timeline_frames(t, tl, tl.fps);
+        animation.name = a.c.timeline.empty() ? faces::kEveryPoseInTurn : fs::path(a.c.timeline).stem().string();
+        faces::write_face(out, kind, moved, animation);
     }
-    json result{{"base", base_json}, {"target", target.subject.pseudonym}, {"out", out.string()}, {"format", kind}, {"poses", t.names},
-                {"box_scale", {r.scale.x(), r.scale.y(), r.scale.z()}}};
+    json result{{"base", base_json}, {"target", target.subject.pseudonym}, {"out", out.string()}, {"format", faces::output_format_name(kind)},
+                {"poses", t.names}, {"box_scale", {fit.scale.x(), fit.scale.y(), fit.scale.z()}}};
     add_origin(result, "fleet_origin", origin);
     print_result(a.c.json, result,
                  "wrote " + out.string() + " (" + (a.base == "average" ? std::string("the average base") : base_json.get<std::string>()) +
@@ -376,7 +321,7 @@ double parse_factor(const std::string& option, const std::string& text) {
 
 void run_caricature(const CaricatureArgs& a) {
     const fs::path out(a.c.out);
-    const std::string kind = require_kind(out, {"ply", "png"});
+    const OutputFormat kind = faces::output_format(out, {OutputFormat::kPly, OutputFormat::kPng});
     const double factor = parse_factor("--factor", a.factor);
     // --region mouth=2,nose=1.2: those regions get their own factor, the others --factor.
     std::array<double, processing::kFaceRegionCount> by_region;
@@ -400,14 +345,13 @@ void run_caricature(const CaricatureArgs& a) {
     }
 
     progress("loading " + a.subject, a.c.json);
-    json origin;
-    const SubjectFace face = load_face(a.c, a.subject, false, false, origin);
+    const Face face = load_face(a.c, a.subject, false, false);
     std::vector<std::string> keys;
     if (a.average_of == "all") {
         // The station's own processed subjects (a fleet subject's neutral is averaged with them, not for them).
         std::error_code ec;
-        if (origin.is_null() || fs::exists(data_dir_or_default(a.c.data) / "catalogue.db", ec))
-            for (const auto& s : processed_subjects(open_catalogue_read_only(data_dir_or_default(a.c.data)))) keys.push_back(s.pseudonym);
+        if (!face.origin || fs::exists(data_dir_or_default(a.c.data) / "catalogue.db", ec))
+            for (const auto& s : faces::processed_subjects(faces::open_catalogue_read_only(data_dir_or_default(a.c.data)))) keys.push_back(s.pseudonym);
     } else {
         std::stringstream ss(a.average_of);
         for (std::string k; std::getline(ss, k, ',');)
@@ -422,27 +366,19 @@ void run_caricature(const CaricatureArgs& a) {
         names.push_back(face.subject.pseudonym);
     }
     for (const auto& k : keys) {
-        json o;
-        const auto f = load_face(a.c, k, false, false, o);
+        const auto f = load_face(a.c, k, false, false);
         neutrals.push_back(f.mesh.V);
         names.push_back(f.subject.pseudonym);
-        if (!o.is_null()) origins.push_back(o);
+        if (f.origin) origins.push_back(fleet_origin_json(*f.origin));
     }
     if (neutrals.size() == 1 && names.front() == face.subject.pseudonym)
         progress("warning: the average of " + names.front() + " alone is that face, so every factor returns it", a.c.json);
     const Positions average = processing::average_face(neutrals);
     const Positions V = regional ? processing::caricature(face.mesh.V, average, processing::region_alphas(by_region))
                                  : processing::caricature(face.mesh.V, average, factor);
-    make_parent(out);
-    if (kind == "ply") {
-        write_ply(out, with_positions(face.mesh, V));
-    } else {
-        Eigen::AlignedBox3d box;
-        for (Eigen::Index i = 0; i < V.rows(); ++i) box.extend(V.row(i).transpose());
-        write_png(out, render_face(face.mesh, V, {}, box));
-    }
-    json r{{"subject", face.subject.pseudonym}, {"out", out.string()}, {"format", kind}, {"factor", factor}, {"average_of", names}};
-    add_origin(r, "fleet_origin", origin);
+    faces::write_face_shape(out, kind, face, V);
+    json r{{"subject", face.subject.pseudonym}, {"out", out.string()}, {"format", faces::output_format_name(kind)}, {"factor", factor}, {"average_of", names}};
+    add_origin(r, "fleet_origin", face.origin);
     if (!origins.empty()) r["average_fleet_origins"] = origins;
     if (regional) {
         json reg = json::object();
@@ -481,32 +417,24 @@ struct ExportArgs {
 void run_export(const ExportArgs& a) {
     const fs::path dir(a.c.out);
     const auto tl_given = !a.c.timeline.empty();
-    const processing::Timeline tl_file = tl_given ? read_timeline_file(a.c.timeline) : processing::Timeline{};
+    const processing::Timeline tl_file = tl_given ? faces::read_timeline_file(a.c.timeline) : processing::Timeline{};
     progress("loading " + a.subject, a.c.json);
-    json origin;
-    const SubjectFace face = load_face(a.c, a.subject, true, true, origin);
-    const auto& b = face.basis;
-    const auto tl = tl_given ? tl_file : demo_timeline(b.names);
-    fs::create_directories(dir);
+    const Face face = load_face(a.c, a.subject, true, true);
+    faces::Animation animation;
+    animation.basis = face.basis;
+    const auto tl = tl_given ? tl_file : faces::every_pose_in_turn(face.basis.names);
+    animation.frames = faces::timeline_frames(face.basis, tl, 0.0);
+    animation.name = tl_given ? fs::path(a.c.timeline).stem().string() : faces::kEveryPoseInTurn;
     progress("writing " + (dir / "face.glb").string(), a.c.json);
-    auto g = gltf_face(face.mesh, b, face.texture);
-    const auto frames = timeline_frames(b, tl, 0.0);
-    g.animations.push_back(to_gltf_animation(frames, tl_given ? fs::path(a.c.timeline).stem().string() : "every pose in turn"));
-    processing::write_glb(dir / "face.glb", g);
-    json files = json::array({"face.glb", "neutral.ply"});
-    Mesh neutral = face.mesh;  // with the uv the .glb uses
-    write_ply(dir / "neutral.ply", neutral);
-    for (std::size_t k = 0; k < b.names.size(); ++k) {
-        neutral.V = b.neutral + b.displacements[k];
-        write_ply(dir / (b.names[k] + ".ply"), neutral);
-        files.push_back(b.names[k] + ".ply");
-    }
+    const auto files = faces::write_face_folder(dir, face, animation);
+    const auto& b = face.basis;
+    const auto n = animation.frames.weights.rows();
     json r{{"subject", face.subject.pseudonym}, {"out", dir.string()}, {"files", files}, {"morph_targets", b.names},
-           {"animation_frames", frames.weights.rows()}, {"animation_s", processing::timeline_duration(tl)}, {"textured", face.texture.has_value()}};
-    add_origin(r, "fleet_origin", origin);
+           {"animation_frames", n}, {"animation_s", processing::timeline_duration(tl)}, {"textured", face.texture.has_value()}};
+    add_origin(r, "fleet_origin", face.origin);
     print_result(a.c.json, r,
-                 "wrote " + dir.string() + ": face.glb (" + std::to_string(b.names.size()) + " morph targets, texture, " +
-                     std::to_string(frames.weights.rows()) + "-frame animation) and " + std::to_string(b.names.size() + 1) + " .ply files");
+                 "wrote " + dir.string() + ": face.glb (" + std::to_string(b.names.size()) + " morph targets, texture, " + std::to_string(n) +
+                     "-frame animation) and " + std::to_string(b.names.size() + 1) + " .ply files");
 }
 
 void add_export_command(CLI::App& app, int& exit_status) {
@@ -530,7 +458,7 @@ struct FiguresArgs {
 void run_figures(const FiguresArgs& a) {
     const fs::path out(a.out);
     progress("writing the animation outputs and the paper's figures to " + out.string(), a.json);
-    write_animation_outputs(data_dir_or_default(a.data), out);
+    faces::write_animation_outputs(data_dir_or_default(a.data), out);
     const auto report = nlohmann::json::parse(slurp_file(out / "figures.json"));
     print_result(a.json, report, "wrote " + out.string() + ": <subject>/face.glb, fig3-heatmaps.png, fig3-vectors.png, fig4-poses.png, "
                                  "fig5-transfer.png, fig8-caricature.png, animation-joy-surprise.mp4, figures.json");

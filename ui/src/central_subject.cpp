@@ -4,6 +4,8 @@
 #include <algorithm>
 
 #include "facestation/core/error.h"
+#include "facestation/core/pose.h"
+#include "facestation/faces/catalogue_faces.h"
 #include "facestation/core/image_io.h"
 #include "facestation/core/range_image_io.h"
 #include "facestation/processing/animation.h"
@@ -60,12 +62,15 @@ std::optional<CentralSource> central_source(const CentralArgs& args, const fs::p
     return source;
 }
 
-SubjectFace load_central_face(const CentralSource& source, const std::string& key, bool require_matrices, bool with_texture,
-                              nlohmann::json& origin, bool quiet) {
+nlohmann::json fleet_origin_json(const faces::FleetOrigin& origin) {
+    return {{"station", origin.station}, {"id", origin.id}, {"central", origin.central}};
+}
+
+faces::Face load_central_face(const CentralSource& source, const std::string& key, bool require_matrices, bool with_texture, bool quiet) {
     storage::CentralFetchOptions o;
     o.require_matrices = require_matrices;
     auto c = storage::fetch_central_face(source.central, source.secrets, key, o);
-    SubjectFace face;
+    faces::Face face;
     face.subject.id = storage::SubjectId(c.id);
     face.subject.pseudonym = c.pseudonym;
     for (const auto k : {storage::SubjectKind::kScanned, storage::SubjectKind::kReconstructed, storage::SubjectKind::kArtificial})
@@ -73,9 +78,9 @@ SubjectFace load_central_face(const CentralSource& source, const std::string& ke
     face.neutral_capture = storage::CaptureId(c.neutral_capture);
     face.mesh = std::move(c.neutral);
     face.basis.neutral = face.mesh.V;
-    // The order the station's own loader gives (animation_io.cpp): the enrolment plan's, then by name.
+    // The order the station's own loader gives (faces/catalogue_faces.h): enrolment order, then by name.
     std::stable_sort(c.matrices.begin(), c.matrices.end(), [](const auto& a, const auto& b) {
-        const int ra = pose_plan_rank(a.pose), rb = pose_plan_rank(b.pose);
+        const int ra = pose_rank(a.pose), rb = pose_rank(b.pose);
         return ra != rb ? ra < rb : a.pose < b.pose;
     });
     for (const auto& m : c.matrices) {
@@ -83,7 +88,7 @@ SubjectFace load_central_face(const CentralSource& source, const std::string& ke
         face.basis.displacements.emplace_back(m.D.cast<double>());
     }
     processing::validate_pose_basis(face.basis);
-    origin = {{"station", c.station}, {"id", c.id}, {"central", c.central}};
+    face.origin = faces::FleetOrigin{c.station, c.id, c.central};
     if (!with_texture) return face;
     const auto range = c.neutral_files.find("range"), colour = c.neutral_files.find("colour");
     if (source.store.empty() || colour == c.neutral_files.end()) {
@@ -100,12 +105,13 @@ SubjectFace load_central_face(const CentralSource& source, const std::string& ke
     const storage::ObjectStore store(sc);
     const std::string what = c.pseudonym + " (" + c.station + "/" + std::to_string(c.id) + ")";
     ColourImage image = decode_png(store.get(colour->second), what + " colour");  // get() verifies the SHA-256
-    if (face.subject.kind == storage::SubjectKind::kReconstructed && face.mesh.uv.rows() == face.mesh.V.rows()) {
-        face.texture = std::move(image);  // a face from a photo carries its uv (reconstruction_catalogue.h)
+    if (face.mesh.uv.rows() == face.mesh.V.rows() && face.mesh.V.rows() > 0) {
+        // The uv came with the corresponded mesh (or a face from a photo carries its own).
+        face.texture = std::move(image);
         return face;
     }
     if (range == c.neutral_files.end()) return face;
-    add_texture_from_scan(face, decode_range_image(store.get(range->second), what + " range"), std::move(image));
+    faces::add_texture_from_scan(face, decode_range_image(store.get(range->second), what + " range"), std::move(image));
     return face;
 }
 

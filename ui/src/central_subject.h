@@ -1,5 +1,5 @@
-// Internal to ui/: a base subject taken from the fleet's centre instead of the station's catalogue
-// (issue 13 item 5), for transfer, animate, blend, export and caricature. A subject named
+// Internal to ui/: a base subject taken from the fleet's centre instead of the station's catalogue,
+// for transfer, animate, blend, export and caricature. A subject named
 // "STATION/ID", or any name with --central, is looked up at the centre (the --central URL, else the
 // station's fleet.json); anything else stays local, so the commands behave as before without a fleet.
 #pragma once
@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "animation_io.h"
+#include "facestation/faces/face.h"
 
 namespace facestation::ui {
 
@@ -36,11 +36,12 @@ struct CentralSource {
 // "STATION/ID" key on a station that has not joined a fleet and was given no --central.
 std::optional<CentralSource> central_source(const CentralArgs& args, const std::filesystem::path& data_dir, const std::string& key);
 
-// The centre's subject as the animation functions want it, verified (storage/central_fetch.h); with
-// `with_texture` and a known object store, textured from its neutral's range and colour images read
-// (and verified by their SHA-256) from the store, as a local subject is. `origin` receives
-// {"station", "id", "central"}.
-SubjectFace load_central_face(const CentralSource& source, const std::string& key, bool require_matrices, bool with_texture,
-                              nlohmann::json& origin, bool quiet = false);
+// The centre's subject as a Face, verified (storage/central_fetch.h), with face.origin set; with
+// `with_texture` and a known object store, textured from its neutral's colour image read (and verified
+// by its SHA-256) from the store, as a local subject is.
+faces::Face load_central_face(const CentralSource& source, const std::string& key, bool require_matrices, bool with_texture, bool quiet = false);
+
+// {"station", "id", "central"}: a result's provenance for a subject from the centre.
+nlohmann::json fleet_origin_json(const faces::FleetOrigin& origin);
 
 }  // namespace facestation::ui

@@ -6,6 +6,7 @@
 
 #include "facestation/core/error.h"
 #include "facestation/processing/pipeline.h"
+#include "facestation/storage/data_dir.h"
 
 namespace facestation::ui {
 
@@ -46,6 +47,10 @@ int run_reporting_errors(bool json, const std::function<void()>& body) {
         std::cerr << "facestation: " << code << ": " << message << std::endl;
     }
     return status;
+}
+
+std::filesystem::path data_dir_or_default(const std::string& data) {
+    return data.empty() ? storage::default_data_dir() : std::filesystem::path(data);
 }
 
 void progress(const std::string& what, bool quiet) {

@@ -17,7 +17,8 @@
 #include "facestation/processing/face_model.h"
 #include "facestation/processing/transfer.h"
 #include "facestation/ui/cli_support.h"
-#include "animation_io.h"
+#include "facestation/faces/catalogue_faces.h"
+#include "facestation/faces/figures.h"
 #include "sim_enrolment.h"
 
 namespace facestation::ui {
@@ -36,9 +37,9 @@ struct DemoArgs {
 // the person's own measured expressions (the corresponded meshes in the neutral's frame). Per pose,
 // every vertex's distance pooled over people: mean and p95, mm.
 nlohmann::json transfer_leave_one_out(const std::filesystem::path& data) {
-    const storage::Catalogue catalogue = open_catalogue_read_only(data);
+    const storage::Catalogue catalogue = faces::open_catalogue_read_only(data);
     std::vector<processing::PoseBasis> people;
-    for (const auto& s : processed_subjects(catalogue)) people.push_back(load_subject_face(catalogue, s, false).basis);
+    for (const auto& s : faces::processed_subjects(catalogue)) people.push_back(faces::load_face(catalogue, s, false).basis);
     nlohmann::json table = nlohmann::json::object();
     if (people.size() < 3) return table;
     std::map<std::string, std::array<std::vector<double>, 2>> errors;  // pose -> {average base, single base}
@@ -170,7 +171,7 @@ void run(const DemoArgs& a) {
     for (const auto& s : catalogue.subjects()) write_person_files(catalogue, s, out / "people" / s.pseudonym);
     progress("writing animations and the paper's figures", a.json);
     const auto animation_start = std::chrono::steady_clock::now();
-    write_animation_outputs(data, out / "animation");
+    faces::write_animation_outputs(data, out / "animation");
     progress("transfer, leave one person out", a.json);
     const nlohmann::json loo = transfer_leave_one_out(data);
     const double animation_s = seconds_since(animation_start);

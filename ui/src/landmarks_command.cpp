@@ -6,7 +6,7 @@
 #include <chrono>
 #include <iostream>
 
-#include "animation_io.h"
+#include "facestation/faces/catalogue_faces.h"
 #include "facestation/capture/landmark_models.h"
 #include "facestation/core/atomic_file.h"
 #include "facestation/core/image_io.h"
@@ -127,7 +127,7 @@ void place_auto(const LandmarksArgs& a) {
     raw.mesh = read_mesh(a.scan);  // kNotFound, kCorrupt naming the file
     std::optional<ColourImage> colour;
     if (!a.colour.empty()) colour = read_png(a.colour);
-    const auto c = open_catalogue_read_only(data_dir_or_default(a.data));
+    const auto c = faces::open_catalogue_read_only(data_dir_or_default(a.data));
     const auto stored = capture::load_landmark_model(c, a.model);
     const int subjects = static_cast<int>(stored.model.training_subjects.size());
     if (subjects < a.min_subjects)

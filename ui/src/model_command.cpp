@@ -7,11 +7,11 @@
 #include <memory>
 #include <sstream>
 
-#include "animation_io.h"
+#include "facestation/faces/catalogue_faces.h"
 #include "facestation/capture/landmark_models.h"
 #include "facestation/core/error.h"
 #include "facestation/ui/cli_support.h"
-#include "reconstruction_catalogue.h"
+#include "facestation/faces/reconstruction_catalogue.h"
 
 namespace facestation::ui {
 namespace {
@@ -113,7 +113,7 @@ void train(const ModelArgs& a) {
         throw_error(ErrorCode::kInvalidArgument, "a reconstruction model needs at least two subjects with corresponded meshes; " +
                                                      std::to_string(subjects.size()) + " given");
     const auto t0 = std::chrono::steady_clock::now();
-    const auto set = training_set_from_catalogue(c, subjects, [&](const std::string& what) { progress(what, a.json); });
+    const auto set = faces::training_set_from_catalogue(c, subjects, [&](const std::string& what) { progress(what, a.json); });
     processing::ReconstructionTrainingOptions o;
     o.geometry_modes = a.modes;
     o.texture_modes = a.modes;
@@ -121,7 +121,7 @@ void train(const ModelArgs& a) {
     const auto model = processing::train_reconstruction_model(set.faces, set.F, o);
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const auto id = c.add_model(storage::NewModel(storage::ModelKind::kPca, a.name, processing::serialise_model(model), set.subjects,
-                                                  kReconstructionPurpose, processing::ReconstructionModel::kFormatVersion));
+                                                  faces::kReconstructionPurpose, processing::ReconstructionModel::kFormatVersion));
     auto head = [](const Eigen::VectorXd& v, int n) {
         std::vector<double> out;
         for (int i = 0; i < std::min<int>(n, static_cast<int>(v.size())); ++i) out.push_back(v(i));
@@ -148,7 +148,7 @@ void train(const ModelArgs& a) {
 }
 
 void list(const ModelArgs& a) {
-    const auto c = open_catalogue_read_only(data_dir_or_default(a.data));
+    const auto c = faces::open_catalogue_read_only(data_dir_or_default(a.data));
     json arr = json::array();
     for (const auto& m : c.models()) {
         arr.push_back({{"model", m.id.value}, {"name", m.name}, {"purpose", m.purpose}, {"format_version", m.format_version},

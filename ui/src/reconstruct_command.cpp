@@ -8,7 +8,7 @@
 #include <iostream>
 #include <memory>
 
-#include "animation_io.h"
+#include "facestation/faces/catalogue_faces.h"
 #include "facestation/core/atomic_file.h"
 #include "facestation/core/error.h"
 #include "facestation/core/file_read.h"
@@ -19,7 +19,7 @@
 #include "facestation/processing/rigid_alignment.h"
 #include "facestation/storage/sha256.h"
 #include "facestation/ui/cli_support.h"
-#include "reconstruction_catalogue.h"
+#include "facestation/faces/reconstruction_catalogue.h"
 
 namespace facestation::ui {
 namespace {
@@ -51,8 +51,8 @@ void run(const ReconstructArgs& a) {
     }
     const fs::path data = data_dir_or_default(a.data);
     const auto stored = [&] {
-        const auto c = open_catalogue_read_only(data);
-        return load_reconstruction_model(c, a.model);
+        const auto c = faces::open_catalogue_read_only(data);
+        return faces::load_reconstruction_model(c, a.model);
     }();
     processing::ReconstructionOptions o;
     o.method = *method;
@@ -97,7 +97,7 @@ void run(const ReconstructArgs& a) {
                               {"landmarks_source", landmarks.source},
                               {"landmarks", r.landmarks_used},
                               {"coefficients", r.coefficients.size()}};
-        const auto subject = store_reconstructed_subject(c, r, stored.model, png, landmarks, provenance.dump());
+        const auto subject = faces::store_reconstructed_subject(c, r, stored.model, png, landmarks, provenance.dump());
         result["subject"] = subject.pseudonym;
     }
     result["out"] = out.string();

@@ -3,6 +3,7 @@
 // closed are transferred to the subject's neutral, and the speech timeline (coarticulation, a held
 // expression from the subject's own matrices, blinks) drives the face: MP4 with the audio, .glb with
 // morph-target animation (audio beside it), the timeline as JSON, or the WAV alone.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <fstream>
@@ -11,22 +12,22 @@
 #include <nlohmann/json.hpp>
 #include <unistd.h>
 
-#include "animation_io.h"
 #include "facestation/core/atomic_file.h"
 #include "facestation/core/error.h"
 #include "facestation/processing/speech.h"
 #include "facestation/processing/transfer.h"
 #include "facestation/ui/cli_support.h"
 #include "central_subject.h"
-#include "speech_render.h"
-#include "viseme_store.h"
+#include "facestation/faces/catalogue_faces.h"
+#include "facestation/faces/face_export.h"
+#include "facestation/faces/speech_face.h"
 
 namespace facestation::ui {
 namespace {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
-using processing::PoseBasis;
+using faces::kVisemeSetName;
 
 struct SpeakArgs {
     std::string data, subject, text, text_file, lang = "en", voice, expression, out, visemes = kVisemeSetName;
@@ -53,10 +54,12 @@ void run_speak(const SpeakArgs& a) {
     const auto start = std::chrono::steady_clock::now();
     // Every check comes before anything is written.
     const fs::path out(a.out);
-    const std::string kind = output_kind(out);
+    std::string kind = out.extension().string();
+    if (!kind.empty()) kind.erase(0, 1);
+    std::transform(kind.begin(), kind.end(), kind.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
     if (kind != "mp4" && kind != "glb" && kind != "json" && kind != "wav")
         throw_error(ErrorCode::kInvalidArgument, "--out " + a.out + ": the file must end in .mp4, .glb, .json or .wav");
-    SpeechRequest request;
+    faces::SpeechRequest request;
     request.subject = a.subject;
     request.lang = a.lang;
     request.fps = a.fps;  // checked (with the language) before the text is read from standard input
@@ -71,23 +74,20 @@ void run_speak(const SpeakArgs& a) {
     request.blink_seed = a.blink_seed;
     request.blinks = !a.no_blinks;
     request.textured = kind == "mp4" || kind == "glb";
-    const auto catalogue = open_catalogue_read_only(data_dir_or_default(a.data));  // the viseme set is the station's
+    const auto catalogue = faces::open_catalogue_read_only(data_dir_or_default(a.data));  // the viseme set is the station's
     // A fleet subject from the centre (STATION/ID, or --central): its neutral (and matrices), textured
     // from the object store on a joined station.
-    nlohmann::json origin;
-    std::optional<SubjectFace> central_face;
+    std::optional<faces::Face> central_face;
     if (const auto source = central_source(a.central, data_dir_or_default(a.data), a.subject)) {
         progress("fetching " + a.subject + " from the centre", a.json);
-        central_face = load_central_face(*source, a.subject, !a.expression.empty(), request.textured, origin, a.json);
+        central_face = load_central_face(*source, a.subject, !a.expression.empty(), request.textured, a.json);
         request.face = &*central_face;
     }
-    const PreparedSpeech prepared = prepare_speech(catalogue, request, a.json);
+    faces::PreparedSpeech prepared = faces::prepare_speech(catalogue, request, [&](const std::string& m) { progress(m, a.json); });
     const auto& face = prepared.face;
-    const auto& basis = prepared.basis;
     const auto& speech = prepared.speech;
     const auto& segments = prepared.segments;
     const auto& timeline = prepared.timeline;
-    const auto& frames = prepared.frames;
 
     if (out.has_parent_path()) fs::create_directories(out.parent_path());
     progress("writing " + out.string() + " (" + std::to_string(timeline.weights.rows()) + " frames)", a.json);
@@ -101,7 +101,8 @@ void run_speak(const SpeakArgs& a) {
         const fs::path tmp = out.parent_path() / ("." + out.filename().string() + "." + std::to_string(::getpid()) + ".wav");
         processing::write_wav(tmp, speech.sample_rate, speech.samples);
         try {
-            write_video(out, face.mesh, basis, texture_colours(face.mesh, face.texture), frames, a.fps, {}, tmp);
+            prepared.animation.audio = tmp;
+            faces::write_face(out, faces::OutputFormat::kMp4, face, prepared.animation);
         } catch (...) {
             std::error_code ec;
             fs::remove(tmp, ec);
@@ -110,7 +111,7 @@ void run_speak(const SpeakArgs& a) {
         std::error_code ec;
         fs::remove(tmp, ec);
     } else {
-        processing::write_glb(out, speech_gltf(prepared));
+        faces::write_face(out, faces::OutputFormat::kGlb, face, prepared.animation);
         // The audio beside it: glTF 2.0 has no audio; a player starts both together.
         audio_file = out;
         audio_file.replace_extension(".wav");
@@ -141,7 +142,7 @@ void run_speak(const SpeakArgs& a) {
               {"elapsed_s", elapsed},
               {"real_time_factor", speech.duration_s() > 0 ? elapsed / speech.duration_s() : 0.0}};
     if (!audio_file.empty()) r["audio"] = audio_file.string();
-    if (!origin.is_null()) r["fleet_origin"] = origin;
+    if (face.origin) r["fleet_origin"] = fleet_origin_json(*face.origin);
     if (a.json) std::cout << r.dump() << std::endl;
     else
         std::cout << "wrote " << out.string() << " (" << face.subject.pseudonym << " says " << speech.duration_s() << " s, "

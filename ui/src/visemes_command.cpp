@@ -3,90 +3,23 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 
-#include "animation_io.h"
 #include "facestation/core/error.h"
 #include "facestation/core/image_io.h"
+#include "facestation/faces/catalogue_faces.h"
+#include "facestation/faces/face_export.h"
+#include "facestation/faces/viseme_set.h"
 #include "facestation/processing/base_face.h"
 #include "facestation/processing/face_model.h"
 #include "facestation/processing/speech.h"
 #include "facestation/sim/ict_landmarks.h"
 #include "facestation/storage/data_dir.h"
 #include "facestation/ui/cli_support.h"
-#include "viseme_store.h"
 
 namespace facestation::ui {
 
 namespace fs = std::filesystem;
+using faces::kVisemeSetName;
 using nlohmann::json;
-
-StoredVisemeSet build_and_store_viseme_set(storage::Catalogue& catalogue, const std::string& name, int target_vertices, bool quiet) {
-    if (const auto existing = catalogue.find_subject(name); existing && existing->kind != storage::SubjectKind::kArtificial)
-        throw_error(ErrorCode::kInvalidArgument, "subject " + name + " exists and is not an artificial viseme set: choose another --name");
-    progress("loading the face model", quiet);
-    const auto& model = processing::default_face_model();
-    processing::ArtificialHeadOptions ho;
-    ho.target_vertices = target_vertices;
-    progress("decimating the face region to " + std::to_string(target_vertices) + " vertices and making " +
-                 std::to_string(ho.recipes.size()) + " poses",
-             quiet);
-    // The landmark vertices are known exactly on the model (the paper's operator clicked them on the
-    // FaceGen heads); the decimation keeps them.
-    const auto& ids = sim::ict_landmark_vertices();
-    const auto head = processing::build_artificial_head(model, std::vector<int>(ids.begin(), ids.end()), ho);
-    progress("subdividing and projecting every pose", quiet);
-    StoredVisemeSet out;
-    out.set = processing::correspond_artificial_head(head);
-
-    json provenance = {{"method", "ICT face region decimated with OpenMesh (quadric), poses from viseme_recipes.json"},
-                       {"head_vertices", out.set.head_vertices},
-                       {"head_triangles", out.set.head_triangles},
-                       {"poses", out.set.basis.names}};
-    catalogue.write_batch([&] {
-        auto subject = catalogue.find_subject(name);
-        if (!subject) {
-            storage::NewSubject s(name, std::nullopt, storage::SubjectKind::kArtificial, provenance.dump());
-            subject = catalogue.subject(catalogue.add_subject(s));
-        }
-        storage::NewSession ns;
-        ns.subject = subject->id;
-        ns.station = "visemes build";
-        ns.operator_name = "facestation";
-        const auto session = catalogue.open_session(ns);
-        storage::NewCapture c;
-        c.session = session;
-        c.pose = "neutral";
-        c.verdict = storage::CaptureVerdict::kAccepted;
-        c.verdict_reason = "artificial";
-        c.settings_json = provenance.dump();
-        const auto capture = catalogue.add_capture(c);
-        catalogue.put_mesh(capture, 4, out.set.neutral);
-        catalogue.set_session_state(session, storage::SessionState::kCompleted);
-        for (std::size_t k = 0; k < out.set.basis.names.size(); ++k) {
-            storage::NewDisplacements d;
-            d.subject = subject->id;
-            d.pose = out.set.basis.names[k];
-            d.capture = capture;
-            d.provenance = storage::Provenance::kOwn;
-            d.provenance_detail = json{{"neutral_capture", capture.value}, {"artificial", true}}.dump();
-            d.D = out.set.basis.displacements[k].cast<float>();
-            catalogue.put_displacements(d);
-        }
-        out.subject = *subject;
-    });
-    return out;
-}
-
-SubjectFace load_viseme_set(const storage::Catalogue& catalogue, const std::string& name) {
-    const auto subject = catalogue.find_subject(name);
-    if (!subject) throw_error(ErrorCode::kNotFound, "no viseme set " + name + " in the catalogue: run `facestation visemes build` first");
-    if (subject->kind != storage::SubjectKind::kArtificial)
-        throw_error(ErrorCode::kInvalidArgument, "subject " + name + " is not an artificial viseme set");
-    auto face = load_subject_face(catalogue, *subject, false);
-    for (int v = 1; v < processing::kVisemeCount; ++v)
-        if (std::find(face.basis.names.begin(), face.basis.names.end(), processing::viseme_pose(v)) == face.basis.names.end())
-            throw_error(ErrorCode::kCorrupt, "viseme set " + name + " lacks " + processing::viseme_pose(v) + ": rebuild it (facestation visemes build)");
-    return face;
-}
 
 namespace {
 
@@ -108,11 +41,14 @@ struct BuildArgs {
 void run_build(const BuildArgs& a) {
     if (a.vertices < 500 || a.vertices > 9000) throw_error(ErrorCode::kInvalidArgument, "--vertices must be in 500..9000");
     if (a.name.empty()) throw_error(ErrorCode::kInvalidArgument, "--name is empty");
-    if (!a.sheet.empty() && output_kind(a.sheet) != "png") throw_error(ErrorCode::kInvalidArgument, "--sheet must end in .png");
+    if (!a.sheet.empty()) faces::output_format(a.sheet, {faces::OutputFormat::kPng});
     storage::CatalogueOptions o;
     o.create = true;
     storage::Catalogue catalogue(data_dir_or_default(a.data), o);
-    const auto stored = build_and_store_viseme_set(catalogue, a.name, a.vertices, a.json);
+    progress("loading the face model", a.json);
+    const auto& ids = sim::ict_landmark_vertices();
+    const auto stored = faces::build_and_store_viseme_set(catalogue, a.name, processing::default_face_model(), std::vector<int>(ids.begin(), ids.end()),
+                                                          a.vertices, [&](const std::string& m) { progress(m, a.json); });
     const auto& b = stored.set.basis;
     json poses = json::array();
     for (std::size_t k = 0; k < b.names.size(); ++k) {
@@ -122,12 +58,13 @@ void run_build(const BuildArgs& a) {
     }
     if (!a.sheet.empty()) {
         // The neutral and every pose of the corresponded head, for tuning the recipes by eye.
-        Mesh topo = stored.set.neutral;
-        const auto box = framing_box(b);
-        std::vector<ColourImage> tiles{render_face(topo, b.neutral, {}, box, {240, 300})};
-        for (std::size_t k = 0; k < b.names.size(); ++k) tiles.push_back(render_face(topo, b.neutral + b.displacements[k], {}, box, {240, 300}));
+        faces::Face head;
+        head.mesh = stored.set.neutral;
+        const auto box = faces::framing_box(b);
+        std::vector<ColourImage> tiles{faces::render_face(head, b.neutral, {}, box, {240, 300})};
+        for (std::size_t k = 0; k < b.names.size(); ++k) tiles.push_back(faces::render_face(head, b.neutral + b.displacements[k], {}, box, {240, 300}));
         if (fs::path(a.sheet).has_parent_path()) fs::create_directories(fs::path(a.sheet).parent_path());
-        write_png(a.sheet, tile_grid(tiles, 8));
+        write_png(a.sheet, faces::tile_grid(tiles, 8));
     }
     const json r = {{"name", stored.subject.pseudonym}, {"subject_id", stored.subject.id.value}, {"head_vertices", stored.set.head_vertices},
                     {"head_triangles", stored.set.head_triangles}, {"corresponded_vertices", b.neutral.rows()},
@@ -144,7 +81,7 @@ struct ListArgs {
 };
 
 void run_list(const ListArgs& a) {
-    const auto catalogue = open_catalogue_read_only(data_dir_or_default(a.data));
+    const auto catalogue = faces::open_catalogue_read_only(data_dir_or_default(a.data));
     json sets = json::array();
     for (const auto& s : catalogue.subjects()) {
         if (s.kind != storage::SubjectKind::kArtificial) continue;

@@ -5,15 +5,15 @@
 #include <regex>
 #include <sstream>
 
-#include "../../src/animation_io.h"
-#include "../../src/speech_render.h"
 #include "facestation/capture/processing_jobs.h"
 #include "facestation/capture/station.h"
 #include "facestation/core/error.h"
 #include "facestation/core/image_io.h"
+#include "facestation/faces/catalogue_faces.h"
+#include "facestation/faces/face_edits.h"
+#include "facestation/faces/face_export.h"
+#include "facestation/faces/speech_face.h"
 #include "facestation/processing/base_face.h"
-#include "facestation/processing/caricature.h"
-#include "facestation/processing/transfer.h"
 #include "facestation/processing/face_model.h"
 #include "facestation/processing/gltf_export.h"
 #include "facestation/processing/mesh_render.h"
@@ -23,6 +23,7 @@
 #include "facestation/sim/expression_recipes.h"
 #include "facestation/sim/person.h"
 #include "facestation/sim/resampled_face.h"
+#include "facestation/storage/capture_files.h"
 #include "facestation/storage/central_fetch.h"
 #include "facestation/storage/fleet_sync.h"
 #include "facestation/storage/subject_archive.h"
@@ -252,8 +253,8 @@ struct StationServer::Impl {
             auto it = scan_glbs.find(c.id.value);
             if (it != scan_glbs.end()) return it->second;
         }
-        const RangeImage range = capture::capture_range_image(cat, c);
-        const ColourImage colour = capture::capture_colour_image(cat, c);
+        const RangeImage range = storage::read_capture_range_image(cat, c);
+        const ColourImage colour = storage::read_capture_colour_image(cat, c);
         processing::GltfFace face;
         face.neutral = processing::mesh_from_range_image(range, &colour).mesh;
         if (face.neutral.uv.rows() == face.neutral.V.rows()) face.texture = colour;
@@ -269,21 +270,13 @@ struct StationServer::Impl {
     // one's neutral (`facestation transfer`); with caricature != 1, the neutral is exaggerated away from
     // the average of every processed subject (`facestation caricature`), the poses kept.
     static std::string subject_glb(const storage::Catalogue& cat, const storage::Subject& s, std::int64_t transfer_from, double caricature) {
-        ui::SubjectFace face = transfer_from ? ui::load_subject_neutral(cat, s.pseudonym, true) : ui::load_subject_face(cat, s, true);
-        processing::PoseBasis basis = face.basis;
-        if (transfer_from) {
-            const auto base = ui::load_subject_face(cat, cat.subject(storage::SubjectId(transfer_from)), false);
-            basis = processing::transfer_poses(base.basis, face.mesh.V).target;
-        }
+        faces::Face face = transfer_from ? faces::load_neutral(cat, s.pseudonym, true) : faces::load_face(cat, s, true);
+        if (transfer_from) face = faces::transferred(faces::load_face(cat, cat.subject(storage::SubjectId(transfer_from)), false).basis, std::move(face));
         if (caricature != 1.0) {
-            std::vector<Positions> neutrals;
-            for (const auto& p : ui::processed_subjects(cat)) neutrals.push_back(ui::load_subject_neutral(cat, p.pseudonym, false).mesh.V);
-            if (neutrals.size() < 2) fail(409, "conflict", "a caricature needs at least two processed subjects for the average face");
-            basis.neutral = processing::caricature(basis.neutral, processing::average_face(neutrals), caricature);
+            if (faces::processed_subjects(cat).size() < 2) fail(409, "conflict", "a caricature needs at least two processed subjects for the average face");
+            face = faces::caricatured(std::move(face), faces::average_neutral(cat), caricature);
         }
-        auto g = ui::gltf_face(face.mesh, basis, face.texture);
-        g.animations.push_back(ui::to_gltf_animation(ui::timeline_frames(basis, ui::demo_timeline(basis.names), 30.0), "every pose in turn"));
-        return processing::encode_glb(g);
+        return faces::encode_face_glb(face, faces::default_animation(face));
     }
 
     json consent_texts() const {
@@ -642,7 +635,7 @@ void StationServer::Impl::routes() {
         const Caller c = require_operator(req);
         auto cat = catalogue(c);
         const auto cap = cat.capture(storage::CaptureId(id_at(req, 1)));
-        res.set_content(encode_png(capture::capture_colour_image(cat, cap)), "image/png");
+        res.set_content(encode_png(storage::read_capture_colour_image(cat, cap)), "image/png");
     });
     get(R"(/api/captures/(\d+)/landmarks)", [this](const httplib::Request& req, httplib::Response& res) {
         const Caller c = require_operator(req);
@@ -745,13 +738,13 @@ void StationServer::Impl::routes() {
         const json body = body_json(req);
         auto cat = catalogue(c);
         const auto s = cat.subject(storage::SubjectId(id_at(req, 1)));
-        ui::SpeechRequest r;
+        faces::SpeechRequest r;
         r.subject = std::to_string(s.id.value);
         r.text = body.at("text").get<std::string>();
         r.lang = body.value("lang", std::string("en"));
         if (r.text.size() > 2000) fail(400, "bad_request", "the text is too long (2,000 characters at most)");
-        const ui::PreparedSpeech prepared = ui::prepare_speech(cat, r, true);
-        Speech spoken{processing::encode_glb(ui::speech_gltf(prepared)),
+        const faces::PreparedSpeech prepared = faces::prepare_speech(cat, r);
+        Speech spoken{faces::encode_face_glb(prepared.face, prepared.animation),
                       processing::wav_bytes(prepared.speech.sample_rate, prepared.speech.samples)};
         {
             std::lock_guard lock(cache_mutex);
@@ -763,7 +756,7 @@ void StationServer::Impl::routes() {
                         {"wav", base + ".wav"},
                         {"duration_s", prepared.speech.duration_s()},
                         {"frames", prepared.timeline.weights.rows()},
-                        {"poses", prepared.basis.names.size()}});
+                        {"poses", prepared.animation.basis.names.size()}});
     });
     get(R"(/api/subjects/(\d+)/speech\.(glb|wav))", [this](const httplib::Request& req, httplib::Response& res) {
         (void)require_operator(req);

@@ -7,6 +7,7 @@
 #pragma once
 
 #include <filesystem>
+#include <string>
 
 #include "facestation/core/mesh.h"
 
@@ -27,7 +28,10 @@ enum class PlyEncoding { kBinary, kAscii };
 
 // Writes a PLY with float positions, optional uchar colours and float u/v, int vertex lists,
 // atomically (no partial file on failure). Throws Error(kIo).
-void write_ply(const std::filesystem::path& path, const Mesh& mesh, PlyEncoding encoding = PlyEncoding::kBinary);
+// `texture_file`, when given, is named in a "comment TextureFile" line (the image the uv point into,
+// relative to the .ply).
+void write_ply(const std::filesystem::path& path, const Mesh& mesh, PlyEncoding encoding = PlyEncoding::kBinary,
+               const std::string& texture_file = {});
 
 // The validation read_mesh applies, usable on meshes built in memory. Throws Error(kCorrupt/kInvalidArgument)
 // with `what` naming the mesh.

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <filesystem>
 #include <functional>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -22,6 +23,9 @@ int run_reporting_errors(bool json, const std::function<void()>& body);
 void progress(const std::string& what, bool quiet = false);
 
 nlohmann::json to_json(const DistanceStats& stats);
+
+// --data as given, else storage::default_data_dir() ($FACESTATION_DATA, else the XDG data folder).
+std::filesystem::path data_dir_or_default(const std::string& data);
 
 // A --refine value: none, nicp, flow or both; empty is the pipeline's default (PipelineOptions::refine),
 // so that every command that processes (process, enrol, serve, fleet submit) defaults alike. Throws

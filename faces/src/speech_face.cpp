@@ -1,22 +1,25 @@
-// prepare_speech() and speech_gltf() (speech_render.h).
-#include "speech_render.h"
+// A face speaking typed text (speech_face.h).
+#include "facestation/faces/speech_face.h"
 
 #include <algorithm>
 
 #include "facestation/core/error.h"
+#include "facestation/faces/catalogue_faces.h"
 #include "facestation/processing/transfer.h"
-#include "facestation/ui/cli_support.h"
 
-namespace facestation::ui {
+namespace facestation::faces {
 
-PreparedSpeech prepare_speech(const storage::Catalogue& catalogue, const SpeechRequest& r, bool quiet) {
+PreparedSpeech prepare_speech(const storage::Catalogue& catalogue, const SpeechRequest& r, const std::function<void(const std::string&)>& progress) {
+    const auto say = [&](const std::string& m) {
+        if (progress) progress(m);
+    };
     if (!(r.fps > 0.0 && r.fps <= 120.0)) throw_error(ErrorCode::kInvalidArgument, "--fps must be in (0, 120]");
     const auto language = processing::parse_language(r.lang);
     if (r.text.find_first_not_of(" \t\r\n") == std::string::npos)
         throw_error(ErrorCode::kInvalidArgument, "the text to speak is empty");
     const auto expression = processing::parse_pose_weights(r.expression);
 
-    progress("loading " + r.subject, quiet);
+    say("loading " + r.subject);
     const auto subject = r.face ? r.face->subject : catalogue.resolve_subject(r.subject);
     if (subject.kind == storage::SubjectKind::kArtificial)
         throw_error(ErrorCode::kInvalidArgument, "subject " + subject.pseudonym + " is an artificial viseme set, not a face to animate");
@@ -27,12 +30,11 @@ PreparedSpeech prepare_speech(const storage::Catalogue& catalogue, const SpeechR
         if (!expression.empty() && p.face.basis.names.empty())
             throw_error(ErrorCode::kNotFound, "subject " + subject.pseudonym + " has no displacement matrices for --expression");
     } else {
-        p.face = expression.empty() ? load_subject_neutral(catalogue, subject.pseudonym, r.textured)
-                                    : load_subject_face(catalogue, subject, r.textured);
+        p.face = expression.empty() ? load_neutral(catalogue, subject.pseudonym, r.textured) : load_face(catalogue, subject, r.textured);
     }
-    const SubjectFace visemes = load_viseme_set(catalogue, r.visemes);
+    const Face visemes = load_viseme_set(catalogue, r.visemes);
 
-    progress("synthesising speech (" + std::string(processing::language_code(language)) + ")", quiet);
+    say("synthesising speech (" + std::string(processing::language_code(language)) + ")");
     processing::SpeechOptions so;
     so.language = language;
     so.voice = r.voice;
@@ -49,22 +51,19 @@ PreparedSpeech prepare_speech(const storage::Catalogue& catalogue, const SpeechR
 
     // The basis the timeline drives: the transferred visemes and eyes closed, then the expression poses.
     const auto transferred = processing::transfer_poses(visemes.basis, p.face.mesh.V).target;
-    p.basis.neutral = p.face.mesh.V;
+    auto& basis = p.animation.basis;
+    basis.neutral = p.face.mesh.V;
     for (const auto& pose : p.timeline.poses) {
         const auto* from = &transferred;
         if (std::find(transferred.names.begin(), transferred.names.end(), pose) == transferred.names.end()) from = &p.face.basis;
-        p.basis.names.push_back(pose);
-        p.basis.displacements.push_back(from->displacements[static_cast<std::size_t>(processing::pose_index(*from, pose))]);
+        basis.names.push_back(pose);
+        basis.displacements.push_back(from->displacements[static_cast<std::size_t>(processing::pose_index(*from, pose))]);
     }
-    processing::validate_pose_basis(p.basis);
-    p.frames = FrameWeights{p.timeline.times_s, p.timeline.weights};
+    processing::validate_pose_basis(basis);
+    p.animation.frames = FrameWeights{p.timeline.times_s, p.timeline.weights};
+    p.animation.fps = r.fps;
+    p.animation.name = "speech";
     return p;
 }
 
-processing::GltfFace speech_gltf(const PreparedSpeech& p) {
-    auto g = gltf_face(p.face.mesh, p.basis, p.face.texture);
-    g.animations.push_back(to_gltf_animation(p.frames, "speech"));
-    return g;
-}
-
-}  // namespace facestation::ui
+}  // namespace facestation::faces

@@ -1,4 +1,4 @@
-// Internal to ui/: the reconstruction's catalogue glue (processing/reconstruction.h knows no SQL).
+// The reconstruction's catalogue glue (processing/reconstruction.h knows no SQL).
 // Training faces read from catalogue subjects (corresponded meshes with their registered colour
 // images), models stored in and read from the `models` table, and a reconstruction stored as a subject
 // of kind "reconstructed" that `transfer` and `export` load like a scanned one: a session, one accepted
@@ -7,18 +7,19 @@
 // landmark set, and the reconstruction as its level-4 mesh (with uv and colours).
 #pragma once
 
+#include <functional>
 #include <string>
 #include <vector>
 
 #include "facestation/processing/reconstruction.h"
 #include "facestation/storage/catalogue.h"
 
-namespace facestation::ui {
+namespace facestation::faces {
 
 inline constexpr const char* kReconstructionPurpose = "reconstruction";
 
 // Training faces of the given subjects: per subject and pose, the newest accepted capture with a
-// level-4 mesh; vertex pixels from the registered uv of its raw scan (as animation_io's add_texture
+// level-4 mesh; vertex pixels from the registered uv of its raw scan (as catalogue_faces' add_texture
 // does). Throws Error(kNotFound) when a subject has no such capture.
 struct CatalogueTrainingSet {
     std::vector<processing::TrainingFace> faces;
@@ -42,4 +43,4 @@ storage::Subject store_reconstructed_subject(storage::Catalogue& catalogue, cons
                                              const processing::ReconstructionModel& model, const std::string& photo_png,
                                              const processing::Landmarks2D& landmarks, const std::string& provenance_json);
 
-}  // namespace facestation::ui
+}  // namespace facestation::faces

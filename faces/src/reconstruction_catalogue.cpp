@@ -1,17 +1,17 @@
 // Catalogue glue of the photo-to-3D reconstruction (reconstruction_catalogue.h).
-#include "reconstruction_catalogue.h"
+#include "facestation/faces/reconstruction_catalogue.h"
 
 #include <algorithm>
 #include <map>
 #include <nlohmann/json.hpp>
 
-#include "facestation/capture/station.h"
 #include "facestation/core/error.h"
 #include "facestation/core/image_io.h"
 #include "facestation/processing/base_face.h"
 #include "facestation/processing/scan_mesh.h"
+#include "facestation/storage/capture_files.h"
 
-namespace facestation::ui {
+namespace facestation::faces {
 
 CatalogueTrainingSet training_set_from_catalogue(const storage::Catalogue& catalogue, const std::vector<storage::Subject>& subjects,
                                                  const std::function<void(const std::string&)>& progress) {
@@ -32,8 +32,8 @@ CatalogueTrainingSet training_set_from_catalogue(const storage::Catalogue& catal
             throw_error(ErrorCode::kNotFound, "subject " + s.pseudonym + " has no accepted capture with a corresponded mesh and its scan: process it first");
         if (progress) progress("reading " + s.pseudonym + " (" + std::to_string(newest.size()) + " poses)");
         for (const auto& [pose, c] : newest) {
-            const RangeImage range = capture::capture_range_image(catalogue, c);
-            const ColourImage colour = capture::capture_colour_image(catalogue, c);
+            const RangeImage range = storage::read_capture_range_image(catalogue, c);
+            const ColourImage colour = storage::read_capture_colour_image(catalogue, c);
             const processing::ScanMesh raw = processing::mesh_from_range_image(range, &colour);
             auto mesh = catalogue.mesh(c.id, 4);
             processing::TrainingFace face;
@@ -105,4 +105,4 @@ storage::Subject store_reconstructed_subject(storage::Catalogue& catalogue, cons
     return catalogue.subject(id);
 }
 
-}  // namespace facestation::ui
+}  // namespace facestation::faces

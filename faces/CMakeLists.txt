@@ -1,0 +1,20 @@
+# facestation::faces: a catalogue subject as a Face (neutral, uv, texture, poses, provenance), what the
+# station makes of faces (transfer, caricature, speech, the viseme set, photo reconstructions' catalogue
+# glue), and the one export path from a Face to .glb / .ply / .png / .mp4 that the command line, the web
+# server and the demo's figures all use. Between processing (the geometry) and ui (commands, server):
+# uses core, processing and storage; never capture, drivers, sim or ui.
+add_library(facestation_faces
+  src/catalogue_faces.cpp
+  src/face_export.cpp
+  src/face_edits.cpp
+  src/figures.cpp
+  src/speech_face.cpp
+  src/viseme_set.cpp
+  src/reconstruction_catalogue.cpp
+)
+add_library(facestation::faces ALIAS facestation_faces)
+target_include_directories(facestation_faces PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(facestation_faces
+  PUBLIC facestation::core facestation::processing facestation::storage
+  PRIVATE nlohmann_json::nlohmann_json)
+facestation_warnings(facestation_faces)

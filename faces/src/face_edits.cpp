@@ -1,0 +1,49 @@
+// Transfer and caricature on catalogue faces (face_edits.h).
+#include "facestation/faces/face_edits.h"
+
+#include "facestation/core/error.h"
+#include "facestation/faces/catalogue_faces.h"
+#include "facestation/processing/caricature.h"
+
+namespace facestation::faces {
+
+processing::PoseBasis average_base(const storage::Catalogue& catalogue, const storage::Subject& target, std::vector<std::string>* names,
+                                   const std::function<void(const std::string&)>& progress) {
+    std::vector<processing::PoseBasis> bases;
+    for (const auto& s : processed_subjects(catalogue)) {
+        if (s.id == target.id) continue;
+        if (progress) progress("loading " + s.pseudonym + " for the average base");
+        bases.push_back(load_face(catalogue, s, false).basis);
+        if (names) names->push_back(s.pseudonym);
+    }
+    if (bases.empty()) throw_error(ErrorCode::kNotFound, "the average base needs at least one processed subject besides " + target.pseudonym);
+    return processing::average_pose_basis(bases);
+}
+
+Face transferred(const processing::PoseBasis& base, Face target, processing::TransferResult* result) {
+    auto r = processing::transfer_poses(base, target.mesh.V);
+    target.basis = std::move(r.target);
+    if (result) {
+        result->target_to_base = r.target_to_base;
+        result->scale = r.scale;
+    }
+    return target;
+}
+
+Positions average_neutral(const storage::Catalogue& catalogue, std::vector<std::string>* names) {
+    std::vector<Positions> neutrals;
+    for (const auto& s : processed_subjects(catalogue)) {
+        neutrals.push_back(load_neutral(catalogue, s.pseudonym, false).mesh.V);
+        if (names) names->push_back(s.pseudonym);
+    }
+    if (neutrals.empty()) throw_error(ErrorCode::kNotFound, "the average face needs at least one processed subject");
+    return processing::average_face(neutrals);
+}
+
+Face caricatured(Face face, const Positions& average, double factor) {
+    face.basis.neutral = processing::caricature(face.basis.neutral, average, factor);
+    face.mesh.V = face.basis.neutral;
+    return face;
+}
+
+}  // namespace facestation::faces
