@@ -72,6 +72,25 @@ Prompt landmark_review_prompt(const std::string& pose) {
                   "Por favor, permaneça sentado por um momento: o operador está conferindo o seu escaneamento.", "review/landmarks"};
 }
 
+RetakeAdvice retake_advice(const std::string& check, double value, double limit) {
+    if (check == "in_view") {
+        if (limit == 0.0) return {"please centre your head in the guide", "centralize a cabeça no guia"};
+        if (value < limit) return {"please move back a little", "afaste-se um pouco"};
+        return {"please move a little closer", "aproxime-se um pouco"};
+    }
+    if (check == "coverage")
+        return {"we could not see enough of your face: please move your hair away from it, and take off your glasses if you wear them",
+                "não conseguimos ver o suficiente do seu rosto: afaste o cabelo do rosto e tire os óculos, se estiver usando"};
+    if (check == "holes")
+        return {"part of your face was hidden: please keep your hair and hands away from it",
+                "parte do seu rosto ficou escondida: mantenha o cabelo e as mãos longe do rosto"};
+    if (check == "stillness") return {"please hold still during the scan", "fique parado durante o escaneamento"};
+    if (check == "expression_change") return {"please make the expression more strongly", "faça a expressão com mais intensidade"};
+    if (check == "eyes_closed") return {"please keep your eyes closed", "mantenha os olhos fechados"};
+    if (check == "eyes_open") return {"please keep your eyes open during the scan", "mantenha os olhos abertos durante o escaneamento"};
+    return {};
+}
+
 Enrolment::Enrolment(EnrolmentPlan plan) : plan_(std::move(plan)) {
     if (plan_.poses.empty()) throw_error(ErrorCode::kInvalidArgument, "enrolment plan: no poses");
     if (plan_.max_attempts < 1) throw_error(ErrorCode::kInvalidArgument, "enrolment plan: max_attempts must be at least 1");

@@ -218,4 +218,35 @@ LandmarkModel deserialise_landmark_model(const std::string& blob) {
     return m;
 }
 
+std::vector<LandmarkDeviation> landmark_deviations(const LandmarkModel& model, const Positions& landmarks, double min_limit_mm, double spreads) {
+    constexpr int n = BaseFace::kLandmarkCount;
+    if (landmarks.rows() != n || model.shape.mean.size() < 3 * n || model.landmark_spread.size() != n)
+        throw_error(ErrorCode::kInvalidArgument, "landmark deviations: need 48 landmarks and a landmarks model");
+    Eigen::Matrix3Xd expected(3, n), placed(3, n);
+    for (int i = 0; i < n; ++i) {
+        expected.col(i) = model.shape.mean.segment<3>(3 * i);
+        placed.col(i) = landmarks.row(i).transpose();
+    }
+    std::vector<LandmarkDeviation> out(n);
+    std::vector<int> inliers(n);
+    std::iota(inliers.begin(), inliers.end(), 0);
+    for (int round = 0; round < 3; ++round) {
+        Eigen::Matrix3Xd src(3, static_cast<Eigen::Index>(inliers.size())), dst(3, static_cast<Eigen::Index>(inliers.size()));
+        for (std::size_t k = 0; k < inliers.size(); ++k) {
+            src.col(static_cast<Eigen::Index>(k)) = expected.col(inliers[k]);
+            dst.col(static_cast<Eigen::Index>(k)) = placed.col(inliers[k]);
+        }
+        const Eigen::Matrix4d T = Eigen::umeyama(src, dst, true);
+        const Eigen::Matrix3Xd moved = (T.topLeftCorner<3, 3>() * expected).colwise() + T.topRightCorner<3, 1>();
+        std::vector<int> next;
+        for (int i = 0; i < n; ++i) {
+            out[static_cast<std::size_t>(i)] = {i, (moved.col(i) - placed.col(i)).norm(), std::max(min_limit_mm, spreads * model.landmark_spread(i))};
+            if (!out[static_cast<std::size_t>(i)].far()) next.push_back(i);
+        }
+        if (next.size() == inliers.size() || next.size() < 8) break;  // settled, or too few left to fit a similarity
+        inliers = std::move(next);
+    }
+    return out;
+}
+
 }  // namespace facestation::processing

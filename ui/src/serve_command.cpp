@@ -1,4 +1,4 @@
-// `facestation serve`: the station in the browser (issue 11): the kiosk screen, the operator console,
+// `facestation serve`: the station in the browser: the kiosk screen, the operator console,
 // the JSON API, live events and the camera preview, on loopback unless told otherwise; on a station
 // in a fleet, the uploader in the background (--no-fleet-sync turns it off).
 #include <csignal>
@@ -22,7 +22,7 @@ struct ServeArgs {
     double time_scale = 0.2, operator_wait_s = 30.0;
     int countdown_s = 3;
     std::uint64_t subject_seed = 1;
-    std::vector<std::string> sim_retake;
+    std::vector<std::string> sim_retake, host_names;
     std::string auto_landmarks = "auto", landmarks_model, refine;
     int auto_landmarks_min_subjects = 10;
 };
@@ -46,6 +46,7 @@ void run(const ServeArgs& a) {
     o.modules_root = !a.modules.empty() ? std::filesystem::path(a.modules) : source / ".tools" / "node_modules";
     o.consent_file = a.consent;
     o.bind = a.bind;
+    o.host_names = a.host_names;
     o.port = a.port;
     o.kiosk = a.kiosk;
     o.sim = a.sim;
@@ -75,6 +76,10 @@ void run(const ServeArgs& a) {
 
     server::StationServer srv(o);
     const int port = srv.bind();
+    const bool loopback = o.bind == "localhost" || o.bind == "::1" || o.bind.rfind("127.", 0) == 0;
+    if (!loopback)
+        std::cerr << "facestation serve: warning: " << o.bind << " is reachable beyond this machine over plain HTTP; the session cookies are "
+                  << "marked Secure, so browsers keep them only over HTTPS: serve it behind a TLS proxy" << std::endl;
     std::cout << "facestation serve: listening on http://" << o.bind << ":" << port << "/" << (a.kiosk ? " (kiosk)" : "") << std::endl;
     std::thread waiter([&] {
         int sig = 0;
@@ -95,6 +100,8 @@ void add_serve_command(CLI::App& app, int& exit_status) {
     cmd->add_flag("--sim", a->sim, "the simulated station and simulated people");
     cmd->add_option("--data", a->data, "data directory (default: $FACESTATION_DATA, else the XDG data folder)");
     cmd->add_option("--bind", a->bind, "address to listen on (loopback unless told otherwise)")->capture_default_str();
+    cmd->add_option("--host-name", a->host_names,
+                    "a further name browsers may reach the station by (a TLS proxy's public name); other Host headers get 400");
     cmd->add_option("--port", a->port, "port (0: any free one, printed)")->capture_default_str();
     cmd->add_option("--web", a->web, "the front end folder (default: ui/web of the source tree)");
     cmd->add_option("--modules", a->modules, "node_modules with three.js (default: .tools/node_modules of the source tree)");

@@ -46,14 +46,15 @@ export async function launchBrowser() {
   return { context, close: async () => { await context.close(); fs.rmSync(userDir, { recursive: true, force: true }); } };
 }
 
-// Starts `facestation serve --sim --port 0 ...extra` on a new data directory (with operator `alice`
-// when `operator` is set; `prepare(dataDir)` runs before the server starts). Resolves to
-// { url, dataDir, stop(), stderr() }.
-export async function startServer(cli, extra = [], { operator = false, prepare = null } = {}) {
-  const dataDir = fs.mkdtempSync(path.join(os.tmpdir(), 'fs-serve-'));
+// Starts `facestation serve --sim --port <port, default 0: any> ...extra` on a new data directory, or on `dataDir` (with
+// operator `alice` when `operator` is set; `prepare(dataDir)` runs before the server starts). Resolves
+// to { url, port, dataDir, stop({ keep }), kill(), stderr() }; stop() removes the data directory unless
+// `keep`.
+export async function startServer(cli, extra = [], { operator = false, prepare = null, dataDir: reuse = null, port = 0 } = {}) {
+  const dataDir = reuse ?? fs.mkdtempSync(path.join(os.tmpdir(), 'fs-serve-'));
   if (operator) execFileSync(cli, ['operator', 'add', 'alice', '--data', dataDir], { input: 'correct-horse-1\n' });
   if (prepare) prepare(dataDir);
-  const child = spawn(cli, ['serve', '--sim', '--port', '0', '--data', dataDir, ...extra], { stdio: ['ignore', 'pipe', 'pipe'] });
+  const child = spawn(cli, ['serve', '--sim', '--port', String(port), '--data', dataDir, ...extra], { stdio: ['ignore', 'pipe', 'pipe'] });
   let err = '';
   child.stderr.on('data', (d) => { err += d; if (err.length > 1e6) err = err.slice(-5e5); });
   const url = await new Promise((resolve, reject) => {
@@ -66,17 +67,19 @@ export async function startServer(cli, extra = [], { operator = false, prepare =
     });
     child.on('exit', (code) => { clearTimeout(t); reject(new Error(`the server exited (${code}):\n${err}`)); });
   });
+  const exited = new Promise((r) => child.on('exit', (code, signal) => r(code ?? signal)));
   return {
-    url, dataDir, child, stderr: () => err,
-    stop: async () => {
-      let code = child.exitCode;
-      if (code === null) {
-        const done = new Promise((r) => child.on('exit', r));
-        child.kill('SIGTERM');
-        code = await done;
-      }
-      fs.rmSync(dataDir, { recursive: true, force: true });
+    url, port: +url.split(':').pop(), dataDir, child, stderr: () => err,
+    stop: async ({ keep = false } = {}) => {
+      if (child.exitCode === null && child.signalCode === null) child.kill('SIGTERM');
+      const code = await exited;
+      if (!keep) fs.rmSync(dataDir, { recursive: true, force: true });
       return code;
+    },
+    // SIGKILL: the server gets no chance to tidy up (a crash, a power cut).
+    kill: async () => {
+      if (child.exitCode === null && child.signalCode === null) child.kill('SIGKILL');
+      return exited;
     },
   };
 }

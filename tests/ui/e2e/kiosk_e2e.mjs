@@ -1,7 +1,8 @@
 // End to end in headless Chromium: one person enrolled at the kiosk of the simulated station, with a
 // forced retake (the simulated person blinks during the first neutral sweep), from consent to their
-// own animated face. Screenshots of each screen go to --out; the engine-to-browser latency of the
-// events the page received is written to --out/kiosk-latency.json.
+// own animated face, and back to the start for the next person by itself. Screenshots of each screen go
+// to --out; the engine-to-browser latency of the events the page received is written to
+// --out/kiosk-latency.json.
 import fs from 'node:fs';
 import path from 'node:path';
 import { args, startServer, launchBrowser, percentile, check, fail } from './harness.mjs';
@@ -20,6 +21,8 @@ try {
   const shot = (name) => page.screenshot({ path: path.join(a.out, `kiosk-${name}.png`) });
 
   await page.goto(server.url + '/');
+  await page.waitForSelector('body[data-ready="1"]', { timeout: 30000 });
+  await page.goto(server.url + '/app/kiosk/index.html?finale_s=3');  // the finale returns to the start after 3 s
   await page.waitForSelector('body[data-ready="1"]', { timeout: 30000 });
   check(await page.textContent('#consent-title') === 'Before we start', 'the consent text is not shown in English');
   // Nothing of the person before consent: the preview is refused.
@@ -40,16 +43,26 @@ try {
   await page.waitForFunction(() => (document.body.dataset.rejected || '').split(' ').includes('neutral#1'), null, { timeout: 60000 });
   const reason = await page.textContent('#verdict');
   check(/again/.test(reason) && /eyes open/.test(reason), `the retake reason is not the plain-language blink reason: "${reason}"`);
+  check(!/mm|%|lid gap/.test(reason), `the retake reason shows measurements: "${reason}"`);
   await page.waitForFunction(() => +(document.body.dataset.scans || 0) >= 1, null, { timeout: 30000 });
   await shot('3-retake');
   await page.waitForFunction(() => document.getElementById('progress-count')?.textContent.startsWith('3 /'), null, { timeout: 60000 });
   await shot('4-progress-scan');
   await page.waitForSelector('#screen-finale:not(.hidden)', { timeout: 120000 });
+  // While the face is built: a progress indication (queued, then a bar against the time jobs took).
+  const building = await page.evaluate(() => document.body.dataset.finale ? 'done already' : document.getElementById('build-text').textContent);
+  check(building.length > 0, 'no progress is shown while the face is built');
+  await page.waitForFunction(() => document.body.dataset.finale || /s (left|so far)|Almost/.test(document.getElementById('build-text').textContent),
+                             null, { timeout: 120000 });
+  await shot('4b-building');
   await page.waitForSelector('body[data-finale="playing"]', { timeout: 120000 });
   await page.waitForTimeout(1500);
   await shot('5-finale');
   const progress = await page.textContent('#progress-count');
   check(progress === '8 / 8', `the progress at the end is "${progress}", not 8 / 8`);
+  // The next person: the finale returns to the consent screen, with a new kiosk session.
+  await page.waitForFunction(() => document.body.dataset.screen === 'consent' && document.body.dataset.ready === '1' && !document.body.dataset.subject,
+                             null, { timeout: 20000 });
 
   const rejected = await page.evaluate(() => document.body.dataset.rejected || '');
   check(rejected.split(' ').includes('neutral#1'), `the forced retake (neutral, attempt 1) was not shown; rejected: "${rejected}"`);

@@ -20,7 +20,8 @@ std::uint64_t EventHub::publish(nlohmann::json event, std::int64_t subject, bool
 
 std::vector<HubEvent> EventHub::since(std::uint64_t after, std::chrono::milliseconds wait, bool& gap) {
     std::unique_lock lock(mutex_);
-    cv_.wait_for(lock, wait, [&] { return closed_ || next_ - 1 > after; });
+    const std::uint64_t wakes = wakes_;
+    cv_.wait_for(lock, wait, [&] { return closed_ || next_ - 1 > after || wakes_ != wakes; });
     gap = !ring_.empty() && ring_.front().seq > after + 1;
     std::vector<HubEvent> out;
     for (const auto& e : ring_)
@@ -31,6 +32,12 @@ std::vector<HubEvent> EventHub::since(std::uint64_t after, std::chrono::millisec
 std::uint64_t EventHub::last_seq() const {
     std::lock_guard lock(mutex_);
     return next_ - 1;
+}
+
+void EventHub::wake_readers() {
+    std::lock_guard lock(mutex_);
+    ++wakes_;
+    cv_.notify_all();
 }
 
 void EventHub::close() {

@@ -3,10 +3,13 @@
 
 #include <malloc.h>
 
+#include <regex>
+
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "facestation/capture/processing_jobs.h"
+#include "facestation/core/atomic_file.h"
 #include "facestation/core/error.h"
 #include "facestation/ui/cli_support.h"
 #include "facestation/drivers/device_factory.h"
@@ -35,9 +38,12 @@ void PreviewHub::stop() {
     if (scene_thread_.joinable()) scene_thread_.join();
 }
 
-void PreviewHub::set_subject(std::shared_ptr<sim::SimulatedSubject> subject) {
+void PreviewHub::set_subject(std::shared_ptr<sim::SimulatedSubject> subject, std::int64_t owner) {
     std::lock_guard lock(mutex_);
     subject_ = std::move(subject);
+    subject_owner_ = owner;
+    // The scene shown until the new one is rendered is nobody's to see but an operator's.
+    if (scene_owner_ != owner) scene_owner_ = -1;
 }
 
 void PreviewHub::watch(int delta) { watchers_ += delta; }
@@ -47,11 +53,12 @@ std::uint64_t PreviewHub::frames() const {
     return seq_;
 }
 
-std::uint64_t PreviewHub::next_frame(std::uint64_t after, std::chrono::milliseconds wait, std::string& jpeg) {
+std::uint64_t PreviewHub::next_frame(std::uint64_t after, std::chrono::milliseconds wait, std::string& jpeg, std::int64_t& owner) {
     std::unique_lock lock(mutex_);
     cv_.wait_for(lock, wait, [&] { return stopping_ || seq_ > after; });
     if (seq_ <= after) return 0;
     jpeg = jpeg_;
+    owner = jpeg_owner_;
     return seq_;
 }
 
@@ -69,9 +76,11 @@ void PreviewHub::refresh_scene() {
     bool first = true;
     while (!stopping_) {
         std::shared_ptr<sim::SimulatedSubject> subject;
+        std::int64_t owner = 0;
         {
             std::lock_guard lock(mutex_);
             subject = subject_;
+            owner = subject_owner_;
         }
         if (first || (watchers_ > 0 && subject) || subject != shown) {
             try {
@@ -79,6 +88,8 @@ void PreviewHub::refresh_scene() {
                     subject ? drivers::make_sim_subject_camera_source(subject)(request) : empty_rest(request));
                 std::lock_guard lock(mutex_);
                 scene_ = std::move(images);
+                // Whom it shows, unless the person changed while it was rendered.
+                scene_owner_ = subject_ == subject ? owner : -1;
                 shown = subject;
                 first = false;
             } catch (const std::exception& e) {
@@ -92,11 +103,15 @@ void PreviewHub::refresh_scene() {
 void PreviewHub::run() {
     drivers::SimCameraOptions co;
     co.frame_rate_hz = fps_;
-    co.source = [this](const drivers::FrameRequest&) {
+    std::int64_t grabbed_owner = 0;  // the owner of the scene the camera's last frame was made from
+    co.source = [this, &grabbed_owner](const drivers::FrameRequest&) {
         for (;;) {
             {
                 std::lock_guard lock(mutex_);
-                if (scene_) return *scene_;
+                if (scene_) {
+                    grabbed_owner = scene_owner_;
+                    return *scene_;
+                }
             }
             if (stopping_) throw_error(ErrorCode::kCancelled, "preview stopped");
             std::this_thread::sleep_for(std::chrono::milliseconds(20));
@@ -117,6 +132,8 @@ void PreviewHub::run() {
             cv::imencode(".jpg", bgr, buf, jpeg_params);
             std::lock_guard lock(mutex_);
             jpeg_.assign(buf.begin(), buf.end());
+            // A change of person since the grab makes the frame nobody's.
+            jpeg_owner_ = scene_owner_ == grabbed_owner ? grabbed_owner : -1;
             ++seq_;
             cv_.notify_all();
         } catch (const Error& e) {
@@ -128,6 +145,16 @@ void PreviewHub::run() {
 // ---------------------------------------------------------------- live enrolment
 
 namespace {
+// Files of the enrolment the server runs, in the data directory: the station's state (capture/station.h)
+// and a marker written before the catalogue session opens, so that a server killed at any moment leaves
+// a name to find its session by.
+std::filesystem::path state_file(const ServerOptions& o, std::int64_t subject) {
+    return o.data_dir / ("serve-enrolment-" + std::to_string(subject) + ".json");
+}
+std::filesystem::path marker_file(const ServerOptions& o, std::int64_t subject) {
+    return o.data_dir / ("serve-enrolment-" + std::to_string(subject) + ".started");
+}
+
 storage::BackgroundSyncOptions fleet_sync_options(const ServerOptions& o) {
     storage::BackgroundSyncOptions b;
     b.enabled = o.fleet_sync;
@@ -139,9 +166,32 @@ storage::BackgroundSyncOptions fleet_sync_options(const ServerOptions& o) {
 LiveStation::LiveStation(const ServerOptions& options, EventHub& hub, PreviewHub& preview)
     : options_(options), hub_(hub), preview_(preview), fleet_sync_(options.data_dir, fleet_sync_options(options)) {
     devices_ = {{"scanner", "not checked"}, {"lamps", "not checked"}, {"camera", "not checked"}};
+    close_interrupted_enrolments();
+    // Processing events, with the time the last jobs took: the kiosk shows how far the building of the
+    // person's face has come against it (the pipeline reports no stages of its own).
     processing_events_.subscribe([this](const capture::Event& e) {
         const std::int64_t subject = e.detail.value("subject", std::int64_t{0});
-        hub_.publish(capture::to_json(e), subject, true);
+        const std::int64_t job = e.detail.value("job", std::int64_t{0});
+        nlohmann::json j = capture::to_json(e);
+        {
+            std::lock_guard lock(mutex_);
+            const auto now = std::chrono::steady_clock::now();
+            if (e.step == "started") {
+                processing_started_[job] = now;
+                if (!processing_ms_.empty()) {
+                    std::vector<std::int64_t> v(processing_ms_.begin(), processing_ms_.end());
+                    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+                    j["expected_ms"] = v[v.size() / 2];
+                }
+            } else if (const auto it = processing_started_.find(job); it != processing_started_.end()) {
+                if (e.step == "done") {
+                    processing_ms_.push_back(std::chrono::duration_cast<std::chrono::milliseconds>(now - it->second).count());
+                    if (processing_ms_.size() > 5) processing_ms_.pop_front();
+                }
+                processing_started_.erase(it);
+            }
+        }
+        hub_.publish(j, subject, true);
     });
     worker_ = std::thread([this] { processing_loop(); });
 }
@@ -167,6 +217,43 @@ void LiveStation::shutdown() {
 
 void LiveStation::wake_fleet_sync() { fleet_sync_.wake(); }
 
+void LiveStation::close_interrupted_enrolments() {
+    // serve-enrolment-<subject>.json (the station's state), .started (the marker), and what an atomic
+    // write killed half-way leaves (.serve-enrolment-<subject>.json.tmp<n>).
+    static const std::regex ours(R"(^\.?serve-enrolment-(\d{1,18})\.(json|started)(\.tmp\d*)?$)");
+    std::map<std::int64_t, std::vector<std::filesystem::path>> subjects;
+    std::error_code ec;
+    for (const auto& e : std::filesystem::directory_iterator(options_.data_dir, ec)) {
+        const std::string name = e.path().filename().string();
+        std::smatch m;
+        if (std::regex_match(name, m, ours)) subjects[std::stoll(m[1].str())].push_back(e.path());
+    }
+    if (subjects.empty()) return;
+    storage::CatalogueOptions co;
+    co.actor = "serve";
+    storage::Catalogue catalogue(options_.data_dir, co);
+    for (const auto& [id, files] : subjects) {
+        nlohmann::json entry{{"subject", id}, {"sessions", nlohmann::json::array()}, {"captures", 0}};
+        try {
+            for (const auto& s : catalogue.sessions(storage::SubjectId(id))) {
+                if (s.state != storage::SessionState::kOpen) continue;
+                catalogue.set_session_state(s.id, storage::SessionState::kAborted);
+                entry["sessions"].push_back(s.id.value);
+                entry["mode"] = std::string(storage::to_string(s.mode));
+            }
+            entry["captures"] = catalogue.subject_captures(storage::SubjectId(id)).size();
+            catalogue.record_action("serve.enrolment_interrupted", "subject", id, entry.dump());
+        } catch (const Error& e) {
+            entry["error"] = e.what();  // an erased subject: nothing to close
+        }
+        for (const auto& f : files) std::filesystem::remove(f, ec);
+        entry["message"] = "the enrolment of subject " + std::to_string(id) + " was interrupted by a server restart: its session is closed as aborted, " +
+                           std::to_string(entry["captures"].get<std::size_t>()) + " captures kept";
+        std::fprintf(stderr, "facestation serve: %s\n", entry["message"].get<std::string>().c_str());
+        interrupted_.push_back(entry);
+    }
+}
+
 bool LiveStation::running() const {
     std::lock_guard lock(mutex_);
     return running_;
@@ -186,6 +273,7 @@ nlohmann::json LiveStation::status() const {
     j["faults"] = nlohmann::json::array();
     for (const auto& f : faults_) j["faults"].push_back(f);
     j["devices"] = devices_;
+    j["interrupted"] = interrupted_;
     return j;
 }
 
@@ -245,7 +333,20 @@ void LiveStation::on_event(const capture::Event& e, std::int64_t subject) {
     }
     // An accepted capture (or an operator's decision) is in the catalogue: worth sending.
     if ((e.kind == capture::EventKind::kQuality && e.passed) || e.kind == capture::EventKind::kOperator) fleet_sync_.wake();
-    hub_.publish(capture::to_json(e), subject, true);
+    nlohmann::json j = capture::to_json(e);
+    // A rejection in words for the person (the kiosk shows these; the message keeps the measures).
+    if (e.kind == capture::EventKind::kQuality && !e.passed) {
+        nlohmann::json en = nlohmann::json::array(), pt = nlohmann::json::array();
+        for (const auto& c : e.detail.value("checks", nlohmann::json::array())) {
+            if (c.value("passed", true)) continue;
+            const auto advice = capture::retake_advice(c.value("name", ""), c.value("value", 0.0), c.value("limit", 0.0));
+            if (advice.english.empty()) continue;
+            en.push_back(advice.english);
+            pt.push_back(advice.portuguese);
+        }
+        j["advice"] = {{"en", en}, {"pt", pt}};
+    }
+    hub_.publish(j, subject, true);
 }
 
 void LiveStation::run_enrolment(std::int64_t subject_id, bool kiosk, std::string operator_name, std::vector<std::string> purposes) {
@@ -282,7 +383,7 @@ void LiveStation::run_enrolment(std::int64_t subject_id, bool kiosk, std::string
         auto scanner = drivers::make_range_scanner(devices);
         auto lights = drivers::make_light_rig(devices);
         auto camera = drivers::make_camera(devices);
-        preview_.set_subject(person);
+        preview_.set_subject(person, subject_id);
 
         capture::EventBus local;
         local.subscribe([person, twin](const capture::Event& e) {
@@ -294,19 +395,21 @@ void LiveStation::run_enrolment(std::int64_t subject_id, bool kiosk, std::string
         local.subscribe([this, subject_id](const capture::Event& e) { on_event(e, subject_id); });
 
         storage::CatalogueOptions co;
-        co.actor = kiosk ? "kiosk" : "operator:" + operator_name;
+        // A kiosk-mode enrolment started from the console is recorded under its operator's name.
+        co.actor = operator_name == "kiosk" ? "kiosk" : "operator:" + operator_name;
         storage::Catalogue catalogue(options_.data_dir, co);
 
         capture::StationOptions so2;
         so2.time_scale = options_.time_scale;
         so2.countdown_s = options_.countdown_s;
-        so2.operator_name = kiosk ? "kiosk" : operator_name;
+        so2.operator_name = operator_name;
         so2.mode = kiosk ? storage::SessionMode::kKiosk : storage::SessionMode::kOperator;
-        so2.state_path = options_.data_dir / ("serve-enrolment-" + std::to_string(subject_id) + ".json");
+        so2.state_path = state_file(options_, subject_id);
         so2.auto_landmarks = capture::parse_auto_landmark_mode(options_.auto_landmarks).value_or(capture::AutoLandmarkMode::kAuto);
         so2.auto_landmarks_min_subjects = options_.auto_landmarks_min_subjects;
         so2.auto_landmarks_model = options_.landmarks_model;
         std::filesystem::remove(so2.state_path);
+        write_file_atomically(marker_file(options_, subject_id), std::to_string(subject_id) + "\n");
         // An abort from the console takes effect once the scan in progress is in (whoever places its
         // landmarks: the model, or the simulated operator).
         auto observer = [this](const std::string&, int, const processing::ScanMesh&) {
@@ -370,6 +473,7 @@ void LiveStation::run_enrolment(std::int64_t subject_id, bool kiosk, std::string
             on_event(ev, subject_id);
         }
         std::filesystem::remove(so2.state_path);
+        std::filesystem::remove(marker_file(options_, subject_id));
         nlohmann::json done{{"event", "enrolment_finished"},
                             {"step", capture::enrolment_step_name(summary.step)},
                             {"captures", summary.captures},
@@ -384,12 +488,26 @@ void LiveStation::run_enrolment(std::int64_t subject_id, bool kiosk, std::string
         if (summary.step == capture::EnrolmentStep::kProcessingQueued) kick_processing();
     } catch (const std::exception& ex) {
         std::fprintf(stderr, "facestation serve: enrolment of subject %lld failed: %s\n", static_cast<long long>(subject_id), ex.what());
+        // Nothing is left open: the session is closed as aborted (the captures taken are kept) and the
+        // state files go; the person starts again.
+        try {
+            storage::CatalogueOptions co;
+            co.actor = operator_name == "kiosk" ? "kiosk" : "operator:" + operator_name;
+            storage::Catalogue catalogue(options_.data_dir, co);
+            for (const auto& s : catalogue.sessions(storage::SubjectId(subject_id)))
+                if (s.state == storage::SessionState::kOpen) catalogue.set_session_state(s.id, storage::SessionState::kAborted);
+        } catch (const std::exception& e2) {
+            std::fprintf(stderr, "facestation serve: closing the session of subject %lld: %s\n", static_cast<long long>(subject_id), e2.what());
+        }
+        std::error_code ec;
+        std::filesystem::remove(state_file(options_, subject_id), ec);
+        std::filesystem::remove(marker_file(options_, subject_id), ec);
         capture::Event ev{capture::EventKind::kError};
         ev.message = ex.what();
         on_event(ev, subject_id);
         hub_.publish({{"event", "enrolment_finished"}, {"step", "failed"}, {"message", ex.what()}}, subject_id, true);
     }
-    preview_.set_subject(nullptr);
+    preview_.set_subject(nullptr, 0);
     person.reset();
     // An enrolment frees a few hundred MB (scans, meshes, the person's textures) on this thread's and
     // the devices' malloc arenas; give it back to the system now, or a station's resident memory

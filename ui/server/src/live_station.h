@@ -35,10 +35,13 @@ public:
     ~PreviewHub();
     void start();
     void stop();
-    // The person in front of the simulated camera (nullptr: nobody; an empty head rest is shown).
-    void set_subject(std::shared_ptr<sim::SimulatedSubject> subject);
-    // Waits up to `wait` for a frame newer than `after`; returns its sequence number (0: none).
-    std::uint64_t next_frame(std::uint64_t after, std::chrono::milliseconds wait, std::string& jpeg);
+    // The person in front of the simulated camera (nullptr: nobody; an empty head rest is shown), and
+    // the catalogue subject they are (0: nobody). Every frame carries the subject of the scene it was
+    // made from; frames still made from the previous scene after a change carry -1 (nobody's).
+    void set_subject(std::shared_ptr<sim::SimulatedSubject> subject, std::int64_t owner);
+    // Waits up to `wait` for a frame newer than `after`; returns its sequence number (0: none) and
+    // sets `owner` to the subject it shows.
+    std::uint64_t next_frame(std::uint64_t after, std::chrono::milliseconds wait, std::string& jpeg, std::int64_t& owner);
     void watch(int delta);  // a client starts (+1) or stops (-1) watching
     std::uint64_t frames() const;
 
@@ -52,8 +55,11 @@ private:
     std::condition_variable cv_;
     std::string jpeg_;
     std::uint64_t seq_ = 0;
+    std::int64_t jpeg_owner_ = 0;                 // the subject jpeg_ shows
     std::shared_ptr<sim::SimulatedSubject> subject_;
+    std::int64_t subject_owner_ = 0;
     std::shared_ptr<drivers::ScanImages> scene_;  // the picture the simulated camera sees now
+    std::int64_t scene_owner_ = 0;                // whom scene_ shows (-1: someone who has left)
     std::thread thread_, scene_thread_;
 };
 
@@ -61,6 +67,9 @@ enum class LiveDecision { kAcceptAnyway, kRetake, kSkip, kAbort };
 
 class LiveStation {
 public:
+    // Closes the enrolments a previous server left unfinished (it was killed or the machine stopped):
+    // their open sessions are marked aborted, the captures taken are kept, their state files go, and
+    // status() lists them ("interrupted") for the console.
     LiveStation(const ServerOptions& options, EventHub& hub, PreviewHub& preview);
     ~LiveStation();
 
@@ -83,6 +92,7 @@ public:
 
 private:
     void run_enrolment(std::int64_t subject, bool kiosk, std::string operator_name, std::vector<std::string> purposes);
+    void close_interrupted_enrolments();
     void processing_loop();
     void on_event(const capture::Event& e, std::int64_t subject);
 
@@ -97,6 +107,10 @@ private:
     std::uint64_t enrolments_ = 0;
     nlohmann::json state_ = nlohmann::json::object();
     std::deque<nlohmann::json> faults_;
+    nlohmann::json interrupted_ = nlohmann::json::array();
+    // How long the last processing jobs took (ms), for the kiosk's estimate while a face is built.
+    std::deque<std::int64_t> processing_ms_;
+    std::map<std::int64_t, std::chrono::steady_clock::time_point> processing_started_;
     std::map<std::string, std::string> devices_;
     std::thread thread_;
     // processing worker

@@ -1,16 +1,25 @@
 // StationServer (station_server.h): the routes, the access rules and the streams.
 #include "facestation/server/station_server.h"
 
+#include <arpa/inet.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <charconv>
+#include <cstring>
 #include <fstream>
 #include <regex>
 #include <sstream>
 
 #include "../../src/animation_io.h"
 #include "../../src/speech_render.h"
+#include "facestation/capture/landmark_models.h"
 #include "facestation/capture/processing_jobs.h"
 #include "facestation/capture/station.h"
 #include "facestation/core/error.h"
 #include "facestation/core/image_io.h"
+#include "facestation/processing/auto_landmarks.h"
 #include "facestation/processing/base_face.h"
 #include "facestation/processing/caricature.h"
 #include "facestation/processing/transfer.h"
@@ -36,7 +45,10 @@ namespace facestation::server {
 namespace {
 
 using json = nlohmann::json;
+// An operator's session and a kiosk's are separate cookies: a kiosk opened in a browser that holds an
+// operator's session starts its own beside it instead of replacing it.
 constexpr const char* kCookie = "fs_session";
+constexpr const char* kKioskCookie = "fs_kiosk";
 
 // An API failure: status, stable code, message for a person.
 struct HttpError {
@@ -108,6 +120,20 @@ json job_json(const storage::Job& j) {
             {"updated_ms", j.updated_ms}};
 }
 
+// 48 landmarks [x, y, z] in mm from a request body; 400 otherwise.
+Positions landmark_positions(const json& pos) {
+    if (!pos.is_array() || pos.size() != static_cast<std::size_t>(processing::BaseFace::kLandmarkCount))
+        fail(400, "bad_request", "positions must be 48 [x, y, z] points in mm");
+    Positions p(processing::BaseFace::kLandmarkCount, 3);
+    for (int i = 0; i < processing::BaseFace::kLandmarkCount; ++i)
+        for (int k = 0; k < 3; ++k) {
+            const double v = pos.at(static_cast<std::size_t>(i)).at(static_cast<std::size_t>(k)).get<double>();
+            if (!std::isfinite(v) || std::abs(v) > 5000) fail(400, "bad_request", "a landmark coordinate is out of range");
+            p(i, k) = v;
+        }
+    return p;
+}
+
 // The access a request has: who, and its session token.
 struct Caller {
     WebSession session;
@@ -115,22 +141,57 @@ struct Caller {
     bool is_operator() const { return session.kind == SessionKind::kOperator; }
 };
 
+// A whole number from a request (a path id, a query parameter); nullopt unless it is all digits (an
+// optional leading '-' when `allow_negative`) and fits in 63 bits.
+std::optional<std::int64_t> parse_int(const std::string& text, bool allow_negative = false) {
+    std::int64_t v = 0;
+    if (text.empty() || (!allow_negative && text[0] == '-')) return std::nullopt;
+    const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+    if (ec != std::errc() || end != text.data() + text.size()) return std::nullopt;
+    return v;
+}
+
+std::optional<double> parse_number(const std::string& text) {
+    double v = 0;
+    const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
+    if (text.empty() || ec != std::errc() || end != text.data() + text.size() || !std::isfinite(v)) return std::nullopt;
+    return v;
+}
+
+bool is_loopback(const std::string& address) {
+    return address == "localhost" || address == "::1" || address.rfind("127.", 0) == 0;
+}
+
+bool is_ip_literal(const std::string& host) {
+    unsigned char buf[16];
+    if (host.size() > 2 && host.front() == '[' && host.back() == ']') return inet_pton(AF_INET6, host.substr(1, host.size() - 2).c_str(), buf) == 1;
+    return inet_pton(AF_INET, host.c_str(), buf) == 1;
+}
+
 }  // namespace
 
 struct StationServer::Impl {
     explicit Impl(ServerOptions o)
         : options(std::move(o)),
           accounts(OperatorAccounts::file_in(options.data_dir)),
-          limiter(options.login_max_failures, std::chrono::minutes(15), std::chrono::seconds(options.login_lockout_s)),
+          account_limit(options.login_max_failures, std::chrono::minutes(15), std::chrono::seconds(options.login_lockout_s)),
+          address_limit(options.login_address_budget, std::chrono::minutes(15), std::chrono::minutes(15)),
+          hashing(options.login_hash_slots, options.login_hash_queue),
+          sessions(std::chrono::minutes(30), static_cast<std::size_t>(options.max_kiosk_sessions)),
           preview(options.preview_fps),
           live(options, hub, preview) {}
 
     ServerOptions options;
     httplib::Server http;
     EventHub hub;
-    SessionStore sessions;
     OperatorAccounts accounts;
-    LoginLimiter limiter;
+    // Logins: a lock per operator name that doubles with every failure past the limit, a budget per
+    // client address large enough that one person's mistakes lock out nobody else on a shared address
+    // (every kiosk and console of a station is 127.0.0.1), and at most a few Argon2id checks at once.
+    LoginLimiter account_limit, address_limit;
+    ConcurrencyLimit hashing;
+    SessionStore sessions;
+    int port = 0;  // the port served (bind())
     PreviewHub preview;
     LiveStation live;
     std::mutex cache_mutex;
@@ -151,11 +212,53 @@ struct StationServer::Impl {
         return storage::Catalogue(options.data_dir, co);
     }
 
+    // The caller of a shared route: the operator's session when the browser holds one, else the
+    // kiosk's (an operator may have the kiosk open in a tab of the console's browser).
     Caller require_session(const httplib::Request& req) {
         const std::string token = cookie_value(req, kCookie);
-        auto s = sessions.find(token);
-        if (!s) fail(401, "unauthenticated", "log in first");
-        return {*s, token};
+        if (const auto s = sessions.find(token); s && s->kind == SessionKind::kOperator) return {*s, token};
+        const std::string kiosk = cookie_value(req, kKioskCookie);
+        if (const auto s = sessions.find(kiosk); s && s->kind == SessionKind::kKiosk) return {*s, kiosk};
+        fail(401, "unauthenticated", "log in first");
+    }
+
+    // The caller of a kiosk route (/api/kiosk/...): the kiosk's cookie only.
+    Caller require_kiosk(const httplib::Request& req) {
+        const std::string token = cookie_value(req, kKioskCookie);
+        if (const auto s = sessions.find(token); s && s->kind == SessionKind::kKiosk) return {*s, token};
+        fail(401, "unauthenticated", "the kiosk session has ended: start again");
+    }
+
+    // Session cookies: HttpOnly, SameSite=Strict, and Secure when the station is served beyond
+    // loopback (a browser then keeps them only over HTTPS, i.e. behind a TLS proxy).
+    std::string cookie(const std::string& name, const std::string& value, bool clear = false) const {
+        std::string c = name + "=" + value + "; Path=/; HttpOnly; SameSite=Strict";
+        if (!is_loopback(options.bind)) c += "; Secure";
+        if (clear) c += "; Max-Age=0";
+        return c;
+    }
+
+    // A kiosk session may watch the camera only while its own person's enrolment runs.
+    bool kiosk_may_watch(const WebSession& s) const { return s.subject != 0 && live.running() && live.subject() == s.subject; }
+
+    // The Host a request names must be the address served (a page of another site reaching the
+    // station through DNS rebinding names its own); the port must be ours.
+    bool host_allowed(const std::string& host) const {
+        for (const auto& n : options.host_names)
+            if (host == n || host.rfind(n + ":", 0) == 0) return true;
+        const auto colon = host.rfind(':');
+        if (colon == std::string::npos || host.back() == ']') return false;
+        const auto p = parse_int(host.substr(colon + 1));
+        if (!p || *p != port) return false;
+        const std::string name = host.substr(0, colon);
+        if (name == options.bind || name == "[" + options.bind + "]") return true;
+        if (is_loopback(options.bind)) return name == "localhost" || name == "[::1]" || name.rfind("127.", 0) == 0;
+        if (options.bind == "0.0.0.0" || options.bind == "::") {
+            if (is_ip_literal(name) || name == "localhost") return true;
+            char hostname[256] = {};
+            if (gethostname(hostname, sizeof hostname - 1) == 0 && (name == hostname || name == std::string(hostname) + ".local")) return true;
+        }
+        return false;
     }
 
     // State-changing requests: a JSON body and the session's CSRF token in X-CSRF-Token.
@@ -295,6 +398,31 @@ struct StationServer::Impl {
         }
     }
 
+    // Before any route: the Host and Origin must be the station's own, and the numeric query
+    // parameters numbers (a 400 naming the parameter, never a failed conversion's 500).
+    bool check_request(const httplib::Request& req, httplib::Response& res) const {
+        const auto refuse = [&](int status, const std::string& code, const std::string& message) {
+            send_json(res, {{"error", {{"code", code}, {"message", message}}}}, status);
+            return true;
+        };
+        const std::string host = req.get_header_value("Host");
+        if (!host_allowed(host))
+            return refuse(400, "bad_host", "the Host header (" + host.substr(0, 80) + ") is not this station's address (" + options.bind + ":" +
+                                               std::to_string(port) + ")");
+        const std::string origin = req.get_header_value("Origin");
+        if (!origin.empty() && origin != "http://" + host && origin != "https://" + host)
+            return refuse(403, "bad_origin", "requests from another site (Origin " + origin.substr(0, 80) + ") are refused");
+        for (const char* name : {"after", "transfer_from"})
+            if (req.has_param(name) && !parse_int(req.get_param_value(name)))
+                return refuse(400, "bad_request", std::string("the parameter ") + name + " must be a whole number, not \"" +
+                                                      req.get_param_value(name).substr(0, 24) + "\"");
+        if (req.has_param("caricature") && !parse_number(req.get_param_value("caricature")))
+            return refuse(400, "bad_request", "the parameter caricature must be a number, not \"" + req.get_param_value("caricature").substr(0, 24) + "\"");
+        if (req.has_header("Last-Event-ID") && !parse_int(req.get_header_value("Last-Event-ID")))
+            return refuse(400, "bad_request", "the Last-Event-ID header must be a whole number");
+        return false;
+    }
+
     void routes();
     void get(const std::string& pattern, std::function<void(const httplib::Request&, httplib::Response&)> h);
     void post(const std::string& pattern, std::function<void(const httplib::Request&, httplib::Response&)> h);
@@ -319,7 +447,12 @@ httplib::Server::Handler guarded(std::function<void(const httplib::Request&, htt
     };
 }
 
-std::int64_t id_at(const httplib::Request& req, int k) { return std::stoll(req.matches[k].str()); }
+// The id a route's pattern matched (digits): 400 naming it when it does not fit in 63 bits.
+std::int64_t id_at(const httplib::Request& req, int k) {
+    if (const auto v = parse_int(req.matches[k].str())) return *v;
+    const std::string what = req.path.rfind("/api/captures/", 0) == 0 ? "capture id" : req.path.rfind("/api/subjects/", 0) == 0 ? "subject id" : "id";
+    fail(400, "bad_request", "the " + what + " in the path (" + req.matches[k].str().substr(0, 24) + ") is not a whole number below 2^63");
+}
 
 }  // namespace
 
@@ -348,20 +481,43 @@ void StationServer::Impl::routes() {
     });
 
     // ------------------------------------------------------------ sessions
+    // The attempt is counted before its password is hashed (LoginLimiter::admit), and at most
+    // login_hash_slots Argon2id checks run at once with login_hash_queue more waiting: N wrong
+    // passwords sent at once get at most the free attempts left as 401 and the rest 429, and the
+    // memory of the checks is bounded (64 MiB each) whatever the rate.
     post("/api/login", [this](const httplib::Request& req, httplib::Response& res) {
         const json body = body_json(req);
         const std::string name = body.at("name").get<std::string>();
         const std::string password = body.at("password").get<std::string>();
-        const std::string by_name = "name:" + name, by_address = "addr:" + req.remote_addr;
-        const int wait = std::max(limiter.retry_after_s(by_name), limiter.retry_after_s(by_address));
-        if (wait > 0) {
+        // A name no account can have shares one key, so that the table stays small and 429s reveal
+        // nothing about which names exist.
+        bool valid_name = !name.empty() && name.size() <= 64;
+        for (const char ch : name) valid_name = valid_name && (std::isalnum(static_cast<unsigned char>(ch)) || ch == '.' || ch == '_' || ch == '-');
+        const std::string by_name = valid_name ? "name:" + name : "name:<invalid>", by_address = "addr:" + req.remote_addr;
+        const auto refuse = [&](int wait, const std::string& message) {
             res.set_header("Retry-After", std::to_string(wait));
-            fail(429, "rate_limited", "too many failed logins: try again in " + std::to_string(wait) + " s");
+            fail(429, "rate_limited", message);
+        };
+        if (const int wait = address_limit.admit(by_address))
+            refuse(wait, "too many failed logins from this address: try again in " + std::to_string(wait) + " s");
+        if (const int wait = account_limit.admit(by_name)) {
+            address_limit.released(by_address);
+            refuse(wait, "too many failed logins for this name: try again in " + std::to_string(wait) + " s");
+        }
+        bool ok = false;
+        try {
+            ConcurrencyLimit::Slot slot(hashing, std::chrono::seconds(2));
+            if (!slot) refuse(1, "the station is checking other logins: try again in a moment");
+            ok = password.size() <= 1024 && accounts.verify(name, password);
+        } catch (...) {
+            account_limit.released(by_name);
+            address_limit.released(by_address);
+            throw;
         }
         Caller who{{SessionKind::kOperator, name, 0, "", {}}, ""};
-        if (!accounts.verify(name, password)) {
-            limiter.failed(by_name);
-            limiter.failed(by_address);
+        if (!ok) {
+            account_limit.failed(by_name);
+            address_limit.failed(by_address);
             {
                 storage::CatalogueOptions co;
                 co.actor = "server";
@@ -369,20 +525,23 @@ void StationServer::Impl::routes() {
             }
             fail(401, "unauthenticated", "wrong name or password");
         }
-        limiter.succeeded(by_name);
-        limiter.succeeded(by_address);
+        account_limit.succeeded(by_name);
+        address_limit.released(by_address);  // a success spends no budget, and restores none
         const std::string token = sessions.create({SessionKind::kOperator, name, 0, "", {}});
         const auto s = sessions.find(token);
         audit(who, "operator.login", "operator", 0);
-        res.set_header("Set-Cookie", std::string(kCookie) + "=" + token + "; Path=/; HttpOnly; SameSite=Strict");
+        res.set_header("Set-Cookie", cookie(kCookie, token));
         send_json(res, {{"operator", name}, {"csrf", s->csrf}});
     });
+    // Ends the caller's session (the operator's when the browser holds both); every stream of that
+    // session ends at its next frame or event.
     post("/api/logout", [this](const httplib::Request& req, httplib::Response& res) {
         const Caller c = require_session(req);
         require_csrf(req, c);
         if (c.is_operator()) audit(c, "operator.logout", "operator", 0);
         sessions.remove(c.token);
-        res.set_header("Set-Cookie", std::string(kCookie) + "=; Path=/; HttpOnly; SameSite=Strict; Max-Age=0");
+        hub.wake_readers();
+        res.set_header("Set-Cookie", cookie(c.is_operator() ? kCookie : kKioskCookie, "", true));
         send_json(res, {{"ok", true}});
     });
     get("/api/me", [this](const httplib::Request& req, httplib::Response& res) {
@@ -394,27 +553,70 @@ void StationServer::Impl::routes() {
     });
 
     // ------------------------------------------------------------ kiosk
+    // The kiosk screen opens (or reloads, or opens in a second tab): the browser's kiosk session is
+    // kept when it has one (before consent, or while its person's enrolment runs: the page then
+    // reattaches to it); otherwise a new one starts. "busy" says another enrolment runs (the page
+    // asks the person to wait for the operator); "operator" names the operator whose console session
+    // the same browser holds (it stays logged in: the cookies are separate).
     post("/api/kiosk/start", [this](const httplib::Request& req, httplib::Response& res) {
         if (!options.kiosk) fail(403, "forbidden", "this station is not in kiosk mode (serve --kiosk)");
         (void)body_json(req);
-        const std::string token = sessions.create({SessionKind::kKiosk, "", 0, "", {}});
-        const auto s = sessions.find(token);
+        std::string token = cookie_value(req, kKioskCookie);
+        auto s = sessions.find(token);
+        const bool attach = s && s->kind == SessionKind::kKiosk && s->subject != 0 && kiosk_may_watch(*s);
+        // After the captures, while the person's face is being built (or is ready, not yet shown): the
+        // finale, reattached.
+        std::string after_capture;
+        if (s && s->kind == SessionKind::kKiosk && s->subject != 0 && !attach) {
+            const Caller kc{*s, token};
+            auto cat = catalogue(kc);
+            for (const auto& j : cat.jobs()) {
+                if (!j.subject || j.subject->value != s->subject || j.kind != capture::kProcessSubjectJob) continue;
+                if (j.state == storage::JobState::kQueued || j.state == storage::JobState::kRunning) after_capture = "building";
+                else if (j.state == storage::JobState::kDone && after_capture.empty() && !cat.displacements(storage::SubjectId(s->subject)).empty())
+                    after_capture = "processed";
+            }
+        }
+        const bool keep = s && s->kind == SessionKind::kKiosk && (s->subject == 0 || attach || !after_capture.empty());
+        if (!keep) {
+            if (s) sessions.remove(token);
+            token = sessions.create({SessionKind::kKiosk, "", 0, "", {}});
+            s = sessions.find(token);
+            hub.wake_readers();  // the streams of the session replaced end
+        }
         json poses = json::array();
         for (const auto& pose : capture::EnrolmentPlan{}.poses) {
             const auto p = capture::prompt_for(pose);
             poses.push_back({{"pose", pose}, {"en", p.english}, {"pt", p.portuguese}});
         }
-        res.set_header("Set-Cookie", std::string(kCookie) + "=" + token + "; Path=/; HttpOnly; SameSite=Strict");
-        send_json(res, {{"csrf", s->csrf}, {"consent", consent_texts()}, {"poses", poses}, {"busy", live.running()}});
+        json out{{"csrf", s->csrf}, {"consent", consent_texts()}, {"poses", poses}, {"busy", live.running() && !attach}, {"enrolment", nullptr}};
+        if (attach) {
+            const std::uint64_t from = hub.last_seq();
+            json status = live.status();
+            status.erase("faults");
+            out["enrolment"] = {{"subject", s->subject}, {"events_after", from}, {"live", status}};
+        } else if (!after_capture.empty()) {
+            out["enrolment"] = {{"subject", s->subject}, {"events_after", hub.last_seq()}, {"finale", after_capture}};
+        }
+        const auto op = sessions.peek(cookie_value(req, kCookie));
+        out["operator"] = op && op->kind == SessionKind::kOperator ? json(op->operator_name) : json(nullptr);
+        if (!keep) res.set_header("Set-Cookie", cookie(kKioskCookie, token));
+        send_json(res, out);
     });
     post("/api/kiosk/consent", [this](const httplib::Request& req, httplib::Response& res) {
-        const Caller c = require_session(req);
+        const Caller c = require_kiosk(req);
         require_csrf(req, c);
-        if (c.is_operator()) fail(403, "forbidden", "consent is given at the kiosk");
-        if (c.session.subject != 0) fail(409, "conflict", "this kiosk session has its enrolment already");
         const json body = body_json(req);
+        // A second tab agreeing to the enrolment the first started: the same enrolment, reattached.
+        if (c.session.subject != 0) {
+            if (!kiosk_may_watch(c.session)) fail(409, "conflict", "this kiosk session's enrolment has ended: start again");
+            auto cat = catalogue(c);
+            send_json(res, {{"subject", c.session.subject}, {"pseudonym", cat.subject(storage::SubjectId(c.session.subject)).pseudonym},
+                            {"events_after", hub.last_seq()}, {"attached", true}});
+            return;
+        }
         if (!body.value("accepted", false)) fail(400, "bad_request", "consent was not given: nothing is captured");
-        if (live.running()) fail(409, "busy", "the station is busy with another enrolment");
+        if (live.running()) fail(409, "busy", "the station is busy with another enrolment: please wait for the operator");
         auto cat = catalogue(c);
         const auto id = cat.add_subject({});
         const std::uint64_t from = hub.last_seq();
@@ -423,12 +625,22 @@ void StationServer::Impl::routes() {
         send_json(res, {{"subject", id.value}, {"pseudonym", cat.subject(id).pseudonym}, {"events_after", from}});
     });
     get("/api/kiosk/enrolment", [this](const httplib::Request& req, httplib::Response& res) {
-        const Caller c = require_session(req);
+        const Caller c = require_kiosk(req);
         if (c.session.subject == 0) fail(404, "not_found", "no enrolment yet: give consent first");
         json j{{"subject", c.session.subject}};
         if (live.subject() == c.session.subject) j["live"] = live.status();
         j["live"].erase("faults");
         send_json(res, j);
+    });
+    // The kiosk's person is done (an end screen timed out, or they left): the session ends, and the
+    // next person starts a new one.
+    post("/api/kiosk/end", [this](const httplib::Request& req, httplib::Response& res) {
+        const Caller c = require_kiosk(req);
+        require_csrf(req, c);
+        sessions.remove(c.token);
+        hub.wake_readers();
+        res.set_header("Set-Cookie", cookie(kKioskCookie, "", true));
+        send_json(res, {{"ok", true}});
     });
 
     // ------------------------------------------------------------ station
@@ -436,7 +648,8 @@ void StationServer::Impl::routes() {
         const Caller c = require_operator(req);
         (void)c;
         json j{{"station", "station-1"}, {"kiosk", options.kiosk}, {"sim", options.sim}, {"live", live.status()},
-               {"preview_frames", preview.frames()}, {"last_event", hub.last_seq()}};
+               {"preview_frames", preview.frames()}, {"last_event", hub.last_seq()}, {"kiosk_sessions", sessions.kiosk_sessions()},
+               {"login", {{"keys", account_limit.keys() + address_limit.keys()}, {"peak_checks", hashing.peak()}}}};
         send_json(res, j);
     });
     // The fleet (issue 13): joined or not, where to (URLs without credentials, never a secret), the
@@ -445,52 +658,67 @@ void StationServer::Impl::routes() {
         (void)require_operator(req);
         send_json(res, fleet_json());
     });
-    get("/api/events", [this](const httplib::Request& req, httplib::Response& res) {
-        const Caller c = require_session(req);
+    // The event stream (Server-Sent Events). Its session is re-checked (without refreshing it) each
+    // time the stream wakes and again before anything is sent: a logout or a replaced kiosk session
+    // wakes every stream (EventHub::wake_readers), so a stream ends within one event of its session's
+    // end, and sends nothing after it; it wakes by itself when its session would expire. A kiosk
+    // session receives only its own subject's events.
+    const auto events_route = [this](const httplib::Request& req, httplib::Response& res, const Caller& c) {
         std::uint64_t after = hub.last_seq();
-        if (req.has_param("after")) after = std::stoull(req.get_param_value("after"));
-        if (req.has_header("Last-Event-ID")) after = std::stoull(req.get_header_value("Last-Event-ID"));
+        // Both were checked as numbers before routing (check_request).
+        if (req.has_param("after")) after = static_cast<std::uint64_t>(*parse_int(req.get_param_value("after")));
+        if (req.has_header("Last-Event-ID")) after = static_cast<std::uint64_t>(*parse_int(req.get_header_value("Last-Event-ID")));
         const bool op = c.is_operator();
         const std::string token = c.token;
         res.set_header("Cache-Control", "no-store");
         res.set_header("X-Accel-Buffering", "no");
         res.set_chunked_content_provider("text/event-stream", [this, after, op, token](std::size_t, httplib::DataSink& sink) mutable {
-            if (stopping) return false;
-            // A kiosk's subject is read each time: it is bound at consent.
-            std::int64_t kiosk_subject = 0;
-            if (!op) {
-                const auto s = sessions.find(token);
-                if (!s) return false;
-                kiosk_subject = s->subject;
-            }
+            if (stopping || !sessions.peek(token)) return false;
+            const auto wait = std::clamp(sessions.expires_in(token) + std::chrono::milliseconds(20), std::chrono::milliseconds(20),
+                                         std::chrono::milliseconds(10000));
             bool gap = false;
-            const auto events = hub.since(after, std::chrono::seconds(10), gap);
+            const auto events = hub.since(after, wait, gap);
+            // The session as it is now, after the wait: a kiosk's subject is bound at consent.
+            const auto s = sessions.peek(token);
+            if (stopping || !s) return false;
             std::string out;
             if (gap) out += "event: gap\ndata: {}\n\n";
             for (const auto& e : events) {
                 after = e.seq;
-                if (!op && (!e.kiosk_visible || e.subject != kiosk_subject)) continue;
+                if (!op && (!e.kiosk_visible || s->subject == 0 || e.subject != s->subject)) continue;
                 out += "id: " + std::to_string(e.seq) + "\ndata: " + e.data + "\n\n";
             }
             if (out.empty()) out = ": keep-alive\n\n";
             return sink.write(out.data(), out.size());
         });
-    });
-    get("/api/preview.mjpg", [this](const httplib::Request& req, httplib::Response& res) {
-        const Caller c = require_session(req);
-        // Nothing of the person is shown before they consent.
-        if (!c.is_operator() && c.session.subject == 0) fail(403, "forbidden", "the camera is off until consent is given");
+    };
+    get("/api/events", [this, events_route](const httplib::Request& req, httplib::Response& res) { events_route(req, res, require_session(req)); });
+    get("/api/kiosk/events", [this, events_route](const httplib::Request& req, httplib::Response& res) { events_route(req, res, require_kiosk(req)); });
+
+    // The camera preview (MJPEG). Every frame re-checks the session (a logout or expiry ends the
+    // stream at the next frame) and, for a kiosk, that its own person's enrolment still runs and that
+    // the frame shows that person (PreviewHub tags each frame with its subject): the stream ends with
+    // the enrolment, and never carries the next person's face.
+    const auto preview_route = [this](const httplib::Request&, httplib::Response& res, const Caller& c) {
+        // Nothing of the person is shown before they consent, nor after their enrolment.
+        if (!c.is_operator() && !kiosk_may_watch(c.session)) fail(403, "forbidden", "the camera is on only during your own enrolment");
         preview.watch(+1);
         auto last = std::make_shared<std::uint64_t>(0);
+        const bool op = c.is_operator();
+        const std::string token = c.token;
         res.set_header("Cache-Control", "no-store");
         res.set_chunked_content_provider(
             "multipart/x-mixed-replace; boundary=fsframe",
-            [this, last](std::size_t, httplib::DataSink& sink) {
+            [this, last, op, token](std::size_t, httplib::DataSink& sink) {
                 if (stopping) return false;
                 std::string jpeg;
-                const auto seq = preview.next_frame(*last, std::chrono::seconds(2), jpeg);
+                std::int64_t owner = 0;
+                const auto seq = preview.next_frame(*last, std::chrono::milliseconds(500), jpeg, owner);
+                const auto s = sessions.peek(token);
+                if (!s || (!op && !kiosk_may_watch(*s))) return false;
                 if (seq == 0) return true;
                 *last = seq;
+                if (!op && owner != s->subject) return true;  // the scene is still the previous one: skip it
                 std::string part = "--fsframe\r\nContent-Type: image/jpeg\r\nContent-Length: " + std::to_string(jpeg.size()) +
                                    "\r\nX-Frame: " + std::to_string(seq) + "\r\n\r\n";
                 part += jpeg;
@@ -498,13 +726,27 @@ void StationServer::Impl::routes() {
                 return sink.write(part.data(), part.size());
             },
             [this](bool) { preview.watch(-1); });
-    });
+    };
+    get("/api/preview.mjpg", [this, preview_route](const httplib::Request& req, httplib::Response& res) { preview_route(req, res, require_session(req)); });
+    get("/api/kiosk/preview.mjpg", [this, preview_route](const httplib::Request& req, httplib::Response& res) { preview_route(req, res, require_kiosk(req)); });
     get("/api/preview.jpg", [this](const httplib::Request& req, httplib::Response& res) {
         const Caller c = require_session(req);
-        if (!c.is_operator() && c.session.subject == 0) fail(403, "forbidden", "the camera is off until consent is given");
+        if (!c.is_operator() && !kiosk_may_watch(c.session)) fail(403, "forbidden", "the camera is on only during your own enrolment");
         preview.watch(+1);
         std::string jpeg;
-        const auto seq = preview.next_frame(0, std::chrono::seconds(3), jpeg);
+        std::int64_t owner = 0;
+        std::uint64_t seq = 0, after = 0;
+        const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(3);
+        while (std::chrono::steady_clock::now() < until) {
+            const auto got = preview.next_frame(after, std::chrono::milliseconds(500), jpeg, owner);
+            if (got == 0) continue;
+            after = got;
+            if (c.is_operator() || owner == c.session.subject) {
+                seq = got;
+                break;
+            }
+            if (!kiosk_may_watch(c.session)) break;
+        }
         preview.watch(-1);
         if (seq == 0) fail(503, "unavailable", "no preview frame");
         res.set_header("Cache-Control", "no-store");
@@ -533,10 +775,14 @@ void StationServer::Impl::routes() {
         storage::SubjectId id;
         if (body.contains("subject")) id = cat.subject(storage::SubjectId(body.at("subject").get<std::int64_t>())).id;
         else id = cat.add_subject({});
+        // mode "kiosk": the kiosk's workflow (session mode kiosk, unsure automatic landmarks left for the
+        // editor, nobody asked to click during the enrolment), started and watched from the console.
+        const std::string mode = body.value("mode", std::string("operator"));
+        if (mode != "operator" && mode != "kiosk") fail(400, "bad_request", "the parameter mode must be operator or kiosk, not \"" + mode.substr(0, 24) + "\"");
         const std::uint64_t from = hub.last_seq();
-        live.start(id.value, false, c.session.operator_name, {"capture", "research"});
-        audit(c, "operator.live_start", "subject", id.value);
-        send_json(res, {{"subject", id.value}, {"events_after", from}});
+        live.start(id.value, mode == "kiosk", c.session.operator_name, {"capture", "research"});
+        audit(c, "operator.live_start", "subject", id.value, {{"mode", mode}});
+        send_json(res, {{"subject", id.value}, {"events_after", from}, {"mode", mode}});
     });
     post("/api/live/decision", [this](const httplib::Request& req, httplib::Response& res) {
         const Caller c = require_operator(req);
@@ -685,24 +931,14 @@ void StationServer::Impl::routes() {
         const json body = body_json(req);
         auto cat = catalogue(c);
         const auto cap = cat.capture(storage::CaptureId(id_at(req, 1)));
-        const auto& pos = body.at("positions");
         const auto& base = processing::base_face();
-        if (!pos.is_array() || pos.size() != static_cast<std::size_t>(processing::BaseFace::kLandmarkCount))
-            fail(400, "bad_request", "positions must be 48 [x, y, z] points in mm");
         storage::LandmarkSet set;
         set.capture = cap.id;
         set.source = storage::LandmarkSource::kManual;
         set.author = c.session.operator_name;
         set.review = storage::LandmarkReview::kReviewed;  // a person placed them: they may train the landmarks model
-        set.positions.resize(48, 3);
-        for (int i = 0; i < 48; ++i) {
-            set.names.push_back(base.landmarks[static_cast<std::size_t>(i)].name);
-            for (int k = 0; k < 3; ++k) {
-                const double v = pos.at(static_cast<std::size_t>(i)).at(static_cast<std::size_t>(k)).get<double>();
-                if (!std::isfinite(v) || std::abs(v) > 5000) fail(400, "bad_request", "a landmark coordinate is out of range");
-                set.positions(i, k) = v;
-            }
-        }
+        set.positions = landmark_positions(body.at("positions"));
+        for (int i = 0; i < 48; ++i) set.names.push_back(base.landmarks[static_cast<std::size_t>(i)].name);
         std::int64_t set_id = 0, job_id = 0;
         cat.write_batch([&] {
             set_id = cat.add_landmarks(set).value;
@@ -711,6 +947,32 @@ void StationServer::Impl::routes() {
         audit(c, "operator.landmarks_edit", "capture", cap.id.value, {{"set", set_id}, {"job", job_id}, {"moved", body.value("moved", 0)}});
         live.kick_processing();
         send_json(res, {{"set", set_id}, {"job", job_id}});
+    });
+    // The editor's check of landmarks being placed: those far from where the catalogue's landmarks
+    // model expects them (processing::landmark_deviations), to warn before they are saved.
+    post(R"(/api/captures/(\d+)/landmarks/check)", [this](const httplib::Request& req, httplib::Response& res) {
+        const Caller c = require_operator(req);
+        require_csrf(req, c);
+        const json body = body_json(req);
+        auto cat = catalogue(c);
+        (void)cat.capture(storage::CaptureId(id_at(req, 1)));
+        const Positions p = landmark_positions(body.at("positions"));
+        json out{{"model", nullptr}, {"warnings", json::array()}};
+        std::optional<capture::StoredLandmarkModel> model;
+        try {
+            model = capture::find_landmark_model(cat);
+        } catch (const Error& e) {
+            out["model_error"] = e.what();  // stale or unreadable: nothing to check against
+        }
+        if (model) {
+            out["model"] = model->info.name;
+            const auto& base = processing::base_face();
+            for (const auto& d : processing::landmark_deviations(model->model, p))
+                if (d.far())
+                    out["warnings"].push_back({{"landmark", d.landmark}, {"name", base.landmarks[static_cast<std::size_t>(d.landmark)].name},
+                                               {"distance_mm", d.distance_mm}, {"limit_mm", d.limit_mm}});
+        }
+        send_json(res, out);
     });
     post(R"(/api/subjects/(\d+)/reprocess)", [this](const httplib::Request& req, httplib::Response& res) {
         const Caller c = require_operator(req);
@@ -816,7 +1078,18 @@ StationServer::StationServer(ServerOptions options) : impl_(std::make_unique<Imp
     auto& h = impl_->http;
     // One thread per open stream (20 event and 5 preview clients in the load test) plus the API.
     h.new_task_queue = [] { return new httplib::ThreadPool(64); };
-    h.set_payload_max_length(4 << 20);
+    // No request needs more than a few kB (48 landmarks, 2,000 characters of speech): 256 KiB bounds
+    // what the 64 threads may hold in bodies (16 MiB).
+    h.set_payload_max_length(256 << 10);
+    h.set_pre_routing_handler([impl = impl_.get()](const httplib::Request& req, httplib::Response& res) {
+        return impl->check_request(req, res) ? httplib::Server::HandlerResponse::Handled : httplib::Server::HandlerResponse::Unhandled;
+    });
+    // Without SO_REUSEPORT (cpp-httplib's default sets it), so that a second server on a port in use
+    // fails to bind instead of sharing the requests with the first.
+    h.set_socket_options([](socket_t sock) {
+        int yes = 1;
+        setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof yes);
+    });
     h.set_keep_alive_max_count(100);
     h.set_read_timeout(10);
     h.set_write_timeout(5);
@@ -841,9 +1114,16 @@ StationServer::~StationServer() {
 int StationServer::bind() {
     auto& o = impl_->options;
     int port = o.port;
+    errno = 0;
     if (port == 0) port = impl_->http.bind_to_any_port(o.bind);
     else if (!impl_->http.bind_to_port(o.bind, port)) port = -1;
-    if (port <= 0) throw_error(ErrorCode::kIo, "cannot listen on " + o.bind + ":" + std::to_string(o.port));
+    const int err = errno;
+    if (port <= 0) {
+        const std::string where = "cannot listen on " + o.bind + ":" + std::to_string(o.port);
+        if (err == EADDRINUSE) throw_error(ErrorCode::kBusy, where + ": another process listens on that port");
+        throw_error(ErrorCode::kIo, where + (err ? std::string(": ") + std::strerror(err) : std::string()));
+    }
+    impl_->port = port;
     impl_->preview.start();
     return port;
 }

@@ -32,19 +32,39 @@ export async function api(path, { method = 'GET', body } = {}) {
 export const latencies = [];
 window.__fsLatencies = latencies;
 
-// Subscribes to the live events; `after` is the sequence number to start after (nothing is missed
-// between a request that starts something and the subscription).
-export function subscribe(onEvent, after) {
-  const url = after !== undefined ? `/api/events?after=${after}` : '/api/events';
-  const source = new EventSource(url);
-  source.onmessage = (m) => {
-    const e = JSON.parse(m.data);
-    const nowUs = (performance.timeOrigin + performance.now()) * 1000;
-    if (e.ts_us) latencies.push((nowUs - e.ts_us) / 1000);
-    onEvent(e);
+// Subscribes to the live events from `path`; `after` is the sequence number to start after (nothing is
+// missed between a request that starts something and the subscription). A lost or ended stream is
+// reopened after the last event received, with a backoff (1 s, doubling, 15 s at most); `onState`
+// hears of each loss ({ up: false, retryInMs }) and recovery ({ up: true }); `check()`, when given,
+// runs before each reopening and stops the retries by returning false. Returns { close() }.
+export function subscribe(onEvent, after, { path = '/api/events', onState = () => {}, check = null } = {}) {
+  let last = after, source = null, delay = 1000, timer = null, stopped = false;
+  const open = () => {
+    source = new EventSource(last !== undefined ? `${path}?after=${last}` : path);
+    source.onopen = () => { delay = 1000; onState({ up: true }); };
+    source.onmessage = (m) => {
+      const e = JSON.parse(m.data);
+      if (e.seq) last = e.seq;
+      const nowUs = (performance.timeOrigin + performance.now()) * 1000;
+      if (e.ts_us) latencies.push((nowUs - e.ts_us) / 1000);
+      onEvent(e);
+    };
+    source.addEventListener('gap', () => onEvent({ event: 'gap' }));
+    source.onerror = () => {
+      source.close();
+      if (stopped) return;
+      const wait = delay;
+      delay = Math.min(delay * 2, 15000);
+      onState({ up: false, retryInMs: wait });
+      timer = setTimeout(async () => {
+        if (stopped) return;
+        if (check && !(await check())) return;
+        if (!stopped) open();
+      }, wait);
+    };
   };
-  source.addEventListener('gap', () => onEvent({ event: 'gap' }));
-  return source;
+  open();
+  return { close() { stopped = true; clearTimeout(timer); source?.close(); } };
 }
 
 export function el(tag, attrs = {}, ...children) {

@@ -28,6 +28,8 @@ async function refreshStatus() {
     ? `subject ${l.subject} (${l.mode}): ${l.step} ${l.pose || ''}${l.awaiting_operator ? ' - waiting for your decision' : ''}`
     : `idle${l.summary ? ` (last: ${l.summary.step}, ${l.summary.captures} captures, ${l.summary.retakes} retakes)` : ''}`;
   document.body.dataset.live = l.running ? 'running' : 'idle';
+  // Enrolments a server restart interrupted (closed as aborted, captures kept).
+  $('interrupted').replaceChildren(...(l.interrupted || []).map((x) => el('div', { class: 'fault', 'data-interrupted': x.subject }, x.message)));
 }
 
 // The fleet's state (GET /api/fleet): where the station sends to, what waits, the last error. Polled
@@ -65,6 +67,7 @@ async function live(action) {
   $('live-error').textContent = '';
   try {
     if (action === 'start') await api('/api/live/start', { method: 'POST', body: {} });
+    else if (action === 'start-kiosk') await api('/api/live/start', { method: 'POST', body: { mode: 'kiosk' } });
     else await api('/api/live/decision', { method: 'POST', body: { decision: action } });
   } catch (e) { $('live-error').textContent = e.message; }
   refreshStatus();
@@ -188,6 +191,18 @@ async function openEditor(capture) {
        `${i + 1}. ${l.name}` + (confidence ? ` (${Math.round(confidence[i] * 100)} %)` : ''))));
   drawList();
   drawBase();
+  // Landmarks far from where the landmarks model expects them, said before they are saved.
+  const checkPlacement = async () => {
+    const w = $('editor-warning');
+    try {
+      const r = await api(`/api/captures/${capture.id}/landmarks/check`, { method: 'POST', body: { positions: points.map((p) => [p.x / mm, p.y / mm, p.z / mm]) } });
+      if (!r.model) w.textContent = r.model_error ? `placement not checked: ${r.model_error}` : '';
+      else w.textContent = r.warnings.map((x) => `${x.landmark + 1}. ${x.name} is ${x.distance_mm.toFixed(0)} mm from where the landmarks model (${r.model}) expects it ` +
+                                            `(more than ${x.limit_mm.toFixed(0)} mm): check it before saving`).join('\n');
+      w.dataset.warnings = r.warnings.length;
+      document.body.dataset.placementChecked = (+(document.body.dataset.placementChecked || 0) + 1);
+    } catch (e) { w.textContent = `placement not checked: ${e.message}`; }
+  };
   const raycaster = new THREE.Raycaster();
   const canvas = editor.renderer.domElement;
   let down = null;
@@ -204,6 +219,7 @@ async function openEditor(capture) {
     document.body.dataset.moved = moved.size;
     drawBase();
     drawList();
+    checkPlacement();
   };
   const img = $('editor-colour');
   img.onclick = (ev) => {
@@ -223,6 +239,7 @@ async function openEditor(capture) {
     document.body.dataset.moved = moved.size;
     drawBase();
     drawList();
+    checkPlacement();
   };
   $('editor-save').onclick = async () => {
     try {
@@ -328,6 +345,7 @@ async function main() {
   $('password').onkeydown = (e) => { if (e.key === 'Enter') $('login-button').click(); };
   $('logout').onclick = async () => { await api('/api/logout', { method: 'POST', body: {} }); location.reload(); };
   $('live-start').onclick = () => live('start');
+  $('live-start-kiosk').onclick = () => live('start-kiosk');
   $('live-accept').onclick = () => live('accept_anyway');
   $('live-retake').onclick = () => live('retake');
   $('live-skip').onclick = () => live('skip');

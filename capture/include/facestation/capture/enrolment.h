@@ -53,6 +53,14 @@ struct Prompt {
 Prompt prompt_for(const std::string& pose);
 // What the person hears while the operator reviews the landmarks of the scan just taken (pose: the one scanned).
 Prompt landmark_review_prompt(const std::string& pose);
+// What the person is told when a quality check (processing/capture_quality.h: its name, measured value
+// and limit) rejects an attempt: plain words for people, English and Brazilian Portuguese; the measured
+// values stay in the check's technical reason, for the console and the events. Empty for a check
+// that passed or an unknown name.
+struct RetakeAdvice {
+    std::string english, portuguese;
+};
+RetakeAdvice retake_advice(const std::string& check, double value, double limit);
 
 class Enrolment {
 public:

@@ -62,6 +62,19 @@ LandmarkModel train_landmark_model(const std::vector<LandmarkTrainingFace>& face
 
 // Binary serialisation (little-endian, versioned). deserialise throws Error(kCorrupt) for a blob that is
 // not a landmark model of kFormatVersion.
+// How far each of 48 landmarks placed by hand (48 x 3, mm, the scan's frame) lies from where the model
+// expects it: the model's mean landmarks aligned to them by a similarity transform (Umeyama), fitted
+// again without the landmarks beyond their limit so that one misplaced landmark does not drag the
+// others; the limit of landmark i is max(min_limit_mm, spreads x its training spread). Expressions
+// move landmarks from the neutral mean, hence a generous floor. For the landmark editor's warning.
+struct LandmarkDeviation {
+    int landmark = 0;
+    double distance_mm = 0, limit_mm = 0;
+    bool far() const { return distance_mm > limit_mm; }
+};
+std::vector<LandmarkDeviation> landmark_deviations(const LandmarkModel& model, const Positions& landmarks, double min_limit_mm = 15.0,
+                                                   double spreads = 4.0);
+
 std::string serialise_landmark_model(const LandmarkModel& model);
 LandmarkModel deserialise_landmark_model(const std::string& blob);
 

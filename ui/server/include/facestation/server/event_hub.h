@@ -1,4 +1,4 @@
-// The station's events on their way to browsers (issue 11, item 1): every event gets a sequence
+// The station's events on their way to browsers: every event gets a sequence
 // number and the engine's emit time, and is kept in a bounded ring so that each Server-Sent Events
 // client reads at its own pace from its own position (Last-Event-ID on reconnect): a slow client
 // never slows the station or the others, and loses nothing unless it falls more than `capacity`
@@ -35,6 +35,9 @@ public:
     std::vector<HubEvent> since(std::uint64_t after, std::chrono::milliseconds wait, bool& gap);
     std::uint64_t last_seq() const;
     std::size_t capacity() const { return capacity_; }
+    // Wakes every waiting reader once, with or without a new event: a session ended (logout, expiry),
+    // so each stream re-checks its own before it sends anything more.
+    void wake_readers();
     // Wakes every waiting reader for good (server shutdown).
     void close();
     bool closed() const;
@@ -44,7 +47,7 @@ private:
     mutable std::mutex mutex_;
     std::condition_variable cv_;
     std::deque<HubEvent> ring_;
-    std::uint64_t next_ = 1;
+    std::uint64_t next_ = 1, wakes_ = 0;
     bool closed_ = false;
 };
 

@@ -1,4 +1,4 @@
-// `facestation serve` (issue 11): the station in the browser. One HTTP server (cpp-httplib, Debian's
+// `facestation serve`: the station in the browser. One HTTP server (cpp-httplib, Debian's
 // libcpp-httplib: a maintained, threaded HTTP/1.1 library small enough to audit, enough for a
 // loopback station; Boost.Beast would add an async framework we do not need) serving the front end
 // (ui/web, plain ES modules, three.js from .tools/node_modules: nothing from the network), a JSON API,
@@ -25,6 +25,7 @@ struct ServerOptions {
     std::filesystem::path modules_root;   // .tools/node_modules (three)
     std::filesystem::path consent_file;   // JSON {"en": "...", "pt": "..."}; empty: <web_root>/kiosk/consent.json
     std::string bind = "127.0.0.1";
+    std::vector<std::string> host_names;  // further names the Host header may give (a TLS proxy's public name), any port
     int port = 8080;                      // 0: any free port
     bool kiosk = false;                   // the kiosk screen may start enrolments
     bool sim = false;                     // the simulated station (the only one there is here)
@@ -40,8 +41,12 @@ struct ServerOptions {
     int auto_landmarks_min_subjects = 10; // the smallest landmarks model the station uses
     std::string landmarks_model;          // its name; empty: the newest
     bool fleet_sync = true;               // on a station in a fleet, the uploader runs in the background
-    int login_max_failures = 5;
+    int login_max_failures = 5;           // per operator name; then locked login_lockout_s, doubled per further failure (1 h at most)
     int login_lockout_s = 300;
+    int login_address_budget = 100;       // failed logins per client address in 15 min before it waits 15 min
+    int login_hash_slots = 2;             // Argon2id checks at once (64 MiB each)
+    int login_hash_queue = 8;             // logins waiting (up to 2 s) for a check; beyond: 429
+    int max_kiosk_sessions = 32;          // kiosk sessions kept (the least recently used unconsented ones go first)
     int preview_fps = 25;
 };
 
