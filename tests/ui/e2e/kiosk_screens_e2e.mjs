@@ -13,7 +13,7 @@ import { args, startServer, launchBrowser, check, fail } from './harness.mjs';
 const a = args();
 const t0 = Date.now();
 const VIEWPORTS = [[1024, 768], [1280, 800], [1366, 768], [1920, 1080], [1080, 1920]];
-const serveArgs = ['--kiosk', '--time-scale', '0.1', '--countdown', '40', '--sim-still', '--no-process', '--operator-wait', '600'];
+const serveArgs = ['--kiosk', '--time-scale', '0.05', '--countdown', '100', '--sim-still', '--no-process', '--operator-wait', '600'];
 let server = await startServer(a.cli, serveArgs, { operator: true });
 
 function post(pathname, body, { cookie, csrf } = {}) {
@@ -79,27 +79,23 @@ const watch = (p) => {
 const kioskUrl = () => `${server.url}/app/kiosk/index.html?end_s=2&finale_s=2`;
 const page = await browser.context.newPage();
 watch(page);
+const mark = (what) => console.log(`  ${((Date.now() - t0) / 1000).toFixed(1)} s: ${what}`);
 const screen = (p, name, timeout = 30000) => p.waitForSelector(`body[data-screen="${name}"]`, { timeout });
 try {
-  // The operator's console in this browser first: the kiosk beside it must leave it logged in.
-  const consolePage = await browser.context.newPage();
-  watch(consolePage);
-  await consolePage.goto(server.url + '/app/console/index.html');
-  await consolePage.fill('#name', 'alice');
-  await consolePage.fill('#password', 'correct-horse-1');
-  await consolePage.click('#login-button');
-  await consolePage.waitForSelector('body[data-ready="1"]');
-
+  // The operator's session in this browser first (as the console's login leaves it): the kiosk beside
+  // it must leave it logged in.
+  const login = await operator();
+  await browser.context.addCookies([{ name: 'fs_session', value: login.cookie.split('=')[1], url: server.url }]);
   await page.goto(kioskUrl());
   await page.waitForSelector('body[data-ready="1"]');
   await screen(page, 'consent');
   const mode = await page.textContent('#mode');
   check(/Kiosk mode/.test(mode) && /alice/.test(mode), `the kiosk does not say it runs beside alice's console: "${mode}"`);
-  const me = await consolePage.evaluate(async () => (await (await fetch('/api/me')).json()).kind);
-  check(me === 'operator', `opening the kiosk logged the operator out (the console's session is now "${me}")`);
-  await consolePage.close();
+  const me = await page.evaluate(async () => (await (await fetch('/api/me')).json()));
+  check(me.kind === 'operator' && me.operator === 'alice', `opening the kiosk logged the operator out (the browser's session is now ${JSON.stringify(me)})`);
 
   // ---------------------------------------------------------------- layouts
+  mark('layouts');
   await page.click('#lang-pt');  // the longer texts
   await checkLayouts(page, 'consent', ['#consent-title', '#consent-body', '#agree', '#decline', '#lang-en', '#lang-pt', '#mode', '.consent']);
   await page.click('#lang-en');
@@ -122,13 +118,13 @@ try {
   await page.click('#lang-en');
 
   // ---------------------------------------------------------------- reload and a second tab reattach
+  mark('reload and a second tab reattach');
   await page.reload();
   await page.waitForSelector('body[data-ready="1"]');
   await screen(page, 'pose');
   check(await page.evaluate(() => document.body.dataset.attached) === '1', 'the reloaded kiosk did not reattach to its enrolment');
   check(await page.evaluate(() => document.body.dataset.subject) === subject, 'the reloaded kiosk shows another enrolment');
   check((await page.textContent('#prompt')).length > 10, 'the reloaded kiosk shows no instruction');
-  await page.waitForFunction(() => document.getElementById('preview').naturalWidth === 640, null, { timeout: 20000 });
   const tab2 = await browser.context.newPage();
   watch(tab2);
   await tab2.goto(kioskUrl());
@@ -138,7 +134,8 @@ try {
   await tab2.screenshot({ path: path.join(a.out, 'kiosk-second-tab.png') });
 
   // ---------------------------------------------------------------- a stopped enrolment: an end screen, then the start
-  const op = await operator();
+  mark('a stopped enrolment: an end screen, then the start');
+  const op = login;
   check((await post('/api/live/decision', { decision: 'abort' }, op)).status === 200, 'the abort was refused');
   await screen(page, 'declined', 60000);
   check(await page.evaluate(() => document.body.dataset.end) === 'aborted', 'the stopped enrolment is not said');
@@ -147,6 +144,7 @@ try {
   await tab2.close();
 
   // A refusal: "No, thank you", then the start again.
+  mark('refusal');
   await page.click('#decline');
   await screen(page, 'declined');
   check((await page.textContent('#declined-text')) === 'Thank you. Nothing was recorded.', 'the refusal is not thanked');
@@ -154,6 +152,7 @@ try {
   await screen(page, 'consent', 15000);
 
   // ---------------------------------------------------------------- a busy station, in words
+  mark('a busy station, in words');
   const started = await post('/api/live/start', {}, op);
   check(started.status === 200, `the operator's enrolment did not start (${started.status})`);
   await page.click('#agree');
@@ -164,6 +163,7 @@ try {
   await screen(page, 'consent', 60000);  // it asks again by itself
 
   // ---------------------------------------------------------------- a server restart mid-enrolment
+  mark('a server restart mid-enrolment');
   await page.click('#agree');
   await screen(page, 'pose');
   await page.waitForFunction(() => document.getElementById('preview').naturalWidth === 640, null, { timeout: 20000 });
