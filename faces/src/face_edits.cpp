@@ -30,6 +30,27 @@ Face transferred(const processing::PoseBasis& base, Face target, processing::Tra
     return target;
 }
 
+Face load_animatable_face(const storage::Catalogue& catalogue, const std::string& subject_key, bool with_texture, std::string* poses_from) {
+    const auto subject = catalogue.resolve_subject(subject_key);
+    if (subject.kind != storage::SubjectKind::kReconstructed || !catalogue.displacements(subject.id).empty()) {
+        if (poses_from) *poses_from = "own";
+        return load_face(catalogue, subject, with_texture);
+    }
+    Face face = load_neutral(catalogue, subject.pseudonym, with_texture);
+    std::vector<std::string> names;
+    processing::PoseBasis base;
+    try {
+        base = average_base(catalogue, subject, &names);
+    } catch (const Error& e) {
+        if (e.code() != ErrorCode::kNotFound) throw;
+        throw_error(ErrorCode::kNotFound, "subject " + subject.pseudonym +
+                                              " was reconstructed from a photo and has no poses of its own; they come from the average of "
+                                              "the processed subjects, and there is none: enrol and process someone first");
+    }
+    if (poses_from) *poses_from = "average base of " + std::to_string(names.size()) + " subjects";
+    return transferred(base, std::move(face));
+}
+
 Positions average_neutral(const storage::Catalogue& catalogue, std::vector<std::string>* names) {
     std::vector<Positions> neutrals;
     for (const auto& s : processed_subjects(catalogue)) {

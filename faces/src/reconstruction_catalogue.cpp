@@ -32,16 +32,19 @@ CatalogueTrainingSet training_set_from_catalogue(const storage::Catalogue& catal
             throw_error(ErrorCode::kNotFound, "subject " + s.pseudonym + " has no accepted capture with a corresponded mesh and its scan: process it first");
         if (progress) progress("reading " + s.pseudonym + " (" + std::to_string(newest.size()) + " poses)");
         for (const auto& [pose, c] : newest) {
-            const RangeImage range = storage::read_capture_range_image(catalogue, c);
             const ColourImage colour = storage::read_capture_colour_image(catalogue, c);
-            const processing::ScanMesh raw = processing::mesh_from_range_image(range, &colour);
             auto mesh = catalogue.mesh(c.id, 4);
             processing::TrainingFace face;
             face.subject = s.pseudonym;
             face.pose = pose;
             face.V = mesh->V;
             face.photo = colour;
-            face.pixels = processing::registered_pixels(raw.mesh, face.V, colour.width, colour.height);
+            // The uv stored with the mesh give its pixels; a mesh corresponded before they were kept
+            // takes them from its raw scan.
+            face.pixels = mesh->uv.rows() == mesh->V.rows()
+                              ? processing::uv_pixels(mesh->uv, colour.width, colour.height)
+                              : processing::registered_pixels(processing::mesh_from_range_image(storage::read_capture_range_image(catalogue, c), &colour).mesh,
+                                                              face.V, colour.width, colour.height);
             const auto sets = catalogue.landmarks(c.id);
             if (!sets.empty() && sets.back().positions.rows() == processing::BaseFace::kLandmarkCount) face.landmarks = sets.back().positions;
             if (out.F.rows() == 0) out.F = mesh->F;

@@ -4,6 +4,8 @@
 // model's binary serialisation.
 #include "facestation/processing/reconstruction.h"
 
+#include "facestation/processing/texture_coordinates.h"
+
 #include <Eigen/Cholesky>
 #include <Eigen/Geometry>
 #include <Eigen/SVD>
@@ -476,17 +478,13 @@ Eigen::Vector2d PinholeCamera::project(const Eigen::Vector3d& p) const {
 Pixels registered_pixels(const Mesh& raw, const Positions& V, int width, int height) {
     if (raw.uv.rows() != raw.V.rows() || raw.V.rows() == 0)
         throw_error(ErrorCode::kInvalidArgument, "registered_pixels: the raw mesh carries no uv");
-    const SurfaceQuery query(raw.V, raw.F);
-    Pixels out(V.rows(), 2);
-    for (Eigen::Index i = 0; i < V.rows(); ++i) {
-        const auto hit = query.closest_point(V.row(i).transpose());
-        if (!hit) throw_error(ErrorCode::kInternal, "registered_pixels: no closest point on the raw mesh");
-        const auto t = raw.F.row(hit->triangle);
-        const double b1 = hit->barycentric.x(), b2 = hit->barycentric.y();
-        const Eigen::RowVector2d uv = (1 - b1 - b2) * raw.uv.row(t(0)) + b1 * raw.uv.row(t(1)) + b2 * raw.uv.row(t(2));
-        out(i, 0) = uv.x() * width - 0.5;
-        out(i, 1) = (1.0 - uv.y()) * height - 0.5;
-    }
+    return uv_pixels(texture_coordinates(raw, V), width, height);
+}
+
+Pixels uv_pixels(const TexCoords& uv, int width, int height) {
+    Pixels out(uv.rows(), 2);
+    out.col(0) = uv.col(0).array() * width - 0.5;
+    out.col(1) = (1.0 - uv.col(1).array()) * height - 0.5;
     return out;
 }
 

@@ -172,6 +172,15 @@ TEST(ReconstructCli, TrainsReconstructsStoresAndAnimatesAndRefusesBadInput) {
     EXPECT_GT((joy.V - neutral.V).rowwise().norm().maxCoeff(), 2.0);  // the smile moved the mouth
     r = run_shell(dir, cli + "transfer --base " + base + " --to " + recon + " --out " + (dir / "row.png").string() + d);
     EXPECT_EQ(r.status, 0) << r.err;
+    // Exported and animated like a scanned subject: the poses come from the average base, and it says so.
+    r = run_shell(dir, cli + "export --subject " + recon + " --json --out " + (dir / "recon-export").string() + d);
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_NE(r.err.find("has no poses of its own: using the average base"), std::string::npos) << r.err;
+    EXPECT_FALSE(json::parse(r.out).at("morph_targets").empty());
+    const Mesh recon_joy = read_mesh(dir / "recon-export" / "joy.ply");
+    EXPECT_GT((recon_joy.V - neutral.V).rowwise().norm().maxCoeff(), 2.0);
+    r = run_shell(dir, cli + "animate --subject " + recon + " --pose joy --out " + (dir / "recon-joy.png").string() + d);
+    EXPECT_EQ(r.status, 0) << r.err;
 
     // Bad input: a one-line error, a non-zero status, nothing stored.
     const int stored = subject_count(data);

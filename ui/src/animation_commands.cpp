@@ -47,7 +47,12 @@ Face load_face(const CommonArgs& c, const std::string& key, bool with_texture, b
         return load_central_face(*source, key, require_matrices, with_texture, c.json);
     }
     const auto catalogue = faces::open_catalogue_read_only(dir);
-    return require_matrices ? faces::load_face(catalogue, key, with_texture) : faces::load_neutral(catalogue, key, with_texture);
+    if (!require_matrices) return faces::load_neutral(catalogue, key, with_texture);
+    // A face reconstructed from a photo animates with the average base's poses (faces/face_edits.h).
+    std::string poses_from;
+    Face face = faces::load_animatable_face(catalogue, key, with_texture, &poses_from);
+    if (poses_from != "own") progress(face.subject.pseudonym + " has no poses of its own: using the " + poses_from, c.json);
+    return face;
 }
 
 // The result's provenance: where a centre's subject came from.

@@ -24,6 +24,13 @@ processing::PoseBasis average_base(const storage::Catalogue& catalogue, const st
 // transferred basis. `result` (optional) receives the fit and the box scale.
 Face transferred(const processing::PoseBasis& base, Face target, processing::TransferResult* result = nullptr);
 
+// A subject's face to animate: its own poses; a face reconstructed from a photo has none of its own,
+// so it gets the average base's poses transferred onto its neutral (what `transfer --base average`
+// gives it), and `poses_from` (optional) says so. Throws what load_face throws for any other subject
+// without matrices, and Error(kNotFound) naming what to do when no processed subject gives a base.
+Face load_animatable_face(const storage::Catalogue& catalogue, const std::string& subject_key, bool with_texture,
+                          std::string* poses_from = nullptr);
+
 // The average neutral of the catalogue's processed subjects (caricature.h's average_face); `names`
 // receives their pseudonyms.
 Positions average_neutral(const storage::Catalogue& catalogue, std::vector<std::string>* names = nullptr);

@@ -60,6 +60,9 @@ struct TrainingFace {
 // station does not store the camera's intrinsics; the uv carry the registration. #V x 2.
 // Throws Error(kInvalidArgument) when the raw mesh has no uv.
 Pixels registered_pixels(const Mesh& raw_with_uv, const Positions& V, int image_width, int image_height);
+// The pixels of texture coordinates (v up, row 0 of the image at v = 1) in an image of that size:
+// registered_pixels of a mesh whose uv were already computed (texture_coordinates.h). #uv x 2.
+Pixels uv_pixels(const TexCoords& uv, int image_width, int image_height);
 
 // The pinhole camera that best explains 3D -> 2D pairs (linear least squares in f, cx, cy). Throws
 // Error(kInvalidArgument) for fewer than 6 pairs or points behind the camera.
