@@ -15,6 +15,6 @@ add_library(facestation_faces
 add_library(facestation::faces ALIAS facestation_faces)
 target_include_directories(facestation_faces PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(facestation_faces
-  PUBLIC facestation::core facestation::processing facestation::storage
+  PUBLIC facestation::core facestation::processing facestation::speech facestation::storage
   PRIVATE nlohmann_json::nlohmann_json)
 facestation_warnings(facestation_faces)

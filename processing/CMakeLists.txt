@@ -21,9 +21,6 @@ file(READ ${CMAKE_CURRENT_SOURCE_DIR}/data/viseme_recipes.json FACESTATION_VISEM
 configure_file(${CMAKE_CURRENT_SOURCE_DIR}/src/speech_data.h.in
                ${CMAKE_CURRENT_BINARY_DIR}/generated/speech_data.h @ONLY)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS data/phonemes_en.txt data/phonemes_pt.txt data/viseme_recipes.json)
-# libespeak-ng (Debian libespeak-ng-dev) for text to speech with phoneme events (speech_synthesis.cpp).
-find_package(PkgConfig REQUIRED)
-pkg_check_modules(ESPEAK_NG REQUIRED IMPORTED_TARGET espeak-ng)
 
 # PCL only for ICP (and only the components used); it is confined to src/rigid_alignment.cpp.
 find_package(PCL 1.12 REQUIRED COMPONENTS common kdtree search registration)
@@ -56,9 +53,6 @@ add_library(facestation_processing
   src/caricature.cpp
   src/gltf_export.cpp
   src/mesh_render.cpp
-  src/speech.cpp
-  src/speech_synthesis.cpp
-  src/visemes.cpp
   src/nonrigid_refinement.cpp
   src/photometric_refinement.cpp
   src/pca.cpp
@@ -76,7 +70,7 @@ target_include_directories(facestation_processing
 target_link_libraries(facestation_processing
   PUBLIC facestation::core Eigen3::Eigen
   PRIVATE OpenMeshCore OpenMeshTools embree nlohmann_json::nlohmann_json Threads::Threads ${PCL_LIBRARIES}
-          TinyGLTF::TinyGLTF PkgConfig::ESPEAK_NG opencv_core opencv_imgproc opencv_imgcodecs opencv_video
+          TinyGLTF::TinyGLTF opencv_core opencv_imgproc opencv_imgcodecs opencv_video
           ${FACESTATION_CHOLMOD_LIBRARY} dlib::dlib)
 # OpenMesh's headers trip -Wpedantic/-Wextra; they are system headers to us.
 get_target_property(_om_inc OpenMeshCore INTERFACE_INCLUDE_DIRECTORIES)
@@ -88,3 +82,23 @@ target_compile_definitions(facestation_processing PRIVATE _USE_MATH_DEFINES ${PC
 facestation_warnings(facestation_processing)
 # GCC 12 reports a false -Warray-bounds inside Eigen's vectorised Umeyama as PCL instantiates it.
 set_source_files_properties(src/rigid_alignment.cpp PROPERTIES COMPILE_OPTIONS "-Wno-array-bounds")
+
+# facestation::speech: typed text to phonemes and audio (espeak-ng, Debian libespeak-ng-dev), visemes,
+# the coarticulated timeline and the artificial viseme head. Its own target so that the geometry and its
+# tests do not link espeak-ng; the headers sit with processing's (speech.h, visemes.h).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(ESPEAK_NG REQUIRED IMPORTED_TARGET espeak-ng)
+add_library(facestation_speech
+  src/speech.cpp
+  src/speech_synthesis.cpp
+  src/visemes.cpp
+)
+add_library(facestation::speech ALIAS facestation_speech)
+target_include_directories(facestation_speech PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
+target_link_libraries(facestation_speech
+  PUBLIC facestation::processing
+  PRIVATE PkgConfig::ESPEAK_NG OpenMeshCore OpenMeshTools nlohmann_json::nlohmann_json)
+if(_om_inc)
+  target_include_directories(facestation_speech SYSTEM PRIVATE ${_om_inc})
+endif()
+facestation_warnings(facestation_speech)

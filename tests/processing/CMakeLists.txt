@@ -30,7 +30,7 @@ facestation_test(refinement_tests photometric_refinement_test.cpp refine_cli_tes
 target_link_libraries(refinement_tests PRIVATE facestation::processing facestation::sim)
 # Speech: phoneme tables, timeline, the artificial viseme head (one binary: the head is built once).
 facestation_test(speech_tests speech_test.cpp)
-target_link_libraries(speech_tests PRIVATE facestation::processing facestation::sim)
+target_link_libraries(speech_tests PRIVATE facestation::processing facestation::speech facestation::sim)
 # Automatic landmarks (issue 12): its own binary, so that its trained-model fixture is built only by its tests.
 facestation_test(auto_landmarks_tests auto_landmarks_test.cpp)
 target_link_libraries(auto_landmarks_tests PRIVATE facestation::processing facestation::sim)

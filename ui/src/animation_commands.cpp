@@ -51,7 +51,8 @@ Face load_face(const CommonArgs& c, const std::string& key, bool with_texture, b
     // A face reconstructed from a photo animates with the average base's poses (faces/face_edits.h).
     std::string poses_from;
     Face face = faces::load_animatable_face(catalogue, key, with_texture, &poses_from);
-    if (poses_from != "own") progress(face.subject.pseudonym + " has no poses of its own: using the " + poses_from, c.json);
+    // Said even with --json (on stderr): the poses are not the subject's own.
+    if (poses_from != "own") progress(face.subject.pseudonym + " has no poses of its own: using the " + poses_from);
     return face;
 }
 
