@@ -37,9 +37,13 @@ RangeImage decode_range_image(const std::string& bytes, const std::string& sourc
     std::uint32_t w = 0, h = 0;
     std::memcpy(&w, bytes.data() + 8, 4);
     std::memcpy(&h, bytes.data() + 12, 4);
-    if (w == 0 || h == 0 || w > 16384 || h > 16384) throw_error(ErrorCode::kCorrupt, source + ": bad range image size");
-    const std::size_t n = static_cast<std::size_t>(w) * h;
-    if (bytes.size() != 16 + 13 * n) throw_error(ErrorCode::kCorrupt, source + ": truncated or oversized range image body");
+    if (w == 0 || h == 0 || w > kMaxRangeImageSide || h > kMaxRangeImageSide)
+        throw_error(ErrorCode::kCorrupt, source + ": bad range image size " + std::to_string(w) + " x " + std::to_string(h) + " (at most " +
+                                             std::to_string(kMaxRangeImageSide) + " a side)");
+    const std::size_t n = static_cast<std::size_t>(w) * h;  // at most 2^28: no overflow below
+    if (bytes.size() != 16 + 13 * n)
+        throw_error(ErrorCode::kCorrupt, source + ": range image of " + std::to_string(w) + " x " + std::to_string(h) + " needs " +
+                                             std::to_string(16 + 13 * n) + " bytes, the file holds " + std::to_string(bytes.size()));
     RangeImage im;
     im.width = static_cast<int>(w);
     im.height = static_cast<int>(h);
@@ -55,6 +59,10 @@ RangeImage decode_range_image(const std::string& bytes, const std::string& sourc
 void write_range_image(const std::filesystem::path& path, const RangeImage& image) { write_file_atomically(path, encode_range_image(image)); }
 
 RangeImage read_range_image(const std::filesystem::path& path) {
+    std::error_code ec;
+    const auto size = std::filesystem::file_size(path, ec);
+    if (!ec && size > 16 + 13 * kMaxRangeImageSide * kMaxRangeImageSide)
+        throw_error(ErrorCode::kCorrupt, path.string() + ": " + std::to_string(size) + " bytes, larger than any range image");
     return decode_range_image(read_whole_file(path, path.string() + ": no such range image"), path.string());
 }
 

@@ -2,6 +2,8 @@
 // kept out of this header; OpenCV exceptions become facestation::Error here).
 #pragma once
 
+#include <cstddef>
+#include <cstdint>
 #include <filesystem>
 #include <string>
 
@@ -15,7 +17,14 @@ std::string encode_png(const ColourImage& image);
 // Writes a PNG atomically. Throws Error(kIo) naming the path.
 void write_png(const std::filesystem::path& path, const ColourImage& image);
 
-// Decodes PNG (or any format OpenCV reads) bytes to RGB. Throws Error(kCorrupt) naming `source_name`.
+// Limits of the decoder, checked on the header before anything is decoded (the station's camera is
+// 640 x 480; a 24-megapixel photo fits).
+inline constexpr std::uint64_t kMaxImageSide = 16384;
+inline constexpr std::uint64_t kMaxImagePixels = 40'000'000;
+inline constexpr std::size_t kMaxImageFileBytes = std::size_t{256} << 20;  // 256 MiB
+
+// Decodes PNG or JPEG bytes to RGB. Throws Error(kCorrupt) naming `source_name` for another format or a
+// damaged image, Error(kInvalidArgument) for one larger than the limits.
 ColourImage decode_png(const std::string& bytes, const std::string& source_name);
 
 // Reads a PNG (any channel count, converted to RGB). Throws Error(kNotFound/kCorrupt) naming the path.

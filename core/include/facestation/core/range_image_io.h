@@ -8,12 +8,17 @@
 // Floats are stored bit-exact, so a round trip gives the same bytes.
 #pragma once
 
+#include <cstddef>
 #include <filesystem>
 #include <string>
 
 #include "facestation/core/range_image.h"
 
 namespace facestation {
+
+// The largest side a file may declare; the body must then hold exactly 16 + 13 * width * height bytes,
+// checked before anything is allocated.
+inline constexpr std::size_t kMaxRangeImageSide = 16384;
 
 std::string encode_range_image(const RangeImage& image);
 // Throws Error(kCorrupt) for a bad magic, size or truncated body.
