@@ -18,6 +18,7 @@ add_library(facestation_storage
   src/file_store.cpp
   src/catalogue.cpp
   src/catalogue_maintenance.cpp
+  src/worker_lock.cpp
   src/subject_archive.cpp
   src/data_dir.cpp
   src/schema_concepts.cpp

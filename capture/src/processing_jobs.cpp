@@ -6,6 +6,8 @@
 #include <mutex>
 #include <thread>
 
+#include <unistd.h>
+
 #include "facestation/capture/station.h"
 #include "facestation/core/error.h"
 #include "facestation/core/image_io.h"
@@ -171,8 +173,11 @@ SubjectProcessing process_subject_in_catalogue(storage::Catalogue& catalogue, st
 
 std::vector<JobOutcome> run_processing_jobs(const std::filesystem::path& data_dir, const JobRunOptions& options) {
     {
+        // Only jobs whose worker is gone: another live `process` or station keeps its own, and this
+        // run takes the others. Failed jobs get another attempt, up to kMaxJobAttempts in all.
         storage::Catalogue catalogue(data_dir);
-        catalogue.requeue_stale_jobs(0);
+        catalogue.requeue_orphaned_jobs();
+        catalogue.retry_failed_jobs(kMaxJobAttempts);
     }
     std::mutex mutex;
     std::vector<JobOutcome> outcomes;
@@ -184,6 +189,7 @@ std::vector<JobOutcome> run_processing_jobs(const std::filesystem::path& data_di
                 JobOutcome outcome;
                 outcome.job = job->id;
                 if (job->subject) outcome.subject = *job->subject;
+                outcome.attempt = job->attempts;
                 if (options.events) {
                     Event e{EventKind::kProcessing};
                     e.step = "started";
@@ -197,8 +203,17 @@ std::vector<JobOutcome> run_processing_jobs(const std::filesystem::path& data_di
                     outcome.result = process_subject_in_catalogue(catalogue, *job->subject, options.pipeline);
                     outcome.succeeded = true;
                     catalogue.finish_job(job->id, true);
+                } catch (const Error& ex) {
+                    outcome.code = ex.code();
+                    outcome.error = std::string(error_code_name(ex.code())) + ": " + ex.what();
+                    catalogue.finish_job(job->id, false, outcome.error);
+                } catch (const std::bad_alloc&) {
+                    outcome.code = ErrorCode::kInternal;
+                    outcome.error = "internal: out of memory";
+                    catalogue.finish_job(job->id, false, outcome.error);
                 } catch (const std::exception& ex) {
-                    outcome.error = ex.what();
+                    outcome.code = ErrorCode::kInternal;
+                    outcome.error = std::string("internal: ") + ex.what();
                     catalogue.finish_job(job->id, false, outcome.error);
                 }
                 if (options.events) {
@@ -223,6 +238,16 @@ std::vector<JobOutcome> run_processing_jobs(const std::filesystem::path& data_di
     for (auto& t : threads) t.join();
     if (failure) std::rethrow_exception(failure);
     return outcomes;
+}
+
+std::vector<storage::Job> jobs_running_elsewhere(const std::filesystem::path& data_dir) {
+    storage::CatalogueOptions o;
+    o.read_only = true;
+    const storage::Catalogue catalogue(data_dir, o);
+    std::vector<storage::Job> out;
+    for (auto& j : catalogue.jobs())
+        if (j.state == storage::JobState::kRunning && j.worker_pid && *j.worker_pid != ::getpid()) out.push_back(std::move(j));
+    return out;
 }
 
 }  // namespace facestation::capture

@@ -8,6 +8,13 @@
 #include <sstream>
 #include <thread>
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+
 #include "facestation/core/atomic_file.h"
 #include "facestation/core/error.h"
 #include "facestation/core/file_read.h"
@@ -104,6 +111,28 @@ EnrolmentStation::EnrolmentStation(storage::Catalogue& catalogue, StationDevices
     if (options_.state_path.empty()) throw_error(ErrorCode::kInvalidArgument, "station: no state path");
 }
 
+std::vector<storage::ExpectedCapture> acknowledged_captures(const std::filesystem::path& data_dir) {
+    std::vector<storage::ExpectedCapture> out;
+    std::error_code ec;
+    for (const auto& entry : std::filesystem::directory_iterator(data_dir, ec)) {
+        const auto& path = entry.path();
+        if (path.extension() != ".json" || path.filename().string().front() == '.' || !entry.is_regular_file(ec)) continue;
+        if (std::filesystem::file_size(path, ec) > (std::uintmax_t{1} << 20)) continue;  // a state file is a few KB
+        try {
+            const auto j = nlohmann::json::parse(read_whole_file(path, path.string()));
+            if (!j.is_object() || j.value("format", std::string()) != kStateFormat) continue;
+            for (const auto& p : j.at("enrolment").at("poses")) {
+                const std::string id = p.at("capture_id").get<std::string>();
+                if (id.empty() || id.find_first_not_of("0123456789") != std::string::npos || id.size() > 18) continue;
+                out.push_back({storage::CaptureId(std::stoll(id)), path.filename().string() + " (pose " + p.at("pose").get<std::string>() + ")"});
+            }
+        } catch (const std::exception&) {
+            continue;
+        }
+    }
+    return out;
+}
+
 bool EnrolmentStation::has_saved_state(const std::filesystem::path& state_path) {
     std::error_code ec;
     return std::filesystem::is_regular_file(state_path, ec);
@@ -147,7 +176,86 @@ void EnrolmentStation::choose_landmark_model() {
     events_.emit(e);
 }
 
+void EnrolmentStation::lock_state() {
+    if (state_lock_) return;
+    const std::filesystem::path path = options_.state_path.string() + ".lock";
+    const int fd = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd < 0) throw_error(ErrorCode::kIo, "cannot open " + path.string() + ": " + std::strerror(errno));
+    if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
+        char pid[32] = {0};
+        const auto n = ::pread(fd, pid, sizeof pid - 1, 0);
+        ::close(fd);
+        throw_error(ErrorCode::kBusy, "the enrolment in " + options_.state_path.string() + " is being run by process " +
+                                          (n > 0 ? std::string(pid, static_cast<std::size_t>(n)) : std::string("(unknown)")) +
+                                          "; wait for it to end or stop it, then resume");
+    }
+    const std::string pid = std::to_string(::getpid());
+    if (::ftruncate(fd, 0) != 0 || ::pwrite(fd, pid.data(), pid.size(), 0) < 0) {
+        // The lock is what counts; the pid is only for the message above.
+    }
+    state_lock_ = std::shared_ptr<int>(new int(fd), [](int* p) {
+        ::close(*p);
+        delete p;
+    });
+}
+
+std::vector<std::string> EnrolmentStation::find_lost_poses(nlohmann::json& state) {
+    if (!catalogue_.find_subject(subject_)) {
+        bool acknowledged = false;
+        for (const auto& p : state.at("enrolment").at("poses")) acknowledged = acknowledged || !p.at("capture_id").get<std::string>().empty();
+        if (!acknowledged) {
+            // Written in the transaction that was to create the subject, which never committed.
+            std::error_code ec;
+            std::filesystem::remove(options_.state_path, ec);
+            throw_error(ErrorCode::kNotFound, "no enrolment in progress: the one in " + options_.state_path.string() +
+                                                  " stopped as it began and was never recorded (nothing was kept); start it again");
+        }
+        throw_error(ErrorCode::kCorrupt, options_.state_path.string() + " names subject " + std::to_string(subject_.value) +
+                                             ", which the catalogue does not hold: it lost the subject (restore catalogue.db from a backup)");
+    }
+    bool session_known = false;
+    for (const auto& s : catalogue_.sessions(subject_)) session_known = session_known || s.id == session_;
+    const auto captures = session_known ? catalogue_.captures(session_) : std::vector<storage::Capture>{};
+    auto& enrolment = state.at("enrolment");
+    auto& poses = enrolment.at("poses");
+    std::vector<std::string> lost;
+    int first = -1;
+    for (std::size_t i = 0; i < poses.size(); ++i) {
+        auto& p = poses[i];
+        const std::string id = p.at("capture_id").get<std::string>();
+        if (id.empty()) continue;
+        const std::string pose = p.at("pose").get<std::string>();
+        const bool present = std::any_of(captures.begin(), captures.end(),
+                                         [&](const storage::Capture& c) { return std::to_string(c.id.value) == id && c.pose == pose; });
+        if (present) continue;
+        lost.push_back(pose + " (capture " + id + ")");
+        p["status"] = "pending";
+        p["capture_id"] = "";
+        p["attempts"] = 0;
+        p["rejections"] = nlohmann::json::array();
+        p["accepted_by_operator"] = false;
+        p["extra_attempts"] = 0;
+        p["review_pending"] = false;
+        if (first < 0) first = static_cast<int>(i);
+    }
+    if (lost.empty()) return lost;
+    // Taken again from the first lost pose on (advance() skips the poses still accepted).
+    enrolment["step"] = std::string(enrolment_step_name(EnrolmentStep::kPose));
+    enrolment["current"] = first;
+    // The lost rows took their ids' high-water mark with them: no new capture may get one of them.
+    catalogue_.keep_capture_ids_above(storage::CaptureId(state.value("last_capture", std::int64_t{0})));
+    if (!session_known) {
+        catalogue_.write_batch([&] {
+            if (catalogue_.consents(subject_).empty())
+                catalogue_.record_consent(subject_, enrolment.at("purposes").get<std::vector<std::string>>(), options_.operator_name);
+            session_ = catalogue_.open_session({subject_, options_.station_name, options_.operator_name, options_.mode, std::nullopt});
+        });
+    }
+    return lost;
+}
+
 void EnrolmentStation::begin(storage::SubjectId subject, const std::vector<std::string>& purposes) {
+    lock_state();
     if (has_saved_state(options_.state_path))
         throw_error(ErrorCode::kInvalidArgument, "station: an enrolment is in progress (" + options_.state_path.string() + "); resume it");
     catalogue_.subject(subject);  // throws kNotFound
@@ -163,17 +271,31 @@ void EnrolmentStation::begin(storage::SubjectId subject, const std::vector<std::
 }
 
 void EnrolmentStation::resume() {
+    if (!has_saved_state(options_.state_path)) throw_error(ErrorCode::kNotFound, options_.state_path.string() + ": no enrolment in progress");
+    lock_state();  // before anything is read: a second station on this enrolment stops here
     const std::string state = read_whole_file(options_.state_path, options_.state_path.string() + ": no enrolment in progress");
+    std::vector<std::string> lost;
     try {
-        const auto j = nlohmann::json::parse(state);
+        auto j = nlohmann::json::parse(state);
         if (j.at("format") != kStateFormat || j.at("version") != 1)
             throw_error(ErrorCode::kCorrupt, options_.state_path.string() + ": not a station state");
         subject_ = storage::SubjectId(j.at("subject").get<std::int64_t>());
         session_ = storage::SessionId(j.at("session").get<std::int64_t>());
+        lost = find_lost_poses(j);
         enrolment_ = Enrolment::from_json(j.at("enrolment"));
         reconcile_with_catalogue(j.at("last_capture").get<std::int64_t>());
     } catch (const nlohmann::json::exception& e) {
         throw_error(ErrorCode::kCorrupt, options_.state_path.string() + ": " + e.what());
+    }
+    if (!lost.empty()) {
+        summary_.lost_poses = lost;
+        Event e{EventKind::kError};
+        e.step = "resume";
+        std::string names;
+        for (const auto& l : lost) names += (names.empty() ? "" : ", ") + l;
+        e.message = "the catalogue lost " + std::to_string(lost.size()) + " acknowledged pose(s): " + names + "; they are taken again";
+        e.detail = {{"lost", lost}};
+        events_.emit(e);
     }
     choose_landmark_model();
     emit_state();
@@ -506,6 +628,11 @@ StationSummary EnrolmentStation::run() {
         catalogue_.set_session_state(session_, storage::SessionState::kAborted);
     }
     devices_.camera->stop();
+    // The enrolment is over: its lock file goes (while still held, so nobody can take it meanwhile).
+    if (state_lock_ && (enrolment_.step() == EnrolmentStep::kProcessingQueued || enrolment_.step() == EnrolmentStep::kAborted)) {
+        std::error_code ec;
+        std::filesystem::remove(options_.state_path.string() + ".lock", ec);
+    }
     summary_.step = enrolment_.step();
     summary_.landmark_model = landmark_model();
     for (const auto& p : enrolment_.poses()) summary_.accepted += p.status == PoseStatus::kAccepted ? 1 : 0;

@@ -5,12 +5,16 @@
 
 #include <chrono>
 #include <nlohmann/json.hpp>
+#include <map>
 #include <random>
+
+#include <unistd.h>
 
 #include "catalogue_impl.h"
 #include "facestation/core/error.h"
 #include "facestation/storage/sha256.h"
 #include "schema.h"
+#include "worker_lock.h"
 
 namespace facestation::storage {
 
@@ -156,7 +160,27 @@ Catalogue::Impl::Impl(const fs::path& dir, const CatalogueOptions& opts)
     : data_dir(dir), options(opts), files(detail::file_store_path(dir), opts.file_store) {
     const fs::path db_path = detail::database_path(dir);
     std::error_code ec;
-    if (!fs::exists(db_path, ec)) {
+    // A catalogue that is missing or empty beside a file store that holds scans was lost, not never
+    // made: opening it would start a new, empty one, and garbage collection would then take every
+    // scan for an orphan. Nothing opens such a folder (init neither); the database must come back.
+    const auto size_or_zero = [](const fs::path& p) {
+        std::error_code e;
+        const auto n = fs::file_size(p, e);
+        return e ? std::uintmax_t{0} : n;
+    };
+    const bool db_missing = !fs::exists(db_path, ec);
+    const bool db_empty = !db_missing && size_or_zero(db_path) == 0 && size_or_zero(db_path.string() + "-wal") == 0;
+    if (db_missing || db_empty) {
+        const auto stored = files.list().size();
+        if (stored > 0)
+            throw_error(ErrorCode::kCorrupt, db_path.string() + (db_missing ? " is missing" : " is empty (0 bytes)") + " but the file store " +
+                                                 detail::file_store_path(dir).string() + " holds " + std::to_string(stored) +
+                                                 " files: the catalogue was lost or damaged; restore catalogue.db from a backup "
+                                                 "(nothing will start a new catalogue over these files)");
+    }
+    if (db_empty && (!options.create || options.read_only))
+        throw_error(ErrorCode::kCorrupt, db_path.string() + " is empty (0 bytes): not a catalogue (`facestation catalogue init` starts a new one)");
+    if (db_missing) {
         if (!options.create || options.read_only)
             throw_error(ErrorCode::kNotFound,
                         "no catalogue in " + dir.string() + " (run `facestation catalogue init`)");
@@ -528,6 +552,18 @@ Capture Catalogue::capture(CaptureId id) const {
     load_files(*impl_->db, c);
     tx.commit();
     return c;
+}
+
+void Catalogue::keep_capture_ids_above(CaptureId id) {
+    impl_->require_writable();
+    if (impl_->schema_version < 6) return;
+    auto& db = *impl_->db;
+    auto tx = impl_->write();
+    if (db.query_int("SELECT count(*) FROM sqlite_sequence WHERE name = 'captures'") == 0)
+        db.prepare("INSERT INTO sqlite_sequence(name, seq) VALUES ('captures', ?)").bind(1, id.value).run();
+    else
+        db.prepare("UPDATE sqlite_sequence SET seq = max(seq, ?) WHERE name = 'captures'").bind(1, id.value).run();
+    tx.commit();
 }
 
 std::vector<Capture> Catalogue::captures(SessionId session) const {
@@ -984,6 +1020,12 @@ std::optional<Job> Catalogue::claim_job() {
         if (st.step()) job = read_job(st);
         st.run();
     }
+    // Listed as this process's, inside the transaction: a requeuer (also under the write lock) sees
+    // the job running and owned, or queued, never running and nobody's.
+    if (job) {
+        detail::register_job(impl_->data_dir, job->id.value);
+        job->worker_pid = ::getpid();
+    }
     tx.commit();
     return job;
 }
@@ -1000,6 +1042,7 @@ void Catalogue::finish_job(JobId job, bool succeeded, const std::string& error) 
         .run();
     if (db.changes() == 0) throw_error(ErrorCode::kNotFound, "unknown job " + std::to_string(job.value));
     impl_->audit(succeeded ? "job.done" : "job.failed", "job", job.value);
+    detail::unregister_job(impl_->data_dir, job.value);
     tx.commit();
 }
 
@@ -1018,11 +1061,62 @@ int Catalogue::requeue_stale_jobs(TimeMs stale_after_ms) {
     return n;
 }
 
+int Catalogue::requeue_orphaned_jobs() {
+    impl_->require_writable();
+    auto& db = *impl_->db;
+    auto tx = impl_->write();
+    const auto owners = detail::job_owners(impl_->data_dir);
+    std::map<std::int64_t, bool> alive;  // by pid, asked once
+    std::vector<std::int64_t> orphaned;
+    {
+        auto st = db.prepare("SELECT id FROM jobs WHERE state = 'running'");
+        while (st.step()) {
+            const std::int64_t id = st.int64(0);
+            const auto owner = owners.find(id);
+            if (owner == owners.end()) {
+                orphaned.push_back(id);  // nobody lists it: claimed by a worker that died (or an older build)
+                continue;
+            }
+            auto [it, fresh] = alive.try_emplace(owner->second, false);
+            if (fresh) it->second = detail::worker_alive(impl_->data_dir, owner->second);
+            if (!it->second) orphaned.push_back(id);
+        }
+    }
+    for (const auto id : orphaned)
+        db.prepare("UPDATE jobs SET state = 'queued', last_error = 'requeued: its worker stopped', updated_ms = ? WHERE id = ?")
+            .bind(1, now_ms())
+            .bind(2, id)
+            .run();
+    const int n = static_cast<int>(orphaned.size());
+    if (n > 0) impl_->audit("job.requeue", "job", 0, "{\"count\":" + std::to_string(n) + "}");
+    tx.commit();
+    return n;
+}
+
+int Catalogue::retry_failed_jobs(int max_attempts) {
+    impl_->require_writable();
+    auto& db = *impl_->db;
+    auto tx = impl_->write();
+    db.prepare("UPDATE jobs SET state = 'queued', updated_ms = ? WHERE state = 'failed' AND attempts < ?")
+        .bind(1, now_ms())
+        .bind(2, static_cast<std::int64_t>(max_attempts))
+        .run();
+    const int n = static_cast<int>(db.changes());
+    if (n > 0) impl_->audit("job.retry", "job", 0, "{\"count\":" + std::to_string(n) + "}");
+    tx.commit();
+    return n;
+}
+
 std::vector<Job> Catalogue::jobs() const {
     static const std::string sql = "SELECT " + std::string(kJobColumns) + " FROM jobs ORDER BY id";
     auto st = impl_->db->prepare(sql.c_str());
     std::vector<Job> out;
-    while (st.step()) out.push_back(read_job(st));
+    const auto owners = detail::job_owners(impl_->data_dir);
+    while (st.step()) {
+        out.push_back(read_job(st));
+        if (out.back().state != JobState::kRunning) continue;
+        if (const auto it = owners.find(out.back().id.value); it != owners.end()) out.back().worker_pid = it->second;
+    }
     return out;
 }
 

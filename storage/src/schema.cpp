@@ -2,10 +2,13 @@
 // displacement matrices); version 2 adds provenance to displacement matrices, models, the job
 // queue and the audit log; version 3 the kind of a subject and the purpose of a model; version 4
 // what an automatic landmark fit adds to a landmark set (its model, confidences, review state);
-// version 5 the fleet outbox (fleet_sync.h). Never edit a released step: add the next one.
+// version 5 the fleet outbox (fleet_sync.h); version 6 ids that are never reused. Never edit a
+// released step: add the next one.
 #include "schema.h"
 
+#include <algorithm>
 #include <string>
+#include <vector>
 
 #include "facestation/core/error.h"
 #include "facestation/storage/catalogue.h"
@@ -225,12 +228,83 @@ std::string fleet_outbox_triggers() {
     return sql;
 }
 
+// Version 6: ids are never given twice. Without AUTOINCREMENT SQLite hands out max(id) + 1, so after
+// an erasure the next person's capture, session or consent got the erased person's id, and the audit
+// log, which keeps ids after the rows are gone, mixed the two. SQLite can only add AUTOINCREMENT by
+// rebuilding a table: each is copied into a new table whose stored definition differs only in
+// AUTOINCREMENT, and its high-water mark is set to the largest id the table or the audit log ever
+// named. No column changes: the fleet's centre mirrors these tables.
+constexpr const char* kVersion6 = "";
+
+void rebuild_with_autoincrement(Database& db) {
+    // Triggers name the tables being rebuilt: they go first and are made again at the end.
+    std::vector<std::string> triggers;
+    {
+        auto st = db.prepare("SELECT name FROM sqlite_master WHERE type = 'trigger' AND substr(name, 1, 6) = 'fleet_' "
+                             "AND name <> 'fleet_subjects_delete'");
+        while (st.step()) triggers.push_back(st.text(0));
+    }
+    for (const auto& t : triggers) db.exec(("DROP TRIGGER " + t).c_str());
+    struct Table {
+        const char* name;
+        const char* audit_max;  // the largest id of this table the audit log names
+    };
+    constexpr Table kTables[] = {
+        {"consents", "SELECT max(CAST(json_extract(detail, '$.consent') AS INTEGER)) FROM audit_log WHERE action = 'consent.record'"},
+        {"sessions", "SELECT max(target_id) FROM audit_log WHERE target_kind = 'session'"},
+        {"captures", "SELECT max(target_id) FROM audit_log WHERE target_kind = 'capture'"},
+        {"landmark_sets", "SELECT max(CAST(json_extract(detail, '$.set') AS INTEGER)) FROM audit_log WHERE action = 'landmarks.review'"},
+        {"mesh_topologies", nullptr},
+        {"meshes", nullptr},
+        {"displacements", nullptr},
+        {"models", "SELECT max(target_id) FROM audit_log WHERE target_kind = 'model'"},
+        {"jobs", "SELECT max(target_id) FROM audit_log WHERE target_kind = 'job'"},
+        {"audit_log", nullptr},
+    };
+    for (const Table& t : kTables) {
+        const std::string name = t.name;
+        std::string sql, indexes;
+        {
+            auto st = db.prepare("SELECT sql FROM sqlite_master WHERE type = 'table' AND name = ?");
+            st.bind(1, name);
+            if (!st.step()) throw_error(ErrorCode::kCorrupt, "schema 6: table " + name + " is missing");
+            sql = st.text(0);
+        }
+        const std::string head = "CREATE TABLE " + name + "(", key = "id INTEGER PRIMARY KEY,";
+        if (sql.rfind(head, 0) != 0 || sql.find(key) == std::string::npos)
+            throw_error(ErrorCode::kCorrupt, "schema 6: unexpected definition of table " + name);
+        sql.replace(sql.find(key), key.size(), "id INTEGER PRIMARY KEY AUTOINCREMENT,");
+        sql.replace(0, head.size(), "CREATE TABLE new_" + name + "(");
+        std::vector<std::string> index_sql;
+        {
+            auto st = db.prepare("SELECT sql FROM sqlite_master WHERE type = 'index' AND tbl_name = ? AND sql IS NOT NULL");
+            st.bind(1, name);
+            while (st.step()) index_sql.push_back(st.text(0));
+        }
+        db.exec(sql.c_str());
+        db.exec(("INSERT INTO new_" + name + " SELECT * FROM " + name).c_str());
+        db.exec(("DROP TABLE " + name).c_str());
+        db.exec(("ALTER TABLE new_" + name + " RENAME TO " + name).c_str());
+        for (const auto& i : index_sql) db.exec(i.c_str());
+        std::int64_t high = db.query_int(("SELECT coalesce(max(id), 0) FROM " + name).c_str());
+        if (t.audit_max) high = std::max<std::int64_t>(high, db.query_int((std::string("SELECT coalesce((") + t.audit_max + "), 0)").c_str()));
+        db.exec(("DELETE FROM sqlite_sequence WHERE name = '" + name + "'").c_str());
+        db.exec(("INSERT INTO sqlite_sequence(name, seq) VALUES ('" + name + "', " + std::to_string(high) + ")").c_str());
+    }
+    // Subjects had AUTOINCREMENT from the start; their mark still learns from the audit log.
+    db.exec("UPDATE sqlite_sequence SET seq = max(seq, coalesce((SELECT max(target_id) FROM audit_log WHERE target_kind = 'subject'), 0)) "
+            "WHERE name = 'subjects'");
+    if (!triggers.empty()) db.exec(fleet_outbox_triggers().c_str());
+}
+
 struct Step {
     int version;
     const char* sql;
     std::string (*generated_sql)() = nullptr;  // run after sql, in the same transaction
+    void (*rebuild)(Database&) = nullptr;      // run last, with foreign keys off (a table rebuild)
 };
-constexpr Step kSteps[] = {{1, kVersion1}, {2, kVersion2}, {3, kVersion3}, {4, kVersion4}, {5, kVersion5, fleet_outbox_triggers}};
+constexpr Step kSteps[] = {{1, kVersion1}, {2, kVersion2}, {3, kVersion3}, {4, kVersion4}, {5, kVersion5, fleet_outbox_triggers},
+                           {6, kVersion6, nullptr, rebuild_with_autoincrement}};
 
 }  // namespace
 
@@ -246,12 +320,36 @@ void migrate(Database& db, int target, const std::string& actor) {
     for (const Step& step : kSteps) {
         if (step.version > target) break;
         if (step.version <= current) continue;
+        // A rebuild drops tables that others reference: with foreign keys on, the drop would delete
+        // the referencing rows. The pragma has no effect inside a transaction, so it is set outside.
+        if (step.rebuild) {
+            db.exec("PRAGMA foreign_keys = OFF");
+            db.exec("PRAGMA legacy_alter_table = ON");
+        }
+        struct Restore {
+            Database& db;
+            bool on;
+            ~Restore() {
+                if (!on) return;
+                try {
+                    db.exec("PRAGMA legacy_alter_table = OFF");
+                    db.exec("PRAGMA foreign_keys = ON");
+                } catch (...) {
+                }
+            }
+        } restore{db, step.rebuild != nullptr};
         int depth = 0;
         Transaction tx(db, Transaction::Kind::kWrite, depth);
         // Re-read under the write lock: another process may have migrated meanwhile.
         if (db.query_int("PRAGMA user_version") >= step.version) continue;
         db.exec(step.sql);
         if (step.generated_sql) db.exec(step.generated_sql().c_str());
+        if (step.rebuild) {
+            step.rebuild(db);
+            auto st = db.prepare("PRAGMA foreign_key_check");
+            if (st.step()) throw_error(ErrorCode::kCorrupt, "schema " + std::to_string(step.version) + ": a row of " + st.text(0) +
+                                                                " refers to a missing row of " + st.text(2));
+        }
         const std::string set_version = "PRAGMA user_version = " + std::to_string(step.version);
         db.exec(set_version.c_str());
         if (step.version >= 2) {

@@ -203,6 +203,21 @@ SubjectId import_subject(Catalogue& catalogue, const fs::path& folder) {
                             "import: " + rel.get<std::string>() + " is not listed in the manifest");
             return it->second;
         };
+        // Meshes and landmark files are decoded before the transaction too: a damaged or hostile one
+        // stops the import before any file reaches the store (where it would stay as an orphan).
+        std::map<std::string, Mesh> meshes;
+        std::map<std::string, json> landmark_files;
+        for (const auto& s : m.at("sessions"))
+            for (const auto& c : s.at("captures")) {
+                for (const auto& mj : c.at("meshes")) {
+                    const std::string rel = mj.at("path");
+                    MeshReadOptions options;
+                    options.allow_non_manifold = true;
+                    const auto format = rel.size() > 4 && rel.substr(rel.size() - 4) == ".obj" ? MeshFormat::kObj : MeshFormat::kPly;
+                    meshes[rel] = decode_mesh(file(mj.at("path")), format, "import " + rel, options);
+                }
+                for (const auto& l : c.at("landmarks")) landmark_files[l.at("path").get<std::string>()] = json::parse(file(l.at("path")));
+            }
         const json& sj = m.at("subject");
         const std::string pseudonym = sj.at("pseudonym");
         if (catalogue.find_subject(pseudonym))
@@ -251,7 +266,7 @@ SubjectId import_subject(Catalogue& catalogue, const fs::path& folder) {
                     const CaptureId cid = catalogue.add_capture(nc);
                     keys[{nc.pose, nc.attempt}] = cid;
                     for (const auto& l : c.at("landmarks")) {
-                        const json lj = json::parse(file(l.at("path")));
+                        const json& lj = landmark_files.at(l.at("path").get<std::string>());
                         LandmarkSet set;
                         set.capture = cid;
                         set.source = enum_from(l.at("source"), kSources, "landmark source");
@@ -273,12 +288,7 @@ SubjectId import_subject(Catalogue& catalogue, const fs::path& folder) {
                         }
                         catalogue.add_landmarks(set);
                     }
-                    for (const auto& mj : c.at("meshes")) {
-                        file(mj.at("path"));  // listed and verified
-                        MeshReadOptions options;
-                        options.allow_non_manifold = true;
-                        catalogue.put_mesh(cid, mj.at("level"), read_mesh(inside(folder, mj.at("path")), options));
-                    }
+                    for (const auto& mj : c.at("meshes")) catalogue.put_mesh(cid, mj.at("level"), meshes.at(mj.at("path").get<std::string>()));
                 }
                 const SessionState state = enum_from(s.at("state"), kStates, "session state");
                 if (state != SessionState::kOpen) catalogue.set_session_state(sid, state);

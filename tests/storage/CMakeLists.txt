@@ -13,6 +13,7 @@ facestation_test(storage_tests
   failing_write_test.cpp
   erasure_test.cpp
   catalogue_cli_test.cpp
+  damage_test.cpp
 )
 # SQLite directly only for what the API must not offer: building a schema-1 fixture row and
 # poking the database's bytes.

@@ -94,7 +94,7 @@ TEST(CatalogueCli, ErrorsAreOneLineWithTheCodesExitStatus) {
     EXPECT_EQ(r.status, 2);
     r = run_cli(dir, "catalogue import " + (dir / "nowhere").string() + data);
     EXPECT_EQ(r.status, 3);
-    for (const char* sub : {"init", "info", "subjects", "show", "export", "import", "erase", "check", "gc", "backup"}) {
+    for (const char* sub : {"init", "info", "subjects", "show", "export", "import", "erase", "check", "gc", "backup", "jobs"}) {
         r = run_cli(dir, std::string("catalogue ") + sub + " --help");
         EXPECT_EQ(r.status, 0) << sub;
         EXPECT_NE(r.out.find("--data"), std::string::npos) << sub;
@@ -118,6 +118,60 @@ TEST(CatalogueCli, CheckOfADamagedCatalogueExitsCorruptWithOneJsonObject) {
     r = run_cli(dir, "catalogue check" + data);
     EXPECT_EQ(r.status, 4);
     EXPECT_EQ(r.err.rfind("facestation: corrupt: catalogue check found 1 problem", 0), 0u) << r.err;
+}
+
+TEST(CatalogueCli, AnEmptiedCatalogueIsNeverTakenForANewOneByCheckGcOrInit) {
+    TempDir dir;
+    const std::string data = " --data " + (dir / "data").string();
+    {
+        Catalogue cat(dir / "data", create_options());
+        const SessionId s = cat.open_session({cat.add_subject({}), "st", "op", SessionMode::kOperator, {}});
+        for (int k = 0; k < 3; ++k) cat.add_capture(synthetic_capture(s, "pose" + std::to_string(k), 1, 40 + k));
+    }
+    // truncate -s 0 catalogue.db: once migrated by check into an empty catalogue, all scans then removed by gc.
+    std::filesystem::resize_file(dir / "data" / "catalogue.db", 0);
+    std::filesystem::remove(dir / "data" / "catalogue.db-wal");
+    for (const char* sub : {"check --json", "gc", "init", "info"}) {
+        const CliRun r = run_cli(dir, std::string("catalogue ") + sub + data);
+        EXPECT_EQ(r.status, 4) << sub << ": " << r.err;
+        const std::string text = std::string(sub) == "check --json" ? nlohmann::json::parse(r.out)["error"]["message"].get<std::string>() : r.err;
+        EXPECT_NE(text.find("catalogue.db is empty (0 bytes) but the file store"), std::string::npos) << sub << ": " << text;
+        EXPECT_NE(text.find("holds 3 files"), std::string::npos) << text;
+    }
+    EXPECT_EQ(std::filesystem::file_size(dir / "data" / "catalogue.db"), 0u);
+    std::size_t stored = 0;
+    for (const auto& e : std::filesystem::recursive_directory_iterator(dir / "data" / "files")) stored += e.is_regular_file();
+    EXPECT_EQ(stored, 3u);
+}
+
+TEST(CatalogueCli, GcRefusesWhileAnEnrolmentStateFileNamesACaptureTheCatalogueLacks) {
+    TempDir dir;
+    const std::string data = " --data " + (dir / "data").string();
+    CaptureId kept;
+    {
+        Catalogue cat(dir / "data", create_options());
+        const SessionId s = cat.open_session({cat.add_subject({}), "st", "op", SessionMode::kOperator, {}});
+        kept = cat.add_capture(synthetic_capture(s, "neutral", 1, 50));
+        cat.files().put(random_bytes(51, 500));  // the lost joy capture's file, now an "orphan"
+    }
+    const nlohmann::json state{{"format", "facestation-station-state"}, {"version", 1}, {"subject", 1}, {"session", 1}, {"last_capture", kept.value + 1},
+                               {"enrolment", {{"poses", {{{"pose", "neutral"}, {"capture_id", std::to_string(kept.value)}},
+                                                          {{"pose", "joy"}, {"capture_id", std::to_string(kept.value + 1)}}}}}}};
+    std::ofstream(dir / "data" / "enrolment-1.json") << state.dump();
+    CliRun r = run_cli(dir, "catalogue gc" + data);
+    EXPECT_EQ(r.status, 4) << r.err;
+    EXPECT_NE(r.err.find("gc refused: capture " + std::to_string(kept.value + 1) + " acknowledged in enrolment-1.json (pose joy)"), std::string::npos)
+        << r.err;
+    r = run_cli(dir, "catalogue check --json" + data);
+    EXPECT_EQ(r.status, 4);
+    EXPECT_NE(nlohmann::json::parse(r.out)["errors"][0].get<std::string>().find("is missing from the catalogue"), std::string::npos) << r.out;
+    std::filesystem::remove(dir / "data" / "enrolment-1.json");
+    r = run_cli(dir, "catalogue gc --json" + data);
+    ASSERT_EQ(r.status, 0) << r.err;
+    const auto j = nlohmann::json::parse(r.out);
+    EXPECT_EQ(j["files_removed"], 1);
+    EXPECT_EQ(j["quarantine_days"], 7);
+    EXPECT_TRUE(std::filesystem::exists(j["quarantine"].get<std::string>()));
 }
 
 TEST(CatalogueCli, DataDirectoryDefaultsToTheEnvironment) {

@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include "facestation/core/mesh_io.h"
+#include "facestation/storage/sha256.h"
 #include "test_support.h"
 
 namespace facestation::storage {
@@ -122,6 +123,32 @@ TEST(CatalogueSubjectArchive, ImportRefusesATamperedFileAndWritesNothing) {
     }
     Catalogue target(dir / "b", create_options());
     EXPECT_ERROR_CODE(import_subject(target, dir / "out"), ErrorCode::kCorrupt);
+    EXPECT_TRUE(target.subjects().empty());
+    EXPECT_TRUE(target.files().list().empty());
+}
+
+TEST(CatalogueSubjectArchive, ImportOfAHostileMeshIsOneErrorAndLeavesNoOrphanFile) {
+    TempDir dir;
+    Catalogue source(dir / "a", create_options());
+    const auto e = fill(source);
+    export_subject(source, e.subject, dir / "out");
+    // The 307-byte PLY whose vertex count wraps when tripled, in place of the exported mesh, its
+    // checksum updated as an attacker would: once a heap corruption and orphan files in the store.
+    auto manifest = nlohmann::json::parse(slurp(dir / "out" / "manifest.json"));
+    std::string mesh_path;
+    for (const auto& s : manifest["sessions"])
+        for (const auto& c : s["captures"])
+            for (const auto& m : c["meshes"]) mesh_path = m["path"];
+    ASSERT_FALSE(mesh_path.empty());
+    std::string ply = "ply\nformat binary_little_endian 1.0\nelement vertex 6148914691236517206\nproperty float x\nproperty float y\n"
+                      "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n";
+    ply.resize(307, '\x01');
+    std::ofstream(dir / "out" / mesh_path, std::ios::binary | std::ios::trunc) << ply;
+    for (auto& f : manifest["files"])
+        if (f["path"] == mesh_path) f["sha256"] = sha256_hex(ply), f["size"] = ply.size();
+    std::ofstream(dir / "out" / "manifest.json", std::ios::trunc) << manifest.dump();
+    Catalogue target(dir / "b", create_options());
+    EXPECT_ERROR_CODE(import_subject(target, dir / "out"), ErrorCode::kInvalidArgument);
     EXPECT_TRUE(target.subjects().empty());
     EXPECT_TRUE(target.files().list().empty());
 }

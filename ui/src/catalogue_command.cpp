@@ -8,6 +8,7 @@
 #include <iostream>
 #include <memory>
 
+#include "facestation/capture/station.h"
 #include "facestation/core/error.h"
 #include "facestation/storage/catalogue.h"
 #include "facestation/storage/central_catalogue.h"
@@ -43,6 +44,14 @@ st::Catalogue open(const CatalogueArgs& a, bool read_only = false) {
     options.read_only = read_only;
     if (const char* user = std::getenv("USER"); user && *user) options.actor = user;
     return st::Catalogue(data_dir(a), options);
+}
+
+// DATA/sim-truth/<pseudonym>/, where `enrol --sim` keeps the simulated person's truth records.
+void remove_truth_folder(const std::filesystem::path& data, const std::string& pseudonym) {
+    if (pseudonym.empty() || pseudonym.find('/') != std::string::npos || pseudonym == "." || pseudonym == "..") return;
+    std::error_code ec;
+    std::filesystem::remove_all(data / "sim-truth" / pseudonym, ec);
+    if (ec) throw_error(ErrorCode::kIo, "cannot remove " + (data / "sim-truth" / pseudonym).string() + ": " + ec.message());
 }
 
 std::string iso_time(st::TimeMs ms) {
@@ -213,10 +222,21 @@ int run_import(const CatalogueArgs& a) {
 int run_erase(const CatalogueArgs& a) {
     if (!a.yes) throw_error(ErrorCode::kInvalidArgument, "erasure cannot be undone: pass --yes to erase " + a.subject);
     auto c = open(a);
-    const auto s = c.resolve_subject(a.subject);
-    const auto r = c.erase_subject(s.id);
+    std::optional<st::Subject> s;
+    try {
+        s = c.resolve_subject(a.subject);
+    } catch (const Error& e) {
+        // Run again after a busy checkpoint: the subject is gone, the erasure is finished now.
+        if (e.code() != ErrorCode::kNotFound || !c.finish_erasure()) throw;
+        remove_truth_folder(c.data_dir(), a.subject);
+        print(a, {{"finished_erasure", true}}, [&] { std::printf("no subject %s; finished the erasure left unfinished\n", a.subject.c_str()); });
+        return 0;
+    }
+    // The simulator's truth records name the person: they go with the subject.
+    remove_truth_folder(c.data_dir(), s->pseudonym);
+    const auto r = c.erase_subject(s->id);
     print(a,
-          {{"erased", s.id.value},
+          {{"erased", s->id.value},
            {"captures", r.captures},
            {"files", r.files},
            {"displacements", r.displacements},
@@ -225,7 +245,7 @@ int run_erase(const CatalogueArgs& a) {
               std::printf(
                   "erased subject %lld: %lld captures, %lld files, %lld displacement matrices; %lld models "
                   "marked stale\n",
-                  static_cast<long long>(s.id.value), static_cast<long long>(r.captures),
+                  static_cast<long long>(s->id.value), static_cast<long long>(r.captures),
                   static_cast<long long>(r.files), static_cast<long long>(r.displacements),
                   static_cast<long long>(r.models_marked_stale));
           });
@@ -290,14 +310,21 @@ int run_check(const CatalogueArgs& a) {
     if (!a.central.empty()) return run_central_check(a);
     if (!a.store.empty() || !a.secrets.empty())
         throw_error(ErrorCode::kInvalidArgument, "--store and --secrets go with --central");
-    const auto c = open(a);
-    const auto r = c.check(!a.quick);
+    // Read-only: a check never creates, migrates or writes the catalogue it looks at.
+    const auto c = open(a, true);
+    const auto r = c.check(!a.quick, capture::acknowledged_captures(c.data_dir()));
+    json stranded = json::array(), open_sessions = json::array();
+    for (const auto& s : r.stranded_subjects) stranded.push_back(s.value);
+    for (const auto& s : r.open_sessions) open_sessions.push_back(s.value);
     json j{{"ok", r.ok()},
            {"errors", r.errors},
            {"orphan_files", r.orphan_files},
            {"stray_files", r.stray_files},
            {"files_verified", r.files_verified},
-           {"blobs_verified", r.blobs_verified}};
+           {"blobs_verified", r.blobs_verified},
+           {"stranded_subjects", stranded},
+           {"open_sessions", open_sessions},
+           {"temporary_files", r.temporary_files}};
     const std::string problem = r.ok() ? ""
                                        : "catalogue check found " + std::to_string(r.errors.size()) +
                                              " problem(s), the first: " + r.errors.front();
@@ -306,6 +333,11 @@ int run_check(const CatalogueArgs& a) {
     if (!r.ok()) j["error"] = {{"code", error_code_name(ErrorCode::kCorrupt)}, {"message", problem}};
     print(a, j, [&] {
         for (const auto& e : r.errors) std::printf("error: %s\n", e.c_str());
+        for (const auto& s : r.stranded_subjects)
+            std::printf("note: subject %lld has neither consent nor a session (an enrolment stopped as it began)\n", static_cast<long long>(s.value));
+        for (const auto& s : r.open_sessions)
+            std::printf("note: session %lld is still open (an enrolment in progress, or one that stopped)\n", static_cast<long long>(s.value));
+        for (const auto& t : r.temporary_files) std::printf("note: temporary file %s left by an interrupted write\n", t.c_str());
         std::printf("%s: %lld files and %lld blobs verified, %zu orphan files, %zu stray files%s\n",
                     r.ok() ? "ok" : "DAMAGED", static_cast<long long>(r.files_verified),
                     static_cast<long long>(r.blobs_verified), r.orphan_files.size(), r.stray_files.size(),
@@ -318,12 +350,42 @@ int run_check(const CatalogueArgs& a) {
 
 int run_gc(const CatalogueArgs& a) {
     auto c = open(a);
-    const auto r = c.collect_garbage();
-    print(a, {{"files_removed", r.files_removed}, {"bytes_removed", r.bytes_removed}, {"rows_removed", r.rows_removed}},
+    st::GarbageOptions options;
+    options.expected_captures = capture::acknowledged_captures(c.data_dir());
+    const auto r = c.collect_garbage(options);
+    print(a,
+          {{"files_removed", r.files_removed},
+           {"bytes_removed", r.bytes_removed},
+           {"rows_removed", r.rows_removed},
+           {"quarantine", r.quarantine.string()},
+           {"quarantine_days", st::kQuarantineDays},
+           {"quarantine_purged", r.quarantine_purged}},
           [&] {
               std::printf("removed %lld files (%.1f MB) and %lld rows\n", static_cast<long long>(r.files_removed),
                           static_cast<double>(r.bytes_removed) / 1e6, static_cast<long long>(r.rows_removed));
+              if (!r.quarantine.empty())
+                  std::printf("the files are in %s for %lld days (move them back into files/ to undo)\n", r.quarantine.c_str(),
+                              static_cast<long long>(st::kQuarantineDays));
           });
+    return 0;
+}
+
+int run_jobs(const CatalogueArgs& a) {
+    const auto c = open(a, true);
+    json jobs = json::array();
+    for (const auto& j : c.jobs()) {
+        json row{{"id", j.id.value}, {"kind", j.kind}, {"state", std::string(st::to_string(j.state))}, {"attempts", j.attempts}, {"error", j.last_error}};
+        if (j.subject) row["subject"] = j.subject->value;
+        if (j.worker_pid) row["worker_pid"] = *j.worker_pid;
+        jobs.push_back(row);
+    }
+    print(a, {{"jobs", jobs}}, [&] {
+        for (const auto& j : jobs)
+            std::printf("job %lld  %s  subject %s  %s  attempts %d%s%s\n", static_cast<long long>(j["id"].get<std::int64_t>()),
+                        j["kind"].get<std::string>().c_str(), j.contains("subject") ? j["subject"].dump().c_str() : "-",
+                        j["state"].get<std::string>().c_str(), j["attempts"].get<int>(), j["error"].get<std::string>().empty() ? "" : "  ",
+                        j["error"].get<std::string>().c_str());
+    });
     return 0;
 }
 
@@ -359,7 +421,8 @@ void add_catalogue_command(CLI::App& app, int& exit_status) {
         {"check",
          "Integrity check: database, foreign keys, blobs, file checksums, orphans (--central: the fleet's centre)",
          run_check, false, false, false},
-        {"gc", "Remove files and rows nothing references", run_gc, false, false, false},
+        {"gc", "Remove files and rows nothing references (into DATA/quarantine for a week; refused while the catalogue looks damaged)", run_gc, false, false, false},
+        {"jobs", "List the processing jobs: state, attempts, last error", run_jobs, false, false, false},
         {"backup", "Online backup of the database to FILE (SQLite backup API)", run_backup, false, false, true},
     };
     for (const Spec& spec : specs) {

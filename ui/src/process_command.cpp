@@ -39,16 +39,43 @@ void run(const ProcessArgs& a) {
     o.pipeline.refine = refine;
     o.events = &events;
     const auto outcomes = capture::run_processing_jobs(dir, o);
+    const auto elsewhere = capture::jobs_running_elsewhere(dir);
+    const capture::JobOutcome* first_failure = nullptr;
     int failed = 0;
     nlohmann::json jobs = nlohmann::json::array();
     for (const auto& j : outcomes) {
+        if (!j.succeeded && !first_failure) first_failure = &j;
         failed += j.succeeded ? 0 : 1;
         jobs.push_back({{"job", j.job.value}, {"subject", j.subject.value}, {"succeeded", j.succeeded}, {"error", j.error},
-                        {"total_ms", j.result.times.total_ms()}});
+                        {"attempt", j.attempt}, {"total_ms", j.result.times.total_ms()}});
     }
-    if (a.json) std::cout << nlohmann::json{{"jobs", jobs}}.dump() << std::endl;
-    else std::printf("%zu jobs run, %d failed\n", outcomes.size(), failed);
-    if (failed > 0) throw_error(ErrorCode::kInternal, std::to_string(failed) + " processing jobs failed (see facestation catalogue info)");
+    nlohmann::json running = nlohmann::json::array();
+    for (const auto& j : elsewhere)
+        running.push_back({{"job", j.id.value}, {"subject", j.subject ? j.subject->value : 0}, {"worker_pid", *j.worker_pid}});
+    if (a.json) {
+        std::cout << nlohmann::json{{"jobs", jobs}, {"running_elsewhere", running}}.dump() << std::endl;
+    } else {
+        std::printf("%zu jobs run, %d failed\n", outcomes.size(), failed);
+        // A second `process` beside a running one: say what it left to the other, rather than run it twice.
+        for (const auto& j : elsewhere)
+            std::printf("job %lld (subject %lld) is being processed by process %lld; not run again here\n", static_cast<long long>(j.id.value),
+                        static_cast<long long>(j.subject ? j.subject->value : 0), static_cast<long long>(*j.worker_pid));
+    }
+    // Jobs that used their attempts stay failed: said, so that "0 jobs run" never hides them.
+    {
+        storage::CatalogueOptions ro;
+        ro.read_only = true;
+        for (const auto& j : storage::Catalogue(dir, ro).jobs())
+            if (j.state == storage::JobState::kFailed && j.attempts >= capture::kMaxJobAttempts)
+                progress("job " + std::to_string(j.id.value) + " (subject " + std::to_string(j.subject ? j.subject->value : 0) + ") failed " +
+                             std::to_string(j.attempts) + " times and is not retried; the last error: " + j.last_error,
+                         a.json);
+    }
+    if (first_failure)
+        throw_error(first_failure->code, std::to_string(failed) + " processing job(s) failed; job " + std::to_string(first_failure->job.value) +
+                                             " (subject " + std::to_string(first_failure->subject.value) + ", attempt " +
+                                             std::to_string(first_failure->attempt) + " of " + std::to_string(capture::kMaxJobAttempts) +
+                                             "): " + first_failure->error + " (`facestation process` tries it again; `facestation catalogue jobs` lists the jobs)");
 }
 
 void add_process_command(CLI::App& app, int& exit_status) {

@@ -38,6 +38,10 @@ std::optional<PendingEnrolment> pending_enrolment(const std::filesystem::path& d
     return std::nullopt;
 }
 
+SimEnrolmentResult finish_sim_enrolment(capture::EnrolmentStation& station, const std::shared_ptr<sim::SimulatedSubject>& subject,
+                                        const std::string& pseudonym, const std::filesystem::path& state_path,
+                                        const std::filesystem::path& sidecar);
+
 }  // namespace
 
 SimEnrolmentResult run_sim_enrolment(storage::Catalogue& catalogue, const SimEnrolmentOptions& o, capture::EventBus& events) {
@@ -71,30 +75,25 @@ SimEnrolmentResult run_sim_enrolment(storage::Catalogue& catalogue, const SimEnr
     local.subscribe([&events](const capture::Event& e) { events.emit(e); });
 
     storage::SubjectId id;
+    std::string pseudonym;
     if (pending) {
         id = pending->subject;
-    } else {
-        storage::NewSubject ns;
-        ns.display_name = "simulated person " + std::to_string(seed);
-        id = catalogue.add_subject(ns);
+        if (const auto known = catalogue.find_subject(id)) pseudonym = known->pseudonym;
     }
-    const std::string pseudonym = catalogue.subject(id).pseudonym;
 
     capture::StationOptions options;
     options.time_scale = o.time_scale;
     options.countdown_s = o.countdown_s;
     options.operator_name = "simulated operator";
-    options.state_path = pending ? pending->state : catalogue.data_dir() / ("enrolment-" + std::to_string(id.value) + ".json");
+    if (pending) options.state_path = pending->state;
     if (!o.poses.empty()) options.plan.poses = o.poses;
     if (o.kiosk) options.mode = storage::SessionMode::kKiosk;
     options.auto_landmarks = o.auto_landmarks;
     options.auto_landmarks_min_subjects = o.auto_landmarks_min_subjects;
     options.auto_landmarks_model = o.landmarks_model;
     if (o.landmark_review_below >= 0.0) options.auto_landmark_fit.review_below = o.landmark_review_below;
-    const std::filesystem::path sidecar = options.state_path.string() + ".sim";
-    if (!pending) write_file_atomically(sidecar, nlohmann::json{{"subject", id.value}, {"seed", seed}}.dump() + "\n");
-    const std::filesystem::path truth_dir = o.truth_dir.empty() ? std::filesystem::path() : o.truth_dir / pseudonym;
-    if (!truth_dir.empty()) std::filesystem::create_directories(truth_dir);
+    std::filesystem::path sidecar = pending ? std::filesystem::path(pending->state.string() + ".sim") : std::filesystem::path();
+    std::shared_ptr<std::filesystem::path> truth_dir = std::make_shared<std::filesystem::path>();
     const double sigma = o.click_sigma_mm;
     // Every scan's truth is kept under the catalogue's attempt number as soon as it is taken, before
     // the capture is stored (whoever places its landmarks), so a stored capture always has its truth.
@@ -103,7 +102,7 @@ SimEnrolmentResult run_sim_enrolment(storage::Catalogue& catalogue, const SimEnr
         if (history.empty()) throw_error(ErrorCode::kInternal, "simulation: no scan taken");
         auto truth = history.back().truth;
         truth.attempt = attempt;
-        if (!truth_dir.empty()) sim::write_truth_record(truth_dir / (pose + "-" + std::to_string(attempt) + ".json"), truth);
+        if (!truth_dir->empty()) sim::write_truth_record(*truth_dir / (pose + "-" + std::to_string(attempt) + ".json"), truth);
     };
     // The simulated operator clicks on the scan just taken (or corrects an unsure automatic fit).
     auto placer = [subject, sigma](const std::string& pose, int attempt, const processing::ScanMesh& raw) {
@@ -121,18 +120,58 @@ SimEnrolmentResult run_sim_enrolment(storage::Catalogue& catalogue, const SimEnr
     };
     // After three spoilt attempts the operator keeps the last one: the figures show what it cost.
     auto policy = [](const capture::PoseRecord&) { return capture::OperatorDecision::kAcceptAnyway; };
-    capture::EnrolmentStation station(catalogue, {scanner.get(), lights.get(), camera.get()}, options, local, placer, policy);
-    station.set_scan_observer(observer);
-    if (pending) station.resume();
-    else station.begin(id, {"capture", "research"});
+    const auto open_truth_dir = [&] {
+        *truth_dir = o.truth_dir.empty() ? std::filesystem::path() : o.truth_dir / pseudonym;
+        if (!truth_dir->empty()) std::filesystem::create_directories(*truth_dir);
+    };
+    if (pending) {
+        capture::EnrolmentStation station(catalogue, {scanner.get(), lights.get(), camera.get()}, options, local, placer, policy);
+        station.set_scan_observer(observer);
+        try {
+            station.resume();
+        } catch (const Error& e) {
+            // An enrolment that stopped as it began was never recorded: its files go with it.
+            if (e.code() == ErrorCode::kNotFound) std::filesystem::remove(sidecar);
+            throw;
+        }
+        open_truth_dir();
+        return finish_sim_enrolment(station, subject, pseudonym, options.state_path, sidecar);
+    }
+    // A new person: the subject, the sidecar, the consent, the session and the state file in one
+    // transaction, so that a crash leaves either all of them or nothing the catalogue acknowledged
+    // (a state file of an uncommitted subject, which resume recognises and removes).
+    std::optional<capture::EnrolmentStation> station;
+    catalogue.write_batch([&] {
+        storage::NewSubject ns;
+        ns.display_name = "simulated person " + std::to_string(seed);
+        id = catalogue.add_subject(ns);
+        pseudonym = catalogue.subject(id).pseudonym;
+        options.state_path = catalogue.data_dir() / ("enrolment-" + std::to_string(id.value) + ".json");
+        sidecar = options.state_path.string() + ".sim";
+        // The id is new, so a state file under its name is a leftover of such an uncommitted begin.
+        std::filesystem::remove(options.state_path);
+        write_file_atomically(sidecar, nlohmann::json{{"subject", id.value}, {"seed", seed}}.dump() + "\n");
+        station.emplace(catalogue, capture::StationDevices{scanner.get(), lights.get(), camera.get()}, options, local, placer, policy);
+        station->set_scan_observer(observer);
+        station->begin(id, {"capture", "research"});
+    });
+    open_truth_dir();
+    return finish_sim_enrolment(*station, subject, pseudonym, options.state_path, sidecar);
+}
+
+namespace {
+SimEnrolmentResult finish_sim_enrolment(capture::EnrolmentStation& station, const std::shared_ptr<sim::SimulatedSubject>& subject,
+                                        const std::string& pseudonym, const std::filesystem::path& state_path,
+                                        const std::filesystem::path& sidecar) {
     SimEnrolmentResult result;
     result.summary = station.run();
     result.pseudonym = pseudonym;
     result.scans = subject->history();
-    std::filesystem::remove(options.state_path);
+    std::filesystem::remove(state_path);
     std::filesystem::remove(sidecar);
     return result;
 }
+}  // namespace
 
 std::vector<sim::SubjectEvalInput> load_eval_inputs(const std::filesystem::path& data_dir, const std::filesystem::path& truth_dir) {
     storage::CatalogueOptions co;

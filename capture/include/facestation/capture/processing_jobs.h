@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "facestation/capture/events.h"
+#include "facestation/core/error.h"
 #include "facestation/processing/pipeline.h"
 #include "facestation/storage/catalogue.h"
 #include "facestation/storage/processing_results.h"
@@ -77,12 +78,21 @@ struct JobOutcome {
     storage::JobId job;
     storage::SubjectId subject;
     bool succeeded = false;
-    std::string error;
+    std::string error;                      // "<code>: <message>", as the job row keeps it
+    ErrorCode code = ErrorCode::kInternal;  // of the failure (when !succeeded)
+    int attempt = 0;                        // 1 for the first run of the job
     SubjectProcessing result;
 };
 
-// Requeues jobs a killed worker left running, then runs queued jobs until none is left. A failing
-// job is marked failed with its error; the others go on.
+// How often a failed job is run in all before it stays failed (a full disk clears; a corrupt scan does not).
+inline constexpr int kMaxJobAttempts = 3;
+
+// Requeues the jobs whose worker process is gone (never one a live process runs) and the failed jobs
+// with attempts left, then runs queued jobs until none is left. A failing job is marked failed with its
+// error and code; the others go on.
 std::vector<JobOutcome> run_processing_jobs(const std::filesystem::path& data_dir, const JobRunOptions& options = {});
+
+// Jobs other live processes are running (what a `process` run that found nothing to do waits for).
+std::vector<storage::Job> jobs_running_elsewhere(const std::filesystem::path& data_dir);
 
 }  // namespace facestation::capture

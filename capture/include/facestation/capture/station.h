@@ -23,6 +23,7 @@
 #include <filesystem>
 #include <functional>
 #include <map>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -92,7 +93,14 @@ struct StationSummary {
     int landmark_reviews = 0;                       // of those, corrected by the operator during the enrolment
     int reviews_pending = 0;                        // of those, stored flagged for a later review (kiosk)
     int landmark_fallbacks = 0;                     // fits that failed outright, placed by the placer instead
+    std::vector<std::string> lost_poses;            // acknowledged in the state file, missing from the catalogue, taken again
 };
+
+// The captures the enrolment state files in `data_dir` (any *.json of the station state format, the
+// CLI's enrolment-N.json and the server's alike) acknowledged: every pose's accepted capture. A state
+// file that does not parse is skipped (it is no acknowledgement). For check and gc, which must not
+// take those captures' files for orphans when the catalogue lost their rows.
+std::vector<storage::ExpectedCapture> acknowledged_captures(const std::filesystem::path& data_dir);
 
 class EnrolmentStation {
 public:
@@ -105,7 +113,13 @@ public:
     // A new enrolment: records consent for the subject (the catalogue's and the state machine's) and
     // opens a session. Throws Error(kInvalidArgument) if a state file exists already (resume it instead).
     void begin(storage::SubjectId subject, const std::vector<std::string>& purposes);
-    // Picks up the enrolment in state_path. Throws Error(kNotFound) when there is none.
+    // Picks up the enrolment in state_path. Throws Error(kNotFound) when there is none. Every capture
+    // the state file acknowledged is looked up in the catalogue first: poses whose capture is missing
+    // (a damaged database lost it) are named in an kError event and in the summary's lost_poses, and
+    // taken again; their ids are not given again. Throws Error(kCorrupt) when the catalogue lost the
+    // subject itself.
+    // begin() and resume() hold a lock on the state file (state_path + ".lock") for the station's
+    // life: a second station on the same enrolment gets Error(kBusy), before any device is touched.
     void resume();
     static bool has_saved_state(const std::filesystem::path& state_path);
 
@@ -122,6 +136,9 @@ private:
     void save() const;
     void emit_state();
     void reconcile_with_catalogue(std::int64_t last_known_capture);
+    void lock_state();
+    // Poses of the saved state whose capture the catalogue lacks: reset in `state` to be taken again.
+    std::vector<std::string> find_lost_poses(nlohmann::json& state);
     void check_devices();
     void choose_landmark_model();
     // The landmarks of the scan just taken: the model's fit (fit_set gets its set), corrected by the
@@ -146,6 +163,7 @@ private:
     std::optional<processing::CorrespondedScan> neutral_;
     std::map<std::string, std::string> device_serials_;  // read once at the device check, stored with every capture
     StationSummary summary_;
+    std::shared_ptr<int> state_lock_;  // the descriptor holding the state file's lock
 };
 
 // The raw files of a capture as the station stores them: role "range" (.fsr), "colour" (png, the

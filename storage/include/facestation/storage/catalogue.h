@@ -31,7 +31,7 @@
 
 namespace facestation::storage {
 
-inline constexpr int kSchemaVersion = 5;
+inline constexpr int kSchemaVersion = 6;
 
 // The database file operations fault injection can fail (database, WAL and journals alike).
 enum class DatabaseStep { kWrite, kSync, kTruncate };
@@ -81,13 +81,36 @@ struct CheckReport {
     std::vector<std::string> stray_files;   // temporaries and foreign files in the store
     std::int64_t files_verified = 0;
     std::int64_t blobs_verified = 0;
+    // Left by an interrupted enrolment, not damage: subjects with neither consent nor a session,
+    // sessions still open, and temporary files (".name.tmp*") beside the database in the data folder.
+    std::vector<SubjectId> stranded_subjects;
+    std::vector<SessionId> open_sessions;
+    std::vector<std::string> temporary_files;
     bool ok() const { return errors.empty(); }
 };
 
+// A capture someone acknowledged (an enrolment's state file names it) and who did.
+struct ExpectedCapture {
+    CaptureId id;
+    std::string source;  // e.g. "enrolment-3.json (pose joy)"
+};
+
+struct GarbageOptions {
+    // gc refuses to remove anything while one of these is missing from the catalogue: the database
+    // lost acknowledged writes, and its unreferenced files are the only copy of those scans.
+    std::vector<ExpectedCapture> expected_captures;
+};
+
+// Files gc removes are moved to <data dir>/quarantine/gc-<time ms>/ and deleted by a later gc after
+// this long, so that a mistaken collection can still be undone by moving them back.
+inline constexpr std::int64_t kQuarantineDays = 7;
+
 struct GarbageReport {
-    std::int64_t files_removed = 0;
+    std::int64_t files_removed = 0;  // moved to the quarantine (or, for an erasure's files, deleted)
     std::int64_t bytes_removed = 0;
     std::int64_t rows_removed = 0;  // raw_files and topologies nothing references
+    std::filesystem::path quarantine;       // where this run moved its files; empty when none
+    std::int64_t quarantine_purged = 0;     // older quarantine folders deleted
 };
 
 struct ErasureReport {
@@ -136,6 +159,9 @@ public:
     // Stores the files, then the capture, in one transaction. Throws kNotFound (unknown session),
     // kInvalidArgument ("duplicate capture: ..." for a (session, pose, attempt) already present).
     CaptureId add_capture(const NewCapture& capture);
+    // No capture id up to `id` is given again (schema 6 on): for a resume that found acknowledged
+    // captures missing, whose loss took the id counter with it.
+    void keep_capture_ids_above(CaptureId id);
     Capture capture(CaptureId id) const;  // throws kNotFound
     std::vector<Capture> captures(SessionId session) const;
     std::vector<Capture> subject_captures(SubjectId subject) const;
@@ -175,6 +201,14 @@ public:
     // Jobs left running by a worker that died: those not updated for stale_after_ms go back to the
     // queue (0: every running job, when no other worker can be alive). Returns how many.
     int requeue_stale_jobs(TimeMs stale_after_ms);
+    // Jobs whose worker process is gone go back to the queue: claim_job lists the job in the claiming
+    // process's worker file (<data dir>/workers/<pid>.lock), which that process holds locked while it
+    // lives, so a job another live process runs is left alone whatever its age. A running job no file
+    // lists counts as orphaned. Returns how many were requeued.
+    int requeue_orphaned_jobs();
+    // Failed jobs tried fewer than max_attempts times go back to the queue (a full disk, a device
+    // that came back); the attempt count goes on from where it was. Returns how many.
+    int retry_failed_jobs(int max_attempts);
     std::vector<Job> jobs() const;
 
     std::vector<AuditEntry> audit_log(int limit = 100) const;  // newest first
@@ -185,23 +219,33 @@ public:
 
     // --- operations (catalogue_maintenance.cpp)
     // integrity_check, foreign_key_check, every blob's header and checksum, every referenced file's
-    // SHA-256 (verify_files), and the orphans of the file store.
-    CheckReport check(bool verify_files = true) const;
+    // SHA-256 (verify_files), the audit log's count of captures against the rows, every expected
+    // capture, and the orphans of the file store; stranded subjects, open sessions, temporary files.
+    CheckReport check(bool verify_files = true, const std::vector<ExpectedCapture>& expected = {}) const;
     // Online copy of the database with the SQLite backup API (readers and writers may go on).
     // The file store is not copied: it is append-only and content-addressed, so rsync it after.
     void backup(const std::filesystem::path& destination) const;
-    // Removes raw files and topologies no row references, and stray temporaries, then empties the
-    // WAL if no reader holds it; this also completes an erasure that a crash interrupted.
-    GarbageReport collect_garbage();
+    // Removes raw files and topologies no row references, and stray temporaries (files into the
+    // quarantine, see kQuarantineDays), then empties the WAL if no reader holds it; this also completes
+    // an erasure that a crash interrupted (those files are deleted at once). Refuses with
+    // Error(kCorrupt), removing nothing, when the database fails its integrity check, holds fewer
+    // captures than its audit log records (added minus erased), or misses an expected capture.
+    GarbageReport collect_garbage(const GarbageOptions& options = {});
     // Erases a subject: its rows, its files, then secure_delete + checkpoint(TRUNCATE) + VACUUM so
     // that no byte of it remains in the database or its WAL. Models trained on it are marked stale.
     // The audit log records the erasure with ids and counts only. Throws kNotFound, kBusy (other
     // connections kept the WAL from being emptied; the rows are gone, run erase again for the rest).
     ErasureReport erase_subject(SubjectId subject);
+    // Finishes an erasure that a crash or a busy checkpoint left unfinished (its files removed, the
+    // database rebuilt and its WAL emptied). Returns false when none was pending. Throws kBusy as
+    // erase_subject does.
+    bool finish_erasure();
 
     struct Impl;
 
 private:
+    std::int64_t remove_erased_files(const std::vector<std::string>& candidates);
+    void finish_erasure_checkpoint(std::int64_t subject_id);
     std::unique_ptr<Impl> impl_;
 };
 

@@ -202,6 +202,7 @@ struct Job {
     std::string last_error;
     TimeMs created_ms = 0;
     TimeMs updated_ms = 0;
+    std::optional<std::int64_t> worker_pid;  // running: the process running it (from its worker file)
 };
 
 struct AuditEntry {
