@@ -53,6 +53,9 @@ add_library(facestation_processing
   src/pipeline.cpp
   src/animation.cpp
   src/transfer.cpp
+  src/mesh_quality.cpp
+  src/displacement_fill.cpp
+  src/deformation_transfer.cpp
   src/caricature.cpp
   src/gltf_export.cpp
   src/mesh_render.cpp

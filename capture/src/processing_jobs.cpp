@@ -142,7 +142,12 @@ SubjectComputation compute_subject_results(const SubjectInputs& inputs, const Ra
               {"icp_rms_mm", pose.alignment.icp_rms_mm},
               {"converged", pose.alignment.converged},
               {"expression_to_neutral", transform}}},
-            {"quality", quality_json(pose.quality)}};
+            {"quality", quality_json(pose.quality)},
+            // The stored matrix is the filled one; its folds and the raw matrix's (processing/README.md).
+            {"mesh_quality", nlohmann::json::parse(processing::mesh_quality_json(pose.mesh_quality))},
+            {"raw_mesh_quality", nlohmann::json::parse(processing::mesh_quality_json(pose.raw_mesh_quality))},
+            {"fill", {{"enabled", options.fill}, {"filled_vertices", pose.filled},
+                      {"untrusted", pose.reliability.untrusted}, {"partly_trusted", pose.reliability.partly}}}};
         storage::NewDisplacements d;
         d.subject = inputs.subject;
         d.pose = pose.pose;

@@ -43,6 +43,7 @@ namespace {
 struct RegionTables {
     std::array<Eigen::SparseMatrix<double, Eigen::RowMajor>, 5> weights;
     std::array<std::vector<FaceRegion>, 5> regions;
+    std::array<Triangles, 5> triangles;
 };
 
 const RegionTables& tables() {
@@ -59,6 +60,7 @@ const RegionTables& tables() {
                 F = s.F;
             }
             out.weights[static_cast<std::size_t>(level)] = W;
+            out.triangles[static_cast<std::size_t>(level)] = F;
             auto& regions = out.regions[static_cast<std::size_t>(level)];
             regions.resize(static_cast<std::size_t>(W.rows()));
             for (Eigen::Index v = 0; v < W.rows(); ++v) {
@@ -87,6 +89,11 @@ void check_level(int level) {
 const Eigen::SparseMatrix<double, Eigen::RowMajor>& landmark_weights(int level) {
     check_level(level);
     return tables().weights[static_cast<std::size_t>(level)];
+}
+
+const Triangles& corresponded_triangles(int level) {
+    check_level(level);
+    return tables().triangles[static_cast<std::size_t>(level)];
 }
 
 const std::vector<FaceRegion>& vertex_regions(int level) {

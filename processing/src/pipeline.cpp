@@ -100,12 +100,30 @@ PoseResult relate_to_neutral(const CorrespondedScan& expression, const Correspon
                                           alignment);
     out.times.alignment_ms = ms_since(start);
     start = std::chrono::steady_clock::now();
-    out.displacement = displacement_matrix(expression.correspondence.mesh.V, neutral.correspondence.mesh.V,
-                                           out.alignment.expression_to_neutral);
-    out.aligned = neutral.correspondence.mesh.V + out.displacement;
+    const Positions& N = neutral.correspondence.mesh.V;
+    const Triangles& F = neutral.correspondence.mesh.F;
+    out.raw_displacement = displacement_matrix(expression.correspondence.mesh.V, N, out.alignment.expression_to_neutral);
+    out.aligned = N + out.raw_displacement;
+    out.raw_mesh_quality = measure_mesh_quality(N, out.aligned, F);
+    if (options.fill) {
+        const SurfaceQuery neutral_scan(neutral.raw.mesh.V, neutral.raw.mesh.F);
+        const SurfaceQuery expression_scan(expression.raw.mesh.V, expression.raw.mesh.F);
+        const VertexReliability reliability =
+            vertex_reliability(F, out.raw_displacement, {&N, &neutral.correspondence.fallback, &neutral_scan},
+                               {&expression.correspondence.mesh.V, &expression.correspondence.fallback, &expression_scan},
+                               options.reliability);
+        FilledDisplacements filled = fill_displacements(N, F, out.raw_displacement, reliability, options.fill_options);
+        out.displacement = std::move(filled.D);
+        out.reliability = std::move(filled.reliability);
+        out.filled = filled.filled;
+        out.mesh_quality = measure_mesh_quality(N, N + out.displacement, F);
+    } else {
+        out.displacement = out.raw_displacement;
+        out.mesh_quality = out.raw_mesh_quality;
+    }
     out.times.displacement_ms = ms_since(start);
-    const Positions normals = vertex_normals(neutral.correspondence.mesh.V, neutral.correspondence.mesh.F);
-    out.quality = check_against_neutral(expression.pose, out.displacement, out.aligned, options.quality, &normals);
+    const Positions normals = vertex_normals(N, F);
+    out.quality = check_against_neutral(expression.pose, out.raw_displacement, out.aligned, options.quality, &normals);
     return out;
 }
 

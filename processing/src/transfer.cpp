@@ -73,6 +73,16 @@ Eigen::Isometry3d fit_corresponded(const Positions& moving, const Positions& fix
     return rigid_fit(rows_of(moving, stable), rows_of(fixed, stable));
 }
 
+std::optional<TransferMethod> parse_transfer_method(std::string_view name) {
+    if (name == "box") return TransferMethod::kBoundingBox;
+    if (name == "deformation") return TransferMethod::kDeformation;
+    return std::nullopt;
+}
+
+const char* transfer_method_name(TransferMethod method) {
+    return method == TransferMethod::kDeformation ? "deformation" : "box";
+}
+
 TransferResult transfer_poses(const PoseBasis& base, const Positions& target_neutral, const TransferOptions& options) {
     validate_pose_basis(base);
     if (target_neutral.rows() != base.neutral.rows())
@@ -90,7 +100,22 @@ TransferResult transfer_poses(const PoseBasis& base, const Positions& target_neu
     r.target.neutral = target_neutral;
     r.target.names = base.names;
     r.target.displacements.reserve(base.displacements.size());
-    for (const Positions& M : base.displacements) r.target.displacements.push_back(rotated(to_target, scaled(M, r.scale)));
+    if (options.method == TransferMethod::kBoundingBox) {
+        for (const Positions& M : base.displacements) r.target.displacements.push_back(rotated(to_target, scaled(M, r.scale)));
+        return r;
+    }
+    if (target_neutral.rows() != kTableOne[4].vertices)
+        invalid("deformation transfer needs the " + std::to_string(kTableOne[4].vertices) + "-vertex corresponded mesh, got " +
+                std::to_string(target_neutral.rows()) + " vertices");
+    // Everything in the base's frame: the gradients are the base's; the stable vertices (which barely
+    // move) fix the translation the gradients leave free, with the box-scaled displacement there.
+    static const std::vector<int> anchors = stable_vertices();
+    const DeformationTransfer dt(base.neutral, transformed(r.target_to_base, target_neutral), corresponded_triangles(), anchors,
+                                 options.deformation);
+    for (const Positions& M : base.displacements) {
+        const Positions anchored = scaled(rows_of(M, anchors), r.scale);
+        r.target.displacements.push_back(rotated(to_target, dt.transfer(M, anchored)));
+    }
     return r;
 }
 

@@ -3,6 +3,9 @@
 
 #include "facestation/core/error.h"
 #include "facestation/processing/base_face.h"
+#include "facestation/processing/correspondence.h"
+#include "facestation/processing/face_regions.h"
+#include "facestation/processing/pose_alignment.h"
 #include "facestation/processing/rigid_alignment.h"
 #include "facestation/sim/correspondence_eval.h"
 
@@ -11,11 +14,89 @@ namespace {
 
 nlohmann::json figure(const DistanceStats& s) { return {{"mean", s.mean}, {"p95", s.p95}, {"max", s.max}, {"count", s.count}}; }
 
+// |A - B| per vertex, summarised per processing face region (FaceRegion order).
+std::vector<DistanceStats> region_errors(const Positions& A, const Positions& B) {
+    std::vector<std::vector<double>> e(processing::kFaceRegionCount);
+    if (A.rows() != processing::kTableOne[4].vertices) return {};
+    const auto& regions = processing::vertex_regions(4);
+    for (Eigen::Index i = 0; i < A.rows(); ++i) e[static_cast<std::size_t>(regions[static_cast<std::size_t>(i)])].push_back((A.row(i) - B.row(i)).norm());
+    std::vector<DistanceStats> out;
+    for (auto& v : e) out.push_back(summarise(std::move(v)));
+    return out;
+}
+
 template <typename F>
 nlohmann::json figure_of(const std::vector<PoseFigures>& poses, F value) {
     std::vector<double> v;
     for (const auto& p : poses) v.push_back(value(p));
     return figure(summarise(v));
+}
+
+// The per-vertex matrix errors pooled per region as the mean of the poses' means and p95s.
+nlohmann::json matrix_error_json(const std::vector<PoseFigures>& poses) {
+    nlohmann::json per_region = nlohmann::json::object();
+    for (int r = 0; r < processing::kFaceRegionCount; ++r) {
+        const auto at = [r](const std::vector<DistanceStats>& v) { return v.empty() ? DistanceStats{} : v[static_cast<std::size_t>(r)]; };
+        const auto mean_of = [&](auto value) {
+            double sum = 0.0;
+            for (const auto& p : poses) sum += value(p);
+            return poses.empty() ? 0.0 : sum / static_cast<double>(poses.size());
+        };
+        per_region[std::string(processing::face_region_name(static_cast<processing::FaceRegion>(r)))] = {
+            {"stored", {{"mean", mean_of([&](const PoseFigures& p) { return at(p.matrix_per_region).mean; })},
+                        {"p95", mean_of([&](const PoseFigures& p) { return at(p.matrix_per_region).p95; })}}},
+            {"raw", {{"mean", mean_of([&](const PoseFigures& p) { return at(p.raw_matrix_per_region).mean; })},
+                     {"p95", mean_of([&](const PoseFigures& p) { return at(p.raw_matrix_per_region).p95; })}}}};
+    }
+    return {{"per_region", per_region}, {"note", "per region: the mean over the poses of each pose's per-vertex mean and p95"}};
+}
+
+// Counts over poses: mean and max.
+nlohmann::json count_figure(const std::vector<PoseFigures>& poses, int (*value)(const PoseFigures&)) {
+    double sum = 0.0;
+    int max = 0;
+    for (const auto& p : poses) {
+        sum += value(p);
+        max = std::max(max, value(p));
+    }
+    return {{"mean", poses.empty() ? 0.0 : sum / static_cast<double>(poses.size())}, {"max", max}};
+}
+
+nlohmann::json mesh_quality_json(const std::vector<PoseFigures>& poses, const std::vector<std::string>& names) {
+    const auto block = [](const std::vector<PoseFigures>& sel) {
+        return nlohmann::json{
+            {"folded", count_figure(sel, [](const PoseFigures& p) { return p.quality.folded; })},
+            {"raw_folded", count_figure(sel, [](const PoseFigures& p) { return p.raw_quality.folded; })},
+            {"truth_folded", count_figure(sel, [](const PoseFigures& p) { return p.truth_quality.folded; })},
+            {"collapsed", count_figure(sel, [](const PoseFigures& p) { return p.quality.collapsed; })},
+            {"raw_collapsed", count_figure(sel, [](const PoseFigures& p) { return p.raw_quality.collapsed; })},
+            {"truth_collapsed", count_figure(sel, [](const PoseFigures& p) { return p.truth_quality.collapsed; })},
+            {"worst_over_truth", count_figure(sel, [](const PoseFigures& p) { return p.quality.folded - p.truth_quality.folded; })["max"]}};
+    };
+    nlohmann::json j = block(poses);
+    nlohmann::json per_pose = nlohmann::json::object();
+    for (const auto& name : names) {
+        std::vector<PoseFigures> sel;
+        for (const auto& p : poses)
+            if (p.pose == name) sel.push_back(p);
+        per_pose[name] = block(sel);
+    }
+    nlohmann::json per_region = nlohmann::json::object();
+    for (int r = 0; r < processing::kFaceRegionCount; ++r) {
+        double stored = 0, raw = 0, truth = 0;
+        for (const auto& p : poses) {
+            stored += p.quality.per_region[static_cast<std::size_t>(r)].folded;
+            raw += p.raw_quality.per_region[static_cast<std::size_t>(r)].folded;
+            truth += p.truth_quality.per_region[static_cast<std::size_t>(r)].folded;
+        }
+        const double n = poses.empty() ? 1.0 : static_cast<double>(poses.size());
+        per_region[std::string(processing::face_region_name(static_cast<processing::FaceRegion>(r)))] = {
+            {"folded", stored / n}, {"raw_folded", raw / n}, {"truth_folded", truth / n}};
+    }
+    j["per_pose"] = per_pose;
+    j["per_region"] = per_region;
+    j["note"] = "triangles of 18,944 per pose turned over (> 90 deg) or collapsed (< 10 % area) against the neutral; truth: the true skin motion at the corresponded vertices";
+    return j;
 }
 
 }  // namespace
@@ -62,6 +143,17 @@ EnrolmentEvaluation evaluate_enrolment(const processing::FaceModel& model, const
             f.matrix_rms_mm = std::sqrt((p.displacement - D).rowwise().squaredNorm().mean());
             const Positions naive = p.corresponded - s.neutral_corresponded;
             f.naive_matrix_rms_mm = std::sqrt((naive - D).rowwise().squaredNorm().mean());
+            const Positions raw = processing::displacement_matrix(p.corresponded, s.neutral_corresponded, p.alignment);
+            f.raw_matrix_rms_mm = std::sqrt((raw - D).rowwise().squaredNorm().mean());
+            f.matrix_per_region = region_errors(p.displacement, D);
+            f.raw_matrix_per_region = region_errors(raw, D);
+            if (s.neutral_corresponded.rows() == processing::kTableOne[4].vertices) {
+                const Triangles& F = processing::corresponded_triangles();
+                const Positions& N = s.neutral_corresponded;
+                f.quality = processing::measure_mesh_quality(N, N + p.displacement, F);
+                f.raw_quality = processing::measure_mesh_quality(N, N + raw, F);
+                f.truth_quality = processing::measure_mesh_quality(N, N + D, F);
+            }
             for (Eigen::Index i = 0; i < p.landmarks.rows() && i < p.truth.landmarks.rows(); ++i)
                 out.landmark_errors_mm.push_back((p.landmarks.row(i) - p.truth.landmarks.row(i)).norm());
             out.poses.push_back(std::move(f));
@@ -121,8 +213,11 @@ nlohmann::json EnrolmentEvaluation::to_json() const {
         {"per_pose", alignment_per_pose}};
     nlohmann::json matrix = figure_of(poses, [](const PoseFigures& p) { return p.matrix_rms_mm; });
     matrix["naive"] = figure_of(poses, [](const PoseFigures& p) { return p.naive_matrix_rms_mm; });
+    matrix["raw"] = figure_of(poses, [](const PoseFigures& p) { return p.raw_matrix_rms_mm; });
     matrix["per_pose"] = matrix_per_pose;
     j["matrix_rms_mm"] = matrix;
+    j["matrix_error_mm"] = matrix_error_json(poses);
+    j["mesh_quality"] = mesh_quality_json(poses, names);
     j["landmark_mm"] = figure(summarise(landmark_errors_mm));
     return j;
 }

@@ -34,3 +34,6 @@ target_link_libraries(speech_tests PRIVATE facestation::processing facestation::
 # Automatic landmarks (issue 12): its own binary, so that its trained-model fixture is built only by its tests.
 facestation_test(auto_landmarks_tests auto_landmarks_test.cpp)
 target_link_libraries(auto_landmarks_tests PRIVATE facestation::processing facestation::sim)
+# Mesh quality, reliable displacements and deformation transfer: its own binary, small to relink.
+facestation_test(face_quality_tests face_quality_test.cpp)
+target_link_libraries(face_quality_tests PRIVATE facestation::processing facestation::sim)

@@ -48,6 +48,25 @@ void run(const EvalArgs& a) {
     print_figure("alignment translation (whole)", j.at("alignment").at("whole_face").at("translation_mm"), "mm");
     print_figure("displacement matrix RMS", j.at("matrix_rms_mm"), "mm");
     print_figure("  naive (no alignment)", j.at("matrix_rms_mm").at("naive"), "mm");
+    print_figure("  raw (before the fill)", j.at("matrix_rms_mm").at("raw"), "mm");
+    for (const auto& [region, f] : j.at("matrix_error_mm").at("per_region").items())
+        std::printf("  region %-27s %7.3f mean  %7.3f p95 mm  (raw %.3f / %.3f)\n", region.c_str(), f.at("stored").at("mean").get<double>(),
+                    f.at("stored").at("p95").get<double>(), f.at("raw").at("mean").get<double>(), f.at("raw").at("p95").get<double>());
+    // Folds per own pose: the stored (filled) matrices, the raw ones and the truth's own count (the floor).
+    const auto& q = j.at("mesh_quality");
+    const auto counts = [](const nlohmann::json& c) {
+        char buf[48];
+        std::snprintf(buf, sizeof buf, "%6.1f (max %d)", c.at("mean").get<double>(), c.at("max").get<int>());
+        return std::string(buf);
+    };
+    std::printf("%-34s %s  raw %s  truth %s\n", "folded triangles per pose", counts(q.at("folded")).c_str(), counts(q.at("raw_folded")).c_str(),
+                counts(q.at("truth_folded")).c_str());
+    for (const auto& [pose, f] : q.at("per_pose").items())
+        std::printf("  %-32s %s  raw %s  truth %s\n", pose.c_str(), counts(f.at("folded")).c_str(), counts(f.at("raw_folded")).c_str(),
+                    counts(f.at("truth_folded")).c_str());
+    std::printf("  %-32s %d\n", "most over the truth's count", q.at("worst_over_truth").get<int>());
+    std::printf("%-34s %s  raw %s  truth %s\n", "collapsed triangles per pose", counts(q.at("collapsed")).c_str(),
+                counts(q.at("raw_collapsed")).c_str(), counts(q.at("truth_collapsed")).c_str());
     print_figure("landmark clicks", j.at("landmark_mm"), "mm");
 }
 
@@ -55,7 +74,7 @@ void add_eval_command(CLI::App& app, int& exit_status) {
     auto args = std::make_shared<EvalArgs>();
     auto* cmd = app.add_subcommand("eval", "Score a simulated station's results against the simulator's truth (simulation only)");
     cmd->add_option("dir", args->dir, "a demo folder (with data/ and truth/)")->required();
-    cmd->add_flag("--json", args->json, "one JSON object: correspondence_mm, alignment, matrix_rms_mm, landmark_mm (mean, p95)");
+    cmd->add_flag("--json", args->json, "one JSON object: correspondence_mm, alignment, matrix_rms_mm, matrix_error_mm, mesh_quality, landmark_mm");
     cmd->callback([args, &exit_status] { exit_status = run_reporting_errors(args->json, [&] { run(*args); }); });
 }
 const bool kRegistered = register_command(add_eval_command);

@@ -14,6 +14,8 @@
 
 #include <Eigen/SparseCore>
 
+#include "facestation/core/mesh.h"
+
 namespace facestation::processing {
 
 enum class FaceRegion { kForehead, kBrows, kEyes, kNose, kCheeks, kMouth, kChinJaw };
@@ -27,6 +29,10 @@ FaceRegion landmark_region(int landmark);
 // Per vertex of the corresponded mesh at `level` (0-4; 4 gives 9,648 entries), its weights on the 48
 // landmarks: #V x 48, each row sums to 1.
 const Eigen::SparseMatrix<double, Eigen::RowMajor>& landmark_weights(int level = 4);
+
+// The triangles of the corresponded mesh at `level` (0-4; 4 gives the 18,944 of every corresponded face:
+// linear and Loop steps split alike, so the topology is the same whatever the schedule).
+const Triangles& corresponded_triangles(int level = 4);
 
 // Per vertex at `level`, its region.
 const std::vector<FaceRegion>& vertex_regions(int level = 4);

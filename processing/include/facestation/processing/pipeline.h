@@ -14,6 +14,8 @@
 #include "facestation/core/range_image.h"
 #include "facestation/processing/capture_quality.h"
 #include "facestation/processing/correspondence.h"
+#include "facestation/processing/displacement_fill.h"
+#include "facestation/processing/mesh_quality.h"
 #include "facestation/processing/nonrigid_refinement.h"
 #include "facestation/processing/photometric_refinement.h"
 #include "facestation/processing/pose_alignment.h"
@@ -33,6 +35,12 @@ struct PipelineOptions {
     RefineMethod refine = RefineMethod::kNicp;
     NonrigidOptions nonrigid;
     PhotometricOptions photometric;
+    // Unreliable vertices' displacements filled from reliable neighbours (displacement_fill.h); the raw
+    // matrix is kept beside the filled one (PoseResult). On: against the simulator's truth the filled
+    // matrices fold far less and are no worse per region (processing/README.md).
+    bool fill = true;
+    ReliabilityOptions reliability;
+    FillOptions fill_options;
 };
 
 // What one capture contributes: its range image (colour optional) and its 48 landmarks (scanner frame).
@@ -73,10 +81,17 @@ struct CorrespondedScan {
 struct PoseResult {
     std::string pose;
     PoseAlignment alignment;
-    Positions aligned;       // the corresponded mesh in the neutral's frame, 9,648 x 3
-    Positions displacement;  // aligned - neutral, 9,648 x 3 (the paper's M_k)
-    QualityReport quality;   // check_against_neutral
-    StageTimes times;
+    Positions aligned;           // the corresponded mesh in the neutral's frame, 9,648 x 3
+    Positions raw_displacement;  // aligned - neutral, 9,648 x 3 (the paper's M_k), kept for evaluation
+    // What animation, transfer and export use: raw_displacement with its unreliable vertices filled
+    // (options.fill), or raw_displacement itself.
+    Positions displacement;
+    VertexReliability reliability;  // of raw_displacement's vertices (empty without options.fill)
+    int filled = 0;                 // vertices the fill set
+    MeshQuality raw_mesh_quality;   // neutral + raw_displacement against the neutral
+    MeshQuality mesh_quality;       // neutral + displacement against the neutral
+    QualityReport quality;       // check_against_neutral (of the raw matrix: it judges the capture)
+    StageTimes times;            // displacement_ms includes the reliability and the fill
 };
 
 struct SubjectResult {

@@ -7,10 +7,13 @@
 #pragma once
 
 #include <Eigen/Geometry>
+#include <optional>
+#include <string_view>
 #include <vector>
 
 #include "facestation/core/mesh.h"
 #include "facestation/processing/animation.h"
+#include "facestation/processing/deformation_transfer.h"
 
 namespace facestation::processing {
 
@@ -27,10 +30,24 @@ enum class BoxRatio {
     kBaseOverTarget,  // reading B (the equations as extracted): factor = X_base / X_target
 };
 
+// How the base's displacements become the target's.
+enum class TransferMethod {
+    kBoundingBox,  // the paper's: displacements scaled per axis by the two bounding boxes (`ratio`)
+    kDeformation,  // deformation transfer (deformation_transfer.h): the base's per-triangle deformation
+                   // gradients fitted on the target's own triangles; the stable vertices are anchored to
+                   // their box-scaled displacements. Needs the 9,648-vertex corresponded mesh.
+};
+
 struct TransferOptions {
     BoxRatio ratio = BoxRatio::kTargetOverBase;
     FitVertices fit = FitVertices::kStableRegions;
+    TransferMethod method = TransferMethod::kBoundingBox;
+    DeformationTransferOptions deformation;
 };
+
+// "box" or "deformation"; nullopt for anything else.
+std::optional<TransferMethod> parse_transfer_method(std::string_view name);
+const char* transfer_method_name(TransferMethod method);
 
 // Per-axis extent (max - min) of the rows of V: (X, Y, Z) in V's units.
 Eigen::Vector3d bounding_box_extent(const Positions& V);
@@ -51,9 +68,11 @@ struct TransferResult {
 };
 
 // The base's poses on `target_neutral` (#V x 3 mm, any frame, in correspondence with base.neutral).
-// For pose k: M_target = R^T (scale (.) M_base), with R the rotation of target_to_base, so that
-// target_neutral + a M_target is the target making the pose, in its own frame. Throws
-// Error(kInvalidArgument) for an invalid basis or a vertex count that differs.
+// Bounding box: for pose k, M_target = R^T (scale (.) M_base), with R the rotation of target_to_base, so
+// that target_neutral + a M_target is the target making the pose, in its own frame. Deformation: the
+// same R^T applied to the displacements deformation transfer finds in the base's frame (the target's
+// system factorised once, one solve per pose). Throws Error(kInvalidArgument) for an invalid basis, a
+// vertex count that differs, or kDeformation on another mesh than the 9,648-vertex corresponded one.
 TransferResult transfer_poses(const PoseBasis& base, const Positions& target_neutral, const TransferOptions& options = {});
 
 struct AverageBaseOptions {

@@ -14,6 +14,7 @@
 #include "facestation/core/mesh.h"
 #include "facestation/core/stats.h"
 #include "facestation/processing/face_model.h"
+#include "facestation/processing/mesh_quality.h"
 #include "facestation/sim/correspondence_eval.h"
 #include "facestation/sim/scan_truth_record.h"
 
@@ -44,6 +45,14 @@ struct PoseFigures {
     double rotation_deg = 0.0, translation_mm = 0.0;                        // stable mask
     double whole_face_rotation_deg = 0.0, whole_face_translation_mm = 0.0;  // whole-face ICP
     double matrix_rms_mm = 0.0, naive_matrix_rms_mm = 0.0;
+    // The raw matrix (the corresponded expression moved by the stored alignment, minus the neutral),
+    // beside the stored one, which the station fills where the raw one is unreliable.
+    double raw_matrix_rms_mm = 0.0;
+    // Per region (processing's face regions, FaceRegion order): |stored - true| and |raw - true| per vertex.
+    std::vector<DistanceStats> matrix_per_region, raw_matrix_per_region;
+    // Folded and collapsed triangles of neutral + matrix against the neutral (mesh_quality.h): the stored
+    // matrix, the raw one, and the truth's own (neutral + true displacement: the floor).
+    processing::MeshQuality quality, raw_quality, truth_quality;
 };
 
 struct EnrolmentEvaluation {
@@ -54,7 +63,9 @@ struct EnrolmentEvaluation {
     int subjects = 0;
 
     // Keys: correspondence_mm, alignment {rotation_deg, translation_mm, whole_face}, matrix_rms_mm
-    // {naive}, landmark_mm; each figure {mean, p95}; plus per-pose and per-region breakdowns.
+    // {naive, raw}, matrix_error_mm {per_region: {stored, raw}}, mesh_quality {folded, raw_folded,
+    // truth_folded, collapsed, raw_collapsed, worst_over_truth, per_pose, per_region}, landmark_mm; each
+    // figure {mean, p95}; plus per-pose and per-region breakdowns.
     nlohmann::json to_json() const;
 };
 
