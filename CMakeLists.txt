@@ -52,6 +52,7 @@ add_subdirectory(sim)
 add_subdirectory(storage)
 add_subdirectory(drivers)
 add_subdirectory(capture)
+add_subdirectory(fleet)
 add_subdirectory(ui)
 
 if(FACESTATION_BUILD_TESTS)

@@ -6,7 +6,6 @@ add_library(facestation_capture
   src/events.cpp
   src/station.cpp
   src/processing_jobs.cpp
-  src/fleet_worker.cpp
   src/landmark_models.cpp
 )
 add_library(facestation::capture ALIAS facestation_capture)

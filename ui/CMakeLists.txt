@@ -13,7 +13,7 @@ add_library(facestation::ui ALIAS facestation_ui)
 target_include_directories(facestation_ui PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include ${CMAKE_CURRENT_SOURCE_DIR}/server/include)
 target_link_libraries(facestation_ui
   PUBLIC facestation::core facestation::processing facestation::sim facestation::storage
-         facestation::drivers facestation::capture CLI11::CLI11 nlohmann_json::nlohmann_json spdlog::spdlog
+         facestation::drivers facestation::capture facestation::fleet CLI11::CLI11 nlohmann_json::nlohmann_json spdlog::spdlog
   PRIVATE PkgConfig::HTTPLIB PkgConfig::SODIUM opencv_core opencv_imgproc opencv_imgcodecs)
 # The front end (ui/web) and three.js (.tools/node_modules) are served from the source tree by default.
 target_compile_definitions(facestation_ui PRIVATE FACESTATION_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

@@ -226,6 +226,14 @@ void Catalogue::write_batch(const std::function<void()>& body) {
     tx.commit();
 }
 
+void Catalogue::read_batch(const std::function<void()>& body) {
+    auto tx = impl_->read();
+    body();
+    tx.commit();
+}
+
+detail::Database& Catalogue::database() { return *impl_->db; }
+
 CatalogueInfo Catalogue::info() const {
     CatalogueInfo out;
     out.data_dir = impl_->data_dir;

@@ -7,7 +7,7 @@
 
 #include "facestation/storage/catalogue.h"
 #include "fault_vfs.h"
-#include "sqlite_db.h"
+#include "facestation/storage/sqlite_db.h"
 
 namespace facestation::storage {
 

@@ -1,7 +1,7 @@
 // The catalogue's schema as a list of migrations, one per PRAGMA user_version step (README.md).
 #pragma once
 
-#include "sqlite_db.h"
+#include "facestation/storage/sqlite_db.h"
 
 namespace facestation::storage::detail {
 

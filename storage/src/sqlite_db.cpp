@@ -1,5 +1,5 @@
 // SQLite connection, statement cache, transactions and error translation (see sqlite_db.h).
-#include "sqlite_db.h"
+#include "facestation/storage/sqlite_db.h"
 
 #include "facestation/core/error.h"
 
@@ -110,6 +110,7 @@ Database::Database(const std::filesystem::path& path, bool create, bool read_onl
 
 Database::~Database() {
     for (auto& [sql, stmt] : cache_) sqlite3_finalize(stmt);
+    for (auto& [sql, stmt] : built_) sqlite3_finalize(stmt);
     sqlite3_close_v2(db_);
 }
 
@@ -136,6 +137,17 @@ Statement Database::prepare(const char* sql) {
         it = cache_.emplace(sql, stmt).first;
     }
     return Statement(*this, it->second, sql);
+}
+
+Statement Database::prepare(const std::string& sql) {
+    auto it = built_.find(sql);
+    if (it == built_.end()) {
+        sqlite3_stmt* stmt = nullptr;
+        const int rc = sqlite3_prepare_v3(db_, sql.c_str(), -1, SQLITE_PREPARE_PERSISTENT, &stmt, nullptr);
+        if (rc != SQLITE_OK) fail(rc, "prepare \"" + sql + "\"");
+        it = built_.emplace(sql, stmt).first;
+    }
+    return Statement(*this, it->second, it->first.c_str());
 }
 
 std::int64_t Database::query_int(const char* sql) {

@@ -6,13 +6,13 @@ find_package(SQLite3 REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(PQXX REQUIRED IMPORTED_TARGET libpqxx)
 add_executable(fleet_tests schema_drift_test.cpp central_migration_test.cpp object_store_test.cpp)
-target_link_libraries(fleet_tests PRIVATE GTest::gtest GTest::gtest_main facestation::storage SQLite::SQLite3
+target_link_libraries(fleet_tests PRIVATE GTest::gtest GTest::gtest_main facestation::fleet SQLite::SQLite3
                                           PkgConfig::PQXX Threads::Threads)
 facestation_warnings(fleet_tests)
 # The station's fleet commands end to end (join, sync, status, erasure, the station-level tables:
 # models, jobs, the audit log), through the built CLI.
 add_executable(fleet_sync_tests sync_test.cpp station_tables_test.cpp)
-target_link_libraries(fleet_sync_tests PRIVATE GTest::gtest GTest::gtest_main facestation::storage SQLite::SQLite3
+target_link_libraries(fleet_sync_tests PRIVATE GTest::gtest GTest::gtest_main facestation::fleet SQLite::SQLite3
                                                PkgConfig::PQXX nlohmann_json::nlohmann_json Threads::Threads)
 target_compile_definitions(fleet_sync_tests PRIVATE "FACESTATION_CLI=facestation_test_cli_path()")
 target_compile_options(fleet_sync_tests PRIVATE -include ${FACESTATION_TESTS_DIR}/cli_path.h)
@@ -20,7 +20,7 @@ add_dependencies(fleet_sync_tests facestation)
 facestation_warnings(fleet_sync_tests)
 # A base subject from the centre (transfer, animate) and the uploader in the background (enrol, serve).
 add_executable(fleet_ui_tests central_fetch_test.cpp background_sync_test.cpp)
-target_link_libraries(fleet_ui_tests PRIVATE GTest::gtest GTest::gtest_main facestation::storage facestation::processing
+target_link_libraries(fleet_ui_tests PRIVATE GTest::gtest GTest::gtest_main facestation::fleet facestation::processing
                                              PkgConfig::PQXX nlohmann_json::nlohmann_json Threads::Threads)
 target_compile_definitions(fleet_ui_tests PRIVATE "FACESTATION_CLI=facestation_test_cli_path()")
 target_compile_options(fleet_ui_tests PRIVATE -include ${FACESTATION_TESTS_DIR}/cli_path.h)
@@ -34,7 +34,7 @@ gtest_discover_tests(fleet_sync_tests DISCOVERY_TIMEOUT 120 TEST_PREFIX "fleet."
   ENVIRONMENT "FACESTATION_FLEET_ENV=${CMAKE_BINARY_DIR}/fleet-cluster.env")
 # The processing pool (worker, submit, results back) end to end, on one simulated enrolment.
 add_executable(fleet_worker_tests worker_test.cpp)
-target_link_libraries(fleet_worker_tests PRIVATE GTest::gtest GTest::gtest_main facestation::storage facestation::capture
+target_link_libraries(fleet_worker_tests PRIVATE GTest::gtest GTest::gtest_main facestation::fleet
                                                  SQLite::SQLite3 PkgConfig::PQXX nlohmann_json::nlohmann_json Threads::Threads)
 target_compile_definitions(fleet_worker_tests PRIVATE "FACESTATION_CLI=facestation_test_cli_path()")
 target_compile_options(fleet_worker_tests PRIVATE -include ${FACESTATION_TESTS_DIR}/cli_path.h)
@@ -54,7 +54,7 @@ add_test(NAME fleet_scripts COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts_tes
 set_tests_properties(fleet_scripts PROPERTIES FIXTURES_REQUIRED fleet_cluster RESOURCE_LOCK fleet_cluster TIMEOUT 120)
 # The centre's integrity check (`catalogue check --central`), on a good and a damaged centre.
 add_executable(fleet_check_tests central_check_test.cpp)
-target_link_libraries(fleet_check_tests PRIVATE GTest::gtest GTest::gtest_main facestation::storage facestation::core
+target_link_libraries(fleet_check_tests PRIVATE GTest::gtest GTest::gtest_main facestation::fleet facestation::core
                                                 SQLite::SQLite3 PkgConfig::PQXX nlohmann_json::nlohmann_json Threads::Threads)
 target_compile_definitions(fleet_check_tests PRIVATE "FACESTATION_CLI=facestation_test_cli_path()")
 target_compile_options(fleet_check_tests PRIVATE -include ${FACESTATION_TESTS_DIR}/cli_path.h)
@@ -68,7 +68,7 @@ gtest_discover_tests(fleet_check_tests DISCOVERY_TIMEOUT 120 TEST_PREFIX "fleet.
 # PostgreSQL restarted and the OSD restarted during sync. Its own fixture: run makes and always removes
 # the namespaces and daemons around the binary. Needs root (skipped otherwise).
 add_executable(fleet_netns_tests netns/fault_test.cpp)
-target_link_libraries(fleet_netns_tests PRIVATE GTest::gtest GTest::gtest_main facestation::storage facestation::core
+target_link_libraries(fleet_netns_tests PRIVATE GTest::gtest GTest::gtest_main facestation::fleet facestation::core
                                                 SQLite::SQLite3 PkgConfig::PQXX nlohmann_json::nlohmann_json Threads::Threads)
 target_compile_definitions(fleet_netns_tests PRIVATE "FACESTATION_CLI=facestation_test_cli_path()")
 target_compile_options(fleet_netns_tests PRIVATE -include ${FACESTATION_TESTS_DIR}/cli_path.h)

@@ -21,13 +21,16 @@
 #include "../processing/test_data.h"
 #include "../storage/test_support.h"
 #include "facestation/core/atomic_file.h"
-#include "facestation/storage/background_sync.h"
+#include "facestation/fleet/background_sync.h"
+#include "facestation/fleet/fleet_sync.h"
 #include "facestation/storage/catalogue.h"
-#include "facestation/storage/fleet_sync.h"
 #include "fleet_support.h"
 
-namespace facestation::storage {
+namespace facestation::fleet {
 namespace {
+
+using namespace facestation::storage;
+namespace testing = facestation::storage::testing;
 
 namespace fs = std::filesystem;
 using facestation::testing::CliRun;
@@ -273,4 +276,4 @@ TEST_F(BackgroundSyncTest, EnrolmentWithTheCentreDownCompletesAndServeSendsItLat
 }
 
 }  // namespace
-}  // namespace facestation::storage
+}  // namespace facestation::fleet

@@ -7,15 +7,18 @@
 
 #include "../cli_run.h"
 #include "facestation/core/error.h"
-#include "facestation/storage/central_catalogue.h"
-#include "facestation/storage/fleet_jobs.h"
-#include "facestation/storage/object_store.h"
+#include "facestation/fleet/central_catalogue.h"
+#include "facestation/fleet/fleet_jobs.h"
+#include "facestation/fleet/object_store.h"
 #include "facestation/storage/sha256.h"
 #include "fleet_compare.h"
 #include "fleet_support.h"
 
-namespace facestation::storage {
+namespace facestation::fleet {
 namespace {
+
+using namespace facestation::storage;
+namespace testing = facestation::storage::testing;
 
 namespace fs = std::filesystem;
 using facestation::testing::CliRun;
@@ -238,4 +241,4 @@ TEST_F(CentralCheck, NeverMigratesAndSaysWhatIsWrongWithTheCall) {
 }
 
 }  // namespace
-}  // namespace facestation::storage
+}  // namespace facestation::fleet

@@ -15,8 +15,11 @@
 #include "facestation/storage/catalogue.h"
 #include "fleet_support.h"
 
-namespace facestation::storage {
+namespace facestation::fleet {
 namespace {
+
+using namespace facestation::storage;
+namespace testing = facestation::storage::testing;
 
 namespace fs = std::filesystem;
 using facestation::testing::CliRun;
@@ -214,4 +217,4 @@ TEST_F(CentralFetch, TransferFromTheCentreEqualsTheLocalTransfer) {
 }
 
 }  // namespace
-}  // namespace facestation::storage
+}  // namespace facestation::fleet

@@ -6,10 +6,10 @@
 #include <vector>
 
 #include "facestation/core/error.h"
-#include "facestation/storage/central_catalogue.h"
+#include "facestation/fleet/central_catalogue.h"
 #include "fleet_support.h"
 
-namespace facestation::storage {
+namespace facestation::fleet {
 namespace {
 
 int count(const std::string& url, const std::string& sql) {
@@ -152,4 +152,4 @@ TEST(CentralMigration, ServerRestartIsDisconnectedThenRecovers) {
 }
 
 }  // namespace
-}  // namespace facestation::storage
+}  // namespace facestation::fleet

@@ -15,11 +15,14 @@
 #include <vector>
 
 #include "../storage/test_support.h"
+#include "facestation/fleet/schema_concepts.h"
 #include "facestation/storage/catalogue.h"
-#include "facestation/storage/schema_concepts.h"
 #include "facestation/storage/sha256.h"
 
-namespace facestation::storage::fleet_compare {
+namespace facestation::fleet::fleet_compare {
+
+using namespace facestation::storage;
+namespace testing = facestation::storage::testing;
 
 namespace fs = std::filesystem;
 using Rows = std::vector<std::vector<std::string>>;
@@ -170,4 +173,4 @@ inline std::int64_t central_count(const std::string& url, const std::string& sql
     return tx.exec1(sql)[0].as<std::int64_t>();
 }
 
-}  // namespace facestation::storage::fleet_compare
+}  // namespace facestation::fleet::fleet_compare

@@ -16,15 +16,15 @@
 #include <tuple>
 
 #include "facestation/core/error.h"
-#include "facestation/storage/fleet_sync.h"
-#include "facestation/storage/object_store.h"
+#include "facestation/fleet/fleet_sync.h"
+#include "facestation/fleet/object_store.h"
 
 namespace facestation::fleet_test {
 
 // KEY=VALUE lines of a file; none when it cannot be read (the callers say what is missing).
 inline std::map<std::string, std::string> read_env_file(const std::string& path) {
     try {
-        return storage::read_key_value_file(path);
+        return fleet::read_key_value_file(path);
     } catch (const Error&) {
         return {};
     }
@@ -84,13 +84,13 @@ private:
 };
 
 // The object store of the fixture's gateway, with the credentials from its s3.env.
-inline storage::ObjectStoreConfig object_store_config(const std::string& bucket = "fleet-tests") {
+inline fleet::ObjectStoreConfig object_store_config(const std::string& bucket = "fleet-tests") {
     const auto s3_env = cluster()["FACESTATION_S3_ENV"];
     const auto s3 = read_env_file(s3_env);
-    storage::ObjectStoreConfig config;
+    fleet::ObjectStoreConfig config;
     config.endpoint = s3.at("FACESTATION_S3_URL");
     config.bucket = bucket;
-    config.credentials = storage::s3_credentials_from(s3_env);
+    config.credentials = fleet::s3_credentials_from(s3_env);
     return config;
 }
 

@@ -8,12 +8,14 @@
 #include <thread>
 
 #include "facestation/core/error.h"
-#include "facestation/storage/object_store.h"
+#include "facestation/fleet/object_store.h"
 #include "facestation/storage/sha256.h"
 #include "fleet_support.h"
 
-namespace facestation::storage {
+namespace facestation::fleet {
 namespace {
+
+using namespace facestation::storage;
 
 std::string random_bytes(std::size_t n, unsigned seed) {
     std::mt19937_64 rng(seed ^ static_cast<unsigned>(std::chrono::steady_clock::now().time_since_epoch().count()));
@@ -207,4 +209,4 @@ TEST_F(ObjectStoreTest, OsdDownIsATimeoutAndDataSurviveItsRestart) {
 }
 
 }  // namespace
-}  // namespace facestation::storage
+}  // namespace facestation::fleet

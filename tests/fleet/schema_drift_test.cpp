@@ -7,13 +7,15 @@
 #include <filesystem>
 #include <set>
 
+#include "facestation/fleet/central_catalogue.h"
+#include "facestation/fleet/schema_concepts.h"
 #include "facestation/storage/catalogue.h"
-#include "facestation/storage/central_catalogue.h"
-#include "facestation/storage/schema_concepts.h"
 #include "fleet_support.h"
 
-namespace facestation::storage {
+namespace facestation::fleet {
 namespace {
+
+using namespace facestation::storage;
 
 namespace fs = std::filesystem;
 
@@ -173,4 +175,4 @@ TEST(SchemaDrift, ACentralColumnOutsideTheConceptsIsReported) {
 }
 
 }  // namespace
-}  // namespace facestation::storage
+}  // namespace facestation::fleet

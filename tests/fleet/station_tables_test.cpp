@@ -8,14 +8,17 @@
 
 #include "../cli_run.h"
 #include "../storage/test_support.h"
+#include "facestation/fleet/central_catalogue.h"
+#include "facestation/fleet/schema_concepts.h"
 #include "facestation/storage/catalogue.h"
-#include "facestation/storage/central_catalogue.h"
-#include "facestation/storage/schema_concepts.h"
 #include "fleet_compare.h"
 #include "fleet_support.h"
 
-namespace facestation::storage {
+namespace facestation::fleet {
 namespace {
+
+using namespace facestation::storage;
+namespace testing = facestation::storage::testing;
 
 namespace fs = std::filesystem;
 using facestation::testing::CliRun;
@@ -215,4 +218,4 @@ TEST(FleetCentralStep5, KeepsTheRowsAndEndsTheCascades) {
 }
 
 }  // namespace
-}  // namespace facestation::storage
+}  // namespace facestation::fleet

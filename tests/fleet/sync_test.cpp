@@ -13,14 +13,17 @@
 
 #include "../cli_run.h"
 #include "../storage/test_support.h"
+#include "facestation/fleet/schema_concepts.h"
 #include "facestation/storage/catalogue.h"
-#include "facestation/storage/schema_concepts.h"
 #include "facestation/storage/sha256.h"
 #include "fleet_compare.h"
 #include "fleet_support.h"
 
-namespace facestation::storage {
+namespace facestation::fleet {
 namespace {
+
+using namespace facestation::storage;
+namespace testing = facestation::storage::testing;
 
 namespace fs = std::filesystem;
 using facestation::testing::CliRun;
@@ -298,4 +301,4 @@ TEST_F(FleetSync, ErasurePropagatesToTheCentreAndToOtherStations) {
 }
 
 }  // namespace
-}  // namespace facestation::storage
+}  // namespace facestation::fleet

@@ -24,13 +24,16 @@
 #include "../cli_run.h"
 #include "../storage/test_support.h"
 #include "facestation/capture/processing_jobs.h"
+#include "facestation/fleet/fleet_jobs.h"
 #include "facestation/storage/catalogue.h"
-#include "facestation/storage/fleet_jobs.h"
 #include "facestation/storage/sha256.h"
 #include "fleet_support.h"
 
-namespace facestation::storage {
+namespace facestation::fleet {
 namespace {
+
+using namespace facestation::storage;
+namespace testing = facestation::storage::testing;
 
 namespace fs = std::filesystem;
 using facestation::testing::CliRun;
@@ -709,4 +712,4 @@ TEST(FleetJobQueueBlobs, RemovedOnlyWhenNoRowNamesThemAndNoCompletionHoldsThem) 
 }
 
 }  // namespace
-}  // namespace facestation::storage
+}  // namespace facestation::fleet

@@ -9,11 +9,11 @@
 #include <memory>
 
 #include "facestation/core/error.h"
+#include "facestation/fleet/central_catalogue.h"
+#include "facestation/fleet/fleet_sync.h"
+#include "facestation/fleet/object_store.h"
 #include "facestation/storage/catalogue.h"
-#include "facestation/storage/central_catalogue.h"
 #include "facestation/storage/data_dir.h"
-#include "facestation/storage/fleet_sync.h"
-#include "facestation/storage/object_store.h"
 #include "facestation/storage/subject_archive.h"
 #include "facestation/ui/cli_support.h"
 
@@ -233,20 +233,20 @@ int run_erase(const CatalogueArgs& a) {
 }
 
 int run_central_check(const CatalogueArgs& a) {
-    st::apply_fleet_secrets(a.secrets);  // the same files and rules as a station's `fleet` commands
-    st::CentralOptions options;
+    fleet::apply_fleet_secrets(a.secrets);  // the same files and rules as a station's `fleet` commands
+    fleet::CentralOptions options;
     options.actor = "check";
     options.schema_version = 0;  // look at the schema as it is: never migrate it
-    auto centre = st::CentralCatalogue::open(a.central, options);
-    std::optional<st::ObjectStore> store;
+    auto centre = fleet::CentralCatalogue::open(a.central, options);
+    std::optional<fleet::ObjectStore> store;
     if (!a.store.empty()) {
-        st::ObjectStoreConfig config;
+        fleet::ObjectStoreConfig config;
         config.endpoint = a.store;
         config.bucket = a.bucket;
-        config.credentials = st::s3_credentials_from();
+        config.credentials = fleet::s3_credentials_from();
         store.emplace(config);
     }
-    st::CentralCheckOptions check;
+    fleet::CentralCheckOptions check;
     check.store = store ? &*store : nullptr;
     check.verify_hashes = !a.quick;
     check.progress = [&](const std::string& line) {

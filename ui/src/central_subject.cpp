@@ -6,11 +6,11 @@
 #include "facestation/core/error.h"
 #include "facestation/core/image_io.h"
 #include "facestation/core/range_image_io.h"
+#include "facestation/fleet/central_fetch.h"
+#include "facestation/fleet/fleet_sync.h"
+#include "facestation/fleet/object_store.h"
 #include "facestation/processing/animation.h"
-#include "facestation/storage/object_store.h"
 #include "facestation/ui/cli_support.h"
-#include "facestation/storage/central_fetch.h"
-#include "facestation/storage/fleet_sync.h"
 
 namespace facestation::ui {
 
@@ -39,7 +39,7 @@ bool is_station_key(const std::string& key) {
 
 std::optional<CentralSource> central_source(const CentralArgs& args, const fs::path& data_dir, const std::string& key) {
     std::error_code ec;
-    const bool joined = fs::exists(storage::fleet_config_path(data_dir), ec);
+    const bool joined = fs::exists(fleet::fleet_config_path(data_dir), ec);
     if (args.central.empty() && !is_station_key(key)) return std::nullopt;
     if (args.central.empty() && !joined)
         throw_error(ErrorCode::kNotFound, key + " names a fleet subject but this station has not joined a fleet: give --central URL");
@@ -47,7 +47,7 @@ std::optional<CentralSource> central_source(const CentralArgs& args, const fs::p
         throw_error(ErrorCode::kInvalidArgument, "--store must be an http:// or https:// URL");
     CentralSource source{args.central, args.secrets, args.store, args.bucket};
     if (joined) {
-        const auto config = storage::load_fleet_config(data_dir);
+        const auto config = fleet::load_fleet_config(data_dir);
         if (source.central.empty()) source.central = config.central;
         // The joined fleet's store serves textures when the centre is the fleet's own.
         if (source.central == config.central) {
@@ -56,15 +56,15 @@ std::optional<CentralSource> central_source(const CentralArgs& args, const fs::p
             source.secrets.insert(source.secrets.end(), config.secrets.begin(), config.secrets.end());
         }
     }
-    if (source.bucket.empty()) source.bucket = storage::ObjectStoreConfig{}.bucket;
+    if (source.bucket.empty()) source.bucket = fleet::ObjectStoreConfig{}.bucket;
     return source;
 }
 
 SubjectFace load_central_face(const CentralSource& source, const std::string& key, bool require_matrices, bool with_texture,
                               nlohmann::json& origin, bool quiet) {
-    storage::CentralFetchOptions o;
+    fleet::CentralFetchOptions o;
     o.require_matrices = require_matrices;
-    auto c = storage::fetch_central_face(source.central, source.secrets, key, o);
+    auto c = fleet::fetch_central_face(source.central, source.secrets, key, o);
     SubjectFace face;
     face.subject.id = storage::SubjectId(c.id);
     face.subject.pseudonym = c.pseudonym;
@@ -93,11 +93,11 @@ SubjectFace load_central_face(const CentralSource& source, const std::string& ke
         return face;
     }
     progress("fetching the neutral's images of " + c.pseudonym + " from the object store", quiet);
-    storage::ObjectStoreConfig sc;
+    fleet::ObjectStoreConfig sc;
     sc.endpoint = source.store;
     sc.bucket = source.bucket;
-    sc.credentials = storage::s3_credentials_from();  // the secrets files are applied by the fetch above
-    const storage::ObjectStore store(sc);
+    sc.credentials = fleet::s3_credentials_from();  // the secrets files are applied by the fetch above
+    const fleet::ObjectStore store(sc);
     const std::string what = c.pseudonym + " (" + c.station + "/" + std::to_string(c.id) + ")";
     ColourImage image = decode_png(store.get(colour->second), what + " colour");  // get() verifies the SHA-256
     if (face.subject.kind == storage::SubjectKind::kReconstructed && face.mesh.uv.rows() == face.mesh.V.rows()) {

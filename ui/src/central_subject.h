@@ -36,7 +36,7 @@ struct CentralSource {
 // "STATION/ID" key on a station that has not joined a fleet and was given no --central.
 std::optional<CentralSource> central_source(const CentralArgs& args, const std::filesystem::path& data_dir, const std::string& key);
 
-// The centre's subject as the animation functions want it, verified (storage/central_fetch.h); with
+// The centre's subject as the animation functions want it, verified (fleet/central_fetch.h); with
 // `with_texture` and a known object store, textured from its neutral's range and colour images read
 // (and verified by their SHA-256) from the store, as a local subject is. `origin` receives
 // {"station", "id", "central"}.

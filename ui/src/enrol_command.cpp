@@ -8,7 +8,7 @@
 #include "console_events.h"
 #include "facestation/capture/processing_jobs.h"
 #include "facestation/core/error.h"
-#include "facestation/storage/background_sync.h"
+#include "facestation/fleet/background_sync.h"
 #include "facestation/storage/data_dir.h"
 #include "facestation/ui/cli_support.h"
 #include "sim_enrolment.h"
@@ -37,7 +37,7 @@ bool worth_a_sync(const capture::Event& e) {
            e.kind == capture::EventKind::kProcessing;
 }
 
-nlohmann::json fleet_sync_summary(const storage::BackgroundSync& sync) {
+nlohmann::json fleet_sync_summary(const fleet::BackgroundSync& sync) {
     const auto s = sync.state();
     return {{"active", sync.active()}, {"passes", s.passes}, {"failures", s.failures}, {"subjects_sent", s.subjects_sent},
             {"last_error", s.last_error}};
@@ -68,10 +68,10 @@ void run(const EnrolArgs& a) {
     events.subscribe(console_event_sink(a.json ? ConsoleStyle::kJsonLines : ConsoleStyle::kHuman));
     // The fleet's uploader, when the station has joined one: its failures are lines on stderr and in
     // `fleet status`, never the enrolment's.
-    storage::BackgroundSyncOptions bo;
+    fleet::BackgroundSyncOptions bo;
     bo.enabled = !a.no_fleet_sync;
     bo.log = [](const std::string& line) { progress(line); };
-    storage::BackgroundSync sync(dir, bo);
+    fleet::BackgroundSync sync(dir, bo);
     if (sync.active()) progress("fleet sync runs in the background (--no-fleet-sync turns it off)", a.json);
     events.subscribe([&sync](const capture::Event& e) {
         if (worth_a_sync(e)) sync.wake();

@@ -1,8 +1,8 @@
 // `facestation fleet join|sync|status|subjects|show|submit`: a station joins a fleet (configuration
 // only), sends its outbox to the centre with bounded exponential backoff (and takes its pool jobs'
 // results back), shows its backlog and its jobs at the centre, queries the centre's subjects from every
-// station, and submits subjects to the processing pool. Thin: parse, call storage/fleet_sync.h,
-// storage/fleet_jobs.h and capture/processing_jobs.h, print. Secrets come from --secrets FILE or the environment, never argv.
+// station, and submits subjects to the processing pool. Thin: parse, call fleet/fleet_sync.h,
+// fleet/fleet_jobs.h and capture/processing_jobs.h, print. Secrets come from --secrets FILE or the environment, never argv.
 #include <algorithm>
 #include <chrono>
 #include <iostream>
@@ -14,10 +14,10 @@
 
 #include "facestation/capture/processing_jobs.h"
 #include "facestation/core/error.h"
+#include "facestation/fleet/fleet_jobs.h"
+#include "facestation/fleet/fleet_sync.h"
 #include "facestation/storage/catalogue.h"
-#include "facestation/storage/fleet_jobs.h"
 #include "facestation/storage/data_dir.h"
-#include "facestation/storage/fleet_sync.h"
 #include "facestation/ui/cli_support.h"
 
 namespace facestation::ui {
@@ -40,7 +40,7 @@ std::filesystem::path data_dir(const FleetArgs& a) {
 }
 
 int run_join(const FleetArgs& a) {
-    st::FleetConfig c;
+    fleet::FleetConfig c;
     c.central = a.central;
     c.store = a.store;
     c.bucket = a.bucket;
@@ -51,26 +51,26 @@ int run_join(const FleetArgs& a) {
     }
     for (const auto& s : a.secrets) c.secrets.push_back(std::filesystem::absolute(s).string());
     progress("checking the centre and the object store", a.json);
-    st::join_fleet(data_dir(a), c);
+    fleet::join_fleet(data_dir(a), c);
     if (a.json)
         std::cout << json{{"joined", true}, {"station", c.station}, {"central", c.central}, {"store", c.store}}.dump()
                   << "\n";
     else
-        std::cout << "station " << c.station << " joined the fleet (" << st::fleet_config_path(data_dir(a)).string()
+        std::cout << "station " << c.station << " joined the fleet (" << fleet::fleet_config_path(data_dir(a)).string()
                   << ")\n";
     return 0;
 }
 
 int run_sync(const FleetArgs& a) {
-    st::SyncOptions options;
+    fleet::SyncOptions options;
     options.progress = [&](const std::string& line) { progress(line, a.json); };
-    st::SyncReport total;
+    fleet::SyncReport total;
     double backoff = a.backoff_s;
     // Bounded: one pass with --once, else up to `retries` failed passes in a row, each followed by an
     // exponentially longer pause; a pass that succeeds ends the command.
     for (int attempt = 0;; ++attempt) {
         try {
-            const auto r = st::sync_once(data_dir(a), options);
+            const auto r = fleet::sync_once(data_dir(a), options);
             total = r;
             break;
         } catch (const Error& e) {
@@ -105,14 +105,14 @@ int run_sync(const FleetArgs& a) {
     return 0;
 }
 
-json job_json(const st::FleetJob& j) {
+json job_json(const fleet::FleetJob& j) {
     const auto opt = [](const std::optional<std::int64_t>& v) { return v ? json(*v) : json(nullptr); };
     return {{"job", j.id},
             {"station", j.station},
             {"subject", j.subject_id},
             {"kind", j.kind},
             {"options", json::parse(j.options_json, nullptr, false)},
-            {"state", st::to_string(j.state)},
+            {"state", fleet::to_string(j.state)},
             {"attempts", j.attempts},
             {"max_attempts", j.max_attempts},
             {"lease_owner", j.lease_owner},
@@ -125,11 +125,11 @@ json job_json(const st::FleetJob& j) {
 }
 
 // The station's jobs at the centre; an unreachable centre is reported, not fatal (status is local).
-json central_jobs(const st::FleetConfig& config, std::string& error) {
+json central_jobs(const fleet::FleetConfig& config, std::string& error) {
     json list = json::array();
     try {
-        st::apply_fleet_secrets(config.secrets);
-        auto queue = st::FleetJobQueue::open(config.central, config.station);
+        fleet::apply_fleet_secrets(config.secrets);
+        auto queue = fleet::FleetJobQueue::open(config.central, config.station);
         for (const auto& j : queue.jobs(config.station)) list.push_back(job_json(j));
     } catch (const Error& e) {
         error = e.what();
@@ -142,19 +142,19 @@ int run_submit(const FleetArgs& a) {
     const auto refine = parse_refine_option(a.refine);
     if (a.max_attempts < 1 || a.max_attempts > 100) throw_error(ErrorCode::kInvalidArgument, "--max-attempts must be between 1 and 100");
     const auto dir = data_dir(a);
-    const auto config = st::load_fleet_config(dir);
+    const auto config = fleet::load_fleet_config(dir);
     // The worker reads the subject at the centre: what is pending here goes up first.
-    if (st::fleet_status(dir).backlog_subjects > 0) {
+    if (fleet::fleet_status(dir).backlog_subjects > 0) {
         progress("sending the pending subjects to the centre first", a.json);
-        st::SyncOptions so;
+        fleet::SyncOptions so;
         so.progress = [&](const std::string& line) { progress(line, a.json); };
-        st::sync_once(dir, so);
+        fleet::sync_once(dir, so);
     }
     st::CatalogueOptions co;
     co.read_only = true;
     const st::Catalogue catalogue(dir, co);
-    st::apply_fleet_secrets(config.secrets);
-    auto queue = st::FleetJobQueue::open(config.central, config.station);
+    fleet::apply_fleet_secrets(config.secrets);
+    auto queue = fleet::FleetJobQueue::open(config.central, config.station);
     processing::PipelineOptions po;
     po.refine = refine;
     const auto options_json = capture::pipeline_options_json(po);
@@ -166,7 +166,7 @@ int run_submit(const FleetArgs& a) {
             throw_error(ErrorCode::kInvalidArgument, "subject " + subject.pseudonym +
                                                          " is a copy of another station's subject: submit it at its own station");
         const auto inputs = capture::select_subject_inputs(catalogue, subject.id);
-        st::FleetJobSubmit s;
+        fleet::FleetJobSubmit s;
         s.station = config.station;
         s.subject_id = subject.id.value;
         s.options_json = options_json;
@@ -183,7 +183,7 @@ int run_submit(const FleetArgs& a) {
 }
 
 int run_status(const FleetArgs& a) {
-    const auto s = st::fleet_status(data_dir(a));
+    const auto s = fleet::fleet_status(data_dir(a));
     const auto opt = [](const std::optional<std::int64_t>& v) { return v ? json(*v) : json(nullptr); };
     std::string jobs_error;
     const json jobs = s.joined ? central_jobs(s.config, jobs_error) : json::array();
@@ -231,7 +231,7 @@ int run_status(const FleetArgs& a) {
     return 0;
 }
 
-json to_json(const st::CentralSubject& s) {
+json to_json(const fleet::CentralSubject& s) {
     return {{"station", s.station},     {"id", s.id},           {"pseudonym", s.pseudonym},
             {"kind", s.kind},           {"created_ms", s.created_ms}, {"sessions", s.sessions},
             {"captures", s.captures},   {"accepted", s.accepted},     {"displacements", s.displacements}};
@@ -239,15 +239,15 @@ json to_json(const st::CentralSubject& s) {
 
 std::string central_url(const FleetArgs& a) {
     if (!a.central.empty()) return a.central;
-    return st::load_fleet_config(data_dir(a)).central;
+    return fleet::load_fleet_config(data_dir(a)).central;
 }
 std::vector<std::string> secrets(const FleetArgs& a) {
     if (!a.secrets.empty() || !a.central.empty()) return a.secrets;
-    return st::load_fleet_config(data_dir(a)).secrets;
+    return fleet::load_fleet_config(data_dir(a)).secrets;
 }
 
 int run_subjects(const FleetArgs& a) {
-    const auto subjects = st::central_subjects(central_url(a), secrets(a));
+    const auto subjects = fleet::central_subjects(central_url(a), secrets(a));
     if (a.json) {
         json list = json::array();
         for (const auto& s : subjects) list.push_back(to_json(s));
@@ -262,7 +262,7 @@ int run_subjects(const FleetArgs& a) {
 }
 
 int run_show(const FleetArgs& a) {
-    const auto s = st::central_subject(central_url(a), secrets(a), a.subject);
+    const auto s = fleet::central_subject(central_url(a), secrets(a), a.subject);
     if (a.json) {
         std::cout << to_json(s).dump() << "\n";
         return 0;

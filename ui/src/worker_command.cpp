@@ -1,11 +1,11 @@
-// `facestation worker`: one worker of the fleet's processing pool (capture/fleet_worker.h) on any
+// `facestation worker`: one worker of the fleet's processing pool (fleet/fleet_worker.h) on any
 // machine that reaches the centre and the object store. Thin: parse, run, print. SIGTERM and SIGINT
 // stop it gracefully (no new claim; a job in the pipeline is finished, one still loading released).
 #include <csignal>
 #include <iostream>
 
-#include "facestation/capture/fleet_worker.h"
 #include "facestation/core/error.h"
+#include "facestation/fleet/fleet_worker.h"
 #include "facestation/ui/cli_support.h"
 
 namespace facestation::ui {
@@ -15,7 +15,7 @@ std::atomic<bool> g_stop{false};
 extern "C" void on_stop_signal(int) { g_stop.store(true); }
 
 struct WorkerArgs {
-    capture::FleetWorkerOptions options;
+    fleet::FleetWorkerOptions options;
     bool json = false;
 };
 
@@ -31,7 +31,7 @@ void run(WorkerArgs& a) {
     a.options.stop = &g_stop;
     a.options.progress = [&](const std::string& line) { progress(line, a.json); };
     nlohmann::json jobs = nlohmann::json::array();
-    const auto report = capture::run_fleet_worker(a.options, [&](const capture::FleetWorkerJob& j) {
+    const auto report = fleet::run_fleet_worker(a.options, [&](const fleet::FleetWorkerJob& j) {
         jobs.push_back({{"job", j.job},
                         {"station", j.station},
                         {"subject", j.subject},

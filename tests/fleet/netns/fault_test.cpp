@@ -23,11 +23,14 @@
 #include "../../cli_run.h"
 #include "../fleet_compare.h"
 #include "../fleet_support.h"
+#include "facestation/fleet/object_store.h"
 #include "facestation/storage/catalogue.h"
-#include "facestation/storage/object_store.h"
 
-namespace facestation::storage {
+namespace facestation::fleet {
 namespace {
+
+using namespace facestation::storage;
+namespace testing = facestation::storage::testing;
 
 namespace fs = std::filesystem;
 using facestation::testing::CliRun;
@@ -403,4 +406,4 @@ TEST_F(NetnsWorkers, WorkerKilledMidJobAndEveryJobRunsOnce) {
 }
 
 }  // namespace
-}  // namespace facestation::storage
+}  // namespace facestation::fleet

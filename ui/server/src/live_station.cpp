@@ -128,8 +128,8 @@ void PreviewHub::run() {
 // ---------------------------------------------------------------- live enrolment
 
 namespace {
-storage::BackgroundSyncOptions fleet_sync_options(const ServerOptions& o) {
-    storage::BackgroundSyncOptions b;
+fleet::BackgroundSyncOptions fleet_sync_options(const ServerOptions& o) {
+    fleet::BackgroundSyncOptions b;
     b.enabled = o.fleet_sync;
     b.log = [](const std::string& line) { std::fprintf(stderr, "facestation serve: %s\n", line.c_str()); };
     return b;

@@ -18,9 +18,9 @@
 #include "facestation/capture/events.h"
 #include "facestation/capture/station.h"
 #include "facestation/drivers/frame_source.h"
+#include "facestation/fleet/background_sync.h"
 #include "facestation/server/event_hub.h"
 #include "facestation/server/station_server.h"
-#include "facestation/storage/background_sync.h"
 
 namespace facestation::sim {
 class SimulatedSubject;
@@ -78,7 +78,7 @@ public:
     // Something was written (a capture, a result, an erasure): the uploader makes a pass soon.
     void wake_fleet_sync();
     bool fleet_sync_active() const { return fleet_sync_.active(); }
-    storage::BackgroundSyncState fleet_sync_state() const { return fleet_sync_.state(); }
+    fleet::BackgroundSyncState fleet_sync_state() const { return fleet_sync_.state(); }
     void shutdown();
 
 private:
@@ -106,7 +106,7 @@ private:
     std::thread worker_;
     capture::EventBus processing_events_;
     // Last: constructed after everything it may wake, stopped (final pass) in shutdown().
-    storage::BackgroundSync fleet_sync_;
+    fleet::BackgroundSync fleet_sync_;
 };
 
 }  // namespace facestation::server

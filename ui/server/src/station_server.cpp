@@ -23,8 +23,8 @@
 #include "facestation/sim/expression_recipes.h"
 #include "facestation/sim/person.h"
 #include "facestation/sim/resampled_face.h"
-#include "facestation/storage/central_fetch.h"
-#include "facestation/storage/fleet_sync.h"
+#include "facestation/fleet/central_fetch.h"
+#include "facestation/fleet/fleet_sync.h"
 #include "facestation/storage/subject_archive.h"
 #include "live_station.h"
 
@@ -167,7 +167,7 @@ struct StationServer::Impl {
     json fleet_json() const {
         json j{{"joined", false}};
         try {
-            const auto s = storage::fleet_status(options.data_dir);
+            const auto s = fleet::fleet_status(options.data_dir);
             const auto opt = [](const std::optional<std::int64_t>& v) { return v ? json(*v) : json(nullptr); };
             j = {{"joined", s.joined},
                  {"backlog", {{"subjects", s.backlog_subjects}, {"bytes", s.backlog_bytes}, {"erasures", s.backlog_tombstones}, {"audit_rows", s.backlog_audit_rows}}},
@@ -177,8 +177,8 @@ struct StationServer::Impl {
                  {"last_error_ms", opt(s.last_error_ms)}};
             if (s.joined)
                 j.update({{"station", s.config.station},
-                          {"central", storage::url_without_credentials(s.config.central)},
-                          {"store", storage::url_without_credentials(s.config.store)},
+                          {"central", fleet::url_without_credentials(s.config.central)},
+                          {"store", fleet::url_without_credentials(s.config.store)},
                           {"bucket", s.config.bucket}});
         } catch (const Error& e) {
             j["error"] = e.what();  // a broken fleet.json or catalogue shows here, the station goes on

@@ -1,7 +1,8 @@
 // The catalogue: the station's record of subjects, consent, sessions, captures, landmarks, meshes,
 // displacement matrices, models, processing jobs and the audit log, in one SQLite database
 // (<data dir>/catalogue.db, WAL) beside the content-addressed file store (<data dir>/files). This is
-// the repository API that capture, processing and ui use; no SQL exists outside storage/.
+// the repository API that capture, processing and ui use; outside storage/ only the fleet's sync
+// speaks SQL to it, on a handle's own connection (database()).
 //
 // Durability: every write method is one transaction (or joins the caller's write_batch) and, with
 // synchronous=FULL, is on disk when it returns: a returned CaptureId is an acknowledged capture.
@@ -30,6 +31,10 @@
 #include "facestation/storage/records.h"
 
 namespace facestation::storage {
+
+namespace detail {
+class Database;  // sqlite_db.h
+}  // namespace detail
 
 inline constexpr int kSchemaVersion = 5;
 
@@ -111,6 +116,13 @@ public:
     // Runs `body` in one write transaction: every write inside commits together or not at all
     // (nested batches join the outer one). Rethrows what body throws, after rolling back.
     void write_batch(const std::function<void()>& body);
+    // The same as one read transaction: what `body` reads is one snapshot.
+    void read_batch(const std::function<void()>& body);
+
+    // This handle's connection (sqlite_db.h), for the fleet's sync (fleet/), which reads the tables
+    // generically through its schema concepts and keeps its outbox and state rows on it: the same
+    // wrapper, busy timeout and error mapping as every method here.
+    detail::Database& database();
 
     // --- subjects and consent
     SubjectId add_subject(const NewSubject& subject);

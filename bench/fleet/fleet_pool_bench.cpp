@@ -8,7 +8,7 @@
 //    rate of one.
 // Without FACESTATION_FLEET_ENV every benchmark is skipped with a message.
 //   bash tests/fleet/cluster up build
-//   FACESTATION_FLEET_ENV=build/fleet-cluster.env build/bench/storage/fleet_pool_bench
+//   FACESTATION_FLEET_ENV=build/fleet-cluster.env build/bench/fleet/fleet_pool_bench
 //   bash tests/fleet/cluster down build
 #include <benchmark/benchmark.h>
 #include <sys/resource.h>
@@ -30,22 +30,23 @@
 #include <thread>
 #include <vector>
 
-#include "facestation/core/stats.h"
-#include "facestation/storage/catalogue.h"
-#include "facestation/storage/fleet_jobs.h"
 #include "facestation/core/error.h"
-#include "facestation/storage/fleet_sync.h"
+#include "facestation/core/stats.h"
+#include "facestation/fleet/fleet_jobs.h"
+#include "facestation/fleet/fleet_sync.h"
+#include "facestation/storage/catalogue.h"
 
 namespace {
 
 namespace st = facestation::storage;
+namespace fleet = facestation::fleet;
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
 // The cluster's KEY=VALUE settings; none when the file cannot be read (the benchmark then says why).
 std::map<std::string, std::string> read_env_file(const std::string& path) {
     try {
-        return st::read_key_value_file(path);
+        return fleet::read_key_value_file(path);
     } catch (const facestation::Error&) {
         return {};
     }
@@ -77,7 +78,7 @@ Cluster* cluster() {
         c->s3_env = values.at("FACESTATION_S3_ENV");
         const auto pg = read_env_file(c->pg_env);
         setenv("PGPASSFILE", pg.at("PGPASSFILE").c_str(), 1);
-        st::apply_fleet_secrets({c->s3_env});  // once, before any thread starts
+        fleet::apply_fleet_secrets({c->s3_env});  // once, before any thread starts
         c->s3_url = read_env_file(c->s3_env).at("FACESTATION_S3_URL");
         c->admin_url = pg.at("FACESTATION_PG_URL");
         c->db = "fleet_bench_" + std::to_string(getpid());
@@ -110,7 +111,7 @@ void BM_SelectRoundTrip(benchmark::State& state) {
         state.SkipWithError(kNoCluster);
         return;
     }
-    auto queue = st::FleetJobQueue::open(c->url, "bench");
+    auto queue = fleet::FleetJobQueue::open(c->url, "bench");
     std::vector<double> ms;
     for (auto _ : state) {
         const auto t0 = Clock::now();
@@ -150,14 +151,14 @@ void dispatch(benchmark::State& state, bool listen) {
         state.SkipWithError(kNoCluster);
         return;
     }
-    auto submitter = st::FleetJobQueue::open(c->url, "bench");
+    auto submitter = fleet::FleetJobQueue::open(c->url, "bench");
     std::mutex m;
     std::condition_variable cv;
     std::int64_t claimed_job = 0;
     Clock::time_point claimed_at;
     std::atomic<bool> stop{false};
     std::thread worker([&] {
-        auto queue = st::FleetJobQueue::open(c->url, "bench-worker");
+        auto queue = fleet::FleetJobQueue::open(c->url, "bench-worker");
         while (!stop) {
             auto job = queue.claim("bench-worker", 30000);
             if (!job) {
@@ -180,7 +181,7 @@ void dispatch(benchmark::State& state, bool listen) {
     for (auto _ : state) {
         // The worker goes idle (waiting) between jobs, as a pool does between enrolments.
         std::this_thread::sleep_for(std::chrono::milliseconds(20 + rng() % 40));
-        st::FleetJobSubmit s;
+        fleet::FleetJobSubmit s;
         s.station = "bench";
         s.subject_id = ++n;
         s.inputs_sha256 = std::string(listen ? "l" : "p") + std::to_string(n) + "-" + std::to_string(getpid());

@@ -1,6 +1,8 @@
 // A thin RAII layer over one SQLite connection: prepared statements cached per SQL text, explicit
 // transactions, and translation of SQLite result codes into facestation::Error (STYLE.md section 5).
-// Private to storage/src: nothing outside this folder sees sqlite3.h.
+// The one SQLite wrapper of the tree: the catalogue uses it, and so does the fleet's sync (fleet/),
+// which reads the catalogue's tables generically on the catalogue's own connection
+// (Catalogue::database()), so a locked catalogue is kBusy there too. Nothing else includes it.
 #pragma once
 
 #include <sqlite3.h>
@@ -79,6 +81,9 @@ public:
     // A prepared statement for `sql`, prepared once per connection. `sql` must outlive the
     // Database (string literals do).
     Statement prepare(const char* sql);
+    // The same for SQL built at run time (the fleet's reads through the schema concepts), cached by
+    // its text.
+    Statement prepare(const std::string& sql);
     std::int64_t last_insert_rowid() const { return sqlite3_last_insert_rowid(db_); }
     int changes() const { return sqlite3_changes(db_); }
     // The single integer a pragma or query returns.
@@ -93,6 +98,7 @@ private:
     std::filesystem::path path_;
     sqlite3* db_ = nullptr;
     std::unordered_map<const char*, sqlite3_stmt*> cache_;  // keyed by the literal's address
+    std::unordered_map<std::string, sqlite3_stmt*> built_;  // keyed by the text
 };
 
 // An explicit transaction. Write transactions use BEGIN IMMEDIATE so that a writer takes the write

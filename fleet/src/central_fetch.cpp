@@ -1,7 +1,7 @@
 // fetch_central_face() (central_fetch.h): a centre's subject read over libpqxx through the central
 // catalogue's own connection setup (central_connection.h) after central_subject() (fleet_sync.h) has
 // resolved the key and applied the secrets files, so neither is repeated here.
-#include "facestation/storage/central_fetch.h"
+#include "facestation/fleet/central_fetch.h"
 
 #include <algorithm>
 #include <nlohmann/json.hpp>
@@ -9,11 +9,21 @@
 
 #include "central_connection.h"
 #include "facestation/core/error.h"
+#include "facestation/fleet/fleet_sync.h"
 #include "facestation/storage/blob_format.h"
-#include "facestation/storage/fleet_sync.h"
 #include "facestation/storage/sha256.h"
 
-namespace facestation::storage {
+namespace facestation::fleet {
+
+using storage::StoredDisplacements;
+using storage::SubjectId;
+using storage::CaptureId;
+using storage::CaptureVerdict;
+using storage::Provenance;
+using storage::decode_displacements;
+using storage::decode_vertices;
+using storage::decode_topology;
+using storage::sha256_hex;
 
 namespace {
 
@@ -171,4 +181,4 @@ CentralFace fetch_central_face(const std::string& central, const std::vector<std
     return face;
 }
 
-}  // namespace facestation::storage
+}  // namespace facestation::fleet

@@ -6,7 +6,7 @@
 // by the bucket index), beside the HEAD per object it replaced; and the naive baseline, the same
 // bytes into the station's local file store (fsync per file). Needs a running cluster:
 //   bash tests/fleet/cluster up build
-//   FACESTATION_FLEET_ENV=build/fleet-cluster.env build/bench/storage/object_store_bench
+//   FACESTATION_FLEET_ENV=build/fleet-cluster.env build/bench/fleet/object_store_bench
 //   bash tests/fleet/cluster down build
 #include <benchmark/benchmark.h>
 
@@ -20,13 +20,14 @@
 #include <vector>
 
 #include "facestation/core/error.h"
+#include "facestation/fleet/fleet_sync.h"
+#include "facestation/fleet/object_store.h"
 #include "facestation/storage/file_store.h"
-#include "facestation/storage/fleet_sync.h"
-#include "facestation/storage/object_store.h"
 
 namespace {
 
 namespace st = facestation::storage;
+namespace fleet = facestation::fleet;
 namespace fs = std::filesystem;
 
 constexpr int kScans = 8;
@@ -37,25 +38,25 @@ constexpr std::size_t kResultBytes = 430'000;
 // The cluster's KEY=VALUE settings; none when the file cannot be read (the benchmark then says why).
 std::map<std::string, std::string> read_env_file(const std::string& path) {
     try {
-        return st::read_key_value_file(path);
+        return fleet::read_key_value_file(path);
     } catch (const facestation::Error&) {
         return {};
     }
 }
 
 // The object store of the running cluster, or nullopt (the benchmark then reports why).
-std::optional<st::ObjectStore> cluster_store() {
+std::optional<fleet::ObjectStore> cluster_store() {
     const char* env = std::getenv("FACESTATION_FLEET_ENV");
     if (!env) return std::nullopt;
     const auto cluster = read_env_file(env);
     const auto s3_env = cluster.count("FACESTATION_S3_ENV") ? cluster.at("FACESTATION_S3_ENV") : "";
     const auto s3 = read_env_file(s3_env);
     if (!s3.count("FACESTATION_S3_URL")) return std::nullopt;
-    st::ObjectStoreConfig config;
+    fleet::ObjectStoreConfig config;
     config.endpoint = s3.at("FACESTATION_S3_URL");
     config.bucket = "bench";
-    config.credentials = st::s3_credentials_from(s3_env);
-    st::ObjectStore store(config);
+    config.credentials = fleet::s3_credentials_from(s3_env);
+    fleet::ObjectStore store(config);
     store.ensure_bucket();
     return store;
 }

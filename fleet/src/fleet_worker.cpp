@@ -1,6 +1,6 @@
 // The processing pool's worker (fleet_worker.h): the queue's lease protocol around the processing
 // code that local processing runs.
-#include "facestation/capture/fleet_worker.h"
+#include "facestation/fleet/fleet_worker.h"
 
 #include <unistd.h>
 
@@ -13,14 +13,14 @@
 
 #include "facestation/capture/processing_jobs.h"
 #include "facestation/core/error.h"
-#include "facestation/storage/central_catalogue.h"
-#include "facestation/storage/fleet_jobs.h"
-#include "facestation/storage/fleet_sync.h"
-#include "facestation/storage/object_store.h"
+#include "facestation/fleet/central_catalogue.h"
+#include "facestation/fleet/fleet_jobs.h"
+#include "facestation/fleet/fleet_sync.h"
+#include "facestation/fleet/object_store.h"
 #include "facestation/storage/processing_results.h"
 #include "facestation/storage/sha256.h"
 
-namespace facestation::capture {
+namespace facestation::fleet {
 namespace {
 
 namespace st = facestation::storage;
@@ -36,7 +36,7 @@ class Heartbeat {
 public:
     // `queue` is the worker's heartbeat connection, kept from job to job (opening one checks the
     // centre's migrations); only this thread uses it while the job runs.
-    Heartbeat(const std::string& central, std::optional<st::FleetJobQueue>& queue, std::int64_t job, std::string token,
+    Heartbeat(const std::string& central, std::optional<FleetJobQueue>& queue, std::int64_t job, std::string token,
               std::int64_t lease_ms)
         : thread_([this, central, &queue, job, token = std::move(token), lease_ms] {
               const auto period = std::chrono::milliseconds(std::max<std::int64_t>(50, lease_ms / 3));
@@ -45,7 +45,7 @@ public:
                   if (cv_.wait_for(lock, period, [this] { return done_; })) break;
                   lock.unlock();
                   try {
-                      if (!queue) queue.emplace(st::FleetJobQueue::open(central, "worker"));
+                      if (!queue) queue.emplace(FleetJobQueue::open(central, "worker"));
                       if (!queue->heartbeat(job, token, lease_ms)) lost_ = true;
                   } catch (const std::exception&) {
                       queue.reset();
@@ -84,7 +84,7 @@ struct Released {};  // a stop request arrived before the pipeline started
 // time: one stream of the gateway gives about half of what several do (README, capacity model), and
 // the computation reads every file before it starts anyway. Each get() verifies its SHA-256.
 constexpr std::size_t kFetchStreams = 4;
-std::map<std::string, std::string> fetch_all(const st::ObjectStore& store, const std::vector<st::RawFileRef>& files) {
+std::map<std::string, std::string> fetch_all(const ObjectStore& store, const std::vector<st::RawFileRef>& files) {
     std::vector<std::string> keys;
     for (const auto& f : files)
         if (std::find(keys.begin(), keys.end(), f.sha256) == keys.end()) keys.push_back(f.sha256);
@@ -120,27 +120,27 @@ FleetWorkerReport run_fleet_worker(const FleetWorkerOptions& o, const std::funct
     if (o.max_jobs < 0) throw_error(ErrorCode::kInvalidArgument, "--max-jobs must not be negative");
     if (o.store.rfind("http://", 0) != 0 && o.store.rfind("https://", 0) != 0)
         throw_error(ErrorCode::kInvalidArgument, "--store must be an http:// or https:// URL");
-    st::reject_password_in_url(o.central);
-    st::apply_fleet_secrets(o.secrets);
+    reject_password_in_url(o.central);
+    apply_fleet_secrets(o.secrets);
     const auto say = [&](const std::string& line) {
         if (o.progress) o.progress(line);
     };
     const std::string name = o.name.empty() ? default_name() : o.name;
-    st::ObjectStoreConfig sc;
+    ObjectStoreConfig sc;
     sc.endpoint = o.store;
     sc.bucket = o.bucket;
-    sc.credentials = st::s3_credentials_from();
-    const st::ObjectStore store(sc);
+    sc.credentials = s3_credentials_from();
+    const ObjectStore store(sc);
 
     FleetWorkerReport report;
     report.name = name;
-    std::optional<st::FleetJobQueue> queue, heartbeat_queue;
+    std::optional<FleetJobQueue> queue, heartbeat_queue;
     int connection_failures = 0;
     bool connected = false;
     int claims = 0;
     while (!stopping(o) && (o.max_jobs == 0 || claims < o.max_jobs)) {
         try {
-            if (!queue) queue.emplace(st::FleetJobQueue::open(o.central, name));
+            if (!queue) queue.emplace(FleetJobQueue::open(o.central, name));
             connected = true;
             auto job = queue->claim(name, o.lease_ms);
             connection_failures = 0;
@@ -167,8 +167,8 @@ FleetWorkerReport run_fleet_worker(const FleetWorkerOptions& o, const std::funct
             {
                 Heartbeat heartbeat(o.central, heartbeat_queue, job->id, job->lease_token, o.lease_ms);
                 try {
-                    if (job->kind != st::kFleetProcessJob) throw_error(ErrorCode::kUnsupported, "unknown job kind " + job->kind);
-                    const auto pipeline = pipeline_options_from_json(job->options_json);
+                    if (job->kind != kFleetProcessJob) throw_error(ErrorCode::kUnsupported, "unknown job kind " + job->kind);
+                    const auto pipeline = capture::pipeline_options_from_json(job->options_json);
                     const auto records = queue->subject_records(job->station, job->subject_id);
                     std::map<std::int64_t, std::vector<st::LandmarkSet>> sets;
                     for (const auto& s : records.landmark_sets) sets[s.capture.value].push_back(s);
@@ -179,8 +179,8 @@ FleetWorkerReport run_fleet_worker(const FleetWorkerOptions& o, const std::funct
                                     "the subject's captures or landmarks at the centre changed since the job was submitted");
                     if (stopping(o)) throw Released{};
                     const auto t0 = std::chrono::steady_clock::now();
-                    auto fetched = fetch_all(store, raw_files_read(inputs, pipeline));
-                    const auto computation = compute_subject_results(
+                    auto fetched = fetch_all(store, capture::raw_files_read(inputs, pipeline));
+                    const auto computation = capture::compute_subject_results(
                         inputs,
                         [&](const st::RawFileRef& f) {
                             const auto it = fetched.find(f.sha256);
@@ -191,10 +191,10 @@ FleetWorkerReport run_fleet_worker(const FleetWorkerOptions& o, const std::funct
                         },
                         pipeline);
                     seen.pipeline_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-                    std::vector<st::FleetJobResult> rows;
+                    std::vector<FleetJobResult> rows;
                     std::map<std::string, std::string> blobs;  // by SHA-256
                     for (auto& b : st::encode_processing_results(computation.results)) {
-                        st::FleetJobResult r;
+                        FleetJobResult r;
                         r.kind = st::result_kind_name(b.kind);
                         r.pose = b.pose;
                         if (b.capture) r.capture_id = b.capture->value;
@@ -210,7 +210,7 @@ FleetWorkerReport run_fleet_worker(const FleetWorkerOptions& o, const std::funct
                     }
                     // Objects first, inside complete(): each result row at the centre has its blob, and a
                     // worker whose lease was lost or whose job was erased meanwhile stores nothing.
-                    const auto store_blobs = [&](const st::FleetJobResult& r) {
+                    const auto store_blobs = [&](const FleetJobResult& r) {
                         for (const auto* key : {&r.object_key, &r.topology_key}) {
                             if (key->empty()) continue;
                             stored.push_back(*key);  // before the PUT: a failed one may leave an object
@@ -267,4 +267,4 @@ FleetWorkerReport run_fleet_worker(const FleetWorkerOptions& o, const std::funct
     return report;
 }
 
-}  // namespace facestation::capture
+}  // namespace facestation::fleet

@@ -30,7 +30,7 @@
 #include <string_view>
 #include <vector>
 
-namespace facestation::storage {
+namespace facestation::fleet {
 
 struct S3Credentials {
     std::string access_key;
@@ -97,4 +97,4 @@ private:
     ObjectStoreConfig config_;
 };
 
-}  // namespace facestation::storage
+}  // namespace facestation::fleet

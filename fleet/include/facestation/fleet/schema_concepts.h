@@ -9,7 +9,7 @@
 #include <span>
 #include <string_view>
 
-namespace facestation::storage {
+namespace facestation::fleet {
 
 // Logical column types; each catalogue maps them to its own (SQLite's storage classes, PostgreSQL's
 // bigint / double precision / text / bytea).
@@ -36,4 +36,4 @@ inline constexpr std::string_view kStationColumn = "station";
 std::string_view sqlite_type_name(ColumnType type);    // INTEGER, REAL, TEXT, BLOB
 std::string_view postgres_type_name(ColumnType type);  // bigint, double precision, text, bytea
 
-}  // namespace facestation::storage
+}  // namespace facestation::fleet

@@ -27,7 +27,7 @@
 #include <string>
 #include <vector>
 
-namespace facestation::storage {
+namespace facestation::fleet {
 
 struct FleetConfig {
     std::string central;  // PostgreSQL URL, no password
@@ -107,4 +107,4 @@ std::vector<CentralSubject> central_subjects(const std::string& central, const s
 CentralSubject central_subject(const std::string& central, const std::vector<std::string>& secrets,
                                const std::string& key);
 
-}  // namespace facestation::storage
+}  // namespace facestation::fleet

@@ -1,6 +1,6 @@
 // The processing pool's queue at the centre (fleet_jobs.h) over libpqxx 6.4, as central_catalogue.cpp
 // uses it; its exceptions become facestation::Error (one line) here.
-#include "facestation/storage/fleet_jobs.h"
+#include "facestation/fleet/fleet_jobs.h"
 
 #include <algorithm>
 #include <array>
@@ -12,10 +12,18 @@
 
 #include "central_connection.h"
 #include "facestation/core/error.h"
-#include "facestation/storage/central_catalogue.h"
-#include "facestation/storage/object_store.h"
+#include "facestation/fleet/central_catalogue.h"
+#include "facestation/fleet/object_store.h"
 
-namespace facestation::storage {
+namespace facestation::fleet {
+
+using storage::Capture;
+using storage::CaptureId;
+using storage::CaptureVerdict;
+using storage::LandmarkSet;
+using storage::LandmarkSetId;
+using storage::SessionId;
+using storage::SubjectId;
 
 namespace {
 
@@ -513,4 +521,4 @@ void FleetJobQueue::ping() {
     }
 }
 
-}  // namespace facestation::storage
+}  // namespace facestation::fleet

@@ -1,7 +1,7 @@
 // BackgroundSync (background_sync.h): one thread around sync_once(), its schedule and its state.
 // The thread holds the shared state by shared_ptr, so a pass still running when stop()'s budget is
 // spent can be detached safely.
-#include "facestation/storage/background_sync.h"
+#include "facestation/fleet/background_sync.h"
 
 #include <sys/resource.h>
 #include <sys/syscall.h>
@@ -13,10 +13,9 @@
 #include <thread>
 
 #include "facestation/core/error.h"
-#include "facestation/storage/fleet_sync.h"
-#include "facestation/storage/fleet_sync.h"
+#include "facestation/fleet/fleet_sync.h"
 
-namespace facestation::storage {
+namespace facestation::fleet {
 
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
@@ -157,4 +156,4 @@ BackgroundSyncState BackgroundSync::state() const {
     return shared_->state;
 }
 
-}  // namespace facestation::storage
+}  // namespace facestation::fleet

@@ -6,7 +6,7 @@
 // REAL -> double precision, TEXT -> text, BLOB -> bytea. Never edit a released step: add the next one.
 #include "central_schema.h"
 
-namespace facestation::storage::detail {
+namespace facestation::fleet::detail {
 
 namespace {
 
@@ -280,4 +280,4 @@ static_assert(sizeof(kSteps) / sizeof(kSteps[0]) == kCentralSchemaVersion, "one 
 
 std::span<const CentralStep> central_steps() { return kSteps; }
 
-}  // namespace facestation::storage::detail
+}  // namespace facestation::fleet::detail

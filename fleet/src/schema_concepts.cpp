@@ -1,8 +1,8 @@
 // The catalogue's tables and columns as one list (schema_concepts.h), written from schema.cpp's
 // migrations at version 3. Adding a column: here, a station migration and a central migration.
-#include "facestation/storage/schema_concepts.h"
+#include "facestation/fleet/schema_concepts.h"
 
-namespace facestation::storage {
+namespace facestation::fleet {
 
 namespace {
 
@@ -105,4 +105,4 @@ std::string_view postgres_type_name(ColumnType type) {
     return "?";
 }
 
-}  // namespace facestation::storage
+}  // namespace facestation::fleet

@@ -1,5 +1,5 @@
 // A worker of the fleet's processing pool (`facestation worker`): claims jobs from the central queue
-// (storage/fleet_jobs.h), reads the subject's inputs from the centre (capture and landmark rows) and
+// (fleet_jobs.h), reads the subject's inputs from the centre (capture and landmark rows) and
 // its raw scans from the object store (verified by their SHA-256), runs the same code as local
 // processing (processing_jobs.h: select_subject_inputs, compute_subject_results), uploads the result
 // blobs content-addressed, and commits the result rows with the job's done state in one transaction
@@ -17,7 +17,7 @@
 #include <string>
 #include <vector>
 
-namespace facestation::capture {
+namespace facestation::fleet {
 
 struct FleetWorkerOptions {
     std::string central;  // PostgreSQL URL, no password
@@ -59,4 +59,4 @@ struct FleetWorkerReport {
 FleetWorkerReport run_fleet_worker(const FleetWorkerOptions& options,
                                    const std::function<void(const FleetWorkerJob&)>& on_job = {});
 
-}  // namespace facestation::capture
+}  // namespace facestation::fleet

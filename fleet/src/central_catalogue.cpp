@@ -1,6 +1,6 @@
 // The central catalogue over libpqxx 6.4 (Debian's libpqxx-dev): connection, migrations, schema
 // description, integrity check. libpqxx stays in this file; its exceptions become facestation::Error here.
-#include "facestation/storage/central_catalogue.h"
+#include "facestation/fleet/central_catalogue.h"
 
 #include <algorithm>
 #include <chrono>
@@ -12,9 +12,9 @@
 #include "central_connection.h"
 #include "central_schema.h"
 #include "facestation/core/error.h"
-#include "facestation/storage/object_store.h"
+#include "facestation/fleet/object_store.h"
 
-namespace facestation::storage {
+namespace facestation::fleet {
 
 namespace {
 
@@ -416,4 +416,4 @@ CentralCheckReport CentralCatalogue::check(const CentralCheckOptions& options) {
     return report;
 }
 
-}  // namespace facestation::storage
+}  // namespace facestation::fleet

@@ -18,7 +18,7 @@
 #include "facestation/core/mesh.h"
 #include "facestation/storage/records.h"
 
-namespace facestation::storage {
+namespace facestation::fleet {
 
 struct CentralFace {
     std::string station;
@@ -28,7 +28,7 @@ struct CentralFace {
     std::string central;  // the centre's URL without user or password (for provenance)
     std::int64_t neutral_capture = 0;  // on the subject's station
     Mesh neutral;                      // corresponded (level 4): V, F, and colours / uv when stored
-    std::vector<StoredDisplacements> matrices;  // by pose; empty when fetched with require_matrices = false and there are none
+    std::vector<storage::StoredDisplacements> matrices;  // by pose; empty when fetched with require_matrices = false and there are none
     // The neutral capture's files at the centre, role -> SHA-256 (their bytes are objects in the
     // store, content-addressed: ObjectStore::get verifies them), for its texture.
     std::map<std::string, std::string> neutral_files;
@@ -53,4 +53,4 @@ CentralFace fetch_central_face(const std::string& central, const std::vector<std
 // key=value strings lose their user and password pairs.
 std::string url_without_credentials(const std::string& url);
 
-}  // namespace facestation::storage
+}  // namespace facestation::fleet

@@ -20,7 +20,7 @@
 #include <string>
 #include <vector>
 
-namespace facestation::storage {
+namespace facestation::fleet {
 
 inline constexpr int kCentralSchemaVersion = 6;
 
@@ -107,4 +107,4 @@ private:
 // Throws Error(kInvalidArgument) when a PostgreSQL connection string carries a password.
 void reject_password_in_url(const std::string& url);
 
-}  // namespace facestation::storage
+}  // namespace facestation::fleet

@@ -1,11 +1,11 @@
-// Internal to storage/: the one way a libpqxx client of the central catalogue connects (a URL with
+// Internal to fleet/: the one way a libpqxx client of the central catalogue connects (a URL with
 // no password, libpq's connect timeout appended) and turns libpqxx's exceptions into
 // facestation::Error, shared by central_catalogue.cpp and central_fetch.cpp.
 #pragma once
 
 #include <string>
 
-namespace facestation::storage::detail {
+namespace facestation::fleet::detail {
 
 // The libpq connection string for `url` (postgresql://... or key=value) with connect_timeout set.
 // Throws Error(kInvalidArgument) when the URL carries a password.
@@ -18,4 +18,4 @@ std::string central_conninfo(const std::string& url, int connect_timeout_s);
 // `message` on one line: libpq's messages run over several (newlines and tabs become single spaces).
 std::string one_line(std::string message);
 
-}  // namespace facestation::storage::detail
+}  // namespace facestation::fleet::detail

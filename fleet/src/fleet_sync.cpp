@@ -3,7 +3,7 @@
 // generically from schema_concepts.h, so a new column travels without code here), PostgreSQL through
 // libpq directly rather than libpqxx 6.4: the rows go up with binary parameters for blobs and real
 // NULLs, one statement per row, which libpqxx 6.4's dynamic parameters do not offer.
-#include "facestation/storage/fleet_sync.h"
+#include "facestation/fleet/fleet_sync.h"
 
 #include <libpq-fe.h>
 #include <sqlite3.h>
@@ -20,16 +20,29 @@
 #include "central_connection.h"
 #include "facestation/core/atomic_file.h"
 #include "facestation/core/error.h"
+#include "facestation/fleet/central_catalogue.h"
+#include "facestation/fleet/fleet_jobs.h"
+#include "facestation/fleet/object_store.h"
+#include "facestation/fleet/schema_concepts.h"
 #include "facestation/storage/catalogue.h"
-#include "facestation/storage/central_catalogue.h"
 #include "facestation/storage/file_store.h"
-#include "facestation/storage/fleet_jobs.h"
 #include "facestation/storage/processing_results.h"
-#include "facestation/storage/object_store.h"
-#include "facestation/storage/schema_concepts.h"
 #include "facestation/storage/sha256.h"
 
-namespace facestation::storage {
+namespace facestation::fleet {
+
+using storage::Catalogue;
+using storage::CatalogueOptions;
+using storage::CaptureId;
+using storage::FileStore;
+using storage::JobState;
+using storage::ResultBlob;
+using storage::SubjectId;
+using storage::decode_processing_results;
+using storage::select_subject_inputs;
+using storage::sha256_hex;
+using storage::store_processing_results;
+using storage::subject_inputs_digest;
 
 namespace fs = std::filesystem;
 using detail::one_line;
@@ -997,9 +1010,9 @@ SyncReport sync_once(const fs::path& data_dir, const SyncOptions& options) {
     return report;
 }
 
-}  // namespace facestation::storage
+}  // namespace facestation::fleet
 
-namespace facestation::storage {
+namespace facestation::fleet {
 
 namespace {
 std::vector<CentralSubject> query_subjects(const std::string& central, const std::vector<std::string>& secrets,
@@ -1048,4 +1061,4 @@ CentralSubject central_subject(const std::string& central, const std::vector<std
     return found.front();
 }
 
-}  // namespace facestation::storage
+}  // namespace facestation::fleet

@@ -18,7 +18,7 @@
 #include <memory>
 #include <string>
 
-namespace facestation::storage {
+namespace facestation::fleet {
 
 struct BackgroundSyncOptions {
     bool enabled = true;  // false: no thread even on a joined station (--no-fleet-sync)
@@ -61,4 +61,4 @@ private:
     std::shared_ptr<Shared> shared_;
 };
 
-}  // namespace facestation::storage
+}  // namespace facestation::fleet

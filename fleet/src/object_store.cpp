@@ -5,7 +5,7 @@
 // and the three multipart steps, ListObjectsV2) are plain HTTP, and libcurl signs them. The XML
 // answers read (UploadId, an error's Code, a listing's Key, Size and ETag) are flat elements, found
 // by hand rather than with an XML parser.
-#include "facestation/storage/object_store.h"
+#include "facestation/fleet/object_store.h"
 
 #include <curl/curl.h>
 
@@ -19,7 +19,10 @@
 #include "facestation/core/error.h"
 #include "facestation/storage/sha256.h"
 
-namespace facestation::storage {
+namespace facestation::fleet {
+
+using storage::is_sha256_hex;
+using storage::sha256_hex;
 
 namespace {
 
@@ -407,4 +410,4 @@ void ObjectStore::delete_object(const std::string& key) const {
     require_success(response, what);
 }
 
-}  // namespace facestation::storage
+}  // namespace facestation::fleet

@@ -3,9 +3,9 @@
 
 #include <span>
 
-#include "facestation/storage/central_catalogue.h"
+#include "facestation/fleet/central_catalogue.h"
 
-namespace facestation::storage::detail {
+namespace facestation::fleet::detail {
 
 struct CentralStep {
     int version;
@@ -15,4 +15,4 @@ struct CentralStep {
 // Every step, in order; step i brings the schema to version i + 1.
 std::span<const CentralStep> central_steps();
 
-}  // namespace facestation::storage::detail
+}  // namespace facestation::fleet::detail

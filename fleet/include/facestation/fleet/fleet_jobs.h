@@ -40,7 +40,7 @@
 
 #include "facestation/storage/records.h"
 
-namespace facestation::storage {
+namespace facestation::fleet {
 
 class ObjectStore;
 
@@ -100,8 +100,8 @@ struct FailOutcome {
 
 // A subject's inputs as the centre holds them: its captures (with their files) and landmark sets.
 struct CentralSubjectRecords {
-    std::vector<Capture> captures;
-    std::vector<LandmarkSet> landmark_sets;  // of those captures, oldest (lowest id) first
+    std::vector<storage::Capture> captures;
+    std::vector<storage::LandmarkSet> landmark_sets;  // of those captures, oldest (lowest id) first
 };
 
 class FleetJobQueue {
@@ -166,4 +166,4 @@ private:
     std::unique_ptr<Impl> impl_;
 };
 
-}  // namespace facestation::storage
+}  // namespace facestation::fleet
