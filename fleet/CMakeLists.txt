@@ -9,7 +9,6 @@ find_package(SQLite3 REQUIRED)
 find_package(CURL REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(PQXX REQUIRED IMPORTED_TARGET libpqxx)
-pkg_check_modules(PQ REQUIRED IMPORTED_TARGET libpq)
 add_library(facestation_fleet
   src/schema_concepts.cpp
   src/central_schema.cpp
@@ -25,5 +24,5 @@ add_library(facestation::fleet ALIAS facestation_fleet)
 target_include_directories(facestation_fleet PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(facestation_fleet
   PUBLIC facestation::core facestation::storage facestation::capture
-  PRIVATE SQLite::SQLite3 CURL::libcurl PkgConfig::PQXX PkgConfig::PQ nlohmann_json::nlohmann_json Threads::Threads)
+  PRIVATE SQLite::SQLite3 CURL::libcurl PkgConfig::PQXX nlohmann_json::nlohmann_json Threads::Threads)
 facestation_warnings(facestation_fleet)

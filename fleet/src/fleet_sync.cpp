@@ -1,13 +1,12 @@
 // The station side of a fleet (fleet_sync.h): configuration, status, the uploader and tombstones.
-// SQLite through its C API on a connection of our own (the outbox, and the subject's rows read
-// generically from schema_concepts.h, so a new column travels without code here), PostgreSQL through
-// libpq directly rather than libpqxx 6.4: the rows go up with binary parameters for blobs and real
-// NULLs, one statement per row, which libpqxx 6.4's dynamic parameters do not offer.
+// The station's catalogue through storage::Catalogue and, for the outbox and the subject's rows read
+// generically from schema_concepts.h (so a new column travels without code here), through the
+// catalogue's own connection and SQLite wrapper (sqlite_db.h: a locked catalogue is kBusy here as
+// everywhere). PostgreSQL through libpqxx, as every central client: the rows go up one statement per
+// row, with real NULLs and blobs in binary form (Central::exec).
 #include "facestation/fleet/fleet_sync.h"
 
-#include <libpq-fe.h>
-#include <sqlite3.h>
-
+#include <cctype>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -15,6 +14,7 @@
 #include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <pqxx/pqxx>
 #include <set>
 
 #include "central_connection.h"
@@ -28,13 +28,13 @@
 #include "facestation/storage/file_store.h"
 #include "facestation/storage/processing_results.h"
 #include "facestation/storage/sha256.h"
+#include "facestation/storage/sqlite_db.h"
 
 namespace facestation::fleet {
 
 using storage::Catalogue;
 using storage::CatalogueOptions;
 using storage::CaptureId;
-using storage::FileStore;
 using storage::JobState;
 using storage::ResultBlob;
 using storage::SubjectId;
@@ -43,6 +43,7 @@ using storage::select_subject_inputs;
 using storage::sha256_hex;
 using storage::store_processing_results;
 using storage::subject_inputs_digest;
+using storage::detail::Database;
 
 namespace fs = std::filesystem;
 using detail::one_line;
@@ -90,116 +91,125 @@ ObjectStore object_store(const FleetConfig& config) {
     return ObjectStore(c);
 }
 
-// ---- SQLite, the station's catalogue on a connection of our own.
-struct Sqlite {
-    sqlite3* db = nullptr;
-    explicit Sqlite(const fs::path& data_dir) {
-        const auto path = data_dir / "catalogue.db";
-        if (!fs::exists(path)) throw_error(ErrorCode::kNotFound, "no catalogue in " + data_dir.string());
-        if (sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READWRITE, nullptr) != SQLITE_OK)
-            fail("cannot open " + path.string());
-        sqlite3_busy_timeout(db, 10000);
-        exec("PRAGMA foreign_keys = ON");
-    }
-    ~Sqlite() { sqlite3_close(db); }
-    Sqlite(const Sqlite&) = delete;
-    Sqlite& operator=(const Sqlite&) = delete;
-    [[noreturn]] void fail(const std::string& what) const {
-        throw_error(ErrorCode::kIo, what + ": " + (db ? sqlite3_errmsg(db) : "out of memory"));
-    }
-    void exec(const std::string& sql) const {
-        if (sqlite3_exec(db, sql.c_str(), nullptr, nullptr, nullptr) != SQLITE_OK) fail("catalogue: " + sql);
-    }
-};
-
-struct Stmt {
-    sqlite3_stmt* st = nullptr;
-    const Sqlite& db;
-    Stmt(const Sqlite& db_, const std::string& sql) : db(db_) {
-        if (sqlite3_prepare_v2(db.db, sql.c_str(), -1, &st, nullptr) != SQLITE_OK) db.fail("catalogue: " + sql);
-    }
-    ~Stmt() { sqlite3_finalize(st); }
-    Stmt(const Stmt&) = delete;
-    Stmt& operator=(const Stmt&) = delete;
-    Stmt& bind(int i, std::int64_t v) {
-        sqlite3_bind_int64(st, i, v);
-        return *this;
-    }
-    Stmt& bind(int i, const std::string& v) {
-        sqlite3_bind_text(st, i, v.c_str(), static_cast<int>(v.size()), SQLITE_TRANSIENT);
-        return *this;
-    }
-    bool step() {
-        const int rc = sqlite3_step(st);
-        if (rc == SQLITE_ROW) return true;
-        if (rc != SQLITE_DONE) db.fail("catalogue");
-        return false;
-    }
-    std::int64_t i64(int c) const { return sqlite3_column_int64(st, c); }
-    bool null(int c) const { return sqlite3_column_type(st, c) == SQLITE_NULL; }
-    std::string text(int c) const {
-        const auto* p = static_cast<const char*>(sqlite3_column_blob(st, c));
-        return p ? std::string(p, static_cast<std::size_t>(sqlite3_column_bytes(st, c))) : std::string();
-    }
-};
-
-void set_state(const Sqlite& db, const std::string& key, const std::string& value) {
-    Stmt(db, "INSERT OR REPLACE INTO fleet_state(key, value) VALUES (?, ?)").bind(1, key).bind(2, value).step();
+// ---- the station's catalogue: its fleet_state rows, on the catalogue's connection.
+void set_state(Database& db, const std::string& key, const std::string& value) {
+    db.prepare("INSERT OR REPLACE INTO fleet_state(key, value) VALUES (?, ?)").bind(1, key).bind(2, value).run();
 }
-std::optional<std::string> state(const Sqlite& db, const std::string& key) {
-    Stmt s(db, "SELECT value FROM fleet_state WHERE key = ?");
+std::optional<std::string> state(Database& db, const std::string& key) {
+    auto s = db.prepare("SELECT value FROM fleet_state WHERE key = ?");
     s.bind(1, key);
     if (!s.step()) return std::nullopt;
     return s.text(0);
 }
 
-// ---- PostgreSQL through libpq.
-struct Pg {
-    PGconn* conn = nullptr;
-    explicit Pg(const std::string& url) {
-        const std::string conninfo = detail::central_conninfo(url, 10);  // refuses a password in the URL
-        conn = PQconnectdb(conninfo.c_str());
-        if (PQstatus(conn) != CONNECTION_OK)
-            throw_error(ErrorCode::kDisconnected, "cannot connect to the central catalogue: " + message());
-    }
-    ~Pg() { PQfinish(conn); }
-    Pg(const Pg&) = delete;
-    Pg& operator=(const Pg&) = delete;
-    std::string message() const {
-        std::string m = conn ? PQerrorMessage(conn) : "out of memory";
-        while (!m.empty() && (m.back() == '\n' || m.back() == ' ')) m.pop_back();
-        for (auto& ch : m)
-            if (ch == '\n') ch = ' ';
-        return m;
-    }
-    // A parameter: nullopt is NULL; binary ones are bytea.
-    struct Param {
-        std::optional<std::string> value;
-        bool binary = false;
-    };
-    std::unique_ptr<PGresult, void (*)(PGresult*)> exec(const std::string& sql, const std::vector<Param>& params = {}) {
-        std::vector<const char*> values;
-        std::vector<int> lengths, formats;
-        for (const auto& p : params) {
-            values.push_back(p.value ? p.value->data() : nullptr);
-            lengths.push_back(p.value ? static_cast<int>(p.value->size()) : 0);
-            formats.push_back(p.binary ? 1 : 0);
-        }
-        std::unique_ptr<PGresult, void (*)(PGresult*)> r(
-            PQexecParams(conn, sql.c_str(), static_cast<int>(params.size()), nullptr, values.data(), lengths.data(),
-                         formats.data(), 0),
-            PQclear);
-        const auto status = r ? PQresultStatus(r.get()) : PGRES_FATAL_ERROR;
-        if (status != PGRES_COMMAND_OK && status != PGRES_TUPLES_OK) {
-            if (PQstatus(conn) != CONNECTION_OK)
-                throw_error(ErrorCode::kDisconnected, "the central catalogue went away: " + message());
-            throw_error(ErrorCode::kIo, "central catalogue: " + message());
-        }
-        return r;
-    }
+// The station's catalogue for one use, its writes audited as the fleet's.
+CatalogueOptions as_fleet(const FleetConfig& config) {
+    CatalogueOptions o;
+    o.actor = "fleet:" + config.station;
+    return o;
+}
+
+// ---- PostgreSQL through libpqxx.
+// A statement parameter: nullopt is NULL; a binary one is bytea, sent as its bytes.
+struct Param {
+    std::optional<std::string> value;
+    bool binary = false;
 };
-Pg::Param text(std::string v) { return {std::move(v), false}; }
-Pg::Param integer(std::int64_t v) { return {std::to_string(v), false}; }
+Param text(std::string v) { return {std::move(v), false}; }
+Param integer(std::int64_t v) { return {std::to_string(v), false}; }
+
+// libpqxx 6.4 takes a run-time number of parameters as a list of one type: the text ones (NULL as a
+// null pointer) go as one list, the bytea ones after them as a list of binarystrings, and the
+// statement's $N are renumbered to match. The SQL here is built in this file; `$` appears in it
+// only as a parameter.
+std::string renumbered(const std::string& sql, const std::vector<int>& number) {
+    std::string out;
+    for (std::size_t i = 0; i < sql.size(); ++i) {
+        if (sql[i] != '$' || i + 1 >= sql.size() || !std::isdigit(static_cast<unsigned char>(sql[i + 1]))) {
+            out += sql[i];
+            continue;
+        }
+        std::size_t j = i + 1;
+        while (j < sql.size() && std::isdigit(static_cast<unsigned char>(sql[j]))) ++j;
+        out += "$" + std::to_string(number.at(static_cast<std::size_t>(std::stoi(sql.substr(i + 1, j - i - 1)) - 1)));
+        i = j - 1;
+    }
+    return out;
+}
+
+// One connection to the central catalogue. Statements run in the open transaction, else each on its
+// own (autocommit). libpqxx's failures become Error: kDisconnected when the connection was lost (a
+// COMMIT whose outcome is unknown too), kIo otherwise.
+class Central {
+public:
+    explicit Central(const std::string& url) {
+        const std::string conninfo = detail::central_conninfo(url, 10);  // refuses a password in the URL
+        try {
+            conn_ = std::make_unique<pqxx::connection>(conninfo);
+        } catch (...) {
+            detail::rethrow_pq("cannot connect to the central catalogue");
+        }
+    }
+
+    pqxx::result exec(const std::string& sql, const std::vector<Param>& params = {}) {
+        return guarded([&] {
+            std::vector<const char*> texts;
+            std::vector<pqxx::binarystring> blobs;
+            std::vector<int> number(params.size());
+            for (std::size_t i = 0; i < params.size(); ++i)
+                if (!params[i].binary || !params[i].value) {
+                    texts.push_back(params[i].value ? params[i].value->c_str() : nullptr);
+                    number[i] = static_cast<int>(texts.size());
+                }
+            for (std::size_t i = 0; i < params.size(); ++i)
+                if (params[i].binary && params[i].value) {
+                    blobs.emplace_back(params[i].value->data(), params[i].value->size());
+                    number[i] = static_cast<int>(texts.size() + blobs.size());
+                }
+            const auto run = [&](pqxx::transaction_base& tx) {
+                return tx.exec_params(blobs.empty() ? sql : renumbered(sql, number),
+                                      pqxx::prepare::make_dynamic_params(texts), pqxx::prepare::make_dynamic_params(blobs));
+            };
+            if (tx_) return run(*tx_);
+            pqxx::nontransaction tx(*conn_);
+            return run(tx);
+        });
+    }
+
+    // Runs `body` in one transaction: committed when it returns, rolled back when it throws.
+    template <typename F>
+    void transaction(F&& body) {
+        guarded([&] {
+            pqxx::work tx(*conn_);
+            tx_ = &tx;
+            try {
+                body();
+            } catch (...) {
+                tx_ = nullptr;
+                throw;
+            }
+            tx_ = nullptr;
+            tx.commit();
+        });
+    }
+
+private:
+    template <typename F>
+    static auto guarded(F&& body) -> decltype(body()) {
+        try {
+            return body();
+        } catch (const pqxx::broken_connection&) {
+            detail::rethrow_pq("the central catalogue went away");
+        } catch (const pqxx::in_doubt_error& e) {
+            throw_error(ErrorCode::kDisconnected, one_line(std::string("the central catalogue went away: ") + e.what()));
+        } catch (const pqxx::failure&) {
+            detail::rethrow_pq("central catalogue");
+        }
+    }
+
+    std::unique_ptr<pqxx::connection> conn_;
+    pqxx::transaction_base* tx_ = nullptr;
+};
 
 // ---- one subject's rows, read generically through the concepts.
 struct Table {
@@ -235,7 +245,7 @@ const TableConcept& concept_of(const std::string& name) {
 }
 
 struct Row {
-    std::vector<Pg::Param> values;
+    std::vector<Param> values;
 };
 struct SubjectSnapshot {
     std::int64_t generation = 0;
@@ -253,30 +263,30 @@ std::string real_text(double v) {
 // A table's rows as read through its concept, blob columns as their length when `blob_length`
 // (models' blobs never change after the insert, so their length stands in for them).
 // `tail` follows FROM; ?1 in it is `bound`, when given.
-std::vector<Row> read_rows(const Sqlite& db, const TableConcept& concept_, const std::string& tail, bool blob_length,
+std::vector<Row> read_rows(Database& db, const TableConcept& concept_, const std::string& tail, bool blob_length,
                            std::optional<std::int64_t> bound = std::nullopt) {
     std::string cols;
     for (const auto& c : concept_.columns) {
         const std::string name(c.name);
         cols += (cols.empty() ? "" : ", ") + (c.type == ColumnType::kBlob && blob_length ? "length(" + name + ")" : name);
     }
-    Stmt s(db, "SELECT " + cols + " FROM " + std::string(concept_.name) + " " + tail);
+    auto s = db.prepare("SELECT " + cols + " FROM " + std::string(concept_.name) + " " + tail);
     if (bound) s.bind(1, *bound);
     std::vector<Row> out;
     while (s.step()) {
         Row row;
         for (std::size_t i = 0; i < concept_.columns.size(); ++i) {
             const int c = static_cast<int>(i);
-            if (s.null(c)) {
+            if (s.is_null(c)) {
                 row.values.push_back({std::nullopt, false});
                 continue;
             }
             switch (concept_.columns[i].type) {
-                case ColumnType::kInteger: row.values.push_back(integer(s.i64(c))); break;
-                case ColumnType::kReal: row.values.push_back(text(real_text(sqlite3_column_double(s.st, c)))); break;
+                case ColumnType::kInteger: row.values.push_back(integer(s.int64(c))); break;
+                case ColumnType::kReal: row.values.push_back(text(real_text(s.real(c)))); break;
                 case ColumnType::kText: row.values.push_back(text(s.text(c))); break;
                 case ColumnType::kBlob:
-                    row.values.push_back(blob_length ? integer(s.i64(c)) : Pg::Param{s.text(c), true});
+                    row.values.push_back(blob_length ? integer(s.int64(c)) : Param{std::string(s.blob(c)), true});
                     break;
             }
         }
@@ -285,14 +295,14 @@ std::vector<Row> read_rows(const Sqlite& db, const TableConcept& concept_, const
     return out;
 }
 
-SubjectSnapshot read_subject(const Sqlite& db, std::int64_t subject) {
+SubjectSnapshot read_subject(Catalogue& catalogue, std::int64_t subject) {
     SubjectSnapshot snap;
-    db.exec("BEGIN");  // one read transaction: a consistent snapshot of the subject
-    try {
+    auto& db = catalogue.database();
+    catalogue.read_batch([&] {  // one read transaction: a consistent snapshot of the subject
         {
-            Stmt g(db, "SELECT generation FROM fleet_outbox WHERE subject_id = ?");
+            auto g = db.prepare("SELECT generation FROM fleet_outbox WHERE subject_id = ?");
             g.bind(1, subject);
-            snap.generation = g.step() ? g.i64(0) : 0;
+            snap.generation = g.step() ? g.int64(0) : 0;
         }
         for (const auto& table : subject_tables())
             snap.rows[table.name] = read_rows(db, concept_of(table.name), "WHERE " + table.where, false, subject);
@@ -306,16 +316,12 @@ SubjectSnapshot read_subject(const Sqlite& db, std::int64_t subject) {
                                                             nullptr, false)
                                           .contains("fleet_origin");
         }
-        db.exec("COMMIT");
-    } catch (...) {
-        sqlite3_exec(db.db, "ROLLBACK", nullptr, nullptr, nullptr);
-        throw;
-    }
+    });
     return snap;
 }
 
 // The subject's tree at the centre replaced by the snapshot, in the caller's transaction.
-void write_subject(Pg& pg, const std::string& station, std::int64_t subject, SubjectSnapshot& snap) {
+void write_subject(Central& pg, const std::string& station, std::int64_t subject, SubjectSnapshot& snap) {
     pg.exec("DELETE FROM subjects WHERE station = $1 AND id = $2", {text(station), integer(subject)});
     for (const auto& table : subject_tables()) {
         const auto& concept_ = concept_of(table.name);
@@ -334,7 +340,7 @@ void write_subject(Pg& pg, const std::string& station, std::int64_t subject, Sub
         const std::string sql =
             "INSERT INTO " + table.name + "(" + cols + ") VALUES (" + params + ") ON CONFLICT DO NOTHING";
         for (auto& row : snap.rows[table.name]) {
-            std::vector<Pg::Param> values;
+            std::vector<Param> values;
             if (!has_station) values.push_back(text(station));
             for (std::size_t i = 0; i < concept_.columns.size(); ++i) {
                 // The session's own station column is the key of the centre's rows: the fleet's name
@@ -355,78 +361,74 @@ struct Tombstone {
 
 // Erases the subject at the centre: its rows, the raw files nothing else references (rows and
 // objects: a scan is personal data), one audit row with ids only, the tombstone for other stations.
-void send_tombstone(Pg& pg, const ObjectStore& store, FleetJobQueue& queue, const std::string& station,
+void send_tombstone(Central& pg, const ObjectStore& store, FleetJobQueue& queue, const std::string& station,
                     const Tombstone& t) {
-    pg.exec("BEGIN");
-    const auto files = pg.exec(
-        "SELECT DISTINCT cf.sha256 FROM capture_files cf WHERE cf.station = $1 AND cf.capture_id IN "
-        "(SELECT c.id FROM captures c JOIN sessions s ON s.station = c.station AND s.id = c.session_id "
-        "WHERE s.station = $1 AND s.subject_id = $2)",
-        {text(station), integer(t.subject_id)});
-    // As the station's erasure does: the models trained on the subject marked stale, its training-set
-    // memberships and its jobs (those of its captures too) gone. Central step 5 took these tables'
-    // cascades from subjects, so the delete below would not.
-    pg.exec("UPDATE models SET stale = 1 WHERE station = $1 AND stale = 0 AND id IN "
-            "(SELECT model_id FROM model_training_set WHERE station = $1 AND subject_id = $2)",
+    std::vector<std::string> unreferenced, result_blobs;
+    pg.transaction([&] {
+        const auto files = pg.exec(
+            "SELECT DISTINCT cf.sha256 FROM capture_files cf WHERE cf.station = $1 AND cf.capture_id IN "
+            "(SELECT c.id FROM captures c JOIN sessions s ON s.station = c.station AND s.id = c.session_id "
+            "WHERE s.station = $1 AND s.subject_id = $2)",
             {text(station), integer(t.subject_id)});
-    pg.exec("DELETE FROM model_training_set WHERE station = $1 AND subject_id = $2", {text(station), integer(t.subject_id)});
-    pg.exec("DELETE FROM jobs WHERE station = $1 AND (subject_id = $2 OR capture_id IN (SELECT c.id FROM captures c "
-            "JOIN sessions s ON s.station = c.station AND s.id = c.session_id WHERE s.station = $1 AND s.subject_id = $2))",
+        // As the station's erasure does: the models trained on the subject marked stale, its training-set
+        // memberships and its jobs (those of its captures too) gone. Central step 5 took these tables'
+        // cascades from subjects, so the delete below would not.
+        pg.exec("UPDATE models SET stale = 1 WHERE station = $1 AND stale = 0 AND id IN "
+                "(SELECT model_id FROM model_training_set WHERE station = $1 AND subject_id = $2)",
+                {text(station), integer(t.subject_id)});
+        pg.exec("DELETE FROM model_training_set WHERE station = $1 AND subject_id = $2", {text(station), integer(t.subject_id)});
+        pg.exec("DELETE FROM jobs WHERE station = $1 AND (subject_id = $2 OR capture_id IN (SELECT c.id FROM captures c "
+                "JOIN sessions s ON s.station = c.station AND s.id = c.session_id WHERE s.station = $1 AND s.subject_id = $2))",
+                {text(station), integer(t.subject_id)});
+        pg.exec("DELETE FROM subjects WHERE station = $1 AND id = $2", {text(station), integer(t.subject_id)});
+        // As the station's erasure does: topologies no mesh of the station uses any more.
+        pg.exec("DELETE FROM mesh_topologies t WHERE t.station = $1 AND NOT EXISTS "
+                "(SELECT 1 FROM meshes m WHERE m.station = t.station AND m.topology_id = t.id)",
+                {text(station)});
+        for (const auto& file : files) {
+            const std::string sha = file[0].c_str();
+            const auto r = pg.exec(
+                "DELETE FROM raw_files WHERE sha256 = $1 AND NOT EXISTS (SELECT 1 FROM capture_files WHERE sha256 = $1) "
+                "RETURNING sha256",
+                {text(sha)});
+            if (!r.empty()) unreferenced.push_back(sha);
+        }
+        const auto inserted = pg.exec(
+            "INSERT INTO fleet_tombstones(station, subject_id, erased_ms, received_ms) VALUES ($1, $2, $3, $4) "
+            "ON CONFLICT DO NOTHING RETURNING seq",
+            {text(station), integer(t.subject_id), integer(t.erased_ms), integer(wall_ms())});
+        if (!inserted.empty())
+            pg.exec(
+                "INSERT INTO audit_log(station, id, time_ms, actor, action, target_kind, target_id, detail) "
+                "VALUES ('central', nextval('central_ids'), $1, $2, 'subject.erase', 'subject', $3, $4)",
+                {integer(wall_ms()), text(station), integer(t.subject_id),
+                 text(nlohmann::json{{"station", station}, {"files", unreferenced.size()}}.dump())});
+        // The subject's pool jobs and their results go too (fleet_jobs.h). The jobs are locked first: a
+        // worker committing one's results holds its row, so its results are read here once it has
+        // committed, never missed. Their blobs (vertices, matrices: the subject's geometry; topologies)
+        // are removed after the commit, each unless another result names it or a completing job holds it
+        // (FleetJobQueue::remove_unreferenced_blobs). A worker still running a job of this subject finds
+        // the job gone when it completes, and stores nothing.
+        pg.exec("SELECT id FROM fleet_jobs WHERE station = $1 AND subject_id = $2 FOR UPDATE",
+                {text(station), integer(t.subject_id)});
+        const auto result_keys = pg.exec(
+            "SELECT r.object_key FROM fleet_job_results r JOIN fleet_jobs j ON j.id = r.job_id "
+            "WHERE j.station = $1 AND j.subject_id = $2 UNION SELECT r.topology_key FROM fleet_job_results r "
+            "JOIN fleet_jobs j ON j.id = r.job_id WHERE j.station = $1 AND j.subject_id = $2 AND r.topology_key IS NOT NULL",
             {text(station), integer(t.subject_id)});
-    pg.exec("DELETE FROM subjects WHERE station = $1 AND id = $2", {text(station), integer(t.subject_id)});
-    // As the station's erasure does: topologies no mesh of the station uses any more.
-    pg.exec("DELETE FROM mesh_topologies t WHERE t.station = $1 AND NOT EXISTS "
-            "(SELECT 1 FROM meshes m WHERE m.station = t.station AND m.topology_id = t.id)",
-            {text(station)});
-    std::vector<std::string> unreferenced;
-    for (int i = 0; i < PQntuples(files.get()); ++i) {
-        const std::string sha = PQgetvalue(files.get(), i, 0);
-        const auto r = pg.exec(
-            "DELETE FROM raw_files WHERE sha256 = $1 AND NOT EXISTS (SELECT 1 FROM capture_files WHERE sha256 = $1) "
-            "RETURNING sha256",
-            {text(sha)});
-        if (PQntuples(r.get()) > 0) unreferenced.push_back(sha);
-    }
-    const auto inserted = pg.exec(
-        "INSERT INTO fleet_tombstones(station, subject_id, erased_ms, received_ms) VALUES ($1, $2, $3, $4) "
-        "ON CONFLICT DO NOTHING RETURNING seq",
-        {text(station), integer(t.subject_id), integer(t.erased_ms), integer(wall_ms())});
-    if (PQntuples(inserted.get()) > 0)
-        pg.exec(
-            "INSERT INTO audit_log(station, id, time_ms, actor, action, target_kind, target_id, detail) "
-            "VALUES ('central', nextval('central_ids'), $1, $2, 'subject.erase', 'subject', $3, $4)",
-            {integer(wall_ms()), text(station), integer(t.subject_id),
-             text(nlohmann::json{{"station", station}, {"files", unreferenced.size()}}.dump())});
-    // The subject's pool jobs and their results go too (fleet_jobs.h). The jobs are locked first: a
-    // worker committing one's results holds its row, so its results are read here once it has
-    // committed, never missed. Their blobs (vertices, matrices: the subject's geometry; topologies)
-    // are removed after the commit, each unless another result names it or a completing job holds it
-    // (FleetJobQueue::remove_unreferenced_blobs). A worker still running a job of this subject finds
-    // the job gone when it completes, and stores nothing.
-    pg.exec("SELECT id FROM fleet_jobs WHERE station = $1 AND subject_id = $2 FOR UPDATE",
-            {text(station), integer(t.subject_id)});
-    const auto result_keys = pg.exec(
-        "SELECT r.object_key FROM fleet_job_results r JOIN fleet_jobs j ON j.id = r.job_id "
-        "WHERE j.station = $1 AND j.subject_id = $2 UNION SELECT r.topology_key FROM fleet_job_results r "
-        "JOIN fleet_jobs j ON j.id = r.job_id WHERE j.station = $1 AND j.subject_id = $2 AND r.topology_key IS NOT NULL",
-        {text(station), integer(t.subject_id)});
-    std::vector<std::string> result_blobs;
-    for (int i = 0; i < PQntuples(result_keys.get()); ++i) result_blobs.emplace_back(PQgetvalue(result_keys.get(), i, 0));
-    pg.exec("DELETE FROM fleet_jobs WHERE station = $1 AND subject_id = $2", {text(station), integer(t.subject_id)});
-    pg.exec("COMMIT");
+        for (const auto& key : result_keys) result_blobs.emplace_back(key[0].c_str());
+        pg.exec("DELETE FROM fleet_jobs WHERE station = $1 AND subject_id = $2", {text(station), integer(t.subject_id)});
+    });
     // After the commit: a crash here leaves objects nothing references, never a row without its object.
     for (const auto& sha : unreferenced) store.remove(sha);
     queue.remove_unreferenced_blobs(store, result_blobs);
 }
 
 // The results of this station's finished pool jobs, stored here as local processing stores its own.
-int apply_job_results(const fs::path& data_dir, const FleetConfig& config, const ObjectStore& store, FleetJobQueue& queue,
+int apply_job_results(Catalogue& catalogue, const FleetConfig& config, const ObjectStore& store, FleetJobQueue& queue,
                       const std::function<void(const std::string&)>& say) {
     const auto jobs = queue.unapplied(config.station);
     if (jobs.empty()) return 0;
-    CatalogueOptions o;
-    o.actor = "fleet:" + config.station;
-    Catalogue catalogue(data_dir, o);
     std::map<std::string, std::string> topologies;  // shared by every mesh: fetched once
     int applied = 0;
     for (const auto& job : jobs) {
@@ -552,39 +554,20 @@ std::string id_array(const TableConcept& concept_, const std::vector<Row>& rows)
     return "{" + out + "}";
 }
 
-int affected(const std::unique_ptr<PGresult, void (*)(PGresult*)>& r) {
-    const char* n = PQcmdTuples(r.get());
-    return n && *n ? std::atoi(n) : 0;
-}
-
-template <typename F>
-void in_transaction(Pg& pg, F&& body) {
-    pg.exec("BEGIN");
-    try {
-        body();
-        pg.exec("COMMIT");
-    } catch (...) {
-        PQexec(pg.conn, "ROLLBACK");
-        throw;
-    }
-}
+int affected(const pqxx::result& r) { return static_cast<int>(r.affected_rows()); }
 
 // The station's models and training sets. A model's blob goes up once, when the centre lacks the
 // row; afterwards only its other columns (the stale flag) are compared and updated. The station is
 // the truth for its own rows: a model or membership the centre has and the station no longer has goes.
-void send_models(Pg& pg, const Sqlite& db, const std::string& station, SyncReport& report) {
+void send_models(Central& pg, Catalogue& catalogue, const std::string& station, SyncReport& report) {
+    auto& db = catalogue.database();
     const auto& models = concept_of("models");
     const auto& training = concept_of("model_training_set");
     std::vector<Row> model_rows, training_rows;
-    db.exec("BEGIN");  // both tables from one snapshot
-    try {
+    catalogue.read_batch([&] {  // both tables from one snapshot
         model_rows = read_rows(db, models, "ORDER BY id", true);
         training_rows = read_rows(db, training, "ORDER BY model_id, subject_id", false);
-        db.exec("COMMIT");
-    } catch (...) {
-        sqlite3_exec(db.db, "ROLLBACK", nullptr, nullptr, nullptr);
-        throw;
-    }
+    });
     std::string rendered;
     add_to_fingerprint(rendered, model_rows);
     add_to_fingerprint(rendered, training_rows);
@@ -592,10 +575,10 @@ void send_models(Pg& pg, const Sqlite& db, const std::string& station, SyncRepor
     if (state(db, "models_fingerprint") == fingerprint) return;
 
     const auto id = column_index(models, "id");
-    in_transaction(pg, [&] {
+    pg.transaction([&] {
         std::set<std::string> at_centre;
         const auto existing = pg.exec("SELECT id FROM models WHERE station = $1", {text(station)});
-        for (int i = 0; i < PQntuples(existing.get()); ++i) at_centre.insert(PQgetvalue(existing.get(), i, 0));
+        for (const auto& row : existing) at_centre.insert(row[0].c_str());
         std::string cols = "station", params = "$1", set_cols, set_params, old_cols;
         int n = 1;
         for (const auto& c : models.columns) {
@@ -617,17 +600,17 @@ void send_models(Pg& pg, const Sqlite& db, const std::string& station, SyncRepor
                                    set_params + ")";
         for (const auto& row : model_rows) {
             const auto& model_id = *row.values[id].value;
-            std::vector<Pg::Param> values{text(station)};
+            std::vector<Param> values{text(station)};
             if (!at_centre.count(model_id)) {
                 for (std::size_t i = 0; i < models.columns.size(); ++i) {
                     if (models.columns[i].type != ColumnType::kBlob) {
                         values.push_back(row.values[i]);
                         continue;
                     }
-                    Stmt b(db, "SELECT " + std::string(models.columns[i].name) + " FROM models WHERE id = ?");
-                    b.bind(1, std::stoll(model_id));
+                    auto b = db.prepare("SELECT " + std::string(models.columns[i].name) + " FROM models WHERE id = ?");
+                    b.bind(1, static_cast<std::int64_t>(std::stoll(model_id)));
                     if (!b.step()) throw_error(ErrorCode::kNotFound, "model " + model_id + " vanished while sent");
-                    values.push_back({b.text(0), true});
+                    values.push_back({std::string(b.blob(0)), true});
                 }
                 report.models_sent += affected(pg.exec(insert, values));
                 continue;
@@ -659,7 +642,7 @@ void send_models(Pg& pg, const Sqlite& db, const std::string& station, SyncRepor
 // of a table that only grows, so the fingerprint is kept per bucket of kJobBucket ids and only the
 // buckets whose rows changed go, each as one upsert and one delete: a job's new state costs its
 // bucket, not the table (a 20,000-job table: 1.9 s a pass sent whole, see README).
-void send_jobs(Pg& pg, const Sqlite& db, const std::string& station, SyncReport& report) {
+void send_jobs(Central& pg, Database& db, const std::string& station, SyncReport& report) {
     constexpr std::int64_t kJobBucket = 1024;
     const auto& jobs = concept_of("jobs");
     const auto id = column_index(jobs, "id");
@@ -695,7 +678,7 @@ void send_jobs(Pg& pg, const Sqlite& db, const std::string& station, SyncReport&
     // Jobs the station no longer has in a bucket (their capture replaced or their subject erased there).
     const std::string remove =
         "DELETE FROM jobs WHERE station = $1 AND id >= $2 AND id < $3 AND NOT (id = ANY($4::bigint[]))";
-    in_transaction(pg, [&] {
+    pg.transaction([&] {
         for (const auto& [bucket, rows] : buckets) {
             const auto key = std::to_string(bucket);
             if (before.contains(key) && before[key] == now[key]) continue;
@@ -752,16 +735,12 @@ std::pair<std::string, std::string> audit_for_centre(const std::string& actor, c
 }
 
 // The audit rows written since the last pass, in batches, each batch one statement and then the mark.
-void send_audit(Pg& pg, const Sqlite& db, const std::string& station, SyncReport& report) {
+void send_audit(Central& pg, Database& db, const std::string& station, SyncReport& report) {
     const auto& audit = concept_of("audit_log");
     const auto actor = column_index(audit, "actor"), detail = column_index(audit, "detail"),
                id = column_index(audit, "id");
     std::int64_t mark = std::stoll(state(db, "audit_sent_id").value_or("0"));
-    {
-        Stmt top(db, "SELECT coalesce(max(id), 0) FROM audit_log");
-        top.step();
-        if (top.i64(0) <= mark) return;  // the idle pass: one query, nothing sent
-    }
+    if (db.query_int("SELECT coalesce(max(id), 0) FROM audit_log") <= mark) return;  // the idle pass: nothing sent
     std::string cols, x_cols;
     for (const auto& c : audit.columns) {
         cols += ", " + std::string(c.name);
@@ -769,8 +748,7 @@ void send_audit(Pg& pg, const Sqlite& db, const std::string& station, SyncReport
     }
     constexpr int kBatch = 2000;
     for (;;) {
-        auto rows = read_rows(db, audit, "WHERE id > " + std::to_string(mark) + " ORDER BY id LIMIT " + std::to_string(kBatch),
-                              false);
+        auto rows = read_rows(db, audit, "WHERE id > ?1 ORDER BY id LIMIT " + std::to_string(kBatch), false, mark);
         if (rows.empty()) break;
         for (auto& row : rows) {
             auto [role, clean] = audit_for_centre(row.values[actor].value.value_or(""), row.values[detail].value.value_or("{}"));
@@ -789,23 +767,27 @@ void send_audit(Pg& pg, const Sqlite& db, const std::string& station, SyncReport
 
 // Every station-level table, after the pass's subjects (a training set's subjects usually there by then,
 // though nothing depends on it).
-void send_station_tables(Pg& pg, const Sqlite& db, const std::string& station, SyncReport& report,
+void send_station_tables(Central& pg, Catalogue& catalogue, const std::string& station, SyncReport& report,
                          const std::function<void(const std::string&)>& say) {
     const auto before = report.models_sent + report.training_rows_sent + report.jobs_sent + report.audit_sent;
-    send_models(pg, db, station, report);
-    send_jobs(pg, db, station, report);
-    send_audit(pg, db, station, report);
+    send_models(pg, catalogue, station, report);
+    send_jobs(pg, catalogue.database(), station, report);
+    send_audit(pg, catalogue.database(), station, report);
     if (report.models_sent + report.training_rows_sent + report.jobs_sent + report.audit_sent > before)
         say("station tables sent: " + std::to_string(report.models_sent) + " model rows, " +
             std::to_string(report.training_rows_sent) + " training-set rows, " + std::to_string(report.jobs_sent) +
             " job rows, " + std::to_string(report.audit_sent) + " audit rows");
 }
 
+// Best effort, on a handle of its own (the pass's may be what failed). A short busy timeout: the pass
+// has failed already, and a catalogue locked by another writer should not hold its caller twice.
 void record_error(const fs::path& data_dir, const std::string& message) {
     try {
-        Sqlite db(data_dir);
-        set_state(db, "last_error", message);
-        set_state(db, "last_error_ms", std::to_string(wall_ms()));
+        CatalogueOptions o;
+        o.busy_timeout_ms = 1000;
+        Catalogue catalogue(data_dir, o);
+        set_state(catalogue.database(), "last_error", message);
+        set_state(catalogue.database(), "last_error_ms", std::to_string(wall_ms()));
     } catch (...) {
     }
 }
@@ -866,24 +848,22 @@ FleetStatus fleet_status(const fs::path& data_dir) {
         s.config = load_fleet_config(data_dir);
         s.joined = true;
     }
-    { Catalogue migrate(data_dir); }  // an older catalogue gets its outbox (and its backlog, from now on)
-    Sqlite db(data_dir);
-    Stmt q(db,
-           "SELECT count(*), min(changed_ms), coalesce((SELECT sum(r.size) FROM raw_files r WHERE r.sha256 IN "
-           "(SELECT cf.sha256 FROM capture_files cf JOIN captures c ON c.id = cf.capture_id JOIN sessions se ON "
-           "se.id = c.session_id JOIN fleet_outbox o ON o.subject_id = se.subject_id WHERE o.synced_generation < "
-           "o.generation)), 0) FROM fleet_outbox WHERE synced_generation < generation");
+    Catalogue catalogue(data_dir);  // an older catalogue gets its outbox (and its backlog, from now on)
+    auto& db = catalogue.database();
+    auto q = db.prepare(
+        "SELECT count(*), min(changed_ms), coalesce((SELECT sum(r.size) FROM raw_files r WHERE r.sha256 IN "
+        "(SELECT cf.sha256 FROM capture_files cf JOIN captures c ON c.id = cf.capture_id JOIN sessions se ON "
+        "se.id = c.session_id JOIN fleet_outbox o ON o.subject_id = se.subject_id WHERE o.synced_generation < "
+        "o.generation)), 0) FROM fleet_outbox WHERE synced_generation < generation");
     q.step();
-    s.backlog_subjects = q.i64(0);
-    if (!q.null(1)) s.lag_ms = wall_ms() - q.i64(1);
-    s.backlog_bytes = q.i64(2);
-    Stmt t(db, "SELECT count(*) FROM fleet_tombstones WHERE sent_ms IS NULL");
-    t.step();
-    s.backlog_tombstones = t.i64(0);
-    Stmt audit(db, "SELECT count(*) FROM audit_log WHERE id > ?");
-    audit.bind(1, std::stoll(state(db, "audit_sent_id").value_or("0")));  // send_audit's high-water mark
+    s.backlog_subjects = q.int64(0);
+    if (!q.is_null(1)) s.lag_ms = wall_ms() - q.int64(1);
+    s.backlog_bytes = q.int64(2);
+    s.backlog_tombstones = db.query_int("SELECT count(*) FROM fleet_tombstones WHERE sent_ms IS NULL");
+    auto audit = db.prepare("SELECT count(*) FROM audit_log WHERE id > ?");
+    audit.bind(1, static_cast<std::int64_t>(std::stoll(state(db, "audit_sent_id").value_or("0"))));  // send_audit's high-water mark
     audit.step();
-    s.backlog_audit_rows = audit.i64(0);
+    s.backlog_audit_rows = audit.int64(0);
     if (auto v = state(db, "last_success_ms")) s.last_success_ms = std::stoll(*v);
     if (auto v = state(db, "last_error")) s.last_error = *v;
     if (auto v = state(db, "last_error_ms")) s.last_error_ms = std::stoll(*v);
@@ -900,102 +880,91 @@ SyncReport sync_once(const fs::path& data_dir, const SyncOptions& options) {
         { Catalogue migrate(data_dir); }
         apply_secrets(config);
         const auto store = object_store(config);
-        const FileStore files(data_dir / "files");
         // Opening through CentralCatalogue migrates the centre if this build is newer.
         { CentralCatalogue::open(config.central, CentralOptions{config.station, 10, kCentralSchemaVersion}); }
-        Pg pg(config.central);
-        std::vector<std::int64_t> applied_here;
+        Central pg(config.central);
+        // The station's catalogue for the whole pass: its repository API, and its connection for the
+        // outbox, the fleet_state rows and the generic reads.
+        Catalogue catalogue(data_dir, as_fleet(config));
+        auto& db = catalogue.database();
+        const auto mark_sent = [&](std::int64_t subject) {
+            db.prepare("UPDATE fleet_tombstones SET sent_ms = ? WHERE subject_id = ?").bind(1, wall_ms()).bind(2, subject).run();
+        };
         // 0. Results of this station's pool jobs in, before the outbox is read: they go up this pass.
         auto queue = FleetJobQueue::open(config.central, config.station);
-        report.results_applied = apply_job_results(data_dir, config, store, queue, say);
+        report.results_applied = apply_job_results(catalogue, config, store, queue, say);
+        // 1. Tombstones out.
+        std::vector<Tombstone> tombstones;
         {
-            Sqlite db(data_dir);
-            // 1. Tombstones out.
-            std::vector<Tombstone> tombstones;
-            {
-                Stmt q(db, "SELECT subject_id, erased_ms FROM fleet_tombstones WHERE sent_ms IS NULL ORDER BY erased_ms");
-                while (q.step()) tombstones.push_back({q.i64(0), q.i64(1)});
-            }
-            for (const auto& t : tombstones) {
-                send_tombstone(pg, store, queue, config.station, t);
-                Stmt(db, "UPDATE fleet_tombstones SET sent_ms = ? WHERE subject_id = ?").bind(1, wall_ms()).bind(2, t.subject_id).step();
-                ++report.tombstones_sent;
-                say("erasure of subject " + std::to_string(t.subject_id) + " sent");
-            }
-            // 2. Pending subjects out, oldest change first.
-            std::vector<std::int64_t> pending;
-            {
-                Stmt q(db, "SELECT subject_id FROM fleet_outbox WHERE synced_generation < generation ORDER BY changed_ms");
-                while (q.step()) pending.push_back(q.i64(0));
-            }
-            for (const auto subject : pending) {
-                auto snap = read_subject(db, subject);
-                if (snap.rows["subjects"].empty()) continue;  // erased meanwhile: its tombstone goes next pass
-                if (!snap.fleet_copy) {
-                    // Objects first: a row at the centre always has its object. Present means in the
-                    // bucket's listing with its size: an object an interrupted PUT left out of the index
-                    // (readable by HEAD) goes again, and so does a truncated one.
-                    for (const auto& [sha, size] : snap.files) {
-                        const auto key = ObjectStore::key_of(sha);
-                        if (const auto listed = store.listed_object(key); listed && listed->size == static_cast<std::size_t>(size))
-                            continue;
-                        store.put_object(key, files.get(sha));  // FileStore::get verifies the bytes against the hash
-                        ++report.objects_sent;
-                        report.bytes_sent += size;
-                    }
-                    pg.exec("BEGIN");
-                    try {
-                        write_subject(pg, config.station, subject, snap);
-                        pg.exec("COMMIT");
-                    } catch (...) {
-                        PQexec(pg.conn, "ROLLBACK");
-                        throw;
-                    }
-                }
-                Stmt(db, "UPDATE fleet_outbox SET synced_generation = ?, synced_ms = ? WHERE subject_id = ?")
-                    .bind(1, snap.generation)
-                    .bind(2, wall_ms())
-                    .bind(3, subject)
-                    .step();
-                ++report.subjects_sent;
-                say("subject " + std::to_string(subject) + " sent (" + std::to_string(snap.files.size()) + " files)");
-            }
-            // 2b. The station-level tables: models, training sets, jobs, the audit log.
-            send_station_tables(pg, db, config.station, report, say);
-            // 3. Other stations' tombstones in: our copies of their subjects (provenance fleet_origin).
-            const auto last = std::stoll(state(db, "last_tombstone_seq").value_or("0"));
-            const auto r = pg.exec(
-                "SELECT seq, station, subject_id FROM fleet_tombstones WHERE seq > $1 AND station <> $2 ORDER BY seq",
-                {integer(last), text(config.station)});
-            std::int64_t seen = last;
-            for (int i = 0; i < PQntuples(r.get()); ++i) {
-                seen = std::stoll(PQgetvalue(r.get(), i, 0));
-                const auto origin = nlohmann::json{{"station", PQgetvalue(r.get(), i, 1)},
-                                                   {"id", std::stoll(PQgetvalue(r.get(), i, 2))}};
-                Stmt q(db, "SELECT id, provenance FROM subjects WHERE provenance LIKE '%fleet_origin%'");
-                while (q.step()) {
-                    const auto p = nlohmann::json::parse(q.text(1), nullptr, false);
-                    if (!p.is_discarded() && p.contains("fleet_origin") && p["fleet_origin"] == origin)
-                        applied_here.push_back(q.i64(0));
-                }
-            }
-            // Applied below, after this connection closes (erasure empties the WAL).
-            set_state(db, "pending_tombstone_seq", std::to_string(seen));
+            auto q = db.prepare("SELECT subject_id, erased_ms FROM fleet_tombstones WHERE sent_ms IS NULL ORDER BY erased_ms");
+            while (q.step()) tombstones.push_back({q.int64(0), q.int64(1)});
         }
-        if (!applied_here.empty()) {
-            CatalogueOptions o;
-            o.actor = "fleet:" + config.station;
-            Catalogue catalogue(data_dir, o);
-            for (const auto id : applied_here) {
-                catalogue.erase_subject(SubjectId{id});
-                ++report.tombstones_applied;
-                say("subject " + std::to_string(id) + " erased: its origin was erased");
+        for (const auto& t : tombstones) {
+            send_tombstone(pg, store, queue, config.station, t);
+            mark_sent(t.subject_id);
+            ++report.tombstones_sent;
+            say("erasure of subject " + std::to_string(t.subject_id) + " sent");
+        }
+        // 2. Pending subjects out, oldest change first.
+        std::vector<std::int64_t> pending;
+        {
+            auto q = db.prepare("SELECT subject_id FROM fleet_outbox WHERE synced_generation < generation ORDER BY changed_ms");
+            while (q.step()) pending.push_back(q.int64(0));
+        }
+        for (const auto subject : pending) {
+            auto snap = read_subject(catalogue, subject);
+            if (snap.rows["subjects"].empty()) continue;  // erased meanwhile: its tombstone goes next pass
+            if (!snap.fleet_copy) {
+                // Objects first: a row at the centre always has its object. Present means in the
+                // bucket's listing with its size: an object an interrupted PUT left out of the index
+                // (readable by HEAD) goes again, and so does a truncated one.
+                for (const auto& [sha, size] : snap.files) {
+                    const auto key = ObjectStore::key_of(sha);
+                    if (const auto listed = store.listed_object(key); listed && listed->size == static_cast<std::size_t>(size))
+                        continue;
+                    // FileStore::get verifies the bytes against the hash.
+                    store.put_object(key, catalogue.files().get(sha));
+                    ++report.objects_sent;
+                    report.bytes_sent += size;
+                }
+                pg.transaction([&] { write_subject(pg, config.station, subject, snap); });
+            }
+            db.prepare("UPDATE fleet_outbox SET synced_generation = ?, synced_ms = ? WHERE subject_id = ?")
+                .bind(1, snap.generation)
+                .bind(2, wall_ms())
+                .bind(3, subject)
+                .run();
+            ++report.subjects_sent;
+            say("subject " + std::to_string(subject) + " sent (" + std::to_string(snap.files.size()) + " files)");
+        }
+        // 2b. The station-level tables: models, training sets, jobs, the audit log.
+        send_station_tables(pg, catalogue, config.station, report, say);
+        // 3. Other stations' tombstones in: our copies of their subjects (provenance fleet_origin).
+        const auto last = std::stoll(state(db, "last_tombstone_seq").value_or("0"));
+        const auto r = pg.exec(
+            "SELECT seq, station, subject_id FROM fleet_tombstones WHERE seq > $1 AND station <> $2 ORDER BY seq",
+            {integer(last), text(config.station)});
+        std::int64_t seen = last;
+        std::vector<std::int64_t> applied_here;
+        for (const auto& row : r) {
+            seen = std::stoll(row[0].c_str());
+            const auto origin = nlohmann::json{{"station", row[1].c_str()}, {"id", std::stoll(row[2].c_str())}};
+            auto q = db.prepare("SELECT id, provenance FROM subjects WHERE provenance LIKE '%fleet_origin%'");
+            while (q.step()) {
+                const auto p = nlohmann::json::parse(q.text(1), nullptr, false);
+                if (!p.is_discarded() && p.contains("fleet_origin") && p["fleet_origin"] == origin)
+                    applied_here.push_back(q.int64(0));
             }
         }
-        Sqlite db(data_dir);
+        // A crash while they are erased: the next pass finds them again from the pending mark.
+        set_state(db, "pending_tombstone_seq", std::to_string(seen));
+        for (const auto id : applied_here) {
+            catalogue.erase_subject(SubjectId{id});
+            ++report.tombstones_applied;
+            say("subject " + std::to_string(id) + " erased: its origin was erased");
+        }
         // Our own copies' tombstones are not ours to send.
-        for (const auto id : applied_here)
-            Stmt(db, "UPDATE fleet_tombstones SET sent_ms = ? WHERE subject_id = ?").bind(1, wall_ms()).bind(2, id).step();
+        for (const auto id : applied_here) mark_sent(id);
         set_state(db, "last_tombstone_seq", state(db, "pending_tombstone_seq").value_or("0"));
         set_state(db, "last_success_ms", std::to_string(wall_ms()));
         db.exec("DELETE FROM fleet_state WHERE key IN ('last_error', 'last_error_ms')");
@@ -1016,12 +985,12 @@ namespace facestation::fleet {
 
 namespace {
 std::vector<CentralSubject> query_subjects(const std::string& central, const std::vector<std::string>& secrets,
-                                           const std::string& where, const std::vector<Pg::Param>& params) {
+                                           const std::string& where, const std::vector<Param>& params) {
     FleetConfig c;
     c.secrets = secrets;
     apply_secrets(c);
     return one_line_errors([&] {
-        Pg pg(central);
+        Central pg(central);
         const auto r = pg.exec(
             "SELECT s.station, s.id, s.pseudonym, s.kind, s.created_ms, "
             "(SELECT count(*) FROM sessions se WHERE se.station = s.station AND se.subject_id = s.id), "
@@ -1033,8 +1002,8 @@ std::vector<CentralSubject> query_subjects(const std::string& central, const std
             "FROM subjects s " + where + " ORDER BY s.station, s.id",
             params);
         std::vector<CentralSubject> out;
-        for (int i = 0; i < PQntuples(r.get()); ++i) {
-            const auto v = [&](int c) { return std::string(PQgetvalue(r.get(), i, c)); };
+        for (const auto& row : r) {
+            const auto v = [&](int c) { return std::string(row[c].c_str()); };
             out.push_back({v(0), std::stoll(v(1)), v(2), v(3), std::stoll(v(4)), std::stoll(v(5)), std::stoll(v(6)),
                            std::stoll(v(7)), std::stoll(v(8))});
         }

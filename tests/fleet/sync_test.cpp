@@ -1,8 +1,10 @@
 // `facestation fleet join|sync|status` end to end against the fixture's PostgreSQL server and Ceph
 // gateway: join errors, a subject's rows and objects identical at the centre, a rerun that adds
-// nothing, a SIGKILLed sync resumed, the centre stopped in the middle, an erasure carried to the
+// nothing, a SIGKILLed sync resumed, the centre stopped in the middle, a catalogue locked by another
+// writer reported as busy, an erasure carried to the
 // centre and to another station, and no secret in the configuration or the output.
 #include <signal.h>
+#include <sqlite3.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -14,6 +16,7 @@
 #include "../cli_run.h"
 #include "../storage/test_support.h"
 #include "facestation/fleet/schema_concepts.h"
+#include "facestation/core/error.h"
 #include "facestation/storage/catalogue.h"
 #include "facestation/storage/sha256.h"
 #include "fleet_compare.h"
@@ -238,6 +241,29 @@ TEST_F(FleetSync, CentreStoppedKeepsTheBacklogAndResumes) {
     const auto after = status(dir);
     EXPECT_EQ(after["backlog_subjects"], 0);
     EXPECT_EQ(after["last_error"], "");
+    expect_identical(dir, url(), "a");
+}
+
+// Another writer holds the catalogue's write lock for the whole pass: the pass fails as busy, the
+// code a retry can cure (as every write through the catalogue reports it), not as an I/O error; the
+// subject stays pending, and the next pass sends it.
+TEST_F(FleetSync, LockedCatalogueIsBusyAndKeepsTheBacklog) {
+    const auto dir = tmp_.path() / "a";
+    make_station(dir, "a", 1, 4096, 51);
+    ASSERT_EQ(run(join(dir, "a")).status, 0);
+    sqlite3* writer = nullptr;
+    ASSERT_EQ(sqlite3_open((dir / "catalogue.db").c_str(), &writer), SQLITE_OK);
+    ASSERT_EQ(sqlite3_exec(writer, "BEGIN IMMEDIATE", nullptr, nullptr, nullptr), SQLITE_OK);
+    const auto locked = run(kCli + " fleet sync --once --data " + q(dir));
+    sqlite3_exec(writer, "ROLLBACK", nullptr, nullptr, nullptr);
+    sqlite3_close(writer);
+    EXPECT_EQ(locked.status, exit_status(ErrorCode::kBusy)) << locked.err;
+    EXPECT_NE(locked.last_err_line().find("facestation: busy: "), std::string::npos) << locked.err;
+    EXPECT_NE(locked.last_err_line().find("locked"), std::string::npos) << locked.err;
+    EXPECT_EQ(status(dir)["backlog_subjects"], 1);
+    const auto r = run(sync(dir));
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_EQ(status(dir)["backlog_subjects"], 0);
     expect_identical(dir, url(), "a");
 }
 

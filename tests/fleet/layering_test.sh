@@ -1,0 +1,27 @@
+#!/usr/bin/env bash
+# The fleet's place in the dependency order (fleet/README.md): fleet may use core, storage, processing
+# and capture, and ui uses it; nothing below it includes a fleet header or links its client libraries
+# (libpqxx, libpq, libcurl), and it includes no ui header. Prints each offending line; fails if any.
+set -uo pipefail
+root="${1:?usage: layering_test.sh SOURCE_DIR}"
+status=0
+below=$(grep -rn --include='*.h' --include='*.cpp' --include='*.hpp' '#include [<"]facestation/fleet/' \
+  "$root/core" "$root/processing" "$root/sim" "$root/drivers" "$root/storage" "$root/capture")
+if [ -n "$below" ]; then
+  echo "a module below the fleet includes a fleet header:"; echo "$below"; status=1
+fi
+libs=$(grep -n 'PQXX\|libpq\|CURL\|facestation::fleet' "$root/core/CMakeLists.txt" "$root/processing/CMakeLists.txt" \
+  "$root/sim/CMakeLists.txt" "$root/drivers/CMakeLists.txt" "$root/storage/CMakeLists.txt" "$root/capture/CMakeLists.txt")
+if [ -n "$libs" ]; then
+  echo "a module below the fleet links the fleet or its client libraries:"; echo "$libs"; status=1
+fi
+raw=$(grep -rn --include='*.h' --include='*.cpp' '#include <libpq-fe.h>\|#include <sqlite3.h>' "$root/fleet")
+if [ -n "$raw" ]; then
+  echo "the fleet uses a client library's C API directly (libpqxx and storage's sqlite_db.h are the ones):"; echo "$raw"; status=1
+fi
+up=$(grep -rn --include='*.h' --include='*.cpp' '#include [<"]facestation/\(ui\|server\)/\|#include "\.\./' "$root/fleet")
+if [ -n "$up" ]; then
+  echo "the fleet includes a ui header:"; echo "$up"; status=1
+fi
+[ $status -eq 0 ] && echo "fleet layering: ok"
+exit $status
