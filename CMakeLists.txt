@@ -53,6 +53,7 @@ add_subdirectory(storage)
 add_subdirectory(drivers)
 add_subdirectory(capture)
 add_subdirectory(faces)
+add_subdirectory(fleet)
 add_subdirectory(ui)
 
 if(FACESTATION_BUILD_TESTS)

@@ -36,7 +36,7 @@ struct CentralSource {
 // "STATION/ID" key on a station that has not joined a fleet and was given no --central.
 std::optional<CentralSource> central_source(const CentralArgs& args, const std::filesystem::path& data_dir, const std::string& key);
 
-// The centre's subject as a Face, verified (storage/central_fetch.h), with face.origin set; with
+// The centre's subject as a Face, verified (fleet/central_fetch.h), with face.origin set; with
 // `with_texture` and a known object store, textured from its neutral's colour image read (and verified
 // by its SHA-256) from the store, as a local subject is.
 faces::Face load_central_face(const CentralSource& source, const std::string& key, bool require_matrices, bool with_texture, bool quiet = false);

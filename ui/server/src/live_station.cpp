@@ -155,8 +155,8 @@ std::filesystem::path marker_file(const ServerOptions& o, std::int64_t subject) 
     return o.data_dir / ("serve-enrolment-" + std::to_string(subject) + ".started");
 }
 
-storage::BackgroundSyncOptions fleet_sync_options(const ServerOptions& o) {
-    storage::BackgroundSyncOptions b;
+fleet::BackgroundSyncOptions fleet_sync_options(const ServerOptions& o) {
+    fleet::BackgroundSyncOptions b;
     b.enabled = o.fleet_sync;
     b.log = [](const std::string& line) { std::fprintf(stderr, "facestation serve: %s\n", line.c_str()); };
     return b;
