@@ -6,32 +6,11 @@
 import fs from 'node:fs';
 import http from 'node:http';
 import { spawn, execFileSync } from 'node:child_process';
-import { args, startServer, check, fail } from './harness.mjs';
+import { args, startServer, check, fail, request } from './harness.mjs';
 
 const a = args();
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
 
-function request(base, method, path, { body, cookie, csrf, headers: extra = {} } = {}) {
-  return new Promise((resolve, reject) => {
-    const u = new URL(path, base);
-    const headers = { ...extra };
-    if (body !== undefined) headers['Content-Type'] = 'application/json';
-    if (cookie) headers.Cookie = cookie;
-    if (csrf) headers['X-CSRF-Token'] = csrf;
-    const req = http.request({ host: u.hostname, port: u.port, path: u.pathname + u.search, method, headers, agent: false }, (res) => {
-      let data = '';
-      res.on('data', (d) => { data += d; });
-      res.on('end', () => {
-        let json = null;
-        try { json = JSON.parse(data); } catch { /* not JSON */ }
-        resolve({ status: res.statusCode, headers: res.headers, json, text: data });
-      });
-    });
-    req.on('error', reject);
-    if (body !== undefined) req.write(JSON.stringify(body));
-    req.end();
-  });
-}
 const cookieOf = (r) => r.headers['set-cookie'][0].split(';')[0];
 async function login(base, name, password = 'correct-horse-1') {
   const r = await request(base, 'POST', '/api/login', { body: { name, password } });
@@ -245,6 +224,13 @@ try {
     check(page.sessions.some((s) => s.state === 'aborted'), 'the interrupted session is not marked aborted');
     check(page.captures.length >= 1, 'the captures taken before the kill were not kept');
     console.log(`restart: subject ${subject}'s enrolment closed as aborted, ${page.captures.length} capture(s) kept`);
+    // The console's enrolment in kiosk mode; an unknown mode is a 400 naming the parameter.
+    const bogus = await request(base, 'POST', '/api/live/start', { body: { mode: 'turbo' }, ...again });
+    check(bogus.status === 400 && /mode/.test(bogus.json?.error?.message), `an unknown mode answered ${bogus.status}: ${bogus.text}`);
+    const kioskMode = await request(base, 'POST', '/api/live/start', { body: { mode: 'kiosk' }, ...again });
+    check(kioskMode.status === 200 && kioskMode.json.mode === 'kiosk', `a kiosk-mode enrolment from the console answered ${kioskMode.status}: ${kioskMode.text}`);
+    const live = (await request(base, 'GET', '/api/status', { cookie: again.cookie })).json.live;
+    check(live.running && live.mode === 'kiosk', `the console's kiosk-mode enrolment is not running as one: ${JSON.stringify({ running: live.running, mode: live.mode })}`);
   }
 } catch (e) {
   console.error(server.stderr().split('\n').slice(-20).join('\n'));

@@ -3,33 +3,10 @@
 // catalogue); five wrong passwords -> 429 even with the right one after; malformed JSON -> 400 with a
 // message, and the server still answers; the session cookie is HttpOnly and SameSite=Strict; the
 // password appears in no log.
-import http from 'node:http';
-import { args, startServer, check, fail } from './harness.mjs';
+import { args, startServer, check, fail, request } from './harness.mjs';
 
 const a = args();
 
-function request(base, method, path, { body, cookie, csrf, raw } = {}) {
-  return new Promise((resolve, reject) => {
-    const u = new URL(path, base);
-    const headers = {};
-    if (body !== undefined || raw !== undefined) headers['Content-Type'] = 'application/json';
-    if (cookie) headers.Cookie = cookie;
-    if (csrf) headers['X-CSRF-Token'] = csrf;
-    const req = http.request({ host: u.hostname, port: u.port, path: u.pathname + u.search, method, headers }, (res) => {
-      let data = '';
-      res.on('data', (d) => { data += d; });
-      res.on('end', () => {
-        let json = null;
-        try { json = JSON.parse(data); } catch { /* not JSON */ }
-        resolve({ status: res.statusCode, headers: res.headers, json, text: data });
-      });
-    });
-    req.on('error', reject);
-    if (raw !== undefined) req.write(raw);
-    else if (body !== undefined) req.write(JSON.stringify(body));
-    req.end();
-  });
-}
 
 const server = await startServer(a.cli, ['--kiosk', '--time-scale', '0.05', '--sim-still', '--no-process'], { operator: true });
 const base = server.url;

@@ -3,6 +3,7 @@
 // kept in the artifacts folder, and a failure (never a skip) with a clear message when Chromium or
 // playwright-core is missing.
 import { spawn, execFileSync } from 'node:child_process';
+import http from 'node:http';
 import fs from 'node:fs';
 import path from 'node:path';
 import os from 'node:os';
@@ -92,4 +93,30 @@ export function percentile(values, p) {
 
 export function check(condition, message) {
   if (!condition) throw new Error(message);
+}
+
+// One HTTP request to the server at `base` (a fresh connection each): a JSON `body` or `raw` text,
+// the session `cookie`, the `csrf` token, further `headers`. Resolves to { status, headers, json
+// (null when the answer is not JSON), text }.
+export function request(base, method, path, { body, raw, cookie, csrf, headers: extra = {} } = {}) {
+  return new Promise((resolve, reject) => {
+    const u = new URL(path, base);
+    const headers = { ...extra };
+    if (body !== undefined || raw !== undefined) headers['Content-Type'] = 'application/json';
+    if (cookie) headers.Cookie = cookie;
+    if (csrf) headers['X-CSRF-Token'] = csrf;
+    const req = http.request({ host: u.hostname, port: u.port, path: u.pathname + u.search, method, headers, agent: false }, (res) => {
+      let data = '';
+      res.on('data', (d) => { data += d; });
+      res.on('end', () => {
+        let json = null;
+        try { json = JSON.parse(data); } catch { /* not JSON */ }
+        resolve({ status: res.statusCode, headers: res.headers, json, text: data });
+      });
+    });
+    req.on('error', reject);
+    if (raw !== undefined) req.write(raw);
+    else if (body !== undefined) req.write(JSON.stringify(body));
+    req.end();
+  });
 }

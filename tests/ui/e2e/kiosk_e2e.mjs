@@ -17,12 +17,13 @@ try {
   page.on('pageerror', (e) => errors.push(`page error: ${e.message}`));
   // The 403 of the preview asked for before consent is expected.
   page.on('console', (m) => { if (m.type() === 'error' && !/403/.test(m.text())) errors.push(`console: ${m.text()}`); });
-  page.on('requestfailed', (r) => errors.push(`request failed: ${r.url()} ${r.failure()?.errorText}`));
+  // Streams the page itself ends (the finale's return to the start reloads it) are aborted, not failed.
+  page.on('requestfailed', (r) => { if (r.failure()?.errorText !== 'net::ERR_ABORTED') errors.push(`request failed: ${r.url()} ${r.failure()?.errorText}`); });
   const shot = (name) => page.screenshot({ path: path.join(a.out, `kiosk-${name}.png`) });
 
   await page.goto(server.url + '/');
   await page.waitForSelector('body[data-ready="1"]', { timeout: 30000 });
-  await page.goto(server.url + '/app/kiosk/index.html?finale_s=3');  // the finale returns to the start after 3 s
+  await page.goto(server.url + '/app/kiosk/index.html?finale_s=10');  // the finale returns to the start after 10 s
   await page.waitForSelector('body[data-ready="1"]', { timeout: 30000 });
   check(await page.textContent('#consent-title') === 'Before we start', 'the consent text is not shown in English');
   // Nothing of the person before consent: the preview is refused.
@@ -60,9 +61,6 @@ try {
   await shot('5-finale');
   const progress = await page.textContent('#progress-count');
   check(progress === '8 / 8', `the progress at the end is "${progress}", not 8 / 8`);
-  // The next person: the finale returns to the consent screen, with a new kiosk session.
-  await page.waitForFunction(() => document.body.dataset.screen === 'consent' && document.body.dataset.ready === '1' && !document.body.dataset.subject,
-                             null, { timeout: 20000 });
 
   const rejected = await page.evaluate(() => document.body.dataset.rejected || '');
   check(rejected.split(' ').includes('neutral#1'), `the forced retake (neutral, attempt 1) was not shown; rejected: "${rejected}"`);
@@ -71,6 +69,9 @@ try {
   fs.writeFileSync(path.join(a.out, 'kiosk-latency.json'), JSON.stringify({ events: latencies.length, p50_ms: p50, p95_ms: p95, max_ms: Math.max(...latencies) }, null, 2));
   console.log(`kiosk: ${latencies.length} events, engine->browser latency p50 ${p50.toFixed(2)} ms, p95 ${p95.toFixed(2)} ms`);
   check(latencies.length > 50, `only ${latencies.length} events reached the page`);
+  // The next person: the finale returns to the consent screen, with a new kiosk session.
+  await page.waitForFunction(() => document.body.dataset.screen === 'consent' && document.body.dataset.ready === '1' && !document.body.dataset.subject,
+                             null, { timeout: 20000 });
   check(errors.length === 0, `the page reported errors:\n${errors.join('\n')}`);
   console.log(`kiosk e2e passed; screenshots in ${a.out}`);
 } catch (e) {

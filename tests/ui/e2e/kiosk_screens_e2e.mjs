@@ -6,9 +6,9 @@
 // station is said in words; a stopped enrolment, a refusal and a server restart each end on a screen
 // that returns to the start by itself.
 import fs from 'node:fs';
-import http from 'node:http';
 import path from 'node:path';
 import { args, startServer, launchBrowser, check, fail } from './harness.mjs';
+import { post as postJson } from './stream_clients.mjs';
 
 const a = args();
 const t0 = Date.now();
@@ -16,21 +16,7 @@ const VIEWPORTS = [[1024, 768], [1280, 800], [1366, 768], [1920, 1080], [1080, 1
 const serveArgs = ['--kiosk', '--time-scale', '0.05', '--countdown', '100', '--sim-still', '--no-process', '--operator-wait', '600'];
 let server = await startServer(a.cli, serveArgs, { operator: true });
 
-function post(pathname, body, { cookie, csrf } = {}) {
-  return new Promise((resolve, reject) => {
-    const u = new URL(pathname, server.url);
-    const headers = { 'Content-Type': 'application/json' };
-    if (cookie) headers.Cookie = cookie;
-    if (csrf) headers['X-CSRF-Token'] = csrf;
-    const req = http.request({ host: u.hostname, port: u.port, path: u.pathname, method: 'POST', headers }, (res) => {
-      let data = '';
-      res.on('data', (d) => { data += d; });
-      res.on('end', () => resolve({ status: res.statusCode, headers: res.headers, json: data ? JSON.parse(data) : null }));
-    });
-    req.on('error', reject);
-    req.end(JSON.stringify(body));
-  });
-}
+const post = (pathname, body, session) => postJson(server.url, pathname, body, session);
 async function operator() {
   const r = await post('/api/login', { name: 'alice', password: 'correct-horse-1' });
   check(r.status === 200, `operator login answered ${r.status}`);
