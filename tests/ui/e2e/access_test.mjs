@@ -232,6 +232,22 @@ try {
     const live = (await request(base, 'GET', '/api/status', { cookie: again.cookie })).json.live;
     check(live.running && live.mode === 'kiosk', `the console's kiosk-mode enrolment is not running as one: ${JSON.stringify({ running: live.running, mode: live.mode })}`);
   }
+  // ---------------------------------------------------------------- beyond loopback: a warning, Secure cookies
+  mark('beyond loopback');
+  {
+    const wide = await startServer(a.cli, ['--kiosk', '--no-process', '--bind', '0.0.0.0', '--host-name', 'station.example']);
+    try {
+      const r = await request(`http://127.0.0.1:${wide.port}`, 'POST', '/api/kiosk/start', { body: {} });
+      check(r.status === 200 && /; Secure/.test(r.headers['set-cookie'][0]), `a cookie served beyond loopback is not Secure: ${r.headers['set-cookie']}`);
+      check(/warning: 0\.0\.0\.0 is reachable beyond this machine over plain HTTP/.test(wide.stderr()), `no warning for plain HTTP beyond loopback:\n${wide.stderr()}`);
+      const named = await request(`http://127.0.0.1:${wide.port}`, 'GET', '/api/me', { headers: { Host: 'station.example' } });
+      check(named.status === 401, `the --host-name was refused (${named.status}: ${named.text})`);
+      const other = await request(`http://127.0.0.1:${wide.port}`, 'GET', '/api/me', { headers: { Host: `attacker.example:${wide.port}` } });
+      check(other.status === 400, `a foreign Host beyond loopback answered ${other.status}`);
+    } finally {
+      await wide.stop();
+    }
+  }
 } catch (e) {
   console.error(server.stderr().split('\n').slice(-20).join('\n'));
   await server.stop();

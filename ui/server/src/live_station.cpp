@@ -3,6 +3,9 @@
 
 #include <malloc.h>
 
+#include <unistd.h>
+
+#include <fstream>
 #include <regex>
 
 #include <opencv2/imgcodecs.hpp>
@@ -228,6 +231,17 @@ void LiveStation::close_interrupted_enrolments() {
         std::smatch m;
         if (std::regex_match(name, m, ours)) subjects[std::stoll(m[1].str())].push_back(e.path());
     }
+    // An enrolment whose marker names a live server (another `serve` on this data directory) is that
+    // server's, not interrupted.
+    std::erase_if(subjects, [&](const auto& kv) {
+        std::ifstream in(marker_file(options_, kv.first));
+        long pid = 0;
+        if (!(in >> pid) || pid <= 0 || pid == ::getpid()) return false;
+        std::ifstream cmd("/proc/" + std::to_string(pid) + "/cmdline");
+        std::string line;
+        std::getline(cmd, line, '\0');
+        return line.find("facestation") != std::string::npos;
+    });
     if (subjects.empty()) return;
     storage::CatalogueOptions co;
     co.actor = "serve";
@@ -409,7 +423,7 @@ void LiveStation::run_enrolment(std::int64_t subject_id, bool kiosk, std::string
         so2.auto_landmarks_min_subjects = options_.auto_landmarks_min_subjects;
         so2.auto_landmarks_model = options_.landmarks_model;
         std::filesystem::remove(so2.state_path);
-        write_file_atomically(marker_file(options_, subject_id), std::to_string(subject_id) + "\n");
+        write_file_atomically(marker_file(options_, subject_id), std::to_string(::getpid()) + "\n");
         // An abort from the console takes effect once the scan in progress is in (whoever places its
         // landmarks: the model, or the simulated operator).
         auto observer = [this](const std::string&, int, const processing::ScanMesh&) {
