@@ -72,7 +72,7 @@ try {
   // it must leave it logged in.
   const login = await operator();
   await browser.context.addCookies([{ name: 'fs_session', value: login.cookie.split('=')[1], url: server.url }]);
-  await page.goto(kioskUrl());
+  await page.goto(kioskUrl(), { waitUntil: 'domcontentloaded' });
   await page.waitForSelector('body[data-ready="1"]');
   await screen(page, 'consent');
   const mode = await page.textContent('#mode');
@@ -105,15 +105,17 @@ try {
 
   // ---------------------------------------------------------------- reload and a second tab reattach
   mark('reload and a second tab reattach');
-  await page.reload();
+  await page.reload({ waitUntil: 'domcontentloaded' });
+  mark('reloaded');
   await page.waitForSelector('body[data-ready="1"]');
   await screen(page, 'pose');
   check(await page.evaluate(() => document.body.dataset.attached) === '1', 'the reloaded kiosk did not reattach to its enrolment');
   check(await page.evaluate(() => document.body.dataset.subject) === subject, 'the reloaded kiosk shows another enrolment');
   check((await page.textContent('#prompt')).length > 10, 'the reloaded kiosk shows no instruction');
+  mark('reattached');
   const tab2 = await browser.context.newPage();
   watch(tab2);
-  await tab2.goto(kioskUrl());
+  await tab2.goto(kioskUrl(), { waitUntil: 'domcontentloaded' });
   await tab2.waitForSelector('body[data-ready="1"]');
   await screen(tab2, 'pose');
   check(await tab2.evaluate(() => document.body.dataset.subject) === subject, 'a second tab did not reattach to the running enrolment');
