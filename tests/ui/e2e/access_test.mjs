@@ -181,7 +181,8 @@ try {
   // The kiosk's enrolment ends: its preview ends with it.
   check((await request(base, 'POST', '/api/live/decision', { body: { decision: 'abort' }, ...bob })).status === 200, 'abort refused');
   await until('the end of the kiosk enrolment', () => opEvents.events.some((x) => x.e.event === 'enrolment_finished'), 60000);
-  const finished = opEvents.events.find((x) => x.e.event === 'enrolment_finished').at;
+  const finishedEvent = opEvents.events.find((x) => x.e.event === 'enrolment_finished');
+  const finished = finishedEvent.at;
   await until('the kiosk preview to end', () => watch.ended !== null, 2000);
   const late = watch.frameTimes.filter((t) => t > finished).length;
   check(late <= 1, `the kiosk's preview sent ${late} frames after its enrolment ended`);
@@ -203,7 +204,9 @@ try {
   // ---------------------------------------------------------------- an enrolment killed with its server
   mark('restart');
   await until('a capture of the next person', () => opEvents.events.some((x) => x.e.event === 'quality' && x.at > finished), 60000);
-  const others = kEvents.events.filter((x) => x.at > finished && x.e.event !== 'enrolment_finished');
+  // Every event after the kiosk's enrolment_finished belongs to the next enrolment (the streams may
+  // deliver at different times, the sequence numbers are the order).
+  const others = kEvents.events.filter((x) => x.e.seq > finishedEvent.e.seq);
   check(others.length === 0, `the finished kiosk received ${others.length} events of the next enrolment: ${JSON.stringify(others[0]?.e)}`);
   kEvents.close();
   opEvents.close();

@@ -497,6 +497,8 @@ void LiveStation::run_enrolment(std::int64_t subject_id, bool kiosk, std::string
             std::lock_guard lock(mutex_);
             state_["summary"] = done;
         }
+        // The person leaves the camera before the end is told: no frame of theirs follows it.
+        preview_.set_subject(nullptr, 0);
         hub_.publish(done, subject_id, true);
         fleet_sync_.wake();
         if (summary.step == capture::EnrolmentStep::kProcessingQueued) kick_processing();
@@ -519,6 +521,7 @@ void LiveStation::run_enrolment(std::int64_t subject_id, bool kiosk, std::string
         capture::Event ev{capture::EventKind::kError};
         ev.message = ex.what();
         on_event(ev, subject_id);
+        preview_.set_subject(nullptr, 0);
         hub_.publish({{"event", "enrolment_finished"}, {"step", "failed"}, {"message", ex.what()}}, subject_id, true);
     }
     preview_.set_subject(nullptr, 0);
