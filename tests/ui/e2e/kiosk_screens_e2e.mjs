@@ -119,7 +119,7 @@ try {
   await tab2.waitForSelector('body[data-ready="1"]');
   await screen(tab2, 'pose');
   check(await tab2.evaluate(() => document.body.dataset.subject) === subject, 'a second tab did not reattach to the running enrolment');
-  await tab2.screenshot({ path: path.join(a.out, 'kiosk-second-tab.png') });
+  await tab2.close();
 
   // ---------------------------------------------------------------- a stopped enrolment: an end screen, then the start
   mark('a stopped enrolment: an end screen, then the start');
@@ -129,7 +129,6 @@ try {
   check(await page.evaluate(() => document.body.dataset.end) === 'aborted', 'the stopped enrolment is not said');
   await page.screenshot({ path: path.join(a.out, 'kiosk-end-aborted.png') });
   await screen(page, 'consent', 15000);
-  await tab2.close();
 
   // A refusal: "No, thank you", then the start again.
   mark('refusal');
