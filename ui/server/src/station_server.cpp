@@ -141,11 +141,11 @@ struct Caller {
     bool is_operator() const { return session.kind == SessionKind::kOperator; }
 };
 
-// A whole number from a request (a path id, a query parameter); nullopt unless it is all digits (an
-// optional leading '-' when `allow_negative`) and fits in 63 bits.
-std::optional<std::int64_t> parse_int(const std::string& text, bool allow_negative = false) {
+// A whole number from a request (a path id, a query parameter); nullopt unless it is all digits and
+// fits in 63 bits.
+std::optional<std::int64_t> parse_int(const std::string& text) {
     std::int64_t v = 0;
-    if (text.empty() || (!allow_negative && text[0] == '-')) return std::nullopt;
+    if (text.empty() || text[0] == '-') return std::nullopt;
     const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
     if (ec != std::errc() || end != text.data() + text.size()) return std::nullopt;
     return v;
