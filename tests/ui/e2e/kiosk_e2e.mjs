@@ -42,7 +42,7 @@ try {
   await shot('2-pose');
   // The forced retake: the neutral's first attempt is rejected with a plain-language reason.
   await page.waitForFunction(() => (document.body.dataset.rejected || '').split(' ').includes('neutral#1'), null, { timeout: 60000 });
-  const reason = await page.textContent('#verdict');
+  const reason = await page.evaluate(() => document.body.dataset.retakeText);  // as shown, before the next verdict
   check(/again/.test(reason) && /eyes open/.test(reason), `the retake reason is not the plain-language blink reason: "${reason}"`);
   check(!/mm|%|lid gap/.test(reason), `the retake reason shows measurements: "${reason}"`);
   await page.waitForFunction(() => +(document.body.dataset.scans || 0) >= 1, null, { timeout: 30000 });

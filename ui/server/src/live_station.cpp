@@ -45,8 +45,9 @@ void PreviewHub::set_subject(std::shared_ptr<sim::SimulatedSubject> subject, std
     std::lock_guard lock(mutex_);
     subject_ = std::move(subject);
     subject_owner_ = owner;
-    // The scene shown until the new one is rendered is nobody's to see but an operator's.
-    if (scene_owner_ != owner) scene_owner_ = -1;
+    // A person's scene shown until the new one is rendered is nobody's to see but an operator's (the
+    // empty head rest, owner 0, shows no one).
+    if (scene_owner_ != owner && scene_owner_ != 0) scene_owner_ = -1;
 }
 
 void PreviewHub::watch(int delta) { watchers_ += delta; }

@@ -37,7 +37,8 @@ public:
     void stop();
     // The person in front of the simulated camera (nullptr: nobody; an empty head rest is shown), and
     // the catalogue subject they are (0: nobody). Every frame carries the subject of the scene it was
-    // made from; frames still made from the previous scene after a change carry -1 (nobody's).
+    // made from (0: the empty head rest); frames still made from the previous person's scene after a
+    // change carry -1 (nobody's).
     void set_subject(std::shared_ptr<sim::SimulatedSubject> subject, std::int64_t owner);
     // Waits up to `wait` for a frame newer than `after`; returns its sequence number (0: none) and
     // sets `owner` to the subject it shows.

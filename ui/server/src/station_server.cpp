@@ -697,8 +697,8 @@ void StationServer::Impl::routes() {
 
     // The camera preview (MJPEG). Every frame re-checks the session (a logout or expiry ends the
     // stream at the next frame) and, for a kiosk, that its own person's enrolment still runs and that
-    // the frame shows that person (PreviewHub tags each frame with its subject): the stream ends with
-    // the enrolment, and never carries the next person's face.
+    // the frame shows that person or the empty head rest (PreviewHub tags each frame with its subject):
+    // the stream ends with the enrolment, and never carries another person's face.
     const auto preview_route = [this](const httplib::Request&, httplib::Response& res, const Caller& c) {
         // Nothing of the person is shown before they consent, nor after their enrolment.
         if (!c.is_operator() && !kiosk_may_watch(c.session)) fail(403, "forbidden", "the camera is on only during your own enrolment");
@@ -718,7 +718,9 @@ void StationServer::Impl::routes() {
                 if (!s || (!op && !kiosk_may_watch(*s))) return false;
                 if (seq == 0) return true;
                 *last = seq;
-                if (!op && owner != s->subject) return true;  // the scene is still the previous one: skip it
+                // Someone else's scene (the previous person's, not yet replaced): skipped. The empty head
+                // rest (0) shows no one.
+                if (!op && owner != s->subject && owner != 0) return true;
                 std::string part = "--fsframe\r\nContent-Type: image/jpeg\r\nContent-Length: " + std::to_string(jpeg.size()) +
                                    "\r\nX-Frame: " + std::to_string(seq) + "\r\n\r\n";
                 part += jpeg;
@@ -741,7 +743,7 @@ void StationServer::Impl::routes() {
             const auto got = preview.next_frame(after, std::chrono::milliseconds(500), jpeg, owner);
             if (got == 0) continue;
             after = got;
-            if (c.is_operator() || owner == c.session.subject) {
+            if (c.is_operator() || owner == c.session.subject || owner == 0) {
                 seq = got;
                 break;
             }

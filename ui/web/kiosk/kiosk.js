@@ -195,6 +195,7 @@ function onEvent(e) {
       showVerdict(e);
       if (!e.passed) {
         $('verdict').dataset.reason = e.message;
+        document.body.dataset.retakeText = $('verdict').textContent;  // what the person read (the next verdict replaces it)
         document.body.dataset.rejected = `${document.body.dataset.rejected || ''} ${e.pose}#${e.attempt}`.trim();
       }
       $('status').textContent = '';
