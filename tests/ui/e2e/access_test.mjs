@@ -6,32 +6,11 @@
 import fs from 'node:fs';
 import http from 'node:http';
 import { spawn, execFileSync } from 'node:child_process';
-import { args, startServer, check, fail } from './harness.mjs';
+import { args, startServer, check, fail, request } from './harness.mjs';
 
 const a = args();
 const sleep = (ms) => new Promise((r) => setTimeout(r, ms));
 
-function request(base, method, path, { body, cookie, csrf, headers: extra = {} } = {}) {
-  return new Promise((resolve, reject) => {
-    const u = new URL(path, base);
-    const headers = { ...extra };
-    if (body !== undefined) headers['Content-Type'] = 'application/json';
-    if (cookie) headers.Cookie = cookie;
-    if (csrf) headers['X-CSRF-Token'] = csrf;
-    const req = http.request({ host: u.hostname, port: u.port, path: u.pathname + u.search, method, headers, agent: false }, (res) => {
-      let data = '';
-      res.on('data', (d) => { data += d; });
-      res.on('end', () => {
-        let json = null;
-        try { json = JSON.parse(data); } catch { /* not JSON */ }
-        resolve({ status: res.statusCode, headers: res.headers, json, text: data });
-      });
-    });
-    req.on('error', reject);
-    if (body !== undefined) req.write(JSON.stringify(body));
-    req.end();
-  });
-}
 const cookieOf = (r) => r.headers['set-cookie'][0].split(';')[0];
 async function login(base, name, password = 'correct-horse-1') {
   const r = await request(base, 'POST', '/api/login', { body: { name, password } });
@@ -202,7 +181,8 @@ try {
   // The kiosk's enrolment ends: its preview ends with it.
   check((await request(base, 'POST', '/api/live/decision', { body: { decision: 'abort' }, ...bob })).status === 200, 'abort refused');
   await until('the end of the kiosk enrolment', () => opEvents.events.some((x) => x.e.event === 'enrolment_finished'), 60000);
-  const finished = opEvents.events.find((x) => x.e.event === 'enrolment_finished').at;
+  const finishedEvent = opEvents.events.find((x) => x.e.event === 'enrolment_finished');
+  const finished = finishedEvent.at;
   await until('the kiosk preview to end', () => watch.ended !== null, 2000);
   const late = watch.frameTimes.filter((t) => t > finished).length;
   check(late <= 1, `the kiosk's preview sent ${late} frames after its enrolment ended`);
@@ -224,7 +204,9 @@ try {
   // ---------------------------------------------------------------- an enrolment killed with its server
   mark('restart');
   await until('a capture of the next person', () => opEvents.events.some((x) => x.e.event === 'quality' && x.at > finished), 60000);
-  const others = kEvents.events.filter((x) => x.at > finished && x.e.event !== 'enrolment_finished');
+  // Every event after the kiosk's enrolment_finished belongs to the next enrolment (the streams may
+  // deliver at different times, the sequence numbers are the order).
+  const others = kEvents.events.filter((x) => x.e.seq > finishedEvent.e.seq);
   check(others.length === 0, `the finished kiosk received ${others.length} events of the next enrolment: ${JSON.stringify(others[0]?.e)}`);
   kEvents.close();
   opEvents.close();
@@ -245,6 +227,29 @@ try {
     check(page.sessions.some((s) => s.state === 'aborted'), 'the interrupted session is not marked aborted');
     check(page.captures.length >= 1, 'the captures taken before the kill were not kept');
     console.log(`restart: subject ${subject}'s enrolment closed as aborted, ${page.captures.length} capture(s) kept`);
+    // The console's enrolment in kiosk mode; an unknown mode is a 400 naming the parameter.
+    const bogus = await request(base, 'POST', '/api/live/start', { body: { mode: 'turbo' }, ...again });
+    check(bogus.status === 400 && /mode/.test(bogus.json?.error?.message), `an unknown mode answered ${bogus.status}: ${bogus.text}`);
+    const kioskMode = await request(base, 'POST', '/api/live/start', { body: { mode: 'kiosk' }, ...again });
+    check(kioskMode.status === 200 && kioskMode.json.mode === 'kiosk', `a kiosk-mode enrolment from the console answered ${kioskMode.status}: ${kioskMode.text}`);
+    const live = (await request(base, 'GET', '/api/status', { cookie: again.cookie })).json.live;
+    check(live.running && live.mode === 'kiosk', `the console's kiosk-mode enrolment is not running as one: ${JSON.stringify({ running: live.running, mode: live.mode })}`);
+  }
+  // ---------------------------------------------------------------- beyond loopback: a warning, Secure cookies
+  mark('beyond loopback');
+  {
+    const wide = await startServer(a.cli, ['--kiosk', '--no-process', '--bind', '0.0.0.0', '--host-name', 'station.example']);
+    try {
+      const r = await request(`http://127.0.0.1:${wide.port}`, 'POST', '/api/kiosk/start', { body: {} });
+      check(r.status === 200 && /; Secure/.test(r.headers['set-cookie'][0]), `a cookie served beyond loopback is not Secure: ${r.headers['set-cookie']}`);
+      check(/warning: 0\.0\.0\.0 is reachable beyond this machine over plain HTTP/.test(wide.stderr()), `no warning for plain HTTP beyond loopback:\n${wide.stderr()}`);
+      const named = await request(`http://127.0.0.1:${wide.port}`, 'GET', '/api/me', { headers: { Host: 'station.example' } });
+      check(named.status === 401, `the --host-name was refused (${named.status}: ${named.text})`);
+      const other = await request(`http://127.0.0.1:${wide.port}`, 'GET', '/api/me', { headers: { Host: `attacker.example:${wide.port}` } });
+      check(other.status === 400, `a foreign Host beyond loopback answered ${other.status}`);
+    } finally {
+      await wide.stop();
+    }
   }
 } catch (e) {
   console.error(server.stderr().split('\n').slice(-20).join('\n'));

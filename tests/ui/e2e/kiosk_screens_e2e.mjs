@@ -6,9 +6,9 @@
 // station is said in words; a stopped enrolment, a refusal and a server restart each end on a screen
 // that returns to the start by itself.
 import fs from 'node:fs';
-import http from 'node:http';
 import path from 'node:path';
 import { args, startServer, launchBrowser, check, fail } from './harness.mjs';
+import { post as postJson } from './stream_clients.mjs';
 
 const a = args();
 const t0 = Date.now();
@@ -16,21 +16,7 @@ const VIEWPORTS = [[1024, 768], [1280, 800], [1366, 768], [1920, 1080], [1080, 1
 const serveArgs = ['--kiosk', '--time-scale', '0.05', '--countdown', '100', '--sim-still', '--no-process', '--operator-wait', '600'];
 let server = await startServer(a.cli, serveArgs, { operator: true });
 
-function post(pathname, body, { cookie, csrf } = {}) {
-  return new Promise((resolve, reject) => {
-    const u = new URL(pathname, server.url);
-    const headers = { 'Content-Type': 'application/json' };
-    if (cookie) headers.Cookie = cookie;
-    if (csrf) headers['X-CSRF-Token'] = csrf;
-    const req = http.request({ host: u.hostname, port: u.port, path: u.pathname, method: 'POST', headers }, (res) => {
-      let data = '';
-      res.on('data', (d) => { data += d; });
-      res.on('end', () => resolve({ status: res.statusCode, headers: res.headers, json: data ? JSON.parse(data) : null }));
-    });
-    req.on('error', reject);
-    req.end(JSON.stringify(body));
-  });
-}
+const post = (pathname, body, session) => postJson(server.url, pathname, body, session);
 async function operator() {
   const r = await post('/api/login', { name: 'alice', password: 'correct-horse-1' });
   check(r.status === 200, `operator login answered ${r.status}`);
@@ -86,7 +72,7 @@ try {
   // it must leave it logged in.
   const login = await operator();
   await browser.context.addCookies([{ name: 'fs_session', value: login.cookie.split('=')[1], url: server.url }]);
-  await page.goto(kioskUrl());
+  await page.goto(kioskUrl(), { waitUntil: 'domcontentloaded' });
   await page.waitForSelector('body[data-ready="1"]');
   await screen(page, 'consent');
   const mode = await page.textContent('#mode');
@@ -119,19 +105,21 @@ try {
 
   // ---------------------------------------------------------------- reload and a second tab reattach
   mark('reload and a second tab reattach');
-  await page.reload();
+  await page.reload({ waitUntil: 'domcontentloaded' });
+  mark('reloaded');
   await page.waitForSelector('body[data-ready="1"]');
   await screen(page, 'pose');
   check(await page.evaluate(() => document.body.dataset.attached) === '1', 'the reloaded kiosk did not reattach to its enrolment');
   check(await page.evaluate(() => document.body.dataset.subject) === subject, 'the reloaded kiosk shows another enrolment');
   check((await page.textContent('#prompt')).length > 10, 'the reloaded kiosk shows no instruction');
+  mark('reattached');
   const tab2 = await browser.context.newPage();
   watch(tab2);
-  await tab2.goto(kioskUrl());
+  await tab2.goto(kioskUrl(), { waitUntil: 'domcontentloaded' });
   await tab2.waitForSelector('body[data-ready="1"]');
   await screen(tab2, 'pose');
   check(await tab2.evaluate(() => document.body.dataset.subject) === subject, 'a second tab did not reattach to the running enrolment');
-  await tab2.screenshot({ path: path.join(a.out, 'kiosk-second-tab.png') });
+  await tab2.close();
 
   // ---------------------------------------------------------------- a stopped enrolment: an end screen, then the start
   mark('a stopped enrolment: an end screen, then the start');
@@ -141,7 +129,6 @@ try {
   check(await page.evaluate(() => document.body.dataset.end) === 'aborted', 'the stopped enrolment is not said');
   await page.screenshot({ path: path.join(a.out, 'kiosk-end-aborted.png') });
   await screen(page, 'consent', 15000);
-  await tab2.close();
 
   // A refusal: "No, thank you", then the start again.
   mark('refusal');

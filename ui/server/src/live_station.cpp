@@ -3,6 +3,9 @@
 
 #include <malloc.h>
 
+#include <unistd.h>
+
+#include <fstream>
 #include <regex>
 
 #include <opencv2/imgcodecs.hpp>
@@ -42,8 +45,9 @@ void PreviewHub::set_subject(std::shared_ptr<sim::SimulatedSubject> subject, std
     std::lock_guard lock(mutex_);
     subject_ = std::move(subject);
     subject_owner_ = owner;
-    // The scene shown until the new one is rendered is nobody's to see but an operator's.
-    if (scene_owner_ != owner) scene_owner_ = -1;
+    // A person's scene shown until the new one is rendered is nobody's to see but an operator's (the
+    // empty head rest, owner 0, shows no one).
+    if (scene_owner_ != owner && scene_owner_ != 0) scene_owner_ = -1;
 }
 
 void PreviewHub::watch(int delta) { watchers_ += delta; }
@@ -228,6 +232,17 @@ void LiveStation::close_interrupted_enrolments() {
         std::smatch m;
         if (std::regex_match(name, m, ours)) subjects[std::stoll(m[1].str())].push_back(e.path());
     }
+    // An enrolment whose marker names a live server (another `serve` on this data directory) is that
+    // server's, not interrupted.
+    std::erase_if(subjects, [&](const auto& kv) {
+        std::ifstream in(marker_file(options_, kv.first));
+        long pid = 0;
+        if (!(in >> pid) || pid <= 0 || pid == ::getpid()) return false;
+        std::ifstream cmd("/proc/" + std::to_string(pid) + "/cmdline");
+        std::string line;
+        std::getline(cmd, line, '\0');
+        return line.find("facestation") != std::string::npos;
+    });
     if (subjects.empty()) return;
     storage::CatalogueOptions co;
     co.actor = "serve";
@@ -409,7 +424,7 @@ void LiveStation::run_enrolment(std::int64_t subject_id, bool kiosk, std::string
         so2.auto_landmarks_min_subjects = options_.auto_landmarks_min_subjects;
         so2.auto_landmarks_model = options_.landmarks_model;
         std::filesystem::remove(so2.state_path);
-        write_file_atomically(marker_file(options_, subject_id), std::to_string(subject_id) + "\n");
+        write_file_atomically(marker_file(options_, subject_id), std::to_string(::getpid()) + "\n");
         // An abort from the console takes effect once the scan in progress is in (whoever places its
         // landmarks: the model, or the simulated operator).
         auto observer = [this](const std::string&, int, const processing::ScanMesh&) {
@@ -483,6 +498,8 @@ void LiveStation::run_enrolment(std::int64_t subject_id, bool kiosk, std::string
             std::lock_guard lock(mutex_);
             state_["summary"] = done;
         }
+        // The person leaves the camera before the end is told: no frame of theirs follows it.
+        preview_.set_subject(nullptr, 0);
         hub_.publish(done, subject_id, true);
         fleet_sync_.wake();
         if (summary.step == capture::EnrolmentStep::kProcessingQueued) kick_processing();
@@ -505,6 +522,7 @@ void LiveStation::run_enrolment(std::int64_t subject_id, bool kiosk, std::string
         capture::Event ev{capture::EventKind::kError};
         ev.message = ex.what();
         on_event(ev, subject_id);
+        preview_.set_subject(nullptr, 0);
         hub_.publish({{"event", "enrolment_finished"}, {"step", "failed"}, {"message", ex.what()}}, subject_id, true);
     }
     preview_.set_subject(nullptr, 0);
