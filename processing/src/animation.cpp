@@ -182,11 +182,16 @@ void blend_into(const PackedPoses& poses, const Eigen::VectorXd& weights, Positi
 void validate_timeline(const Timeline& timeline) {
     if (!std::isfinite(timeline.fps) || timeline.fps <= 0.0)
         invalid("timeline: fps must be a positive number, got " + fmt(timeline.fps));
+    if (timeline.fps > kMaxTimelineFps) invalid("timeline: fps " + fmt(timeline.fps) + " is above the limit of " + fmt(kMaxTimelineFps));
     if (timeline.keys.empty()) invalid("timeline: no keys");
+    if (timeline.keys.size() > kMaxTimelineKeys)
+        invalid("timeline: " + std::to_string(timeline.keys.size()) + " keys, more than the limit of " + std::to_string(kMaxTimelineKeys));
     for (std::size_t i = 0; i < timeline.keys.size(); ++i) {
         const Keyframe& k = timeline.keys[i];
         const std::string where = "timeline: key " + std::to_string(i) + " ";
         if (!std::isfinite(k.t_s) || k.t_s < 0.0) invalid(where + "has time " + fmt(k.t_s) + " s (must be >= 0)");
+        if (k.t_s > kMaxTimelineSeconds)
+            invalid(where + "at " + fmt(k.t_s) + " s is beyond the limit of " + fmt(kMaxTimelineSeconds) + " s");
         if (i > 0 && !(k.t_s > timeline.keys[i - 1].t_s))
             invalid(where + "at " + fmt(k.t_s) + " s is not after key " + std::to_string(i - 1) + " at " +
                     fmt(timeline.keys[i - 1].t_s) + " s (keys must be in increasing time order)");
@@ -201,6 +206,8 @@ void validate_timeline(const Timeline& timeline) {
 
 Timeline parse_timeline(std::string_view text) {
     using nlohmann::json;
+    if (text.size() > kMaxTimelineJsonBytes)
+        invalid("timeline: " + std::to_string(text.size()) + " bytes of JSON, more than the limit of " + std::to_string(kMaxTimelineJsonBytes));
     json j;
     try {
         j = json::parse(text.begin(), text.end());
@@ -312,6 +319,7 @@ PoseWeights sample_timeline(const Timeline& timeline, double t_s) {
 TimelineSamples sample_frames(const Timeline& timeline, double fps) {
     validate_timeline(timeline);
     if (!std::isfinite(fps)) invalid("timeline: sampling rate must be finite");
+    if (fps > kMaxTimelineFps) invalid("timeline: sampling rate " + fmt(fps) + " is above the limit of " + fmt(kMaxTimelineFps));
     if (fps <= 0.0) fps = timeline.fps;
     TimelineSamples out;
     out.poses = timeline_poses(timeline);

@@ -18,6 +18,10 @@
 #include <sstream>
 #include <thread>
 
+#include <sqlite3.h>
+#include <sys/file.h>
+#include <fcntl.h>
+
 #include "../cli_run.h"
 #include "facestation/storage/catalogue.h"
 
@@ -168,6 +172,75 @@ TEST(Station, ResumesAfterSigkillWithoutLosingOrRepeatingCaptures) {
         EXPECT_EQ(catalogue.jobs().size(), 1u);
         EXPECT_TRUE(catalogue.check().ok());
     }
+}
+
+// A state file whose acknowledged captures the catalogue lost (as a cut or flipped WAL loses them):
+// the resume names the lost poses and takes them again, never reusing their ids; a second resume of
+// the same enrolment while one runs is refused with busy before any scan.
+TEST(Station, ResumeRetakesPosesTheCatalogueLostAndRefusesASecondRunner) {
+    TempDir dir;
+    const std::string data = (dir.path / "data").string();
+    CliRun r = run_cli(dir.path, "enrol --sim --poses neutral,joy,fear --no-process --behaviour still --subject-seed 3 --json --data " + data);
+    ASSERT_EQ(r.status, 0) << r.err;
+    std::int64_t subject = 0, session = 0;
+    std::map<std::string, std::int64_t> ids;
+    {
+        storage::CatalogueOptions o;
+        o.read_only = true;
+        const storage::Catalogue catalogue(data, o);
+        subject = catalogue.subjects().at(0).id.value;
+        session = catalogue.sessions(catalogue.subjects()[0].id).at(0).id.value;
+        for (const auto& c : catalogue.subject_captures(catalogue.subjects()[0].id))
+            if (c.verdict == storage::CaptureVerdict::kAccepted) ids[c.pose] = c.id.value;
+    }
+    ASSERT_EQ(ids.size(), 3u);
+    // The catalogue loses joy and fear (their rows gone; the session open again), while the state file,
+    // saved while fear was being taken, still names neutral's and joy's captures.
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open((fs::path(data) / "catalogue.db").c_str(), &db), SQLITE_OK);
+    const std::string sql = "PRAGMA foreign_keys = ON; DELETE FROM captures WHERE id IN (" + std::to_string(ids["joy"]) + "," +
+                            std::to_string(ids["fear"]) + "); UPDATE sessions SET state = 'open', ended_ms = NULL; DELETE FROM jobs;";
+    ASSERT_EQ(sqlite3_exec(db, sql.c_str(), nullptr, nullptr, nullptr), SQLITE_OK) << sqlite3_errmsg(db);
+    sqlite3_close(db);
+    auto pose = [](const std::string& name, const std::string& status, std::int64_t id) {
+        return nlohmann::json{{"pose", name}, {"status", status}, {"attempts", id ? 1 : 0}, {"rejections", nlohmann::json::array()},
+                              {"capture_id", id ? std::to_string(id) : ""}, {"accepted_by_operator", false}};
+    };
+    const nlohmann::json enrolment{{"format", "facestation-enrolment"}, {"version", 1}, {"step", "pose"}, {"current", 2},
+                                   {"max_attempts", 3}, {"purposes", {"capture", "research"}}, {"operator", "simulated operator"},
+                                   {"poses", {pose("neutral", "accepted", ids["neutral"]), pose("joy", "accepted", ids["joy"]), pose("fear", "pending", 0)}}};
+    const fs::path state = fs::path(data) / ("enrolment-" + std::to_string(subject) + ".json");
+    std::ofstream(state) << nlohmann::json{{"format", "facestation-station-state"}, {"version", 1}, {"subject", subject}, {"session", session},
+                                           {"last_capture", ids["joy"]}, {"enrolment", enrolment}}.dump();
+    std::ofstream(state.string() + ".sim") << nlohmann::json{{"subject", subject}, {"seed", 3}}.dump();
+
+    // Another station holds the enrolment: busy, at once, nothing scanned.
+    {
+        const int fd = ::open((state.string() + ".lock").c_str(), O_RDWR | O_CREAT, 0644);
+        ASSERT_EQ(::flock(fd, LOCK_EX), 0);
+        r = run_cli(dir.path, "enrol --sim --resume --no-process --behaviour still --data " + data);
+        ::close(fd);
+        EXPECT_EQ(r.status, 10) << r.err;
+        EXPECT_NE(r.err.find("busy: the enrolment in"), std::string::npos) << r.err;
+        EXPECT_NE(r.err.find("is being run by process"), std::string::npos) << r.err;
+    }
+    r = run_cli(dir.path, "enrol --sim --resume --no-process --behaviour still --json --data " + data);
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_NE(r.out.find("the catalogue lost 1 acknowledged pose(s): joy (capture " + std::to_string(ids["joy"]) + "); they are taken again"),
+              std::string::npos)
+        << r.out;
+    EXPECT_EQ(last_json_line(r.out)["step"], "processing_queued");
+    storage::CatalogueOptions o;
+    o.read_only = true;
+    const storage::Catalogue catalogue(data, o);
+    std::map<std::string, std::int64_t> now;
+    for (const auto& c : catalogue.subject_captures(storage::SubjectId(subject)))
+        if (c.verdict == storage::CaptureVerdict::kAccepted) now[c.pose] = c.id.value;
+    ASSERT_EQ(now.size(), 3u);
+    EXPECT_EQ(now["neutral"], ids["neutral"]);
+    // Retaken under new ids: none of the lost ones is given again.
+    EXPECT_GT(now["joy"], ids["fear"]);
+    EXPECT_GT(now["fear"], ids["fear"]);
 }
 
 }  // namespace

@@ -192,6 +192,20 @@ TEST(Timeline, BadInputGivesClearErrors) {
     expect_invalid([] { parse_timeline(R"({"keys": [{"t": 0, "weight": {}}]})"); }, "unknown member \"weight\"");
 }
 
+TEST(Timeline, SizesBeyondTheLimitsAreRefusedBeforeAnyFrameIsMade) {
+    // "t": 1e9 and "fps": 1e9 once asked for billions of frames and ended in std::bad_alloc.
+    expect_invalid([] { parse_timeline(R"({"keys": [{"t": 0, "weights": {}}, {"t": 1e9, "weights": {}}]})"); }, "beyond the limit of 600 s");
+    expect_invalid([] { parse_timeline(R"({"fps": 1e9, "keys": [{"t": 0, "weights": {}}]})"); }, "above the limit of 240");
+    const Timeline ok = parse_timeline(R"({"keys": [{"t": 0, "weights": {}}, {"t": 600, "weights": {}}]})");
+    expect_invalid([&] { sample_frames(ok, 1e9); }, "is above the limit of 240");
+    EXPECT_EQ(sample_frames(ok, 1.0).weights.rows(), 601);
+    std::string many = R"({"keys": [)";
+    for (int i = 0; i <= 100000; ++i) many += (i ? "," : "") + std::string(R"({"t":)") + std::to_string(i * 0.001) + R"(,"weights":{}})";
+    many += "]}";
+    expect_invalid([&] { parse_timeline(many); }, "100001 keys, more than the limit of 100000");
+    expect_invalid([] { parse_timeline(std::string(5u << 20, ' ')); }, "bytes of JSON, more than the limit");
+}
+
 TEST(Timeline, UnknownPoseIsAnErrorAgainstTheBasis) {
     FACESTATION_REQUIRE_MODEL(model);
     const auto& b = subject(model).basis;

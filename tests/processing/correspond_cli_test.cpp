@@ -169,3 +169,44 @@ TEST_F(CorrespondCli, UsageErrorsExitNonZero) {
     EXPECT_EQ(run_cli("no-such-command").status, 2);
     EXPECT_EQ(run_cli("correspond --help").status, 0);
 }
+
+TEST_F(CorrespondCli, DegenerateLandmarksAreRefusedWithALandmarkNamed) {
+    if (!make_inputs()) return;
+    // All 48 on one point (the nose tip): once accepted with 8,226 fallbacks and the mesh 92 mm off.
+    auto j = nlohmann::json::parse(processing::format_landmarks(landmarks_));
+    auto one_point = j;
+    for (auto& l : one_point["landmarks"]) l["position"] = j["landmarks"][20]["position"];
+    write_text(dir_ / "point.json", one_point.dump());
+    expect_failure(dir_ / "scan.ply", dir_ / "point.json", "is at the same point as \"");
+    // All on one line through two of them.
+    auto line = j;
+    const double x0 = j["landmarks"][0]["position"][0], y0 = j["landmarks"][0]["position"][1], z0 = j["landmarks"][0]["position"][2];
+    for (std::size_t i = 0; i < line["landmarks"].size(); ++i) line["landmarks"][i]["position"] = {x0 + 2.0 * static_cast<double>(i), y0, z0};
+    write_text(dir_ / "line.json", line.dump());
+    expect_failure(dir_ / "scan.ply", dir_ / "line.json", "lie on one line (landmark \"");
+}
+
+TEST_F(CorrespondCli, OutputWithAnotherExtensionThanPlyIsRefused) {
+    if (!make_inputs()) return;
+    const CliResult r = run_cli("correspond --scan " + (dir_ / "scan.ply").string() + " --landmarks " + (dir_ / "lm.json").string() +
+                                " --out " + (dir_ / "x.obj").string());
+    const std::string err = stderr_text();
+    EXPECT_EQ(r.status, 2) << err;
+    EXPECT_NE(err.find("invalid_argument: --out"), std::string::npos) << err;
+    EXPECT_NE(err.find("give a name ending in .ply"), std::string::npos) << err;
+    EXPECT_FALSE(fs::exists(dir_ / "x.obj"));
+}
+
+TEST_F(CorrespondCli, TheCraftedPlyThatCorruptedTheHeapIsOneLineOfError) {
+    if (!make_inputs()) return;
+    std::string ply = "ply\nformat binary_little_endian 1.0\nelement vertex 6148914691236517206\nproperty float x\nproperty float y\n"
+                      "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n";
+    ply.resize(307, '\x01');
+    write_text(dir_ / "wrap.ply", ply);
+    expect_failure(dir_ / "wrap.ply", dir_ / "lm.json", "invalid_argument: ");
+    // As the neutral of a refinement, too (once "double free or corruption").
+    const CliResult r = run_cli("correspond --scan " + (dir_ / "scan.ply").string() + " --landmarks " + (dir_ / "lm.json").string() +
+                                " --neutral " + (dir_ / "wrap.ply").string() + " --out " + (dir_ / "out.ply").string());
+    EXPECT_EQ(r.status, 2) << stderr_text();
+    EXPECT_NE(stderr_text().find("more than the limit of 20000000"), std::string::npos) << stderr_text();
+}

@@ -70,9 +70,14 @@ TEST(CatalogueCli, InitInfoSubjectsShowCheckBackupEraseRoundTrip) {
     EXPECT_EQ(r.status, 2);  // invalid_argument: --yes missing
     EXPECT_NE(r.err.find("--yes"), std::string::npos) << r.err;
 
+    // The simulator's truth records of the person go with the erasure.
+    std::filesystem::create_directories(dir / "data" / "sim-truth" / "S-CLI00001");
+    std::ofstream(dir / "data" / "sim-truth" / "S-CLI00001" / "neutral-1.json") << "{}";
     r = run_cli(dir, "catalogue erase S-CLI00001 --yes --json" + data);
     ASSERT_EQ(r.status, 0) << r.err;
     EXPECT_EQ(nlohmann::json::parse(r.out)["captures"], 1);
+    EXPECT_FALSE(std::filesystem::exists(dir / "data" / "sim-truth" / "S-CLI00001"));
+    EXPECT_FALSE(std::filesystem::exists(dir / "data" / ".erasure-pending.json"));
 
     r = run_cli(dir, "catalogue import " + (dir / "exported").string() + " --json" + data);
     ASSERT_EQ(r.status, 0) << r.err;

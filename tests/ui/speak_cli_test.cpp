@@ -206,13 +206,18 @@ TEST_F(SpeakCli, BadInputFailsWithOneLineAndWritesNothing) {
         {speak("--text-file " + (dir_ / "missing.txt").string() + " --out " + out.string()), "missing.txt"},
         {speak("--text hello --text-file " + (dir_ / "missing.txt").string() + " --out " + out.string()), "not both"},
         {speak("--out " + out.string()), "--text"},
+        // 1 MB of text once took gigabytes and ended in std::bad_alloc; the web API's limit holds here too.
+        {speak("--text-file " + (dir_ / "long.txt").string() + " --out " + out.string()), "too long (2000 characters at most)"},
+        {speak("--text " + std::string(2001, 'a') + " --out " + out.string()), "too long"},
     };
+    std::ofstream(dir_ / "long.txt") << std::string(1u << 20, 'a');
     for (const auto& [args, needle] : cases) {
         const auto r = cli(args);
         EXPECT_NE(r.status, 0) << args;
         EXPECT_NE(r.last_err_line().find(needle), std::string::npos) << args << "\n" << r.err;
         EXPECT_FALSE(fs::exists(out)) << args;
     }
+    fs::remove(dir_ / "long.txt");
     int entries = 0;
     for ([[maybe_unused]] const auto& e : fs::directory_iterator(dir_)) entries += e.path().filename() != "stdout.txt" && e.path().filename() != "stderr.txt";
     EXPECT_EQ(entries, 0);

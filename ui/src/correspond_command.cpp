@@ -59,6 +59,7 @@ void run(const CorrespondArgs& a) {
                                                      " needs --colour (the scan's colour image), --neutral-scan (the neutral's raw scan, with uv) and --neutral-colour");
     if (*refine != processing::RefineMethod::kNone && (a.demo || a.neutral.empty()))
         throw_error(ErrorCode::kInvalidArgument, "--refine " + method + " needs --neutral (the subject's corresponded neutral) and a --scan");
+    if (!a.out.empty()) check_mesh_extension(a.out, "--out");
     if (a.demo) {
         progress("loading the face model", a.json);
         const auto& model = processing::default_face_model();

@@ -37,16 +37,38 @@ struct SpeakArgs {
     CentralArgs central;
 };
 
+// The most text one `speak` takes, as the web API: a few minutes of speech. Longer text is refused before
+// synthesis (whose memory grows with the text) rather than ending in an allocation failure.
+constexpr std::size_t kMaxSpeechCharacters = 2000;
+
+// Reads at most `limit` bytes and one more, so that a huge file or stream is never held whole.
+std::string read_bounded(std::istream& in, std::size_t limit) {
+    std::string text(limit + 1, '\0');
+    in.read(text.data(), static_cast<std::streamsize>(text.size()));
+    text.resize(static_cast<std::size_t>(in.gcount()));
+    return text;
+}
+
+std::string checked_length(std::string text, const std::string& what) {
+    // UTF-8 characters: every byte but continuation bytes (10xxxxxx) starts one.
+    std::size_t chars = 0;
+    for (const char c : text) chars += (static_cast<unsigned char>(c) & 0xC0) != 0x80;
+    // A UTF-8 character has at most 4 bytes: more bytes than that cannot be within the limit.
+    if (chars > kMaxSpeechCharacters || text.size() > 4 * kMaxSpeechCharacters)
+        throw_error(ErrorCode::kInvalidArgument, what + " is too long (" + std::to_string(kMaxSpeechCharacters) + " characters at most)");
+    return text;
+}
+
 std::string read_text(const SpeakArgs& a) {
     if (!a.text.empty() && !a.text_file.empty()) throw_error(ErrorCode::kInvalidArgument, "give --text or --text-file, not both");
-    if (a.text == "-") return std::string(std::istreambuf_iterator<char>(std::cin), std::istreambuf_iterator<char>());
+    if (a.text == "-") return checked_length(read_bounded(std::cin, 4 * kMaxSpeechCharacters), "the text on standard input");
     if (!a.text_file.empty()) {
         std::ifstream in(a.text_file, std::ios::binary);
         if (!in) throw_error(ErrorCode::kNotFound, "cannot read --text-file " + a.text_file);
-        return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+        return checked_length(read_bounded(in, 4 * kMaxSpeechCharacters), "--text-file " + a.text_file);
     }
     if (a.text.empty()) throw_error(ErrorCode::kInvalidArgument, "give the words: --text \"...\", --text-file FILE, or --text - for standard input");
-    return a.text;
+    return checked_length(a.text, "--text");
 }
 
 void run_speak(const SpeakArgs& a) {

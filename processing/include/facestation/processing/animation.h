@@ -99,8 +99,16 @@ struct Timeline {
     std::vector<Keyframe> keys;
 };
 
+// Limits on a timeline, so that a short file cannot ask for billions of frames: at most 10 minutes, at
+// most 240 frames a second (the `animate --fps` bound), at most 100,000 keys and 4 MiB of JSON.
+inline constexpr double kMaxTimelineSeconds = 600.0;
+inline constexpr double kMaxTimelineFps = 240.0;
+inline constexpr std::size_t kMaxTimelineKeys = 100'000;
+inline constexpr std::size_t kMaxTimelineJsonBytes = std::size_t{4} << 20;
+
 // Throws Error(kInvalidArgument) "timeline: ..." for JSON that does not parse, unknown or mistyped
-// members, no keys, keys out of order, negative or non-finite times, fps <= 0, weights outside 0..1.
+// members, no keys, keys out of order, negative or non-finite times, fps <= 0, weights outside 0..1,
+// and anything beyond the limits above.
 Timeline parse_timeline(std::string_view json);
 std::string timeline_to_json(const Timeline& timeline);
 
@@ -122,7 +130,7 @@ struct TimelineSamples {
     std::vector<double> times_s;     // per frame
     Eigen::MatrixXd weights;         // #frames x #poses
 };
-// fps <= 0 uses timeline.fps. Throws Error(kInvalidArgument) for a non-finite fps.
+// fps <= 0 uses timeline.fps. Throws Error(kInvalidArgument) for a non-finite fps or one above kMaxTimelineFps.
 TimelineSamples sample_frames(const Timeline& timeline, double fps = 0.0);
 
 // Basis index of every pose in `poses` (for blend_into). Throws Error(kInvalidArgument) for an unknown pose.
