@@ -87,3 +87,20 @@ target_compile_definitions(facestation_processing PRIVATE _USE_MATH_DEFINES ${PC
 facestation_warnings(facestation_processing)
 # GCC 12 reports a false -Warray-bounds inside Eigen's vectorised Umeyama as PCL instantiates it.
 set_source_files_properties(src/rigid_alignment.cpp PROPERTIES COMPILE_OPTIONS "-Wno-array-bounds")
+
+# libFuzzer targets for the landmark and timeline JSON readers, when the compiler is clang (scripts/fuzz).
+if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  foreach(_fuzz IN ITEMS "landmarks;3" "timeline;4")
+    list(GET _fuzz 0 _name)
+    list(GET _fuzz 1 _id)
+    add_executable(processing_${_name}_fuzzer fuzz/json_reader_fuzzer.cpp src/landmark_file.cpp src/base_face.cpp src/animation.cpp
+                   ${PROJECT_SOURCE_DIR}/core/src/error.cpp ${PROJECT_SOURCE_DIR}/core/src/file_read.cpp
+                   ${PROJECT_SOURCE_DIR}/core/src/mesh.cpp)
+    target_include_directories(processing_${_name}_fuzzer PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include ${CMAKE_CURRENT_BINARY_DIR}/generated
+                               ${PROJECT_SOURCE_DIR}/core/include)
+    target_link_libraries(processing_${_name}_fuzzer PRIVATE Eigen3::Eigen nlohmann_json::nlohmann_json)
+    target_compile_definitions(processing_${_name}_fuzzer PRIVATE FACESTATION_FUZZ_TARGET=${_id})
+    target_compile_options(processing_${_name}_fuzzer PRIVATE -fsanitize=fuzzer,address,undefined)
+    target_link_options(processing_${_name}_fuzzer PRIVATE -fsanitize=fuzzer,address,undefined)
+  endforeach()
+endif()
