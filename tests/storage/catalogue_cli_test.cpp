@@ -179,6 +179,31 @@ TEST(CatalogueCli, GcRefusesWhileAnEnrolmentStateFileNamesACaptureTheCatalogueLa
     EXPECT_TRUE(std::filesystem::exists(j["quarantine"].get<std::string>()));
 }
 
+TEST(CatalogueCli, AFailedJobCarriesItsCodeAndIsRetriedUpToThreeAttempts) {
+    TempDir dir;
+    const std::string data = " --data " + (dir / "data").string();
+    {
+        Catalogue cat(dir / "data", create_options());
+        cat.enqueue_job("process_subject", cat.add_subject({}), std::nullopt);  // no captures: nothing to process
+    }
+    for (int attempt = 1; attempt <= 3; ++attempt) {
+        const CliRun r = run_cli(dir, "process" + data);
+        EXPECT_EQ(r.status, 3) << r.err;  // not_found's, not internal's
+        EXPECT_NE(r.err.find("facestation: not_found: 1 processing job(s) failed; job 1 (subject 1, attempt " + std::to_string(attempt) + " of 3)"),
+                  std::string::npos)
+            << r.err;
+        EXPECT_NE(r.err.find("`facestation catalogue jobs` lists the jobs"), std::string::npos) << r.err;
+    }
+    const CliRun r = run_cli(dir, "process" + data);
+    EXPECT_EQ(r.status, 0) << r.err;
+    EXPECT_NE(r.err.find("job 1 (subject 1) failed 3 times and is not retried; the last error: not_found: "), std::string::npos) << r.err;
+    const auto jobs = nlohmann::json::parse(run_cli(dir, "catalogue jobs --json" + data).out)["jobs"];
+    ASSERT_EQ(jobs.size(), 1u);
+    EXPECT_EQ(jobs[0]["state"], "failed");
+    EXPECT_EQ(jobs[0]["attempts"], 3);
+    EXPECT_EQ(jobs[0]["error"].get<std::string>().rfind("not_found: ", 0), 0u) << jobs[0];
+}
+
 TEST(CatalogueCli, DataDirectoryDefaultsToTheEnvironment) {
     TempDir dir;
     const std::string cmd =
