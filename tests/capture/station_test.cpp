@@ -243,5 +243,32 @@ TEST(Station, ResumeRetakesPosesTheCatalogueLostAndRefusesASecondRunner) {
     EXPECT_GT(now["fear"], ids["fear"]);
 }
 
+// A kill inside the transaction that creates the subject, its consent, its session and the state file
+// leaves a state file naming a subject the catalogue never committed: the resume says so, removes the
+// leftovers, and nothing is stranded (check finds no subject without consent, no open session).
+TEST(Station, AnEnrolmentKilledAsItBeganIsReportedAsNeverRecordedAndLeavesNothing) {
+    TempDir dir;
+    const std::string data = (dir.path / "data").string();
+    ASSERT_EQ(run_cli(dir.path, "catalogue init --data " + data).status, 0);
+    const nlohmann::json enrolment{{"format", "facestation-enrolment"}, {"version", 1}, {"step", "device_check"}, {"current", -1},
+                                   {"max_attempts", 3}, {"purposes", {"capture", "research"}}, {"operator", "simulated operator"},
+                                   {"poses", {{{"pose", "neutral"}, {"status", "pending"}, {"attempts", 0}, {"rejections", nlohmann::json::array()},
+                                               {"capture_id", ""}, {"accepted_by_operator", false}}}}};
+    const fs::path state = fs::path(data) / "enrolment-1.json";
+    std::ofstream(state) << nlohmann::json{{"format", "facestation-station-state"}, {"version", 1}, {"subject", 1}, {"session", 1},
+                                           {"last_capture", 0}, {"enrolment", enrolment}}.dump();
+    std::ofstream(state.string() + ".sim") << nlohmann::json{{"subject", 1}, {"seed", 3}}.dump();
+    CliRun r = run_cli(dir.path, "enrol --sim --resume --no-process --data " + data);
+    EXPECT_EQ(r.status, 3) << r.err;
+    EXPECT_NE(r.err.find("stopped as it began and was never recorded"), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(state));
+    EXPECT_FALSE(fs::exists(state.string() + ".sim"));
+    r = run_cli(dir.path, "catalogue check --json --data " + data);
+    ASSERT_EQ(r.status, 0) << r.err;
+    const auto j = nlohmann::json::parse(r.out);
+    EXPECT_TRUE(j["stranded_subjects"].empty());
+    EXPECT_TRUE(j["open_sessions"].empty());
+}
+
 }  // namespace
 }  // namespace facestation::capture
