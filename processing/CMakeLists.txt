@@ -105,3 +105,19 @@ if(_om_inc)
   target_include_directories(facestation_speech SYSTEM PRIVATE ${_om_inc})
 endif()
 facestation_warnings(facestation_speech)
+# libFuzzer targets for the landmark and timeline JSON readers, when the compiler is clang (scripts/fuzz).
+if(CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  foreach(_fuzz IN ITEMS "landmarks;3" "timeline;4")
+    list(GET _fuzz 0 _name)
+    list(GET _fuzz 1 _id)
+    add_executable(processing_${_name}_fuzzer fuzz/json_reader_fuzzer.cpp src/landmark_file.cpp src/base_face.cpp src/animation.cpp
+                   ${PROJECT_SOURCE_DIR}/core/src/error.cpp ${PROJECT_SOURCE_DIR}/core/src/file_read.cpp
+                   ${PROJECT_SOURCE_DIR}/core/src/mesh.cpp)
+    target_include_directories(processing_${_name}_fuzzer PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/include ${CMAKE_CURRENT_BINARY_DIR}/generated
+                               ${PROJECT_SOURCE_DIR}/core/include)
+    target_link_libraries(processing_${_name}_fuzzer PRIVATE Eigen3::Eigen nlohmann_json::nlohmann_json)
+    target_compile_definitions(processing_${_name}_fuzzer PRIVATE FACESTATION_FUZZ_TARGET=${_id})
+    target_compile_options(processing_${_name}_fuzzer PRIVATE -fsanitize=fuzzer,address,undefined)
+    target_link_options(processing_${_name}_fuzzer PRIVATE -fsanitize=fuzzer,address,undefined)
+  endforeach()
+endif()

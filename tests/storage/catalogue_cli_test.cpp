@@ -70,9 +70,14 @@ TEST(CatalogueCli, InitInfoSubjectsShowCheckBackupEraseRoundTrip) {
     EXPECT_EQ(r.status, 2);  // invalid_argument: --yes missing
     EXPECT_NE(r.err.find("--yes"), std::string::npos) << r.err;
 
+    // The simulator's truth records of the person go with the erasure.
+    std::filesystem::create_directories(dir / "data" / "sim-truth" / "S-CLI00001");
+    std::ofstream(dir / "data" / "sim-truth" / "S-CLI00001" / "neutral-1.json") << "{}";
     r = run_cli(dir, "catalogue erase S-CLI00001 --yes --json" + data);
     ASSERT_EQ(r.status, 0) << r.err;
     EXPECT_EQ(nlohmann::json::parse(r.out)["captures"], 1);
+    EXPECT_FALSE(std::filesystem::exists(dir / "data" / "sim-truth" / "S-CLI00001"));
+    EXPECT_FALSE(std::filesystem::exists(dir / "data" / ".erasure-pending.json"));
 
     r = run_cli(dir, "catalogue import " + (dir / "exported").string() + " --json" + data);
     ASSERT_EQ(r.status, 0) << r.err;
@@ -172,6 +177,31 @@ TEST(CatalogueCli, GcRefusesWhileAnEnrolmentStateFileNamesACaptureTheCatalogueLa
     EXPECT_EQ(j["files_removed"], 1);
     EXPECT_EQ(j["quarantine_days"], 7);
     EXPECT_TRUE(std::filesystem::exists(j["quarantine"].get<std::string>()));
+}
+
+TEST(CatalogueCli, AFailedJobCarriesItsCodeAndIsRetriedUpToThreeAttempts) {
+    TempDir dir;
+    const std::string data = " --data " + (dir / "data").string();
+    {
+        Catalogue cat(dir / "data", create_options());
+        cat.enqueue_job("process_subject", cat.add_subject({}), std::nullopt);  // no captures: nothing to process
+    }
+    for (int attempt = 1; attempt <= 3; ++attempt) {
+        const CliRun r = run_cli(dir, "process" + data);
+        EXPECT_EQ(r.status, 3) << r.err;  // not_found's, not internal's
+        EXPECT_NE(r.err.find("facestation: not_found: 1 processing job(s) failed; job 1 (subject 1, attempt " + std::to_string(attempt) + " of 3)"),
+                  std::string::npos)
+            << r.err;
+        EXPECT_NE(r.err.find("`facestation catalogue jobs` lists the jobs"), std::string::npos) << r.err;
+    }
+    const CliRun r = run_cli(dir, "process" + data);
+    EXPECT_EQ(r.status, 0) << r.err;
+    EXPECT_NE(r.err.find("job 1 (subject 1) failed 3 times and is not retried; the last error: not_found: "), std::string::npos) << r.err;
+    const auto jobs = nlohmann::json::parse(run_cli(dir, "catalogue jobs --json" + data).out)["jobs"];
+    ASSERT_EQ(jobs.size(), 1u);
+    EXPECT_EQ(jobs[0]["state"], "failed");
+    EXPECT_EQ(jobs[0]["attempts"], 3);
+    EXPECT_EQ(jobs[0]["error"].get<std::string>().rfind("not_found: ", 0), 0u) << jobs[0];
 }
 
 TEST(CatalogueCli, DataDirectoryDefaultsToTheEnvironment) {

@@ -341,7 +341,10 @@ TEST_F(AnimationCli, BadInputGivesOneLineNamingTheProblem) {
         {"transfer --base average --to " + subject_ + out + " --pose joy", "besides " + subject_},
         {"transfer --base S-EMPTY001 --to " + subject_ + out + " --pose joy", "S-EMPTY001 has no displacement matrices"},
         {"export --subject S-EMPTY001 --out " + (dir_ / "e").string(), "S-EMPTY001 has no displacement matrices"},
+        // A folder that cannot be made (under a file): io, the user's to fix, not internal.
+        {"export --subject " + subject_ + " --out " + (dir_ / "a-file" / "e").string(), "facestation: io: "},
     };
+    std::ofstream(dir_ / "a-file") << "x";
     for (const auto& c : cases) {
         const auto r = cli(c.args);
         EXPECT_NE(r.status, 0) << c.args;

@@ -1,6 +1,7 @@
 // Error reporting and small output helpers for the CLI.
 #include "facestation/ui/cli_support.h"
 
+#include <filesystem>
 #include <iostream>
 #include <vector>
 
@@ -36,6 +37,11 @@ int run_reporting_errors(bool json, const std::function<void()>& body) {
         code = std::string(error_code_name(e.code()));
         message = e.what();
         status = exit_status(e.code());
+    } catch (const std::filesystem::filesystem_error& e) {
+        // A folder that cannot be made or written (read-only, full, missing): the user's to fix, not ours.
+        code = std::string(error_code_name(ErrorCode::kIo));
+        message = e.what();
+        status = exit_status(ErrorCode::kIo);
     } catch (const std::exception& e) {
         code = "internal";
         message = e.what();
