@@ -5,6 +5,9 @@
 #include <Eigen/CholmodSupport>
 #include <Eigen/LU>
 #include <Eigen/SparseCholesky>
+#include <algorithm>
+#include <array>
+#include <cmath>
 #include <string>
 
 #include "facestation/core/error.h"
@@ -17,6 +20,7 @@ namespace {
 using SparseMatrix = Eigen::SparseMatrix<double>;
 
 [[noreturn]] void invalid(const std::string& message) { throw_error(ErrorCode::kInvalidArgument, message); }
+
 
 // [e1 e2 n] of triangle f, with n the unit normal scaled by sqrt(|e1 x e2|) (Sumner and Popovic's
 // fourth vertex), so the frame scales like the triangle in every direction.
@@ -40,7 +44,9 @@ struct DeformationTransfer::Impl {
     double regularisation = 0.0;
     Positions base_neutral;
     Positions target_neutral;
-    std::vector<Eigen::Matrix3d> base_inverse;              // per triangle: [e1 e2 n]^-1 of the base neutral (zero: degenerate)
+    std::vector<Eigen::Matrix3d> base_inverse;              // per triangle: [e1 e2 n]^-1 of the base neutral (zero: sliver)
+    std::vector<char> sliver;                               // per triangle: the base's is too thin to carry a gradient
+    std::vector<std::array<int, 3>> across;                 // per triangle: the triangle across each edge, or -1
     std::vector<detail::TriangleMetric> target;             // per triangle: edges and weight of the target neutral
     SparseSolver kind = SparseSolver::kSimplicialLdlt;
     Eigen::SimplicialLDLT<SparseMatrix, Eigen::Lower, Eigen::AMDOrdering<int>> ldlt;
@@ -57,6 +63,7 @@ DeformationTransfer::DeformationTransfer(const Positions& base_neutral, const Po
     for (const int a : anchors)
         if (a < 0 || a >= n) invalid("deformation transfer: anchor " + std::to_string(a) + " is out of range");
     if (!(options.anchor_weight > 0.0)) invalid("deformation transfer: anchor_weight must be positive");
+    if (!(options.sliver_shape >= 0.0 && options.sliver_shape < 1.0)) invalid("deformation transfer: sliver_shape must be in [0, 1)");
     if (options.solver == SparseSolver::kConjugateGradient) invalid("deformation transfer: the solver must be a factorisation");
     Impl& m = *impl_;
     m.F = F;
@@ -67,12 +74,38 @@ DeformationTransfer::DeformationTransfer(const Positions& base_neutral, const Po
     m.kind = options.solver;
     const auto nf = static_cast<std::size_t>(F.rows());
     m.base_inverse.resize(nf);
+    m.sliver.assign(nf, 0);
     for (Eigen::Index f = 0; f < F.rows(); ++f) {
         const auto i = static_cast<std::size_t>(f);
+        const Eigen::Matrix3d B = frame(base_neutral, F, f);
+        // A sliver of a scanned neutral (a lid margin, a fallback) has a gradient that blows any noise up;
+        // its gradient is taken from its neighbours instead (transfer()).
+        const double shape = 4.0 * std::sqrt(3.0) * 0.5 * B.col(2).squaredNorm() /
+                             std::max(B.col(0).squaredNorm() + B.col(1).squaredNorm() + (B.col(1) - B.col(0)).squaredNorm(), 1e-300);
         bool invertible = false;
         double det = 0.0;
-        frame(base_neutral, F, f).computeInverseAndDetWithCheck(m.base_inverse[i], det, invertible, 1e-12);
-        if (!invertible) m.base_inverse[i].setZero();
+        B.computeInverseAndDetWithCheck(m.base_inverse[i], det, invertible, 1e-12);
+        if (!invertible || shape < options.sliver_shape) {
+            m.base_inverse[i].setZero();
+            m.sliver[i] = 1;
+        }
+    }
+    // Triangles across each edge, for the slivers' borrowed gradients.
+    m.across.assign(nf, {-1, -1, -1});
+    {
+        std::vector<std::array<int, 4>> half;  // (smaller id, larger id, triangle, corner)
+        half.reserve(nf * 3);
+        for (Eigen::Index f = 0; f < F.rows(); ++f)
+            for (int k = 0; k < 3; ++k) {
+                const int a = F(f, k), b = F(f, (k + 1) % 3);
+                half.push_back({std::min(a, b), std::max(a, b), static_cast<int>(f), k});
+            }
+        std::sort(half.begin(), half.end());
+        for (std::size_t h = 0; h + 1 < half.size(); ++h)
+            if (half[h][0] == half[h + 1][0] && half[h][1] == half[h + 1][1]) {
+                m.across[static_cast<std::size_t>(half[h][2])][static_cast<std::size_t>(half[h][3])] = half[h + 1][2];
+                m.across[static_cast<std::size_t>(half[h + 1][2])][static_cast<std::size_t>(half[h + 1][3])] = half[h][2];
+            }
     }
     m.target = detail::triangle_metrics(target_neutral, F);
     SparseMatrix A = detail::stiffness_matrix(m.target, F, n);
@@ -105,14 +138,42 @@ Positions DeformationTransfer::transfer(const Positions& base_displacement, cons
         invalid("deformation transfer: " + std::to_string(anchor_displacement.rows()) + " anchor displacements for " +
                 std::to_string(m.anchors.size()) + " anchors");
     const Positions posed = m.base_neutral + base_displacement;
+    const auto nf = static_cast<std::size_t>(m.F.rows());
+    std::vector<Eigen::Matrix3d> Q(nf);
+    std::vector<char> known(nf, 0);
+    for (std::size_t i = 0; i < nf; ++i)
+        if (!m.sliver[i]) {
+            Q[i] = frame(posed, m.F, static_cast<Eigen::Index>(i)) * m.base_inverse[i];
+            known[i] = 1;
+        }
+    // A sliver borrows the mean gradient of its neighbours across edges, spreading a few rings; one that
+    // none reaches keeps the target's triangle as it is (the identity).
+    for (int pass = 0; pass < 8; ++pass) {
+        std::vector<std::size_t> newly;
+        for (std::size_t i = 0; i < nf; ++i) {
+            if (known[i]) continue;
+            Eigen::Matrix3d sum = Eigen::Matrix3d::Zero();
+            int count = 0;
+            for (const int j : m.across[i])
+                if (j >= 0 && known[static_cast<std::size_t>(j)] == 1) {
+                    sum += Q[static_cast<std::size_t>(j)];
+                    ++count;
+                }
+            if (count) {
+                Q[i] = sum / count;
+                newly.push_back(i);
+            }
+        }
+        if (newly.empty()) break;
+        for (const std::size_t i : newly) known[i] = 1;
+    }
+    for (std::size_t i = 0; i < nf; ++i)
+        if (!known[i]) Q[i].setIdentity();
     // Right-hand side D^T W y, y_t = Q_t E_t: the base's gradient applied to the target's edges.
     Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(n, 3);
     for (Eigen::Index f = 0; f < m.F.rows(); ++f) {
         const auto i = static_cast<std::size_t>(f);
-        const Eigen::Matrix3d Q = frame(posed, m.F, f) * m.base_inverse[i];
-        // A degenerate base triangle carries no gradient: the identity keeps the target's triangle.
-        const Eigen::Matrix3d Qt = m.base_inverse[i].isZero() ? Eigen::Matrix3d::Identity() : Q;
-        const Eigen::Matrix<double, 3, 2> y = Qt * m.target[i].E;
+        const Eigen::Matrix<double, 3, 2> y = Q[i] * m.target[i].E;
         const Eigen::Matrix<double, 3, 2> wy = y * m.target[i].W;  // columns: W y for the two edges, per coordinate
         const int a = m.F(f, 0), b = m.F(f, 1), c = m.F(f, 2);
         rhs.row(a) -= (wy.col(0) + wy.col(1)).transpose();

@@ -23,6 +23,11 @@ struct DeformationTransferOptions {
     // which the gradients leave free; the gradients decide the shape.
     double anchor_weight = 0.01;
     SparseSolver solver = SparseSolver::kSimplicialLdlt;  // kSimplicialLdlt or kCholmodSupernodal
+    // A base triangle whose shape quality (4 sqrt(3) area / sum of squared edges; 1 equilateral, the
+    // corresponded mesh's typical 0.6-0.9) is under this is a sliver (a lid margin, a fallback): its own
+    // gradient would blow the scan's noise up (single scanned bases gave 59 mm mean errors without the
+    // guard), so it borrows its neighbours' mean gradient. 0 keeps every triangle's own (exact on itself).
+    double sliver_shape = 0.1;
 };
 
 class DeformationTransfer {
