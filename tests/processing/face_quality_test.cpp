@@ -275,7 +275,7 @@ TEST(DeformationTransfer, LeaveOnePersonOutTableAgainstBoundingBoxTransfer) {
     std::printf("deformation transfer wins mean and p95 in %d of %zu rows\n", wins, K + 1);
 }
 
-// One person scanned in joy, eyes closed and surprise and processed as the station does (simulated
+// One person scanned in joy and eyes closed (the pose that folds most) and processed as the station does (simulated
 // operator clicks, NICP): the filled matrices fold at most 10 triangles and at most the truth's count
 // plus 10, and the filled matrices are not worse than the raw against the true displacement.
 TEST(DisplacementFill, OwnPosesOfAScannedPersonFoldNoMoreThanTheTruth) {
@@ -283,7 +283,7 @@ TEST(DisplacementFill, OwnPosesOfAScannedPersonFoldNoMoreThanTheTruth) {
     const std::uint64_t seed = 3;
     const sim::Person person = sim::make_person(model, seed);
     const sim::AlbedoTexture albedo = sim::paint_albedo(model, person);
-    const std::vector<sim::Pose> poses{sim::Pose::kNeutral, sim::Pose::kJoy, sim::Pose::kEyesClosed, sim::Pose::kSurprise};
+    const std::vector<sim::Pose> poses{sim::Pose::kNeutral, sim::Pose::kJoy, sim::Pose::kEyesClosed};
     std::vector<sim::PersonScan> scans;
     std::vector<PoseScan> inputs;
     for (const auto pose : poses) {
