@@ -20,8 +20,10 @@ processing::PoseBasis average_base(const storage::Catalogue& catalogue, const st
     return processing::average_pose_basis(bases);
 }
 
-Face transferred(const processing::PoseBasis& base, Face target, processing::TransferResult* result) {
-    auto r = processing::transfer_poses(base, target.mesh.V);
+Face transferred(const processing::PoseBasis& base, Face target, processing::TransferResult* result, processing::TransferMethod method) {
+    processing::TransferOptions o;
+    o.method = method;
+    auto r = processing::transfer_poses(base, target.mesh.V, o);
     target.basis = std::move(r.target);
     if (result) {
         result->target_to_base = r.target_to_base;

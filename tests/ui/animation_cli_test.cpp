@@ -295,6 +295,12 @@ TEST_F(AnimationCli, TransferToItselfGivesBackItsOwnPosesAndCaricatureOneTheSubj
     ASSERT_EQ(r.status, 0) << r.err;
     // Same face: the rigid fit is the identity and the box ratio 1, up to the fit's rounding.
     EXPECT_LE((ply_positions(dir_ / "t.ply").cast<double>() - (s.neutral.V + s.M.at("joy"))).cwiseAbs().maxCoeff(), 1e-3);
+    // Deformation transfer onto itself: its own pose again (the sliver guard lets it differ by microns
+    // to a few hundredths of a millimetre on average), and the result says which method made it.
+    r = cli("transfer --base " + subject_ + " --to " + subject_ + " --method deformation --pose joy --json --out " + (dir_ / "d.ply").string());
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_EQ(nlohmann::json::parse(r.out).at("method"), "deformation");
+    EXPECT_LE((ply_positions(dir_ / "d.ply").cast<double>() - (s.neutral.V + s.M.at("joy"))).rowwise().norm().mean(), 0.1);
     r = cli("caricature --subject " + subject_ + " --factor 1 --out " + (dir_ / "c.ply").string());
     ASSERT_EQ(r.status, 0) << r.err;
     EXPECT_LE((ply_positions(dir_ / "c.ply").cast<double>() - s.neutral.V).cwiseAbs().maxCoeff(), 1e-3);
@@ -340,6 +346,7 @@ TEST_F(AnimationCli, BadInputGivesOneLineNamingTheProblem) {
         {"caricature --subject " + subject_ + " --factor 1 --region lips=2" + out, "unknown face region 'lips'"},
         {"transfer --base average --to " + subject_ + out + " --pose joy", "besides " + subject_},
         {"transfer --base S-EMPTY001 --to " + subject_ + out + " --pose joy", "S-EMPTY001 has no displacement matrices"},
+        {"transfer --base " + subject_ + " --to " + subject_ + out + " --pose joy --method rubber", "--method must be box or deformation, got 'rubber'"},
         {"export --subject S-EMPTY001 --out " + (dir_ / "e").string(), "S-EMPTY001 has no displacement matrices"},
         // A folder that cannot be made (under a file): io, the user's to fix, not internal.
         {"export --subject " + subject_ + " --out " + (dir_ / "a-file" / "e").string(), "facestation: io: "},

@@ -226,7 +226,7 @@ const bool kBlendRegistered = register_command(add_blend_command);
 
 struct TransferArgs {
     CommonArgs c;
-    std::string base, to, pose;
+    std::string base, to, pose, method = "box";
 };
 
 void run_transfer(const TransferArgs& a) {
@@ -235,6 +235,8 @@ void run_transfer(const TransferArgs& a) {
     if (kind == OutputFormat::kPly && a.pose.empty()) throw_error(ErrorCode::kInvalidArgument, "a .ply holds one pose: give --pose NAME");
     if (!a.c.timeline.empty() && kind != OutputFormat::kGlb && kind != OutputFormat::kMp4)
         throw_error(ErrorCode::kInvalidArgument, "--timeline needs a .glb or .mp4 output");
+    const auto method = processing::parse_transfer_method(a.method);
+    if (!method) throw_error(ErrorCode::kInvalidArgument, "--method must be box or deformation, got '" + a.method + "'");
     const auto catalogue = faces::open_catalogue_read_only(data_dir_or_default(a.c.data));
     progress("loading the target " + a.to, a.c.json);
     const Face target = faces::load_neutral(catalogue, a.to, kind != OutputFormat::kPly);
@@ -259,7 +261,7 @@ void run_transfer(const TransferArgs& a) {
         base_json = b.subject.pseudonym;
     }
     processing::TransferResult fit;
-    Face moved = faces::transferred(base, target, &fit);
+    Face moved = faces::transferred(base, target, &fit, *method);
     const PoseBasis& t = moved.basis;
     progress("writing " + out.string(), a.c.json);
     if (kind == OutputFormat::kPly) {
@@ -286,7 +288,8 @@ void run_transfer(const TransferArgs& a) {
         faces::write_face(out, kind, moved, animation);
     }
     json result{{"base", base_json}, {"target", target.subject.pseudonym}, {"out", out.string()}, {"format", faces::output_format_name(kind)},
-                {"poses", t.names}, {"box_scale", {fit.scale.x(), fit.scale.y(), fit.scale.z()}}};
+                {"poses", t.names}, {"method", processing::transfer_method_name(*method)},
+                {"box_scale", {fit.scale.x(), fit.scale.y(), fit.scale.z()}}};
     add_origin(result, "fleet_origin", origin);
     print_result(a.c.json, result,
                  "wrote " + out.string() + " (" + (a.base == "average" ? std::string("the average base") : base_json.get<std::string>()) +
@@ -303,6 +306,10 @@ void add_transfer_command(CLI::App& app, int& exit_status) {
         ->required();
     cmd->add_option("--to", a->to, "pseudonym or id of the subject that receives them (its neutral is enough)")->required();
     cmd->add_option("--pose", a->pose, "one pose for .ply (required) and .png (default: a row of every pose)");
+    cmd->add_option("--method", a->method,
+                    "box: the paper's bounding-box scaling; deformation: deformation transfer (Sumner and Popovic), which "
+                    "folds far fewer triangles")
+        ->capture_default_str();
     add_common(cmd, a->c, "output file: .glb, .ply, .png or .mp4", true);
     add_central_options(cmd, a->c.central, "--base");
     cmd->callback([a, &exit_status] { exit_status = run_reporting_errors(a->c.json, [&] { run_transfer(*a); }); });

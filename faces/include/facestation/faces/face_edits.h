@@ -20,9 +20,12 @@ namespace facestation::faces {
 processing::PoseBasis average_base(const storage::Catalogue& catalogue, const storage::Subject& target, std::vector<std::string>* names = nullptr,
                                    const std::function<void(const std::string&)>& progress = {});
 
-// `base`'s poses on the target's neutral (processing::transfer_poses): the target face with the
-// transferred basis. `result` (optional) receives the fit and the box scale.
-Face transferred(const processing::PoseBasis& base, Face target, processing::TransferResult* result = nullptr);
+// `base`'s poses on the target's neutral (processing::transfer_poses, by `method`: the paper's
+// bounding-box scaling, the default, or deformation transfer, which folds far fewer triangles: see
+// processing/README.md): the target face with the transferred basis. `result` (optional) receives the
+// fit and the box scale.
+Face transferred(const processing::PoseBasis& base, Face target, processing::TransferResult* result = nullptr,
+                 processing::TransferMethod method = processing::TransferMethod::kBoundingBox);
 
 // A subject's face to animate: its own poses; a face reconstructed from a photo has none of its own,
 // so it gets the average base's poses transferred onto its neutral (what `transfer --base average`
