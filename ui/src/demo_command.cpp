@@ -223,6 +223,17 @@ void run(const DemoArgs& a) {
     line("  displacement matrix RMS (mm):   " + figure(accuracy.at("matrix_rms_mm")) + " (no alignment: " +
          figure(accuracy.at("matrix_rms_mm").at("naive")) + ")");
     line("  landmark clicks (mm):           " + figure(accuracy.at("landmark_mm")));
+    if (accuracy.contains("mesh_quality")) {
+        // Folded triangles per own pose (of 18,944) beside the count the true skin motion gives: the floor.
+        const auto& q = accuracy.at("mesh_quality");
+        const auto count = [](const nlohmann::json& f) {
+            char buf[64];
+            std::snprintf(buf, sizeof buf, "%.1f mean, %.0f max", f.at("mean").get<double>(), f.at("max").get<double>());
+            return std::string(buf);
+        };
+        line("  folded triangles per pose:      " + count(q.at("folded")) + " (raw matrices " + count(q.at("raw_folded")) +
+             "; truth " + count(q.at("truth_folded")) + ")");
+    }
     if (!loo.empty()) {
         line("transfer from the neutral alone, leave one person out (mm, mean / p95; average base vs one other person):");
         for (const auto& [pose, f] : loo.items()) {
