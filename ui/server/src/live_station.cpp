@@ -222,9 +222,10 @@ void LiveStation::shutdown() {
 void LiveStation::wake_fleet_sync() { fleet_sync_.wake(); }
 
 void LiveStation::close_interrupted_enrolments() {
-    // serve-enrolment-<subject>.json (the station's state), .started (the marker), and what an atomic
-    // write killed half-way leaves (.serve-enrolment-<subject>.json.tmp<n>).
-    static const std::regex ours(R"(^\.?serve-enrolment-(\d{1,18})\.(json|started)(\.tmp\d*)?$)");
+    // serve-enrolment-<subject>.json (the station's state), .json.lock (the station's lock on it, which
+    // a killed process leaves unheld), .started (the marker), and what an atomic write killed half-way
+    // leaves (.serve-enrolment-<subject>.json.tmp<n>).
+    static const std::regex ours(R"(^\.?serve-enrolment-(\d{1,18})\.(json|started)(\.lock|\.tmp\d*)?$)");
     std::map<std::int64_t, std::vector<std::filesystem::path>> subjects;
     std::error_code ec;
     for (const auto& e : std::filesystem::directory_iterator(options_.data_dir, ec)) {
@@ -488,6 +489,7 @@ void LiveStation::run_enrolment(std::int64_t subject_id, bool kiosk, std::string
             on_event(ev, subject_id);
         }
         std::filesystem::remove(so2.state_path);
+        std::filesystem::remove(so2.state_path.string() + ".lock");  // capture/station.h: the station's lock on its state
         std::filesystem::remove(marker_file(options_, subject_id));
         nlohmann::json done{{"event", "enrolment_finished"},
                             {"step", capture::enrolment_step_name(summary.step)},
@@ -518,6 +520,7 @@ void LiveStation::run_enrolment(std::int64_t subject_id, bool kiosk, std::string
         }
         std::error_code ec;
         std::filesystem::remove(state_file(options_, subject_id), ec);
+        std::filesystem::remove(state_file(options_, subject_id).string() + ".lock", ec);
         std::filesystem::remove(marker_file(options_, subject_id), ec);
         capture::Event ev{capture::EventKind::kError};
         ev.message = ex.what();
