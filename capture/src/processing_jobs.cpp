@@ -12,6 +12,7 @@
 #include "facestation/core/error.h"
 #include "facestation/core/image_io.h"
 #include "facestation/core/range_image_io.h"
+#include "facestation/storage/capture_files.h"
 #include "facestation/storage/sha256.h"
 
 namespace facestation::capture {
@@ -46,21 +47,14 @@ processing::PipelineOptions pipeline_options_from_json(const std::string& text) 
     return options;
 }
 
-namespace {
-const storage::RawFileRef& capture_file(const storage::Capture& c, const std::string& role) {
-    for (const auto& f : c.files)
-        if (f.role == role) return f;
-    throw_error(ErrorCode::kNotFound, "capture " + std::to_string(c.id.value) + " has no " + role + " file");
-}
-}  // namespace
 
 std::vector<storage::RawFileRef> raw_files_read(const SubjectInputs& inputs, const processing::PipelineOptions& options) {
     // The photometric refinement needs the registered colour images; the other methods do without.
     const bool flow = processing::refine_method_uses_colour(options.refine);
     std::vector<storage::RawFileRef> files;
     for (const auto& c : inputs.captures) {
-        files.push_back(capture_file(c, "range"));
-        if (flow) files.push_back(capture_file(c, "colour"));
+        files.push_back(storage::capture_file(c, FileRole::kRange));
+        if (flow) files.push_back(storage::capture_file(c, FileRole::kColour));
     }
     return files;
 }
@@ -77,8 +71,8 @@ SubjectComputation compute_subject_results(const SubjectInputs& inputs, const Ra
     for (std::size_t i = 0; i < inputs.captures.size(); ++i) {
         const auto& c = inputs.captures[i];
         const std::string what = "capture " + std::to_string(c.id.value);
-        scans.push_back({c.pose, decode_range_image(read(capture_file(c, "range")), what),
-                         flow ? std::optional<ColourImage>(decode_png(read(capture_file(c, "colour")), what)) : std::nullopt,
+        scans.push_back({c.pose, decode_range_image(read(storage::capture_file(c, FileRole::kRange)), what),
+                         flow ? std::optional<ColourImage>(decode_png(read(storage::capture_file(c, FileRole::kColour)), what)) : std::nullopt,
                          inputs.landmarks[i].positions});
         capture_of.push_back(c.id);
         out.poses.push_back(c.pose);

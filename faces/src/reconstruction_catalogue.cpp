@@ -22,9 +22,7 @@ CatalogueTrainingSet training_set_from_catalogue(const storage::Catalogue& catal
             if (c.verdict != storage::CaptureVerdict::kAccepted) continue;
             const auto levels = catalogue.mesh_levels(c.id);
             if (std::find(levels.begin(), levels.end(), 4) == levels.end()) continue;
-            bool has_files = false, has_colour = false;
-            for (const auto& f : c.files) has_files = has_files || f.role == "range", has_colour = has_colour || f.role == "colour";
-            if (!has_files || !has_colour) continue;
+            if (!storage::has_capture_file(c, FileRole::kRange) || !storage::has_capture_file(c, FileRole::kColour)) continue;
             auto it = newest.find(c.pose);
             if (it == newest.end() || it->second.id < c.id) newest[c.pose] = c;
         }
