@@ -2,7 +2,7 @@
 # SIBGRAPI 2010 method: 48 landmarks -> 74-triangle base mesh -> subdivision with projection ->
 # displacement matrices. One library per top-level folder; dependencies point inward (see README).
 cmake_minimum_required(VERSION 3.25)
-# C as well as C++: PCL pulls in VTK, whose config needs MPI::MPI_C (FACTS.md 9.7).
+# C as well as C++: PCL pulls in VTK, whose config needs MPI::MPI_C (Debian 12 packaging).
 project(facestation VERSION 0.1.0 LANGUAGES C CXX)
 
 set(CMAKE_CXX_STANDARD 20)

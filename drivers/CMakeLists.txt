@@ -1,4 +1,4 @@
-# facestation::drivers: the device layer (issue 4). Interfaces in include/, one folder of sources per
+# facestation::drivers: the device layer. Interfaces in include/, one folder of sources per
 # device kind under src/; each device has a hardware backend and a simulated one, chosen at run time
 # (device_factory.h). libusb, V4L2 and OpenCV stay in src/ (linked PRIVATE).
 find_package(PkgConfig REQUIRED)

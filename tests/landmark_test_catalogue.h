@@ -1,4 +1,4 @@
-// Catalogues for the automatic-landmark tests (issue 12): simulated people scanned and corresponded the
+// Catalogues for the automatic-landmark tests: simulated people scanned and corresponded the
 // fast way (sim/reconstruction_data.h, from the true landmarks, not enrolled through the station), each
 // stored as a scanned subject with one accepted capture per pose: its landmark set (source and review
 // as the test needs) and its level-4 mesh, which is what `model train --kind landmarks` reads. Shared by

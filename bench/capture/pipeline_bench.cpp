@@ -1,4 +1,4 @@
-// Processing one person as the station's job does (issue 6 benchmark): 8 organized range images
+// Processing one person as the station's job does: 8 organized range images
 // (neutral, six expressions, eyes closed) with their landmarks -> 8 cleaned meshes -> 8 corresponded
 // meshes -> 7 alignments -> 7 displacement matrices, with per-stage counters (ms per person). The
 // baseline in the same run is the per-expression design the subject job replaces: every expression

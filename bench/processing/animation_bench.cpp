@@ -1,4 +1,4 @@
-// Blending 8 poses over the 9,648-vertex corresponded mesh, one frame (issue 7: <= 50 us per frame):
+// Blending 8 poses over the 9,648-vertex corresponded mesh, one frame (target <= 50 us per frame):
 // blend_into on the packed float form (the playback path) and on the double basis (one vectorised pass
 // per pose), beside a naive per-vertex loop. Inputs: a simulated
 // person, corresponded from the model's face area with its true landmarks: the neutral and eight poses

@@ -1,4 +1,4 @@
-// Speed of the automatic landmarks (issue 12) for one FINE scan (640 x 480 range and colour; target
+// Speed of the automatic landmarks for one FINE scan (640 x 480 range and colour; target
 // <= 200 ms), beside naive baselines in the same run: the model's mean shape at the initial pose (no
 // fit), the rigid-only fit (mean shape, no coefficients), the fit without the colour image (no dlib),
 // the fit without its stages (non-rigid, colour features) and the dlib detection alone. Inputs: a model trained on 10 simulated people (neutral + joy) and one

@@ -1,4 +1,4 @@
-// The exports of issue 7: rendering a 640 x 480 frame of the 9,648-vertex face (target <= 100 ms; BVH
+// The exports: rendering a 640 x 480 frame of the 9,648-vertex face (target <= 100 ms; BVH
 // build included, as every animation frame is a new mesh) beside a brute-force renderer that tests every
 // triangle for every pixel (on a small image: compare the per-pixel counters), and a 10 s / 30 fps
 // animation with 7 morph targets exported to .glb (target <= 1 s) beside writing the same frames as

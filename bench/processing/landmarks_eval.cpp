@@ -1,4 +1,4 @@
-// The automatic landmarks' evaluation table (issue 12, item 5), run by hand outside CI (minutes):
+// The automatic landmarks' evaluation table, run by hand outside CI (minutes):
 // landmark models trained on 10, 30 and 100 simulated people (neutral + training expressions, scanned
 // and corresponded from their true landmarks), tested on held-out people drawn with more shape
 // variation than any training person (sim/landmark_data.h held_out_people). Per landmark: error (mm)

@@ -1,4 +1,4 @@
-// Speed of the photo-to-3D reconstruction (issue 9): the landmark fit of one photo (target <= 20 ms),
+// Speed of the photo-to-3D reconstruction: the landmark fit of one photo (target <= 20 ms),
 // the texture-PCA method (<= 10 ms), both without texturing and with it (Embree visibility), and
 // training on 70 faces (<= 2 s), beside naive baselines in the same run: the pose of the mean face
 // alone (no shape), and the two PCAs without the cross-validation of the weights. Inputs: 10 simulated

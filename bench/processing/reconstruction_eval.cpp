@@ -1,4 +1,4 @@
-// The reconstruction's evaluation table (issue 9, item 6), run by hand outside CI (minutes): models
+// The reconstruction's evaluation table, run by hand outside CI (minutes): models
 // trained on 10, 30 and 100 simulated people x 7 poses (scanned and corresponded directly with the
 // pipeline), tested on people outside every training set; per-vertex error (mm) against the true
 // neutral geometry after rigid alignment, for the mean face, the paper's texture-PCA method and the

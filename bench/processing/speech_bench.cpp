@@ -1,4 +1,4 @@
-// Speech (issue 10): for a 10-word sentence, the timeline plus every frame's geometry (target <= 5 ms;
+// Speech: for a 10-word sentence, the timeline plus every frame's geometry (target <= 5 ms;
 // not the synthesis, not the rendering), beside the dense product over every pose and a naive baseline
 // (a per-vertex loop over the double matrices for every frame); and the whole path to an MP4 (synthesis, transfer, timeline, rendering,
 // H.264 + AAC) as a real-time factor (wall time / audio duration, one iteration). Inputs: the artificial

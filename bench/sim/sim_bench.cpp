@@ -1,6 +1,6 @@
 // A FINE scan of a simulated person (target build, Embree BVH, range grid, colour image, raw mesh)
 // with 2 threads, against the naive baseline of the same work on 1 thread; the ratio is printed as the
-// "speedup" counter. Target: <= 1 s per FINE scan on the 2-core machine (issue 3).
+// "speedup" counter. Target: <= 1 s per FINE scan on the 2-core machine.
 #include <benchmark/benchmark.h>
 
 #include "facestation/processing/face_model.h"

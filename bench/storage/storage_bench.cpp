@@ -1,4 +1,4 @@
-// Catalogue benchmark (issue 5): ingest N simulated subjects (8 captures each with 48 landmarks, a
+// Catalogue benchmark: ingest N simulated subjects (8 captures each with 48 landmarks, a
 // level-4 corresponded mesh of 9,648 vertices and a 9,648 x 3 displacement matrix; raw scan files
 // for the first 10 subjects only), reporting time and catalogue size; then the load of one
 // subject's matrices (target <= 5 ms); then a naive baseline that commits every record on its own

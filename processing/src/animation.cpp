@@ -77,7 +77,8 @@ double apply_curve(double amount, Curve curve) {
     if (!std::isfinite(amount) || amount < 0.0 || amount > 1.0)
         invalid("pose amount must be between 0 and 1 (0 % .. 100 %), got " + fmt(amount));
     if (curve == Curve::kLinear) return amount;
-    // Smoothstep: zero velocity at both ends (the face starts and settles gently, FACTS.md 1.9 item 1's
+    // Smoothstep: zero velocity at both ends (the face starts and settles gently, the paper's future work
+    // item 1,
     // "non-linear movement"), and exactly 0 and 1 at the ends so 0 % and 100 % stay exact.
     return amount * amount * (3.0 - 2.0 * amount);
 }

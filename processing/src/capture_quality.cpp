@@ -148,7 +148,7 @@ QualityReport check_against_neutral(const std::string& pose, const Positions& di
     report.checks.push_back(make("stillness", stable_rms <= o.max_stable_change_mm, stable_rms, o.max_stable_change_mm,
                                  format("the parts of the face this pose should not move moved %.1f mm (limit %.1f mm): hold still during the sweep",
                                         stable_rms, o.max_stable_change_mm)));
-    // The regions each pose must move (FACTS.md 5.2 prototypes).
+    // The regions each pose must move (the EMFACS prototypes).
     static const std::map<std::string, std::vector<FaceRegion>> kExpected = {
         {"joy", {FaceRegion::kMouth, FaceRegion::kCheeks}},
         {"sadness", {FaceRegion::kBrows, FaceRegion::kMouth}},

@@ -15,7 +15,8 @@ namespace facestation::processing {
 
 namespace {
 
-// Base landmark name -> iBUG point (FACTS.md 7.3-7.4 and sim/src/ict_landmarks.cpp, which pins the
+// Base landmark name -> iBUG point (the MPEG-4 / Multi-PIE correspondence, and sim/src/ict_landmarks.cpp,
+// which pins the
 // same Multi-PIE points on the ICT model).
 const std::map<std::string, int>& ibug_table() {
     static const std::map<std::string, int> t{

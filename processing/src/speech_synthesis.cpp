@@ -1,6 +1,6 @@
 // libespeak-ng through its speak_lib.h interface: synchronous synthesis into memory with phoneme events
 // (espeakINITIALIZE_PHONEME_EVENTS), the only interface that reports each phoneme with its audio position
-// (FACTS.md 6.2). Also the WAV writer.
+// (espeak-ng's speak_lib.h). Also the WAV writer.
 #include <espeak-ng/speak_lib.h>
 
 #include <algorithm>

@@ -44,7 +44,8 @@ Eigen::Vector3d box_scale(const Eigen::Vector3d& base, const Eigen::Vector3d& ta
         invalid("transfer: bounding boxes must have positive extent on every axis");
     switch (ratio) {
         case BoxRatio::kNone: return Eigen::Vector3d::Ones();
-        // Reading A of FACTS.md 2.4, the one kept as default: a face scaled by s makes expressions whose
+        // Reading A of the paper's equations (4)-(6), the one kept as default: a face scaled by s makes
+        // expressions whose
         // displacements are also scaled by s, so a bigger target needs bigger displacements (and a
         // uniformly scaled copy is reproduced exactly). Against simulated people's own expressions
         // (transfer_accuracy_test, mean mm over 90 pairs) where expressions scale with the face: A 0.149,
@@ -91,7 +92,7 @@ TransferResult transfer_poses(const PoseBasis& base, const Positions& target_neu
     TransferResult r;
     r.target_to_base = fit_corresponded(target_neutral, base.neutral, options.fit);
     // Extents in the base frame after alignment: measured in the target's own frame a turned head would
-    // inflate them (FACTS.md 2.5 step 3).
+    // inflate them (the paper's alignment order, step 3).
     r.scale = box_scale(bounding_box_extent(base.neutral),
                         bounding_box_extent(transformed(r.target_to_base, target_neutral)), options.ratio);
     // The displacements live in the base frame; scale them there, then turn them into the target's

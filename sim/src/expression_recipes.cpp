@@ -1,4 +1,4 @@
-// The recipe table of FACTS.md 5.6 with the AU each term realises (FACTS.md 5.5); sim/README.md
+// The emotion recipes on the ICT shapes (after EMFACS) with the AU each term realises; sim/README.md
 // repeats it as the documented AU -> ICT mapping.
 #include "facestation/sim/expression_recipes.h"
 
@@ -26,7 +26,7 @@ std::optional<Pose> parse_pose(std::string_view name) {
 
 const std::vector<RecipeTerm>& recipe(Pose pose) {
     // AU25 (lips part) is jawOpen 0.1; AU26 (jaw drop) is jawOpen 0.3-0.45; AU23 (lip tightener) has no
-    // shape of its own and is mouthPress + both lip rolls (FACTS.md 5.5 suggestions).
+    // shape of its own and is mouthPress + both lip rolls (a suggested FACS mapping).
     static const std::vector<RecipeTerm> kNone;
     static const std::vector<RecipeTerm> kJoy{
         {"mouthSmile", 0.9, true, 12}, {"cheekSquint", 0.6, true, 6}, {"jawOpen", 0.1, false, 25}};

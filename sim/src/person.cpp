@@ -70,7 +70,7 @@ Appearance draw_appearance(Random& r) {
 }  // namespace
 
 Eigen::Vector3d head_pivot(const processing::FaceModel& model) {
-    const Eigen::Vector3d nose = model.neutral.row(4857).transpose();  // nose tip (FACTS.md 9.2)
+    const Eigen::Vector3d nose = model.neutral.row(4857).transpose();  // nose tip (ICT face model)
     return {0.0, nose.y() - 40.0, nose.z() - 110.0};
 }
 
@@ -139,7 +139,8 @@ ScanVariation scan_variation(const processing::FaceModel& model, const Person& p
     const double intensity = pose == Pose::kEyesClosed ? 1.0 : std::max(0.5, r.normal(1.0, o.scan_intensity_sigma));
     v.expression_weights = person.style.pose_weights[static_cast<std::size_t>(pose)] * intensity;
     // Micro-variation: nobody holds a face exactly the same twice; small positive weights on shapes a
-    // relaxed face drifts through (mouthClose is left out: alone it opens the lips, FACTS.md 5.4).
+    // relaxed face drifts through (mouthClose is left out: alone it opens the lips, the ICT face model's
+    // shapes).
     static constexpr std::array<const char*, 8> kMicro{"browInnerUp_L", "browInnerUp_R", "browDown_L", "browDown_R",
                                                        "eyeSquint_L", "eyeSquint_R", "mouthSmile_L", "mouthSmile_R"};
     for (const char* name : kMicro) v.expression_weights(shape_index(model, name)) += std::abs(r.normal(0.0, o.micro_sigma));

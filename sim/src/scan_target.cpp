@@ -1,5 +1,5 @@
 // make_face_target(): the person's posed vertices, the model's triangles below the render-only
-// shells, and a material per triangle from the model's part ranges (FACTS.md 9.3).
+// shells, and a material per triangle from the model's part ranges (the ICT FaceKit's part ranges).
 #include "facestation/sim/scan_target.h"
 
 #include <cmath>

@@ -155,7 +155,7 @@ ALTER TABLE models ADD COLUMN purpose TEXT NOT NULL DEFAULT '';
 ALTER TABLE models ADD COLUMN format_version INTEGER NOT NULL DEFAULT 1;
 )sql";
 
-// Version 4: automatic landmarks (issue 12). A set placed by a landmarks model names it (SET NULL when
+// Version 4: automatic landmarks. A set placed by a landmarks model names it (SET NULL when
 // the model row goes: the positions stay valid), keeps the fit's confidences and whether an operator
 // must review, or has reviewed, it. Sets written before have no confidences and need no review.
 constexpr const char* kVersion4 = R"sql(

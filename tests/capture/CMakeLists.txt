@@ -5,6 +5,6 @@ find_package(SQLite3 REQUIRED)  # the station tests damage a catalogue as a lost
 target_link_libraries(station_tests PRIVATE facestation::storage nlohmann_json::nlohmann_json SQLite::SQLite3)
 facestation_test(behaviour_checks_tests behaviour_checks_test.cpp)
 target_link_libraries(behaviour_checks_tests PRIVATE facestation::processing facestation::sim)
-# Automatic landmarks at the station (issue 12): `enrol --sim` on a one-pose plan with a small landmarks model.
+# Automatic landmarks at the station: `enrol --sim` on a one-pose plan with a small landmarks model.
 facestation_test(auto_landmarks_station_tests auto_landmarks_station_test.cpp)
 target_link_libraries(auto_landmarks_station_tests PRIVATE facestation::capture facestation::sim nlohmann_json::nlohmann_json)

@@ -1,4 +1,4 @@
-// The station with automatic landmarks (issue 12), as `facestation enrol --sim` runs it on a one-pose
+// The station with automatic landmarks, as `facestation enrol --sim` runs it on a one-pose
 // plan: with a landmarks model of enough subjects in the catalogue the landmarks are the model's (source
 // auto, its id, 48 confidences); without one, or with --auto-landmarks off, the simulated operator's; a
 // required model that is missing stops the enrolment before anything is recorded; and an unsure fit (the

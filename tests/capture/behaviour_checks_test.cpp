@@ -1,4 +1,4 @@
-// Each quality check meets the simulated behaviour it guards against (issue 6 tests): a person who
+// Each quality check meets the simulated behaviour it guards against: a person who
 // moves during the sweep fails "stillness", a blink fails "eyes_open", a faint expression fails
 // "expression_change", and a person who holds still passes every check. The scans come from the
 // simulated subject (sim/simulated_subject.h) with its behaviour forced; the checks are the pipeline's.

@@ -37,7 +37,8 @@ TEST(FrameSources, ResampledFaceIsAFaceAtTheFocusDistance) {
     const auto source = make_resampled_face_source(3);
     const auto s = source(request(ScanMode::kFine, {0.9, 0.7}));
     ASSERT_EQ(s.range.width, 640);
-    // FACTS.md 3.3: a face at 1.2 m with the MIDDLE lens covers ~80k samples of the FINE grid.
+    // From the VIVID 910's field of view: a face at 1.2 m with the MIDDLE lens covers ~80k samples of the
+    // FINE grid.
     EXPECT_GT(s.range.valid_count(), 40000u);
     EXPECT_LT(s.range.valid_count(), 120000u);
     float nearest = -1e9f;

@@ -1,4 +1,4 @@
-// The uploader in the background (issue 13 item 3) against the fixture's PostgreSQL server and Ceph
+// The uploader in the background against the fixture's PostgreSQL server and Ceph
 // gateway: BackgroundSync backs off (bounded, capped) while the centre does not answer, ignores
 // wake-ups meanwhile, stops within its budget and sends the backlog once the centre is back; an
 // enrolment on a joined station reaches the centre with no `fleet sync` (and another station animates

@@ -1,4 +1,4 @@
-// Transfer and animation with a base subject taken from the fleet's centre (issue 13 item 5), through
+// Transfer and animation with a base subject taken from the fleet's centre, through
 // the built CLI against the fixture's PostgreSQL server and Ceph gateway: a subject stored at station A
 // and synced is transferred onto a neutral at station B from the centre, and the result equals, bit for
 // bit, the same transfer with the base in a local catalogue; the output's provenance names the origin

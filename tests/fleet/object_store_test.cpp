@@ -194,7 +194,7 @@ TEST_F(ObjectStoreTest, OsdDownIsATimeoutAndDataSurviveItsRestart) {
     EXPECT_EQ(code, ErrorCode::kTimeout) << message;
     EXPECT_NE(message.find("408"), std::string::npos) << message;
     EXPECT_LT(seconds, 30.0);
-    // Back within a bounded wait (FACTS.md: 2-8 s after the OSD restarts).
+    // Back within a bounded wait (the RADOS gateway answers again 2-8 s after the OSD restarts).
     std::string after;
     for (int i = 0; i < 60 && after.empty(); ++i) {
         try {

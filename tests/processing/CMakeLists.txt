@@ -25,13 +25,13 @@ target_compile_definitions(processing_tests PRIVATE _USE_MATH_DEFINES)
 add_executable(expression_motion_tool expression_motion_tool.cpp)
 target_link_libraries(expression_motion_tool PRIVATE facestation::processing facestation::sim)
 facestation_warnings(expression_motion_tool)
-# The photometric refinement of the correspondence (issue 14): flow and both against the simulator's truth.
+# The photometric refinement of the correspondence: flow and both against the simulator's truth.
 facestation_test(refinement_tests photometric_refinement_test.cpp refine_cli_test.cpp)
 target_link_libraries(refinement_tests PRIVATE facestation::processing facestation::sim)
 # Speech: phoneme tables, timeline, the artificial viseme head (one binary: the head is built once).
 facestation_test(speech_tests speech_test.cpp)
 target_link_libraries(speech_tests PRIVATE facestation::processing facestation::speech facestation::sim)
-# Automatic landmarks (issue 12): its own binary, so that its trained-model fixture is built only by its tests.
+# Automatic landmarks: its own binary, so that its trained-model fixture is built only by its tests.
 facestation_test(auto_landmarks_tests auto_landmarks_test.cpp)
 target_link_libraries(auto_landmarks_tests PRIVATE facestation::processing facestation::sim)
 # Mesh quality, reliable displacements and deformation transfer: its own binary, small to relink.

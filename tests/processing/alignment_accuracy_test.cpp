@@ -28,7 +28,7 @@
 //   disgust      0.40 / 1.26   0.95 / 1.59   1.43 / 0.99   1.38 / 2.49
 //   mean         0.60 / 0.84   0.74 / 1.05   1.07 / 1.07   1.27 / 1.56
 //
-// Issue 6's target (<= 0.5 deg and <= 0.5 mm mean, better than whole-face ICP) is asserted for the
+// The station's target (<= 0.5 deg and <= 0.5 mm mean, better than whole-face ICP) is asserted for the
 // held-still case; the default drift has regression bounds. The test prints the table it measured.
 // (Choosing the vertices by their true residual instead, under 0.3 mm, a robust ICP of this kind reached
 // 0.10 deg / 0.19 mm held still: what is left is skin the expression moved, not the ICP itself.)

@@ -224,7 +224,7 @@ TEST(Transfer, ToItselfAndToARigidlyMovedCopyIsExact) {
 }
 
 TEST(Transfer, ScaledCopyIsExactOnlyWithTargetOverBase) {
-    // FACTS.md 2.4's check: a face scaled by s makes displacements scaled by s.
+    // The check behind the paper's equations (4)-(6): a face scaled by s makes displacements scaled by s.
     FACESTATION_REQUIRE_MODEL(model);
     const auto& s = subject(model);
     const double k = 1.15;

@@ -149,7 +149,8 @@ TEST(Correspondence, VertexIMarksTheSameFacialPointOnDifferentPeople) {
     // neutral face through the true surface (triangle + barycentric coordinates), i.e. to the material
     // point it marks. Shared topology makes these comparable: one-to-one correspondence means the two
     // people's vertex i mark (nearly) the same material point. Tolerances: mean under the final edge
-    // length (~1.7 mm), p95 under two of them; FACTS.md 1.10 measured 0.8 mm mean / 2.5 mm p95 for the
+    // length (~1.7 mm), p95 under two of them; an independent implementation measured 0.8 mm mean / 2.5 mm
+    // p95 for the
     // bare method between expressions of one person.
     FACESTATION_REQUIRE_MODEL(model);
     const auto a = sim::make_resampled_face(model, 21), b = sim::make_resampled_face(model, 22);

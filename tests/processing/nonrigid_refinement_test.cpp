@@ -1,4 +1,4 @@
-// Non-rigid refinement of the correspondence (issue 14): against the simulator's truth it beats the
+// Non-rigid refinement of the correspondence: against the simulator's truth it beats the
 // bare subdivision in every expression (mean and p95), leaves a neutral-to-neutral pair alone, does not
 // fold the mesh, keeps and flags the vertices over a hole of the scan, and rejects bad parameters.
 #include <gtest/gtest.h>

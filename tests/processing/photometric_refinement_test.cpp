@@ -1,4 +1,4 @@
-// Photometric (optical-flow) refinement of the correspondence (issue 14), alone ("flow") and after NICP
+// Photometric (optical-flow) refinement of the correspondence, alone ("flow") and after NICP
 // ("both"): against the simulator's truth and the bare subdivision (both: mean and p95 per expression;
 // flow: pooled); the per-scan misregistration estimate against the simulator's; leaves a neutral-to-
 // neutral pair alone; does not fold the mesh; keeps and flags the vertices over a hole in the cheek;

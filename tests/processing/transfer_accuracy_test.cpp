@@ -1,7 +1,8 @@
-// Transfer accuracy against ground truth (issue 7 items 2 and 3): ten simulated people, each in its own
+// Transfer accuracy against ground truth: ten simulated people, each in its own
 // head pose, in exact correspondence (animation_truth.h). A base person's poses are transferred to a
 // target given only its neutral; the error is the distance, per vertex, to the target's own expression
-// (mm). Compared: the two readings of the bounding-box ratio (FACTS.md 2.4), displacements copied
+// (mm). Compared: the two readings of the bounding-box ratio (the paper's equations (4)-(6)),
+// displacements copied
 // without normalisation (the naive baseline), and, leave-one-person-out, a single-person base against
 // the average-expression base of the other nine. The tables are printed; the asserts guard the ranking.
 #include <gtest/gtest.h>
@@ -50,7 +51,7 @@ const std::vector<Person>& people(const FaceModel& model) {
     return all;
 }
 
-// People whose expressions differ only by their face size (FACTS.md 1.10's "person pairs whose
+// People whose expressions differ only by their face size (the face model's "person pairs whose
 // expressions scale with their face size"): the style is switched off, so a person's displacements are
 // the model's scaled per axis by their face's extent over the mean's. This isolates what the box
 // normalisation is for, which the full style otherwise drowns.

@@ -27,7 +27,7 @@ TEST(Person, DifferentSeedsGiveDifferentPeopleAndStyles) {
 }
 
 TEST(Person, SmileIsPersonalNotTheSharedDelta) {
-    // FACTS.md 9.6: the same weights on two people must not give the same displacement.
+    // The trap for evaluation: the same weights on two people must not give the same displacement.
     const auto& model = model_or_fail();
     const Person a = make_person(model, 5), b = make_person(model, 6);
     Eigen::VectorXd w = Eigen::VectorXd::Zero(model.expression_count());

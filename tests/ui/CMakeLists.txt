@@ -1,14 +1,14 @@
 # The ui module's suite: the facestation executable's animation commands, run as users run them.
 facestation_test(ui_cli_tests animation_cli_test.cpp reconstruct_cli_test.cpp)
 target_link_libraries(ui_cli_tests PRIVATE facestation::storage facestation::processing facestation::sim nlohmann_json::nlohmann_json)
-# `facestation model train --kind landmarks` and `facestation landmarks auto` (issue 12).
+# `facestation model train --kind landmarks` and `facestation landmarks auto`.
 facestation_test(landmarks_auto_cli_tests landmarks_auto_cli_test.cpp)
 target_link_libraries(landmarks_auto_cli_tests PRIVATE facestation::storage facestation::processing facestation::sim nlohmann_json::nlohmann_json)
 # `facestation speak` and `facestation visemes` (one person enrolled and the viseme set built once).
 facestation_test(speak_cli_tests speak_cli_test.cpp)
 target_link_libraries(speak_cli_tests PRIVATE facestation::storage nlohmann_json::nlohmann_json)
 
-# The web server's parts (issue 11) without HTTP.
+# The web server's parts without HTTP.
 facestation_test(ui_server_tests server_test.cpp)
 target_link_libraries(ui_server_tests PRIVATE facestation::ui)
 

@@ -32,7 +32,7 @@ struct DemoArgs {
     bool json = false, verbose = false;
 };
 
-// Leave one person out (issue 7, item 3): each person's expressions predicted from their neutral alone,
+// Leave one person out: each person's expressions predicted from their neutral alone,
 // by transfer from the average of the other people and from one other person (the previous one), against
 // the person's own measured expressions (the corresponded meshes in the neutral's frame). Per pose,
 // every vertex's distance pooled over people: mean and p95, mm.

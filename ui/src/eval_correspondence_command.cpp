@@ -1,5 +1,5 @@
 // `facestation eval-correspondence`: the bare correspondence and its refinements scored against the
-// simulator's truth on held-out simulated people (issue 14, item 3): correspondence error (mean, p95,
+// simulator's truth on held-out simulated people: correspondence error (mean, p95,
 // share over 5 mm; per expression and region), the displacement matrix's RMS error and the transfer error
 // it causes, with exact and clicked landmarks and per lens. Simulation only; runs outside CI (minutes),
 // writes JSON.

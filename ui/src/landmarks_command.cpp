@@ -2,7 +2,7 @@
 // operator reviews and corrects them. A new set never overwrites the old (the catalogue keeps every
 // set, newest used); setting or importing queues the subject's reprocessing, which replaces its
 // meshes and matrices in one transaction (and stores an operator's set, reviewed). `auto` places the
-// landmarks on a raw scan file with the catalogue's landmarks model (issue 12).
+// landmarks on a raw scan file with the catalogue's landmarks model.
 #include <chrono>
 #include <iostream>
 

@@ -1,4 +1,5 @@
-// `facestation speak`: a catalogue subject says typed text (FACTS.md 1.6). espeak-ng synthesises the
+// `facestation speak`: a catalogue subject says typed text (the paper's speech extension). espeak-ng
+// synthesises the
 // audio and times the phonemes, the tables map them to visemes, the artificial set's visemes and eyes
 // closed are transferred to the subject's neutral, and the speech timeline (coarticulation, a held
 // expression from the subject's own matrices, blinks) drives the face: MP4 with the audio, .glb with

@@ -1,4 +1,5 @@
-// `facestation visemes build|list`: the artificial viseme head (FACTS.md 1.6) made from the face model,
+// `facestation visemes build|list`: the artificial viseme head (the paper's speech extension) made from
+// the face model,
 // corresponded, and stored in the catalogue as a base of kind artificial; and the sets stored.
 #include <iostream>
 #include <nlohmann/json.hpp>

@@ -23,7 +23,7 @@ void SimLampRig::advance(Clock::time_point now) {
     last_ = now;
     for (std::size_t i = 0; i < output_.size(); ++i) {
         const double target = failed_[i] ? 0.0 : target_[i];
-        // The filament heats faster than it cools (FACTS.md 4.5).
+        // The filament heats faster than it cools (tungsten lamps).
         const double tau = target > output_[i] ? options_.rise_tau_s : options_.fall_tau_s;
         output_[i] = target + (output_[i] - target) * std::exp(-dt / tau);
     }
@@ -81,7 +81,8 @@ void SimEnttecWidget::write(std::span<const std::uint8_t> bytes) {
                 }
                 break;
             case enttec::kLabelGetParameters: {
-                // Firmware 1.44, break 9 x 10.67 us, MAB 1 x 10.67 us, 40 packets/s (FACTS.md 4.4).
+                // Firmware 1.44, break 9 x 10.67 us, MAB 1 x 10.67 us, 40 packets/s (Enttec DMX USB Pro
+                // API 1.44).
                 const std::uint8_t params[5] = {0x44, 0x01, 9, 1, 40};
                 const auto msg = enttec::encode(enttec::kLabelGetParameters, params);
                 to_host_.insert(to_host_.end(), msg.begin(), msg.end());

@@ -1,5 +1,6 @@
 // The simulated scanner's picture sources: an analytic head (fast, no model), a face of the ICT model
-// rasterised through the scanner's pinhole (FACTS.md 3.3 field of view), and the full sim/scanner
+// rasterised through the scanner's pinhole (its field of view derived from the VIVID 910 specification),
+// and the full sim/scanner
 // physics. All return the organized grid of the configured mode and a 640 x 480 colour image.
 #include <algorithm>
 #include <array>
@@ -23,7 +24,7 @@ namespace facestation::drivers {
 
 namespace {
 
-constexpr double kSensorWidthMm = 4.8;   // 1/3-inch CCD (FACTS.md 3.3)
+constexpr double kSensorWidthMm = 4.8;   // 1/3-inch CCD (derived from the VIVID 910 specification)
 constexpr double kSensorHeightMm = 3.6;
 constexpr int kColourWidth = 640;
 constexpr int kColourHeight = 480;

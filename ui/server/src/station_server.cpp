@@ -645,7 +645,7 @@ void StationServer::Impl::routes() {
                {"login", {{"keys", account_limit.keys() + address_limit.keys()}, {"peak_checks", hashing.peak()}}}};
         send_json(res, j);
     });
-    // The fleet (issue 13): joined or not, where to (URLs without credentials, never a secret), the
+    // The fleet: joined or not, where to (URLs without credentials, never a secret), the
     // backlog, the lag, the last error and the last success, and the background uploader's state.
     get("/api/fleet", [this](const httplib::Request& req, httplib::Response& res) {
         (void)require_operator(req);

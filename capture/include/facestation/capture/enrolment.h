@@ -1,4 +1,4 @@
-// The enrolment of one person as an explicit, serialisable state machine (issue 6, item 1): consent,
+// The enrolment of one person as an explicit, serialisable state machine: consent,
 // device check, then for each pose of the plan a prompt, a capture, its quality verdict, and accept or
 // retake; then processing is queued. Operators may accept a rejected capture anyway, skip a pose, redo an
 // accepted one, or abort. The machine holds no devices: the station drives it and persists it (to_json)

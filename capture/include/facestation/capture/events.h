@@ -1,4 +1,4 @@
-// What the station tells the people in front of it (issue 6, item 4): structured events (a prompt, a
+// What the station tells the people in front of it: structured events (a prompt, a
 // countdown tick, progress of a long step, a quality verdict, an operator decision, an error, landmarks
 // that need review) emitted
 // to any number of sinks. The console (`facestation enrol`) prints them, the web UI streams them, the

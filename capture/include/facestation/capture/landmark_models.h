@@ -1,4 +1,4 @@
-// The automatic landmarks' catalogue glue (issue 12), shared by the station and the commands: which
+// The automatic landmarks' catalogue glue, shared by the station and the commands: which
 // landmark sets may train the landmarks model, the training faces read from the catalogue's corresponded
 // meshes, the model stored in and read from the `models` table (purpose "landmarks"), and an automatic
 // fit turned into the landmark set the catalogue keeps. processing/auto_landmarks.h knows no SQL.

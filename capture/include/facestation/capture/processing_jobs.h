@@ -1,4 +1,4 @@
-// Processing as catalogue jobs (issue 6, item 5): a "process_subject" job takes a subject's accepted
+// Processing as catalogue jobs: a "process_subject" job takes a subject's accepted
 // captures (the newest accepted attempt of each pose), their stored landmarks (the newest set), runs
 // the pipeline (processing/pipeline.h) and stores the corresponded meshes (level 4, each in its scan's
 // frame) and one displacement matrix per pose with its provenance and quality figures, all in one

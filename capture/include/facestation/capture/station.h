@@ -1,4 +1,4 @@
-// The station at work (issue 6): one enrolment driven through the real devices (or the simulated
+// The station at work: one enrolment driven through the real devices (or the simulated
 // ones behind the same bytes), every capture judged, stored in the catalogue and acknowledged before
 // the state moves on. The Enrolment state machine (enrolment.h) decides what comes next; this class
 // does it: device check, prompt and countdown, lamps up, scan with progress, photograph, lamps down,
@@ -6,7 +6,7 @@
 // catalogue transaction, the verdict, the state saved. Processing of the full set is queued as a
 // catalogue job at the end (processing_jobs.h).
 //
-// Automatic landmarks (issue 12): when the catalogue holds a landmarks model trained on enough subjects
+// Automatic landmarks: when the catalogue holds a landmarks model trained on enough subjects
 // (landmark_models.h), the station places the 48 landmarks itself and stores them with source auto, the
 // model and the confidences; otherwise, or when a fit fails outright, the LandmarkPlacer (the operator,
 // or in simulation the simulated operator) places them. A fit below its confidence threshold moves the

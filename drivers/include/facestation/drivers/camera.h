@@ -1,4 +1,4 @@
-// The 2D camera (issue 4, item 4): formats, streaming, a frame with a deadline, exposure and white
+// The 2D camera: formats, streaming, a frame with a deadline, exposure and white
 // balance. Backends: V4L2 (make_v4l2_camera) and the simulated camera (sim_camera.h), chosen by
 // device_factory.h. Frames are always converted to 8-bit BGR, whatever the wire format.
 //

@@ -1,4 +1,4 @@
-// Run-time choice of device backends (issue 4, item 1): `usb` (libusb scanner, serial DMX widget,
+// Run-time choice of device backends: `usb` (libusb scanner, serial DMX widget,
 // V4L2 camera), `sim` (the simulated station, sim_station.h) and `replay` (a recorded scanner
 // session, session_record.h). Never #ifdef: every backend is always built.
 #pragma once

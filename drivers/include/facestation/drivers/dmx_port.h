@@ -1,5 +1,5 @@
 // The byte pipe to a DMX widget: the kernel's serial device for an Enttec DMX USB Pro (it is an FTDI
-// USB serial chip; OLA opens it at 115200 8N1, FACTS.md 4.2) or the simulated widget. The widget
+// USB serial chip; OLA opens it at 115200 8N1, Enttec DMX USB Pro) or the simulated widget. The widget
 // makes the DMX signal itself, so the host only moves Enttec messages.
 #pragma once
 

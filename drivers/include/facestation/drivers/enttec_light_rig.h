@@ -1,5 +1,5 @@
 // LightRig over an Enttec DMX USB Pro-compatible widget: label 6 frames for output (fades are
-// interpolated on the host, about 40 frames/s, FACTS.md 4.5), label 3 / 10 queries for info, label 5
+// interpolated on the host, about 40 frames/s, tungsten lamps), label 3 / 10 queries for info, label 5
 // (DMX input) from the photometer node for lamp health.
 #pragma once
 

@@ -1,4 +1,4 @@
-// Enttec DMX USB Pro message framing (FACTS.md 4.3-4.4): 0x7E, label, length (LSB, MSB), payload,
+// Enttec DMX USB Pro message framing (Enttec DMX USB Pro API 1.44): 0x7E, label, length (LSB, MSB), payload,
 // 0xE7. The encoder and the receive state machine are shared by the host rig and the simulated widget.
 #pragma once
 

@@ -34,7 +34,8 @@ using FrameSource = std::function<ScanImages(const FrameRequest&)>;
 FrameSource make_synthetic_head_source();
 
 // A face of the ICT model (sim::make_resampled_face with `seed`) projected into the grid by the
-// pinhole model of FACTS.md 3.3 (z-buffered vertex splats). Loads the face model on first use.
+// pinhole model derived from the VIVID 910 specification (z-buffered vertex splats). Loads the face model
+// on first use.
 FrameSource make_resampled_face_source(std::uint64_t seed = 1);
 
 // The full simulated scanner (sim::scan_person, Embree ray casting) on person `seed`, neutral pose;

@@ -1,4 +1,4 @@
-// The studio lamps as the station sees them (issue 4, item 3): a few DMX channels, one per lamp,
+// The studio lamps as the station sees them: a few DMX channels, one per lamp,
 // set with a fade, read back, and checked. Backends: an Enttec DMX USB Pro-compatible widget on a
 // serial port (enttec_light_rig.h) or its simulation (sim_light_rig.h); chosen by device_factory.h.
 //

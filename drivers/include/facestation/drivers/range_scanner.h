@@ -1,4 +1,4 @@
-// The range scanner as the rest of the station sees it (issue 4, item 1): identify, configure, scan,
+// The range scanner as the rest of the station sees it: identify, configure, scan,
 // follow progress, fetch the images, abort. Backends: the USB host driver (usb_range_scanner.h) over a
 // real libusb transport or the simulated bus, and its replay (session_record.h); chosen at run time by
 // device_factory.h.

@@ -28,7 +28,7 @@ int range_height(ScanMode mode);  // 480 FINE, 240 FAST
 struct ScannerConfig {
     ScannerLens lens = ScannerLens::kMiddle;
     ScanMode mode = ScanMode::kFine;
-    int laser_power = 160;        // 0-255, 0 = laser off (FACTS.md 3.2)
+    int laser_power = 160;        // 0-255, 0 = laser off (the VIVID 910 specification)
     bool auto_focus = true;
     int focus_distance_mm = 1200; // 500-2500; the focus when auto_focus is off, the AF result otherwise
 

@@ -1,4 +1,4 @@
-// Record and replay of a scanner session (issue 4, item 7), at the transport level: the recording
+// Record and replay of a scanner session, at the transport level: the recording
 // decorator wraps any UsbTransport and writes every bulk transfer (direction, outcome, bytes) to a
 // file; the replay transport answers the host's requests from such a file, so a session captured on
 // real hardware drives the very same host protocol code in a test (make_range_scanner with the

@@ -1,5 +1,5 @@
 // The simulated lamps and DMX widget: SimLampRig models each lamp's light output (first-order
-// filament lag, slower falling than rising, FACTS.md 4.5; a lamp can fail); SimEnttecWidget is a
+// filament lag, slower falling than rising, tungsten lamps; a lamp can fail); SimEnttecWidget is a
 // DmxPort that parses Enttec messages, drives the rig from label 6 frames, answers label 3 and 10
 // queries, and echoes the measured output on label 5 as the station's photometer node would. The
 // simulated scanner and camera read the rig's output, so a failed lamp darkens their colour images.

@@ -1,6 +1,6 @@
 // The simulated scanner's firmware: a state machine behind the simulated USB bus that decodes
 // commands from bytes and answers in bytes, with the shared protocol code (scanner_protocol.h). Sweep
-// times are the real device's (FACTS.md 3.2: FINE 2.5 s, FAST 0.3 s) multiplied by the time scale.
+// times are the real device's (VIVID 910 specification: FINE 2.5 s, FAST 0.3 s) multiplied by the time scale.
 // Frames come from a FrameSource; lamp levels from a provider (the simulated light rig), read at the
 // start of each sweep.
 //

@@ -1,4 +1,4 @@
-// A simulated USB bus (issue 4, item 5): carries the host's bulk transfers, byte for byte, to a
+// A simulated USB bus: carries the host's bulk transfers, byte for byte, to a
 // simulated device and its answers back, with the link's timing (bytes / rate, scaled by the
 // time-scale factor), hot-plug, and scriptable faults (item 6). make_transport() gives the host a
 // UsbTransport indistinguishable from the libusb one, so the host protocol code, its timeouts and

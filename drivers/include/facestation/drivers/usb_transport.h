@@ -1,5 +1,5 @@
 // The lowest level of the scanner's data path: one USB device's vendor interface with a bulk OUT and a
-// bulk IN endpoint (issue 4, items 2 and 5). Two backends carry the same bytes: libusb-1.0 for hardware
+// bulk IN endpoint. Two backends carry the same bytes: libusb-1.0 for hardware
 // (make_libusb_transport) and the simulated bus (sim_usb_bus.h). The host protocol code above it
 // (usb_range_scanner.h) cannot tell them apart.
 //

@@ -1,4 +1,4 @@
-// The uploader in the background of a station at work (issue 13 item 3): a thread that calls
+// The uploader in the background of a station at work: a thread that calls
 // sync_once() (fleet_sync.h) whenever it is woken (after each accepted capture or enrolment) and every
 // `idle_poll` besides, with bounded exponential backoff after a failure, so the station keeps
 // capturing whatever the link does. sync_once() records its errors in the outbox state, which

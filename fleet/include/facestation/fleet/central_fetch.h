@@ -1,5 +1,5 @@
-// A subject of another station taken from the fleet's centre for transfer and animation (issue 13
-// item 5): its corresponded neutral mesh and displacement matrices read from the central catalogue's
+// A subject of another station taken from the fleet's centre for transfer and animation:
+// its corresponded neutral mesh and displacement matrices read from the central catalogue's
 // rows (the uploader sends meshes, topologies and matrices as rows with their blobs; only raw scans
 // and images go to the object store), decoded into the same types the station's own catalogue gives,
 // and verified: each blob's header checksum, the topology's SHA-256 against its row, the matrices'

@@ -1,4 +1,4 @@
-// Animation from displacement matrices (FACTS.md 2.3): a pose at any amount from 0 to 100 % (linear, as
+// Animation from displacement matrices (the paper): a pose at any amount from 0 to 100 % (linear, as
 // in the paper, or eased), weighted blends of several poses, V = N + sum_k w_k M_k, and timelines of
 // keyframed weights read from JSON and sampled at any frame rate. Value types only; the catalogue and
 // the CLI fill a PoseBasis from stored matrices and call these functions.

@@ -1,4 +1,4 @@
-// Automatic landmarks (issue 12): the 48 base landmarks placed on a raw scan by a statistical face
+// Automatic landmarks: the 48 base landmarks placed on a raw scan by a statistical face
 // model that the station learns from its own catalogue (the corresponded meshes of the subjects
 // enrolled so far, whose first 48 vertices are their landmarks). No outside 3D face model is used at
 // run time: the simulator's face model makes the people and must not be what finds their landmarks.

@@ -1,4 +1,4 @@
-// The base face of the method (FACTS.md 1.4, 7.4): 48 named landmarks and 74 triangles over them,
+// The base face of the method (the paper): 48 named landmarks and 74 triangles over them,
 // a disc with one hole (the mouth opening). Defined in processing/data/base_face.json, compiled in.
 #pragma once
 

@@ -1,4 +1,4 @@
-// Automatic quality checks on one capture (issue 6, item 2). Each check gives a value, its limit and,
+// Automatic quality checks on one capture. Each check gives a value, its limit and,
 // when it fails, a reason a person can act on ("move closer", "hold still", "open your mouth more").
 // Geometry only: the workflow in capture/ decides what a failure means (retake, operator override).
 #pragma once
@@ -31,7 +31,7 @@ struct QualityReport {
 };
 
 struct QualityOptions {
-    double min_distance_mm = 600.0;     // the scanner's working range (FACTS.md 3.2)
+    double min_distance_mm = 600.0;     // the scanner's working range (the VIVID 910 specification)
     double max_distance_mm = 2500.0;
     int border_margin_px = 2;           // face samples this close to the image edge: face cut off
     double min_coverage = 0.80;         // fraction of corresponded vertices that projected onto the scan

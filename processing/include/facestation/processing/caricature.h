@@ -1,4 +1,4 @@
-// Caricatures after Blanz & Vetter (FACTS.md 1.7): the average neutral of N subjects, and a subject
+// Caricatures after Blanz & Vetter: the average neutral of N subjects, and a subject
 // moved away from it or towards it, v' = a + alpha (v - a) per vertex: alpha > 1 exaggerates, 0..1 goes
 // towards the average (0 gives it), alpha < 0 gives the anti-face. alpha may vary per face region.
 #pragma once

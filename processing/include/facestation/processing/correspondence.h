@@ -1,4 +1,4 @@
-// Correspondence by subdivision and projection (FACTS.md 1.4, 8.3): the 48 landmarks placed on a raw
+// Correspondence by subdivision and projection (the paper): the 48 landmarks placed on a raw
 // scan form the base mesh (74 triangles); two linear then two Loop subdivisions follow, and after each
 // step every vertex the step created or moved is projected onto the scan along its vertex normal.
 // The result has 9,648 vertices and 18,944 triangles in the same order for every face, so vertex i
@@ -23,7 +23,8 @@ struct CorrespondenceOptions {
     // The projection line reaches ray_bound_factor x (mean length of the vertex's edges) each way, and
     // for a vertex the Loop rule moved, at least smoothing_bound_factor x that move: long enough to
     // cross the subdivision's chordal error, short enough that a line beside the nose does not jump to
-    // another wall (FACTS.md 1.10). Measured on simulated scans of three people in six expressions
+    // another wall (measured on the face model). Measured on simulated scans of three people in six
+    // expressions
     // (exact landmarks): factor 1.5 gives a nose error of 1.2 mm mean, 4.0 gave 4.4 mm.
     double ray_bound_factor = 1.5;
     double smoothing_bound_factor = 2.0;

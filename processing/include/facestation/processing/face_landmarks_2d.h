@@ -1,7 +1,7 @@
 // Automatic 2D landmarks on a photo with dlib (Debian's libdlib-dev): its HOG frontal face detector and
 // the 68-point shape predictor that libdlib-data ships (/usr/share/dlib/shape_predictor_68_face_landmarks.dat,
 // CC0 in Debian's copyright file). The 68 points (iBUG / Multi-PIE order) map to the 35 base-face
-// landmarks they correspond to (FACTS.md 7.2-7.4); the jaw points are marked as contour points, since a
+// landmarks they correspond to (Multi-PIE 68); the jaw points are marked as contour points, since a
 // detector puts them on the face's outline. dlib's types stay in src/.
 #pragma once
 

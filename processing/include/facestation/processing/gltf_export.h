@@ -1,5 +1,5 @@
 // Export of an animatable face as glTF 2.0 binary (.glb), the format users take into Blender, three.js
-// and game engines (FACTS.md section 12): the corresponded neutral mesh (positions, normals, triangles),
+// and game engines (glTF 2.0): the corresponded neutral mesh (positions, normals, triangles),
 // optionally its texture (a PNG inside the file, per-vertex UVs), one named morph target per pose whose
 // POSITION deltas are the pose's displacement matrix, and morph-weight animations for timelines.
 //
@@ -45,7 +45,7 @@ struct GltfExportOptions {
     std::string mesh_name = "face";
     // NORMAL deltas per target as well (from each pose's recomputed vertex normals). Off by default: a
     // conformant viewer guarantees only 8 morphed attributes, i.e. 8 POSITION-only targets but only 4
-    // targets with normals (FACTS.md 12), and the station has 6-7 poses.
+    // targets with normals (glTF 2.0), and the station has 6-7 poses.
     bool morph_normals = false;
 };
 

@@ -1,5 +1,6 @@
-// Non-rigid refinement of an expression's correspondence (issue 14): the subdivision result slides
-// tangentially where skin stretches (FACTS.md 1.10), so the subject's corresponded neutral is deformed
+// Non-rigid refinement of an expression's correspondence: the subdivision result slides
+// tangentially where skin stretches (measured on the face model), so the subject's corresponded neutral is
+// deformed
 // smoothly onto the raw expression scan instead, by optimal-step non-rigid ICP in the manner of Amberg,
 // Romdhani and Vetter (CVPR 2007): one affine transform per template vertex, a stiffness schedule from
 // stiff to loose, the 48 landmarks as a term, robust weights and a point-to-plane distance to the scan.

@@ -1,6 +1,7 @@
 // Principal component analysis of a set of sample vectors (Eigen's SVD), as the reconstruction model
 // uses it for its geometry and texture spaces: the mean, an orthonormal basis ordered by variance, each
-// mode's standard deviation and the fraction of the total variance it explains (FACTS.md 1.5).
+// mode's standard deviation and the fraction of the total variance it explains (the paper's photo
+// references).
 #pragma once
 
 #include <Eigen/Core>

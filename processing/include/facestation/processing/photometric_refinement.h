@@ -1,4 +1,4 @@
-// Photometric refinement of an expression's correspondence (issue 14, item 2): the subdivision result
+// Photometric refinement of an expression's correspondence: the subdivision result
 // slides tangentially where skin stretches, and the geometry cannot see along the surface (NICP gained
 // 0.03 mm), but the skin's texture can. The expression's colour image is resampled over the corresponded
 // mesh's parametrisation, with the neutral's own colour image as the common chart (each pixel of the

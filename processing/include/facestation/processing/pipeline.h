@@ -1,4 +1,4 @@
-// The method end to end for one subject (issue 6, item 5): each organized range image becomes a
+// The method end to end for one subject: each organized range image becomes a
 // cleaned raw face mesh (scan_mesh.h), the 48 landmarks refine it to the 9,648-vertex corresponded
 // mesh (correspondence.h), each pose is rigidly aligned to the neutral (pose_alignment.h) and
 // differenced into its displacement matrix, and the capture checks that need the neutral run on the

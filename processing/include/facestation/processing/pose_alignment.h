@@ -1,4 +1,4 @@
-// The paper's step 4 and 5 (FACTS.md 1.2, 2.2): each expression's corresponded mesh is rigidly
+// The paper's steps 4 and 5: each expression's corresponded mesh is rigidly
 // aligned to the neutral's, then differenced vertex by vertex into its displacement matrix.
 // Alignment: a closed-form fit on landmarks that expressions barely move, then point-to-plane ICP of
 // the expression's vertices in a mask against the neutral raw scan. The default mask is the stable

@@ -1,4 +1,5 @@
-// A 3D face from one frontal photo (FACTS.md 1.5; issue 9), with a model learned from corresponded
+// A 3D face from one frontal photo (the paper's photo-reconstruction references), with a model learned
+// from corresponded
 // faces of the catalogue (never from the ICT model the simulator uses).
 //
 // Training: each face is a corresponded 9,648-vertex mesh and its registered colour image. The meshes

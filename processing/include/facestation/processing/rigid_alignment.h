@@ -1,4 +1,4 @@
-// Rigid alignment (FACTS.md 8.4, 8.5): the closed-form fit between corresponding points, and
+// Rigid alignment (Kabsch 1976, Umeyama 1991): the closed-form fit between corresponding points, and
 // point-to-plane ICP of points against a surface: PCL's, and a robust one (Tukey-weighted, against the
 // closest point of the surface) for point sets that partly moved. Transforms map the moving set onto the fixed
 // one: fixed ~ T * moving (rotation then translation; no scale, the paper's ICP is rigid).

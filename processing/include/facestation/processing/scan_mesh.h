@@ -1,4 +1,4 @@
-// From what the scanner delivers to the raw face mesh that correspondence works on (issue 6, step 1):
+// From what the scanner delivers to the raw face mesh that correspondence works on:
 // the organized range image is triangulated between grid neighbours (two triangles per cell whose edges
 // are short against the pixel footprint, as PCL's OrganizedFastMesh does with its adaptive cut), then
 // cleaned: isolated spikes removed, the largest connected piece kept, and cropped to a sphere around

@@ -1,4 +1,5 @@
-// Text to speech to visemes (FACTS.md 1.6, 6): libespeak-ng synthesises the audio and reports every
+// Text to speech to visemes (the paper's speech extension): libespeak-ng synthesises the audio and reports
+// every
 // phoneme with its time in that audio (speak_lib.h phoneme events); the phoneme -> MPEG-4 viseme tables
 // for English and Portuguese (processing/data/phonemes_{en,pt}.txt) turn them into viseme segments; and
 // the speech timeline gives, per video frame, the weight of each viseme (Cohen-Massaro style dominance
@@ -28,7 +29,7 @@ std::string_view language_code(Language language);
 // The voice used when none is given: en-us for English (rhotic, matching the table), pt-br for Portuguese.
 std::string_view default_voice(Language language);
 
-// The 15 MPEG-4 visemes (FACTS.md 6.1), index = viseme number: sil, PP, FF, TH, DD, kk, CH, SS, nn, RR,
+// The 15 MPEG-4 visemes (MPEG-4 FBA), index = viseme number: sil, PP, FF, TH, DD, kk, CH, SS, nn, RR,
 // aa, E, I, O, U (Oculus names, lower-cased).
 inline constexpr int kVisemeCount = 15;
 const std::array<std::string, kVisemeCount>& viseme_names();
@@ -42,12 +43,13 @@ struct PhonemeTable {
     Language language = Language::kEnglish;
     std::map<std::string, int, std::less<>> viseme;  // phoneme mnemonic -> viseme number
     std::vector<std::string> ignored;                 // marks that are not segments (';')
-    std::map<std::string, int, std::less<>> second;   // diphthong -> viseme of its second half (FACTS.md 6.3)
+    std::map<std::string, int, std::less<>> second;   // diphthong -> viseme of its second half (MPEG-4
+                                                      // visemes)
 };
 // The compiled-in table of a language (parsed once from its data file).
 const PhonemeTable& phoneme_table(Language language);
 // The table for a voice: as phoneme_table(), except that non-rhotic English voices (every en voice but
-// en-us) show '3' (LETTER, a schwa there) as viseme 11 instead of 9 (FACTS.md 6.3).
+// en-us) show '3' (LETTER, a schwa there) as viseme 11 instead of 9 (MPEG-4 visemes).
 const PhonemeTable& phoneme_table(Language language, std::string_view voice);
 // Parses a table file: "# comment", "N phoneme ...", "ignore phoneme ...", "split phoneme N ..." (pairs:
 // the diphthong shows viseme N over the second half of its duration). Throws Error(kInvalidArgument)
@@ -130,7 +132,8 @@ struct Blink {
 // Mov. Disord. 12(6):1028-1034, 1997) and a coefficient of variation of 0.6 (blink intervals are
 // long-tailed), no interval under 0.4 s; durations after the lid-movement figures of VanderWerf et al.,
 // J. Neurophysiol. 89:2784-2796, 2003 (down phase faster than the up phase; a whole blink of about
-// 300 ms). Both sets of figures are as recalled from those papers (not re-checked here; FACTS.md 6.5
+// 300 ms). Both sets of figures are as recalled from those papers (not re-checked here; the
+// speech-animation literature
 // gives 15-20 per minute and 100-300 ms as estimates). Deterministic in `seed`.
 std::vector<Blink> schedule_blinks(double duration_s, std::uint64_t seed, double blinks_per_minute = 26.0);
 // The eyes-closed weight of a set of blinks at t (0 open .. 1 closed; eased closing and opening).

@@ -1,4 +1,4 @@
-// The two refinement steps of the method (FACTS.md 8.1, 8.2): linear (midpoint) and Loop subdivision.
+// The two refinement steps of the method: linear (midpoint) and Loop (Loop 1987) subdivision.
 // Both split each triangle 1-to-4 and give V' = V + E, F' = 4F. Old vertices keep their ids; the new
 // vertex of edge e gets id V + e (edges sorted by their vertex ids), so equal input gives equal output.
 //

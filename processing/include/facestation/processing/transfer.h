@@ -1,5 +1,5 @@
-// Transfer of a face's poses to another face given only its neutral (FACTS.md 2.4, 2.5), and the
-// paper's future-work average-expression base (FACTS.md 1.9 item 3). Both faces must be in
+// Transfer of a face's poses to another face given only its neutral (the paper's equations (4)-(6)), and the
+// paper's future-work average-expression base. Both faces must be in
 // correspondence (same vertex order, e.g. the 9,648-vertex corresponded mesh): the target neutral is
 // rigidly fitted to the base neutral in closed form (no ICP needed when every vertex has its partner),
 // the base displacements are scaled per axis by the two bounding boxes measured in the base frame, and
@@ -23,7 +23,7 @@ enum class FitVertices {
     kAll,            // every vertex
 };
 
-// How the per-axis bounding-box ratio of FACTS.md 2.4 is read.
+// How the per-axis bounding-box ratio of the paper's equations (4)-(6) is read.
 enum class BoxRatio {
     kNone,            // displacements copied unchanged (the naive baseline)
     kTargetOverBase,  // reading A (the paper's prose): factor = X_target / X_base

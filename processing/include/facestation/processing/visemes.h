@@ -1,4 +1,4 @@
-// The artificial viseme head (FACTS.md 1.6, 6.4): the paper exported visemes and eyes closed from
+// The artificial viseme head (the paper's speech extension): the paper exported visemes and eyes closed from
 // FaceGen models of about 6,000 vertices whose topology differs from the scans. Here the face region of
 // the ICT model is decimated to about 6,000 vertices with OpenMesh's decimater (quadric error), each
 // pose is made from the model's expression shapes by a recipe (processing/data/viseme_recipes.json),

@@ -1,10 +1,10 @@
 // A person's skin albedo, painted procedurally in the ICT model's UV space: tile 0 (u in [0, 1]) holds
-// the face, tile 1 (u in [1, 2]) the back of the head and neck (FACTS.md 9.5). Each texel is painted
+// the face, tile 1 (u in [1, 2]) the back of the head and neck (ICT FaceKit). Each texel is painted
 // from the rest position of the material point it covers (the model's mean neutral), so brows, lips,
 // hairline and cheeks sit where the model's landmarks say, whatever the identity.
 //
 // Channels: linear RGB albedo (visible, what the colour camera sees) and the reflectance at the laser's
-// 690 nm (what decides laser dropout: dark brows and hair, FACTS.md 3.4).
+// 690 nm (what decides laser dropout: dark brows and hair, laser scanning on skin).
 #pragma once
 
 #include <Eigen/Core>

@@ -1,5 +1,5 @@
 // sim/eval: the station's results for simulated enrolments scored against the simulator's truth
-// (issue 6, item 7): correspondence error per pose and face region, alignment error (degrees, and mm
+// correspondence error per pose and face region, alignment error (degrees, and mm
 // at the nose tip) with the stable-region mask and with whole-face ICP, displacement-matrix error
 // (RMS mm against the true displacement of each vertex's material point) beside the naive matrix
 // (no alignment), and the landmark clicking error. The inputs are plain values: the caller (the

@@ -1,5 +1,5 @@
 // The poses a simulated person is scanned in and the ICT recipe of each: the six universal expressions
-// built from the model's action-unit shapes after the EMFACS prototypes (FACTS.md 5.2, 5.5, 5.6), plus
+// built from the model's action-unit shapes after the EMFACS prototypes, plus
 // eyes closed (AU43). Recipes are the population mean; person.h varies them per person.
 #pragma once
 
@@ -29,7 +29,8 @@ struct RecipeTerm {
     int au;
 };
 
-// The recipe of a pose (empty for neutral). Weights 0..1, left and right equal (FACTS.md 5.6).
+// The recipe of a pose (empty for neutral). Weights 0..1, left and right equal (EMFACS recipes on the ICT
+// shapes).
 const std::vector<RecipeTerm>& recipe(Pose pose);
 
 }  // namespace facestation::sim

@@ -1,5 +1,5 @@
 // Ground truth for landmarks: the ICT face-model vertex that marks each of the 48 base-face landmarks
-// (Multi-PIE 68 indices where they fit, FACTS.md 7.2-7.4; face-side jaw substitutes; forehead, temple,
+// (Multi-PIE 68 indices where they fit; face-side jaw substitutes; forehead, temple,
 // cheek and jaw points picked on the model where a frontal scanner still sees the surface).
 // Lives in sim/, not processing/: only the simulator and evaluation may know the true positions.
 #pragma once

@@ -1,6 +1,6 @@
 // A simulated person: identity (ICT identity weights), appearance parameters for the albedo painter
 // (albedo.h), and a personal expression style, so that two people's smiles differ and a transferred
-// smile is not trivially the target's own (FACTS.md 9.6, "a trap for evaluation"). Everything is drawn
+// smile is not trivially the target's own ("a trap for evaluation"). Everything is drawn
 // from one seed and recorded (ground_truth_io.h writes it).
 //
 // A person's face in a pose, model frame (mm, +y up, +z out of the face, +x the subject's left):
@@ -28,7 +28,7 @@ namespace facestation::sim {
 inline constexpr processing::IndexRange kSceneVertices{0, 24591};
 
 struct PersonOptions {
-    double identity_sigma = 0.8;        // w_id ~ N(0, sigma^2) (FACTS.md 9.6 suggests 0.5-1)
+    double identity_sigma = 0.8;        // w_id ~ N(0, sigma^2) (0.5-1 keeps faces plausible)
     double intensity_sigma = 0.15;      // per-pose intensity factor ~ N(1, sigma), clamped to [0.6, 1.4]
     double term_jitter_sigma = 0.15;    // per-term factor ~ N(1, sigma)
     double balance_sigma = 0.12;        // left/right balance a: L x (1 + a), R x (1 - a)

@@ -40,9 +40,9 @@ struct ScanTarget {
 enum FaceMaterial : std::uint8_t { kSkin, kSclera, kIris, kPupil, kMouth, kTeeth, kEyeSocket, kFaceMaterialCount };
 
 struct FaceMaterialOptions {
-    double skin_noise_factor = 4.0;     // FACTS.md 3.3: k_skin 3-10
+    double skin_noise_factor = 4.0;     // k_skin 3-10 for skin under a laser stripe
     double eye_noise_factor = 3.0;      // on top of the skin factor
-    double eye_dropout = 0.4;           // sclera and iris: weak or mislocated peaks (FACTS.md 3.4)
+    double eye_dropout = 0.4;           // sclera and iris: weak or mislocated peaks (laser scanning on skin)
     double skin_specular = 0.06;
     // Raw mesh region: the narrow face area (ICT polygons 0-6559, about the paper's crop) or the full
     // face area (0-9229, with ears and upper neck); eyeballs and the mouth interior are always in it.

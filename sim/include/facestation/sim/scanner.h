@@ -1,4 +1,5 @@
-// The simulated VIVID 910-style laser-stripe range scanner (FACTS.md 3): a pinhole camera and a laser
+// The simulated VIVID 910-style laser-stripe range scanner (the VIVID 910 specification): a pinhole camera
+// and a laser
 // origin on a vertical baseline; a horizontal stripe swept top to bottom, each range row sampled at its
 // own time (head motion shears the surface); a sample only where both the camera and the laser see the
 // surface, not too obliquely, with enough return and no specular saturation, inside the working range;
@@ -40,7 +41,8 @@ struct ScannerOptions {
     double distance_mm = 1200.0;          // focus distance (camera to the subject's nose tip)
     double min_range_mm = 600.0;          // working range: samples outside are dropped
     double max_range_mm = 2500.0;
-    double baseline_mm = 200.0;           // laser origin at (0, baseline, 0) (FACTS.md 3.3: about 0.2 m)
+    double baseline_mm = 200.0;           // laser origin at (0, baseline, 0) (derived from the VIVID 910
+                                          // specification: about 0.2 m)
     double sensor_width_mm = 4.8;         // 1/3-inch CCD
     double sensor_height_mm = 3.6;
     // Depth noise sigma = precision x (z / 600 mm)^2 x (25 mm / f) x material factor / cos(laser incidence)

@@ -1,4 +1,4 @@
-// Operator accounts of the station's console (issue 11, item 4): names and Argon2id password hashes
+// Operator accounts of the station's console: names and Argon2id password hashes
 // (libsodium's crypto_pwhash_str with ALG_ARGON2ID13), kept in <data dir>/operators.json (mode 0600,
 // written atomically) beside the catalogue, so that no schema step is needed for them. A password is
 // never stored, logged or returned; only its hash is kept.
