@@ -36,5 +36,13 @@ ui_out=$(printf '%s\n' "$ui_out" | grep -v '^$' | grep -v '^'"$root"'/ui/server/
 if [ -n "$ui_out" ]; then
   echo "a header of ui/src is included from outside the commands:"; echo "$ui_out"; status=1
 fi
+# Code says where its facts come from in words a reader has (the paper, a device's specification), not
+# by issue numbers or a reference file that lives outside the repository.
+cites=$(grep -rn --include='*.h' --include='*.cpp' --include='*.hpp' --include='CMakeLists.txt' \
+  'FACTS\.md\|[Ii]ssue [0-9]' "$root/core" "$root/processing" "$root/sim" "$root/drivers" "$root/storage" \
+  "$root/capture" "$root/faces" "$root/fleet" "$root/ui" "$root/tests" "$root/bench" 2>/dev/null | grep -v '/node_modules/' || true)
+if [ -n "$cites" ]; then
+  echo "a comment cites an issue number or the reference file outside the repository:"; echo "$cites"; status=1
+fi
 [ $status -eq 0 ] && echo "fleet layering: ok"
 exit $status
