@@ -36,6 +36,17 @@ function(facestation_warnings target)
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Werror)
 endfunction()
 
+# One module's library: facestation_<name> with the alias facestation::<name>, its include/ folder public,
+# its links, and the warnings. Every top-level folder is one such library.
+function(facestation_library name)
+  cmake_parse_arguments(PARSE_ARGV 1 _lib "" "" "SOURCES;PUBLIC;PRIVATE")
+  add_library(facestation_${name} ${_lib_SOURCES})
+  add_library(facestation::${name} ALIAS facestation_${name})
+  target_include_directories(facestation_${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+  target_link_libraries(facestation_${name} PUBLIC ${_lib_PUBLIC} PRIVATE ${_lib_PRIVATE})
+  facestation_warnings(facestation_${name})
+endfunction()
+
 # tests/ and bench/ hold one folder per module; every such folder with a CMakeLists.txt is added.
 function(facestation_add_module_folders parent)
   file(GLOB _folders LIST_DIRECTORIES true ${parent}/*)

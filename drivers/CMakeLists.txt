@@ -7,14 +7,12 @@ pkg_check_modules(V4L2 REQUIRED IMPORTED_TARGET libv4l2)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 
 file(GLOB_RECURSE FACESTATION_DRIVERS_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
-add_library(facestation_drivers ${FACESTATION_DRIVERS_SOURCES})
-add_library(facestation::drivers ALIAS facestation_drivers)
-target_include_directories(facestation_drivers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(facestation_drivers
+facestation_library(drivers
+  SOURCES
+    ${FACESTATION_DRIVERS_SOURCES}
   PUBLIC facestation::core
   PRIVATE facestation::sim PkgConfig::LIBUSB PkgConfig::V4L2 Threads::Threads opencv_core opencv_imgproc opencv_imgcodecs)
 target_include_directories(facestation_drivers SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
-facestation_warnings(facestation_drivers)
 
 # libFuzzer target for the packet decoders (host and device side), when the compiler is clang.
 # Build: cmake -DCMAKE_CXX_COMPILER=clang++ ... && ninja drivers_packet_fuzzer;

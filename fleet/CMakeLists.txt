@@ -9,20 +9,16 @@ find_package(SQLite3 REQUIRED)
 find_package(CURL REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(PQXX REQUIRED IMPORTED_TARGET libpqxx)
-add_library(facestation_fleet
-  src/schema_concepts.cpp
-  src/central_schema.cpp
-  src/central_catalogue.cpp
-  src/object_store.cpp
-  src/fleet_sync.cpp
-  src/central_fetch.cpp
-  src/background_sync.cpp
-  src/fleet_jobs.cpp
-  src/fleet_worker.cpp
-)
-add_library(facestation::fleet ALIAS facestation_fleet)
-target_include_directories(facestation_fleet PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(facestation_fleet
+facestation_library(fleet
+  SOURCES
+    src/schema_concepts.cpp
+    src/central_schema.cpp
+    src/central_catalogue.cpp
+    src/object_store.cpp
+    src/fleet_sync.cpp
+    src/central_fetch.cpp
+    src/background_sync.cpp
+    src/fleet_jobs.cpp
+    src/fleet_worker.cpp
   PUBLIC facestation::core facestation::storage facestation::capture
   PRIVATE SQLite::SQLite3 CURL::libcurl PkgConfig::PQXX nlohmann_json::nlohmann_json Threads::Threads)
-facestation_warnings(facestation_fleet)

@@ -2,10 +2,9 @@
 # behind the device bytes. Every src/*.cpp belongs to the library.
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)  # PNG writing (image_io.cpp) only
 file(GLOB FACESTATION_SIM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/src/*.cpp)
-add_library(facestation_sim ${FACESTATION_SIM_SOURCES})
-add_library(facestation::sim ALIAS facestation_sim)
-target_include_directories(facestation_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(facestation_sim PUBLIC facestation::core facestation::processing
+facestation_library(sim
+  SOURCES
+    ${FACESTATION_SIM_SOURCES}
+  PUBLIC facestation::core facestation::processing
   PRIVATE embree nlohmann_json::nlohmann_json Threads::Threads opencv_core opencv_imgproc opencv_imgcodecs)
 target_include_directories(facestation_sim SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
-facestation_warnings(facestation_sim)
