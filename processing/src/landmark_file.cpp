@@ -10,6 +10,7 @@
 #include "facestation/core/error.h"
 #include "facestation/core/file_read.h"
 #include "facestation/processing/base_face.h"
+#include "landmark_json.h"
 
 namespace facestation::processing {
 
@@ -48,17 +49,7 @@ void check_geometry(const LandmarkPositions& p, const std::string& source) {
 }  // namespace
 
 LandmarkPositions parse_landmarks(const std::string& json_text, const std::string& source_name) {
-    if (json_text.size() > kMaxLandmarkFileBytes)
-        throw_error(ErrorCode::kInvalidArgument, source_name + ": " + std::to_string(json_text.size()) +
-                                                     " bytes, more than a landmark file's limit of " + std::to_string(kMaxLandmarkFileBytes));
-    nlohmann::json json;
-    try {
-        json = nlohmann::json::parse(json_text);
-    } catch (const std::exception& e) {
-        throw_error(ErrorCode::kCorrupt, source_name + ": not valid JSON (" + e.what() + ")");
-    }
-    if (!json.is_object() || !json.contains("landmarks") || !json["landmarks"].is_array())
-        throw_error(ErrorCode::kInvalidArgument, source_name + ": expected an object with a \"landmarks\" array");
+    const nlohmann::json json = detail::parse_landmark_json(json_text, source_name, kMaxLandmarkFileBytes);
     double scale = 1.0;
     const std::string units = json.value("units", std::string("mm"));
     if (units == "mm") scale = 1.0;

@@ -1,4 +1,5 @@
-// Strict parsing of 2D landmark files (landmarks_2d.h), in the manner of landmark_file.cpp.
+// Strict parsing of 2D landmark files (landmarks_2d.h), in the manner of landmark_file.cpp and within
+// the same size limit.
 #include "facestation/processing/landmarks_2d.h"
 
 #include <fstream>
@@ -8,6 +9,8 @@
 #include "facestation/core/error.h"
 #include "facestation/core/file_read.h"
 #include "facestation/processing/base_face.h"
+#include "facestation/processing/landmark_file.h"
+#include "landmark_json.h"
 
 namespace facestation::processing {
 
@@ -18,14 +21,7 @@ int Landmarks2D::visible_count() const {
 }
 
 Landmarks2D parse_landmarks_2d(const std::string& json_text, const std::string& source_name) {
-    nlohmann::json json;
-    try {
-        json = nlohmann::json::parse(json_text);
-    } catch (const std::exception& e) {
-        throw_error(ErrorCode::kCorrupt, source_name + ": not valid JSON (" + e.what() + ")");
-    }
-    if (!json.is_object() || !json.contains("landmarks") || !json["landmarks"].is_array())
-        throw_error(ErrorCode::kInvalidArgument, source_name + ": expected an object with a \"landmarks\" array");
+    const nlohmann::json json = detail::parse_landmark_json(json_text, source_name, kMaxLandmarkFileBytes);
     const auto image = json.value("image", nlohmann::json());
     if (!image.is_object() || !image.value("width", nlohmann::json()).is_number_integer() ||
         !image.value("height", nlohmann::json()).is_number_integer())
