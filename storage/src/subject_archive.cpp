@@ -1,5 +1,6 @@
 // Export of one subject to a folder and import of such a folder (see subject_archive.h). Only the
-// public Catalogue API is used, so an import goes through the same checks as a live capture.
+// public Catalogue API is used, so an import goes through the same checks as a live capture; the
+// manifest is decoded by subject_archive_reader.cpp.
 #include "facestation/storage/subject_archive.h"
 
 #include <fstream>
@@ -12,6 +13,7 @@
 #include "facestation/core/file_read.h"
 #include "facestation/core/mesh_io.h"
 #include "facestation/storage/sha256.h"
+#include "subject_archive_manifest.h"
 
 namespace facestation::storage {
 
@@ -19,8 +21,6 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 
 namespace {
-
-constexpr const char* kFormat = "facestation-subject-export";
 
 std::string read_bytes(const fs::path& path) {
     return read_whole_file(path, "import: missing " + path.string());
@@ -68,14 +68,6 @@ std::string landmark_text(const LandmarkSet& s) {
         lms.push_back(std::move(l));
     }
     return json{{"units", "mm"}, {"landmarks", lms}}.dump(2);
-}
-
-template <typename E, std::size_t N>
-E enum_from(const json& j, const E (&values)[N], const char* what) {
-    const std::string text = j.get<std::string>();
-    for (E v : values)
-        if (to_string(v) == text) return v;
-    throw_error(ErrorCode::kCorrupt, std::string("import: unknown ") + what + " \"" + text + "\"");
 }
 
 }  // namespace
@@ -165,7 +157,7 @@ ExportReport export_subject(const Catalogue& catalogue, SubjectId subject_id, co
     json subject_json{{"pseudonym", subject.pseudonym}, {"created_ms", subject.created_ms}};
     subject_json["display_name"] = subject.display_name ? json(*subject.display_name) : json(nullptr);
     const json manifest{
-        {"format", kFormat},    {"version", kExportFormatVersion}, {"subject", subject_json}, {"consents", consents},
+        {"format", kExportFormatName},    {"version", kExportFormatVersion}, {"subject", subject_json}, {"consents", consents},
         {"sessions", sessions}, {"displacements", displacements},  {"files", w.files}};
     // The manifest last: a folder with a manifest is a complete export.
     write_file_atomically(folder / "manifest.json", manifest.dump(2));
@@ -173,147 +165,95 @@ ExportReport export_subject(const Catalogue& catalogue, SubjectId subject_id, co
 }
 
 SubjectId import_subject(Catalogue& catalogue, const fs::path& folder) {
-    if (!fs::exists(folder / "manifest.json"))
-        throw_error(ErrorCode::kNotFound, "import: no manifest.json in " + folder.string());
-    json m;
+    const fs::path manifest_path = folder / "manifest.json";
+    std::error_code ec;
+    if (!fs::exists(manifest_path, ec)) throw_error(ErrorCode::kNotFound, "import: no manifest.json in " + folder.string());
+    // Sizes on disk first, so that no file beyond the limits is read into memory.
+    auto checked_size = [&](const fs::path& p, std::size_t limit, const std::string& rel) {
+        const auto size = fs::file_size(p, ec);
+        if (ec) throw_error(ErrorCode::kNotFound, "import: missing " + p.string());
+        if (size > limit)
+            throw_error(ErrorCode::kCorrupt, "import: " + rel + " holds " + std::to_string(size) +
+                                                 " bytes, more than the limit of " + std::to_string(limit));
+        return static_cast<std::size_t>(size);
+    };
+    checked_size(manifest_path, kMaxArchiveManifestBytes, "manifest.json");
+    const std::string manifest_text = read_bytes(manifest_path);
+    // Every file is read and verified against the manifest's size and checksum before anything is decoded.
+    std::map<std::string, std::string> bytes;
     try {
-        m = json::parse(read_bytes(folder / "manifest.json"));
-    } catch (const json::exception& e) {
-        throw_error(ErrorCode::kCorrupt, "import: malformed manifest.json: " + std::string(e.what()));
-    }
-    try {
-        if (m.at("format") != kFormat) throw_error(ErrorCode::kCorrupt, "import: not a FaceStation subject export");
-        if (m.at("version").get<int>() > kExportFormatVersion)
-            throw_error(ErrorCode::kUnsupported, "import: export format version " + m.at("version").dump() +
-                                                     " is newer than this build (" +
-                                                     std::to_string(kExportFormatVersion) + ")");
-        // Every file is read and verified before anything is written.
-        std::map<std::string, std::string> bytes;
-        for (const auto& f : m.at("files")) {
+        const json m = json::parse(manifest_text);
+        check_manifest_format(m);  // before the files: a newer format may list them differently
+        const json& listed = m.at("files");
+        if (listed.size() > kMaxArchiveFiles)
+            throw_error(ErrorCode::kCorrupt, "import: the manifest lists " + std::to_string(listed.size()) +
+                                                 " files, more than the limit of " + std::to_string(kMaxArchiveFiles));
+        std::size_t total = 0;
+        for (const auto& f : listed) {
             const std::string rel = f.at("path");
-            std::string b = read_bytes(inside(folder, rel));
+            const fs::path p = inside(folder, rel);
+            const std::size_t size = checked_size(p, kMaxArchiveFileBytes, rel);
+            total += size;
+            if (total > kMaxArchiveBytes)
+                throw_error(ErrorCode::kCorrupt, "import: the files hold more than the limit of " +
+                                                     std::to_string(kMaxArchiveBytes) + " bytes");
+            if (f.contains("size") && f.at("size").get<std::uint64_t>() != size)
+                throw_error(ErrorCode::kCorrupt, "import: " + rel + " holds " + std::to_string(size) +
+                                                     " bytes, the manifest says " + f.at("size").dump());
+            std::string b = read_bytes(p);
             if (sha256_hex(b) != f.at("sha256").get<std::string>())
                 throw_error(ErrorCode::kCorrupt, "import: " + rel + " does not match its checksum in the manifest");
             bytes[rel] = std::move(b);
         }
-        auto file = [&](const json& rel) -> const std::string& {
-            auto it = bytes.find(rel.get<std::string>());
-            if (it == bytes.end())
-                throw_error(ErrorCode::kCorrupt,
-                            "import: " + rel.get<std::string>() + " is not listed in the manifest");
-            return it->second;
-        };
-        // Meshes and landmark files are decoded before the transaction too: a damaged or hostile one
-        // stops the import before any file reaches the store (where it would stay as an orphan).
-        std::map<std::string, Mesh> meshes;
-        std::map<std::string, json> landmark_files;
-        for (const auto& s : m.at("sessions"))
-            for (const auto& c : s.at("captures")) {
-                for (const auto& mj : c.at("meshes")) {
-                    const std::string rel = mj.at("path");
-                    MeshReadOptions options;
-                    options.allow_non_manifold = true;
-                    const auto format = rel.size() > 4 && rel.substr(rel.size() - 4) == ".obj" ? MeshFormat::kObj : MeshFormat::kPly;
-                    meshes[rel] = decode_mesh(file(mj.at("path")), format, "import " + rel, options);
-                }
-                for (const auto& l : c.at("landmarks")) landmark_files[l.at("path").get<std::string>()] = json::parse(file(l.at("path")));
-            }
-        const json& sj = m.at("subject");
-        const std::string pseudonym = sj.at("pseudonym");
-        if (catalogue.find_subject(pseudonym))
-            throw_error(ErrorCode::kInvalidArgument, "import: subject " + pseudonym + " is already in the catalogue");
-
-        static constexpr SessionMode kModes[] = {SessionMode::kKiosk, SessionMode::kOperator};
-        static constexpr SessionState kStates[] = {SessionState::kOpen, SessionState::kCompleted,
-                                                   SessionState::kAborted};
-        static constexpr CaptureVerdict kVerdicts[] = {CaptureVerdict::kPending, CaptureVerdict::kAccepted,
-                                                       CaptureVerdict::kRejected};
-        static constexpr LandmarkSource kSources[] = {LandmarkSource::kManual, LandmarkSource::kAuto,
-                                                      LandmarkSource::kSimulated};
-        static constexpr Provenance kProvenances[] = {Provenance::kOwn, Provenance::kBase, Provenance::kTransfer};
-
-        SubjectId id;
-        catalogue.write_batch([&] {
-            NewSubject ns{pseudonym, {}};
-            if (!sj.at("display_name").is_null()) ns.display_name = sj.at("display_name").get<std::string>();
-            id = catalogue.add_subject(ns);
-            for (const auto& c : m.at("consents")) {
-                const ConsentId cid =
-                    catalogue.record_consent(id, c.at("purposes"), c.at("operator"), c.at("given_ms").get<TimeMs>());
-                if (!c.at("withdrawn_ms").is_null())
-                    catalogue.withdraw_consent(
-                        cid, c.at("withdrawn_by").is_null() ? "" : c.at("withdrawn_by").get<std::string>());
-            }
-            std::vector<std::map<std::pair<std::string, int>, CaptureId>> captures_by_key;
-            for (const auto& s : m.at("sessions")) {
-                NewSession ns2{id, s.at("station"), s.at("operator"), enum_from(s.at("mode"), kModes, "session mode"),
-                               s.at("started_ms").get<TimeMs>()};
-                const SessionId sid = catalogue.open_session(ns2);
-                auto& keys = captures_by_key.emplace_back();
-                for (const auto& c : s.at("captures")) {
-                    NewCapture nc;
-                    nc.session = sid;
-                    nc.pose = c.at("pose");
-                    nc.attempt = c.at("attempt");
-                    nc.device_serials = c.at("device_serials").get<std::map<std::string, std::string>>();
-                    nc.settings_json = c.at("settings").dump();
-                    nc.quality = c.at("quality").get<std::map<std::string, double>>();
-                    nc.captured_ms = c.at("captured_ms").get<TimeMs>();
-                    nc.verdict = enum_from(c.at("verdict"), kVerdicts, "verdict");
-                    nc.verdict_reason = c.at("verdict_reason");
-                    for (const auto& f : c.at("files"))
-                        nc.files.push_back({f.at("role"), f.at("kind"), file(f.at("path"))});
-                    const CaptureId cid = catalogue.add_capture(nc);
-                    keys[{nc.pose, nc.attempt}] = cid;
-                    for (const auto& l : c.at("landmarks")) {
-                        const json& lj = landmark_files.at(l.at("path").get<std::string>());
-                        LandmarkSet set;
-                        set.capture = cid;
-                        set.source = enum_from(l.at("source"), kSources, "landmark source");
-                        set.author = l.at("author");
-                        set.created_ms = l.at("created_ms");
-                        static constexpr LandmarkReview kReviews[] = {LandmarkReview::kNone, LandmarkReview::kNeeded,
-                                                                      LandmarkReview::kReviewed};
-                        if (l.contains("review")) set.review = enum_from(l.at("review"), kReviews, "landmark review");
-                        set.review_reasons = l.value("review_reasons", std::string());
-                        if (l.contains("overall_confidence")) set.overall_confidence = l.at("overall_confidence").get<double>();
-                        const auto& rows = lj.at("landmarks");
-                        set.positions.resize(static_cast<Eigen::Index>(rows.size()), 3);
-                        for (std::size_t i = 0; i < rows.size(); ++i) {
-                            set.names.push_back(rows[i].at("name"));
-                            if (rows[i].contains("confidence")) set.confidence.push_back(rows[i].at("confidence").get<double>());
-                            for (int k = 0; k < 3; ++k)
-                                set.positions(static_cast<Eigen::Index>(i), k) =
-                                    rows[i].at("position").at(static_cast<std::size_t>(k));
-                        }
-                        catalogue.add_landmarks(set);
-                    }
-                    for (const auto& mj : c.at("meshes")) catalogue.put_mesh(cid, mj.at("level"), meshes.at(mj.at("path").get<std::string>()));
-                }
-                const SessionState state = enum_from(s.at("state"), kStates, "session state");
-                if (state != SessionState::kOpen) catalogue.set_session_state(sid, state);
-            }
-            for (const auto& d : m.at("displacements")) {
-                NewDisplacements nd;
-                nd.subject = id;
-                nd.pose = d.at("pose");
-                nd.provenance = enum_from(d.at("provenance"), kProvenances, "provenance");
-                nd.provenance_detail = d.at("provenance_detail");
-                nd.D = decode_displacements(file(d.at("path")), "import " + d.at("path").get<std::string>());
-                if (const auto& key = d.at("capture"); !key.is_null()) {
-                    const auto session = key.at("session").get<std::size_t>();
-                    if (session < captures_by_key.size()) {
-                        auto it = captures_by_key[session].find({key.at("pose"), key.at("attempt").get<int>()});
-                        if (it != captures_by_key[session].end()) nd.capture = it->second;
-                    }
-                }
-                catalogue.put_displacements(nd);
-            }
-        });
-        return id;
     } catch (const json::exception& e) {
         throw_error(ErrorCode::kCorrupt, "import: malformed manifest.json: " + std::string(e.what()));
     }
+    // Decoded in full before the transaction: a damaged or hostile file stops the import before any
+    // file reaches the store (where it would stay as an orphan).
+    const SubjectArchive a = decode_subject_archive(manifest_text, bytes);
+    if (catalogue.find_subject(a.subject.pseudonym))
+        throw_error(ErrorCode::kInvalidArgument, "import: subject " + a.subject.pseudonym + " is already in the catalogue");
+
+    SubjectId id;
+    catalogue.write_batch([&] {
+        id = catalogue.add_subject(a.subject);
+        for (const auto& c : a.consents) {
+            const ConsentId cid = catalogue.record_consent(id, c.purposes, c.operator_name, c.given_ms);
+            if (c.withdrawn) catalogue.withdraw_consent(cid, c.withdrawn_by);
+        }
+        std::vector<std::map<std::pair<std::string, int>, CaptureId>> captures_by_key;
+        for (const auto& s : a.sessions) {
+            NewSession ns = s.session;
+            ns.subject = id;
+            const SessionId sid = catalogue.open_session(ns);
+            auto& keys = captures_by_key.emplace_back();
+            for (const auto& c : s.captures) {
+                NewCapture nc = c.capture;
+                nc.session = sid;
+                const CaptureId cid = catalogue.add_capture(nc);
+                keys[{nc.pose, nc.attempt}] = cid;
+                for (LandmarkSet set : c.landmarks) {
+                    set.capture = cid;
+                    catalogue.add_landmarks(set);
+                }
+                for (const auto& [level, mesh] : c.meshes) catalogue.put_mesh(cid, level, mesh);
+            }
+            if (s.state != SessionState::kOpen) catalogue.set_session_state(sid, s.state);
+        }
+        for (const auto& d : a.displacements) {
+            NewDisplacements nd = d.displacements;
+            nd.subject = id;
+            if (d.capture_key) {
+                const auto& [session, pose, attempt] = *d.capture_key;
+                if (session < captures_by_key.size()) {
+                    auto it = captures_by_key[session].find({pose, attempt});
+                    if (it != captures_by_key[session].end()) nd.capture = it->second;
+                }
+            }
+            catalogue.put_displacements(nd);
+        }
+    });
+    return id;
 }
 
 }  // namespace facestation::storage

@@ -18,3 +18,5 @@ facestation_test(storage_tests
 # SQLite directly only for what the API must not offer: building a schema-1 fixture row and
 # poking the database's bytes.
 target_link_libraries(storage_tests PRIVATE facestation::storage SQLite::SQLite3 nlohmann_json::nlohmann_json Threads::Threads)
+# The archive fuzzer's input format, for the test that decodes its seeds.
+target_include_directories(storage_tests PRIVATE ${PROJECT_SOURCE_DIR}/storage/fuzz)

@@ -4,6 +4,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include "../source_dir.h"
+#include "archive_pack.h"
 #include "facestation/core/mesh_io.h"
 #include "facestation/storage/sha256.h"
 #include "test_support.h"
@@ -174,6 +176,67 @@ TEST(CatalogueSubjectArchive, ExportRefusesANonEmptyFolder) {
     std::ofstream(dir / "out" / "something") << "x";
     EXPECT_ERROR_CODE(export_subject(source, e.subject, dir / "out"), ErrorCode::kInvalidArgument);
     EXPECT_ERROR_CODE(import_subject(source, dir / "nowhere"), ErrorCode::kNotFound);
+}
+
+// The manifest's sizes are checked against the files, and a file beyond the limits is refused from its
+// size on disk, unread (a sparse file here: it takes no disk space).
+TEST(CatalogueSubjectArchive, ImportChecksSizesBeforeReadingAFile) {
+    TempDir dir;
+    Catalogue source(dir / "a", create_options());
+    const auto e = fill(source);
+    export_subject(source, e.subject, dir / "out");
+    auto manifest = nlohmann::json::parse(slurp(dir / "out" / "manifest.json"));
+    const std::string texture = "captures/1/texture.png";
+    for (auto& f : manifest["files"])
+        if (f["path"] == texture) f["size"] = f["size"].get<std::int64_t>() + 1;
+    std::ofstream(dir / "out" / "manifest.json", std::ios::trunc) << manifest.dump();
+    Catalogue target(dir / "b", create_options());
+    try {
+        import_subject(target, dir / "out");
+        ADD_FAILURE() << "accepted";
+    } catch (const Error& err) {
+        EXPECT_EQ(err.code(), ErrorCode::kCorrupt);
+        EXPECT_NE(std::string(err.what()).find(texture + " holds 3000 bytes, the manifest says 3001"), std::string::npos) << err.what();
+    }
+    std::filesystem::resize_file(dir / "out" / texture, kMaxArchiveFileBytes + 1);
+    try {
+        import_subject(target, dir / "out");
+        ADD_FAILURE() << "accepted";
+    } catch (const Error& err) {
+        EXPECT_EQ(err.code(), ErrorCode::kCorrupt);
+        EXPECT_NE(std::string(err.what()).find("more than the limit of 1073741824"), std::string::npos) << err.what();
+    }
+    EXPECT_TRUE(target.subjects().empty());
+    EXPECT_TRUE(target.files().list().empty());
+}
+
+// The archive fuzzer's committed seeds are real exports (archive_pack.h) that decode in full: a seed
+// the reader refused would leave the fuzzer exploring nothing but the manifest's first checks.
+TEST(CatalogueSubjectArchive, TheFuzzerSeedsAreArchivesThatDecode) {
+    const auto corpus = std::filesystem::path(facestation_test_source_dir()) / "storage/fuzz/corpus/archive";
+    const std::string packed = slurp(corpus / "small_export");
+    const auto [manifest, files] = fuzz::unpack_archive(packed);
+    EXPECT_EQ(files.size(), 7u);  // two scans, a texture, two landmark sets, a mesh; the matrix
+    const SubjectArchive a = decode_subject_archive(manifest, files);
+    EXPECT_EQ(a.subject.pseudonym, "S-SEED01");
+    ASSERT_EQ(a.consents.size(), 2u);
+    EXPECT_TRUE(a.consents[0].withdrawn);
+    ASSERT_EQ(a.sessions.size(), 1u);
+    ASSERT_EQ(a.sessions[0].captures.size(), 2u);
+    const ArchiveCapture& neutral = a.sessions[0].captures[0];
+    EXPECT_EQ(neutral.capture.files.size(), 2u);
+    ASSERT_EQ(neutral.landmarks.size(), 2u);
+    EXPECT_EQ(neutral.landmarks[1].review, LandmarkReview::kNeeded);
+    ASSERT_EQ(neutral.meshes.size(), 1u);
+    EXPECT_EQ(neutral.meshes[0].second.V.rows(), 9);
+    ASSERT_EQ(a.displacements.size(), 1u);
+    EXPECT_EQ(a.displacements[0].displacements.D.rows(), 9);
+    EXPECT_TRUE(a.displacements[0].capture_key.has_value());
+    const std::string empty = slurp(corpus / "empty_subject");
+    const auto [empty_manifest, no_files] = fuzz::unpack_archive(empty);
+    EXPECT_EQ(decode_subject_archive(empty_manifest, no_files).subject.pseudonym, "S-EMPTY1");
+    // Without the files the manifest names, the decode stops at the first with a one-line error.
+    EXPECT_ERROR_CODE(decode_subject_archive(manifest, {}), ErrorCode::kCorrupt);
 }
 
 }  // namespace
