@@ -21,6 +21,13 @@ endif()
 
 option(FACESTATION_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(FACESTATION_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
+# AddressSanitizer and UndefinedBehaviorSanitizer on everything built, any finding fatal; for the
+# sanitizer build of the file readers' tests (scripts/sanitize builds only those, into build-asan/).
+option(FACESTATION_SANITIZE "Build with -fsanitize=address,undefined (tests/sanitize)" OFF)
+if(FACESTATION_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined -fno-sanitize-recover=all)
+endif()
 
 # Every dependency comes from a Debian 12 package (scripts/setup installs them).
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)

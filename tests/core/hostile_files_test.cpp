@@ -108,6 +108,7 @@ TEST_F(HostileFiles, PlyDeclaringMoreThanItsBodyHoldsIsRefusedBeforeAllocating) 
         const auto [peak, threw] = peak_mib_in_child([&] { read_mesh(p); });
         EXPECT_TRUE(threw);
         EXPECT_LT(peak, 100.0) << "reading a 1.4 KB hostile header peaked at " << peak << " MiB";
+        RecordProperty("peak_mib_" + format, std::to_string(peak));  // the figure (--gtest_output=json)
     }
     // 150 million: above the limit, refused from the header alone.
     const auto p = file("huge.ply", ply("binary_little_endian", "150000000", 1400));
@@ -115,6 +116,7 @@ TEST_F(HostileFiles, PlyDeclaringMoreThanItsBodyHoldsIsRefusedBeforeAllocating) 
     const auto [peak, threw] = peak_mib_in_child([&] { read_mesh(p); });
     EXPECT_TRUE(threw);
     EXPECT_LT(peak, 100.0);
+    RecordProperty("peak_mib_above_limit", std::to_string(peak));
     // 10^12 and counts that do not fit 64 bits.
     EXPECT_EQ(error_of([&] { read_mesh(file("tera.ply", ply("ascii", "1000000000000", 300))); }).first, ErrorCode::kInvalidArgument);
     EXPECT_EQ(error_of([&] { read_mesh(file("wide.ply", ply("ascii", "99999999999999999999", 300))); }).first, ErrorCode::kCorrupt);
@@ -209,6 +211,7 @@ TEST_F(HostileFiles, ImageDimensionsAreCheckedBeforeDecoding) {
     const auto [peak, threw] = peak_mib_in_child([&] { decode_png(huge, "huge.png"); });
     EXPECT_TRUE(threw);
     EXPECT_LT(peak, 100.0);
+    RecordProperty("peak_mib_png", std::to_string(peak));
     // 10000 x 10000 (within a side, above the pixel limit), a zero side, a file that is no image.
     const unsigned char mid[8] = {0, 0, 0x27, 0x10, 0, 0, 0x27, 0x10};
     std::memcpy(huge.data() + 16, mid, 8);

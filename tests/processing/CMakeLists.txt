@@ -9,6 +9,7 @@ facestation_test(processing_tests
   capture_quality_test.cpp
   alignment_accuracy_test.cpp
   animation_test.cpp
+  json_files_test.cpp
   transfer_accuracy_test.cpp
   gltf_export_test.cpp
   mesh_render_test.cpp
