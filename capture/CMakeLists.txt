@@ -11,6 +11,6 @@ add_library(facestation_capture
 add_library(facestation::capture ALIAS facestation_capture)
 target_include_directories(facestation_capture PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(facestation_capture
-  PUBLIC facestation::core facestation::drivers facestation::processing facestation::storage nlohmann_json::nlohmann_json
-  PRIVATE Threads::Threads)
+  PUBLIC facestation::core facestation::drivers facestation::processing facestation::storage
+  PRIVATE Threads::Threads nlohmann_json::nlohmann_json)
 facestation_warnings(facestation_capture)

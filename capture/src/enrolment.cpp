@@ -5,6 +5,7 @@
 #include <map>
 #include <set>
 #include <sstream>
+#include <nlohmann/json.hpp>
 
 #include "facestation/core/atomic_file.h"
 #include "facestation/core/error.h"
@@ -228,18 +229,24 @@ void Enrolment::abort() {
     current_ = -1;
 }
 
-nlohmann::json Enrolment::to_json() const {
+// The JSON form of the state (a friend of Enrolment: it reads and restores the private fields).
+struct EnrolmentJson {
+    static nlohmann::json write(const Enrolment& e);
+    static Enrolment read(const nlohmann::json& j);
+};
+
+nlohmann::json EnrolmentJson::write(const Enrolment& e) {
     nlohmann::json poses = nlohmann::json::array();
-    for (const auto& p : poses_)
+    for (const auto& p : e.poses_)
         poses.push_back({{"pose", p.pose}, {"status", status_name(p.status)}, {"attempts", p.attempts}, {"rejections", p.rejections},
                          {"capture_id", p.capture_id}, {"accepted_by_operator", p.accepted_by_operator},
                          {"extra_attempts", p.extra_attempts}, {"landmark_reviews", p.landmark_reviews},
                          {"review_pending", p.review_pending}, {"review_reasons", p.review_reasons}});
-    return {{"format", "facestation-enrolment"}, {"version", 1}, {"step", enrolment_step_name(step_)}, {"current", current_},
-            {"max_attempts", plan_.max_attempts}, {"purposes", purposes_}, {"operator", operator_}, {"poses", poses}};
+    return {{"format", "facestation-enrolment"}, {"version", 1}, {"step", enrolment_step_name(e.step_)}, {"current", e.current_},
+            {"max_attempts", e.plan_.max_attempts}, {"purposes", e.purposes_}, {"operator", e.operator_}, {"poses", poses}};
 }
 
-Enrolment Enrolment::from_json(const nlohmann::json& j) {
+Enrolment EnrolmentJson::read(const nlohmann::json& j) {
     try {
         if (j.at("format") != "facestation-enrolment" || j.at("version") != 1)
             throw_error(ErrorCode::kCorrupt, "enrolment state: unknown format or version");
@@ -288,7 +295,19 @@ Enrolment Enrolment::from_json(const nlohmann::json& j) {
     }
 }
 
-void Enrolment::save(const std::filesystem::path& path) const { write_file_atomically(path, to_json().dump(1) + "\n"); }
+std::string Enrolment::to_json(int indent) const { return EnrolmentJson::write(*this).dump(indent); }
+
+Enrolment Enrolment::from_json(const std::string& state) {
+    nlohmann::json j;
+    try {
+        j = nlohmann::json::parse(state);
+    } catch (const std::exception& ex) {
+        throw_error(ErrorCode::kCorrupt, std::string("enrolment state: ") + ex.what());
+    }
+    return EnrolmentJson::read(j);
+}
+
+void Enrolment::save(const std::filesystem::path& path) const { write_file_atomically(path, to_json(1) + "\n"); }
 
 Enrolment Enrolment::load(const std::filesystem::path& path) {
     const std::string state = read_whole_file(path, path.string() + ": no enrolment state");
@@ -298,7 +317,7 @@ Enrolment Enrolment::load(const std::filesystem::path& path) {
     } catch (const std::exception& ex) {
         throw_error(ErrorCode::kCorrupt, path.string() + ": " + ex.what());
     }
-    return from_json(j);
+    return EnrolmentJson::read(j);
 }
 
 }  // namespace facestation::capture

@@ -1,4 +1,4 @@
-// EventBus and the JSON form of events (events.h).
+// EventBus and the names of event kinds (events.h).
 #include "facestation/capture/events.h"
 
 #include <cstdio>
@@ -19,19 +19,6 @@ std::string_view event_kind_name(EventKind kind) {
         case EventKind::kLandmarkReview: return "landmark_review";
     }
     return "?";
-}
-
-nlohmann::json to_json(const Event& e) {
-    nlohmann::json j{{"event", event_kind_name(e.kind)}};
-    if (!e.pose.empty()) j["pose"] = e.pose;
-    if (e.attempt > 0) j["attempt"] = e.attempt;
-    if (!e.step.empty()) j["step"] = e.step;
-    if (e.kind == EventKind::kProgress) j["fraction"] = e.fraction;
-    if (e.kind == EventKind::kCountdown) j["seconds"] = e.seconds;
-    if (e.kind == EventKind::kQuality) j["passed"] = e.passed;
-    if (!e.message.empty()) j["message"] = e.message;
-    if (!e.detail.empty()) j["detail"] = e.detail;
-    return j;
 }
 
 void EventBus::subscribe(EventSink sink) {

@@ -7,6 +7,7 @@
 #include <thread>
 
 #include <unistd.h>
+#include <nlohmann/json.hpp>
 
 #include "facestation/capture/station.h"
 #include "facestation/core/error.h"
@@ -193,7 +194,7 @@ std::vector<JobOutcome> run_processing_jobs(const std::filesystem::path& data_di
                     Event e{EventKind::kProcessing};
                     e.step = "started";
                     e.message = "processing subject " + std::to_string(outcome.subject.value);
-                    e.detail = {{"job", job->id.value}, {"subject", outcome.subject.value}};
+                    e.detail = JobProgress{job->id.value, outcome.subject.value, std::nullopt};
                     options.events->emit(e);
                 }
                 try {
@@ -221,7 +222,7 @@ std::vector<JobOutcome> run_processing_jobs(const std::filesystem::path& data_di
                     e.passed = outcome.succeeded;
                     e.message = "subject " + std::to_string(outcome.subject.value) +
                                 (outcome.succeeded ? " processed" : " failed: " + outcome.error);
-                    e.detail = {{"job", job->id.value}, {"subject", outcome.subject.value}, {"total_ms", outcome.result.times.total_ms()}};
+                    e.detail = JobProgress{job->id.value, outcome.subject.value, outcome.result.times.total_ms()};
                     options.events->emit(e);
                 }
                 std::lock_guard lock(mutex);

@@ -14,6 +14,7 @@
 
 #include <cerrno>
 #include <cstring>
+#include <nlohmann/json.hpp>
 
 #include "facestation/core/atomic_file.h"
 #include "facestation/core/error.h"
@@ -74,12 +75,6 @@ std::string settings_json(const drivers::ScannerConfig& c, const std::vector<dou
 
 std::string capture_key(storage::CaptureId id) { return std::to_string(id.value); }
 
-nlohmann::json confidences_json(const std::vector<double>& c) {
-    nlohmann::json out = nlohmann::json::array();
-    for (double v : c) out.push_back(std::round(v * 1000.0) / 1000.0);
-    return out;
-}
-
 }  // namespace
 
 RangeImage capture_range_image(const storage::Catalogue& catalogue, const storage::Capture& capture) {
@@ -139,7 +134,7 @@ void EnrolmentStation::save() const {
         if (!p.capture_id.empty()) last_capture = std::max<std::int64_t>(last_capture, std::stoll(p.capture_id));
     const nlohmann::json state{{"format", kStateFormat},     {"version", 1},
                                {"subject", subject_.value},  {"session", session_.value},
-                               {"last_capture", last_capture}, {"enrolment", enrolment_.to_json()}};
+                               {"last_capture", last_capture}, {"enrolment", nlohmann::json::parse(enrolment_.to_json())}};
     write_file_atomically(options_.state_path, state.dump(1) + "\n");
 }
 
@@ -162,11 +157,11 @@ void EnrolmentStation::choose_landmark_model() {
     if (landmark_model_) {
         e.message = "landmarks placed automatically by model \"" + landmark_model_->info.name + "\" (" +
                     std::to_string(landmark_model_->model.training_subjects.size()) + " subjects)";
-        e.detail = {{"auto", true}, {"model", landmark_model_->info.id.value}, {"name", landmark_model_->info.name},
-                    {"subjects", landmark_model_->model.training_subjects.size()}};
+        e.detail = LandmarkPlacement{true, landmark_model_->info.id.value, landmark_model_->info.name,
+                                     landmark_model_->model.training_subjects.size()};
     } else {
         e.message = "landmarks placed by the operator" + (why.empty() ? std::string() : ": " + why);
-        e.detail = {{"auto", false}};
+        e.detail = LandmarkPlacement{};
     }
     events_.emit(e);
 }
@@ -194,7 +189,12 @@ void EnrolmentStation::lock_state() {
     });
 }
 
-std::vector<std::string> EnrolmentStation::find_lost_poses(nlohmann::json& state) {
+namespace {
+
+// Poses of the saved state whose capture the catalogue lacks: reset in `state` to be taken again (and
+// a session the catalogue lost is opened again: `session` becomes the new one).
+std::vector<std::string> find_lost_poses(storage::Catalogue& catalogue_, const StationOptions& options_, storage::SubjectId subject_,
+                                         storage::SessionId& session_, nlohmann::json& state) {
     if (!catalogue_.find_subject(subject_)) {
         bool acknowledged = false;
         for (const auto& p : state.at("enrolment").at("poses")) acknowledged = acknowledged || !p.at("capture_id").get<std::string>().empty();
@@ -249,6 +249,8 @@ std::vector<std::string> EnrolmentStation::find_lost_poses(nlohmann::json& state
     return lost;
 }
 
+}  // namespace
+
 void EnrolmentStation::begin(storage::SubjectId subject, const std::vector<std::string>& purposes) {
     lock_state();
     if (has_saved_state(options_.state_path))
@@ -276,8 +278,8 @@ void EnrolmentStation::resume() {
             throw_error(ErrorCode::kCorrupt, options_.state_path.string() + ": not a station state");
         subject_ = storage::SubjectId(j.at("subject").get<std::int64_t>());
         session_ = storage::SessionId(j.at("session").get<std::int64_t>());
-        lost = find_lost_poses(j);
-        enrolment_ = Enrolment::from_json(j.at("enrolment"));
+        lost = find_lost_poses(catalogue_, options_, subject_, session_, j);
+        enrolment_ = Enrolment::from_json(j.at("enrolment").dump());
         reconcile_with_catalogue(j.at("last_capture").get<std::int64_t>());
     } catch (const nlohmann::json::exception& e) {
         throw_error(ErrorCode::kCorrupt, options_.state_path.string() + ": " + e.what());
@@ -289,7 +291,7 @@ void EnrolmentStation::resume() {
         std::string names;
         for (const auto& l : lost) names += (names.empty() ? "" : ", ") + l;
         e.message = "the catalogue lost " + std::to_string(lost.size()) + " acknowledged pose(s): " + names + "; they are taken again";
-        e.detail = {{"lost", lost}};
+        e.detail = LostPoses{lost};
         events_.emit(e);
     }
     choose_landmark_model();
@@ -376,7 +378,11 @@ void EnrolmentStation::fall_back(const std::string& pose, int attempt, const std
     e.pose = pose;
     e.attempt = attempt;
     e.message = pose + ": automatic landmarks failed (" + why + "); the operator places them";
-    e.detail = {{"reviewer", "operator"}, {"reasons", nlohmann::json::array({why})}, {"fallback", true}};
+    LandmarkReviewRequest review;
+    review.reviewer = "operator";
+    review.fallback = true;
+    review.reasons = {why};
+    e.detail = std::move(review);
     events_.emit(e);
 }
 
@@ -419,13 +425,14 @@ PlacedLandmarks EnrolmentStation::place_landmarks(const std::string& pose, int a
     e.message = pose + ": landmarks need review (confidence " + std::to_string(static_cast<int>(std::lround(fit.overall_confidence * 100))) +
                 " %" + (fit.review_reasons.empty() ? std::string() : ": " + fit_set->review_reasons) + ")" +
                 (operator_reviews ? "; the operator corrects them" : "; kept for a later review");
-    e.detail = {{"reviewer", operator_reviews ? "operator" : "later"},
-                {"overall_confidence", fit.overall_confidence},
-                {"confidence", confidences_json(fit.confidence)},
-                {"reasons", fit.review_reasons},
-                {"model", landmark_model_->info.id.value},
-                {"english", prompt.english},
-                {"portuguese", prompt.portuguese}};
+    LandmarkReviewRequest review;
+    review.reviewer = operator_reviews ? "operator" : "later";
+    review.overall_confidence = fit.overall_confidence;
+    review.confidence = fit.confidence;
+    review.reasons = fit.review_reasons;
+    review.model = landmark_model_->info.id.value;
+    review.prompt = prompt;
+    e.detail = std::move(review);
     events_.emit(e);
     if (!operator_reviews) {
         enrolment_.review_deferred();
@@ -454,7 +461,7 @@ void EnrolmentStation::capture_current_pose() {
     e.pose = pose;
     e.attempt = attempt;
     e.message = prompt.english;
-    e.detail = {{"english", prompt.english}, {"portuguese", prompt.portuguese}, {"example_image", prompt.example_image}};
+    e.detail = prompt;
     events_.emit(e);
     for (int s = options_.countdown_s; s > 0; --s) {
         Event tick{EventKind::kCountdown};
@@ -555,10 +562,7 @@ void EnrolmentStation::capture_current_pose() {
     verdict.attempt = attempt;
     verdict.passed = passed;
     verdict.message = passed ? pose + " accepted" : pose + " rejected: " + quality.reasons();
-    nlohmann::json checks = nlohmann::json::array();
-    for (const auto& check : quality.checks)
-        checks.push_back({{"name", check.name}, {"passed", check.passed}, {"value", check.value}, {"limit", check.limit}, {"reason", check.reason}});
-    verdict.detail = {{"capture", id.value}, {"checks", checks}};
+    verdict.detail = QualityVerdict{id.value, quality.checks};
     events_.emit(verdict);
 }
 

@@ -169,7 +169,7 @@ TEST(Enrolment, RejectsBadPlansAndStates) {
     EnrolmentPlan unknown;
     unknown.poses = {"smirk"};
     EXPECT_EQ(code_of([&] { Enrolment{unknown}; }), ErrorCode::kInvalidArgument);
-    EXPECT_EQ(code_of([&] { Enrolment::from_json(nlohmann::json{{"format", "x"}}); }), ErrorCode::kCorrupt);
+    EXPECT_EQ(code_of([&] { Enrolment::from_json(R"({"format": "x"})"); }), ErrorCode::kCorrupt);
     EXPECT_EQ(code_of([&] { Enrolment::load("/nonexistent/state.json"); }), ErrorCode::kNotFound);
 }
 

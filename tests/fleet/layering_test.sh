@@ -36,5 +36,11 @@ ui_out=$(printf '%s\n' "$ui_out" | grep -v '^$' | grep -v '^'"$root"'/ui/server/
 if [ -n "$ui_out" ]; then
   echo "a header of ui/src is included from outside the commands:"; echo "$ui_out"; status=1
 fi
+# JSON is spoken at the edges (storage's files and tables, the fleet, ui): core's and capture's public
+# headers hold typed values only (capture::Event's detail, Enrolment's state as text).
+json_pub=$(grep -rn --include='*.h' --include='*.hpp' '#include [<"]nlohmann/' "$root/core/include" "$root/capture/include")
+if [ -n "$json_pub" ]; then
+  echo "a public header of core or capture includes nlohmann::json:"; echo "$json_pub"; status=1
+fi
 [ $status -eq 0 ] && echo "fleet layering: ok"
 exit $status

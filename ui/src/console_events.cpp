@@ -8,6 +8,8 @@
 #include <memory>
 #include <mutex>
 
+#include "facestation/ui/event_json.h"
+
 namespace facestation::ui {
 
 capture::EventSink console_event_sink(ConsoleStyle style) {
@@ -21,7 +23,7 @@ capture::EventSink console_event_sink(ConsoleStyle style) {
         using capture::EventKind;
         std::lock_guard lock(state->mutex);
         if (style == ConsoleStyle::kJsonLines) {
-            std::cout << capture::to_json(e).dump() << std::endl;
+            std::cout << event_json(e).dump() << std::endl;
             return;
         }
         auto close_bar = [&] {
@@ -53,11 +55,13 @@ capture::EventSink console_event_sink(ConsoleStyle style) {
                 close_bar();
                 std::fprintf(stderr, "  %d...\n", e.seconds);
                 break;
-            case EventKind::kPrompt:
+            case EventKind::kPrompt: {
                 close_bar();
-                std::fprintf(stderr, "%s (attempt %d): %s / %s\n", e.pose.c_str(), e.attempt, e.detail.value("english", "").c_str(),
-                             e.detail.value("portuguese", "").c_str());
+                const auto* prompt = std::get_if<capture::Prompt>(&e.detail);
+                std::fprintf(stderr, "%s (attempt %d): %s / %s\n", e.pose.c_str(), e.attempt, prompt ? prompt->english.c_str() : "",
+                             prompt ? prompt->portuguese.c_str() : "");
                 break;
+            }
             case EventKind::kQuality:
                 close_bar();
                 std::fprintf(stderr, "  %s %s\n", e.passed ? "[ok]" : "[retake]", e.message.c_str());

@@ -15,6 +15,7 @@
 #include "facestation/core/atomic_file.h"
 #include "facestation/core/error.h"
 #include "facestation/ui/cli_support.h"
+#include "facestation/ui/event_json.h"
 #include "facestation/drivers/device_factory.h"
 #include "facestation/drivers/sim_camera.h"
 #include "facestation/processing/face_model.h"
@@ -174,9 +175,10 @@ LiveStation::LiveStation(const ServerOptions& options, EventHub& hub, PreviewHub
     // Processing events, with the time the last jobs took: the kiosk shows how far the building of the
     // person's face has come against it (the pipeline reports no stages of its own).
     processing_events_.subscribe([this](const capture::Event& e) {
-        const std::int64_t subject = e.detail.value("subject", std::int64_t{0});
-        const std::int64_t job = e.detail.value("job", std::int64_t{0});
-        nlohmann::json j = capture::to_json(e);
+        const auto* progress = std::get_if<capture::JobProgress>(&e.detail);
+        const std::int64_t subject = progress ? progress->subject : 0;
+        const std::int64_t job = progress ? progress->job : 0;
+        nlohmann::json j = ui::event_json(e);
         {
             std::lock_guard lock(mutex_);
             const auto now = std::chrono::steady_clock::now();
@@ -331,7 +333,8 @@ void LiveStation::on_event(const capture::Event& e, std::int64_t subject) {
             auto& p = state_["poses"][e.pose];
             p["attempts"] = e.attempt;
             p["passed"] = e.passed;
-            p["capture"] = e.detail.value("capture", std::int64_t{0});
+            const auto* verdict = std::get_if<capture::QualityVerdict>(&e.detail);
+            p["capture"] = verdict ? verdict->capture : std::int64_t{0};
             p["message"] = e.message;
         }
         if (e.kind == capture::EventKind::kProgress && e.step == "device check") {
@@ -340,22 +343,23 @@ void LiveStation::on_event(const capture::Event& e, std::int64_t subject) {
         }
         // Who places the landmarks in this enrolment (the station's choice at its start), and the last
         // fit that asked for a review.
-        if (e.kind == capture::EventKind::kProgress && e.step == "landmarks" && e.pose.empty()) state_["landmarks"] = e.detail;
-        if (e.kind == capture::EventKind::kLandmarkReview) state_["landmark_review"] = capture::to_json(e);
+        if (e.kind == capture::EventKind::kProgress && e.step == "landmarks" && e.pose.empty()) state_["landmarks"] = ui::event_json(e).value("detail", nlohmann::json::object());
+        if (e.kind == capture::EventKind::kLandmarkReview) state_["landmark_review"] = ui::event_json(e);
         if (e.kind == capture::EventKind::kError) {
-            faults_.push_back(capture::to_json(e));
+            faults_.push_back(ui::event_json(e));
             if (faults_.size() > 20) faults_.pop_front();
         }
     }
     // An accepted capture (or an operator's decision) is in the catalogue: worth sending.
     if ((e.kind == capture::EventKind::kQuality && e.passed) || e.kind == capture::EventKind::kOperator) fleet_sync_.wake();
-    nlohmann::json j = capture::to_json(e);
+    nlohmann::json j = ui::event_json(e);
     // A rejection in words for the person (the kiosk shows these; the message keeps the measures).
     if (e.kind == capture::EventKind::kQuality && !e.passed) {
         nlohmann::json en = nlohmann::json::array(), pt = nlohmann::json::array();
-        for (const auto& c : e.detail.value("checks", nlohmann::json::array())) {
-            if (c.value("passed", true)) continue;
-            const auto advice = capture::retake_advice(c.value("name", ""), c.value("value", 0.0), c.value("limit", 0.0));
+        const auto* verdict = std::get_if<capture::QualityVerdict>(&e.detail);
+        for (const auto& c : verdict ? verdict->checks : std::vector<processing::QualityCheck>{}) {
+            if (c.passed) continue;
+            const auto advice = capture::retake_advice(c.name, c.value, c.limit);
             if (advice.english.empty()) continue;
             en.push_back(advice.english);
             pt.push_back(advice.portuguese);

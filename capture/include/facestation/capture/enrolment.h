@@ -9,7 +9,6 @@
 #pragma once
 
 #include <filesystem>
-#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -110,9 +109,10 @@ public:
     void redo(const std::string& pose);
     void abort();
 
-    // Serialisation: everything needed to resume. from_json throws Error(kCorrupt) for a malformed state.
-    nlohmann::json to_json() const;
-    static Enrolment from_json(const nlohmann::json& state);
+    // Serialisation: everything needed to resume, as JSON text (indent: spaces per level; -1: one
+    // line). from_json throws Error(kCorrupt) for text that is not JSON or not an enrolment state.
+    std::string to_json(int indent = -1) const;
+    static Enrolment from_json(const std::string& state);
 
     // Persistence as an atomically written JSON file (temp + fsync + rename): a crash leaves the last
     // complete state. load throws Error(kNotFound) or Error(kCorrupt).
@@ -120,6 +120,7 @@ public:
     static Enrolment load(const std::filesystem::path& path);
 
 private:
+    friend struct EnrolmentJson;  // the JSON form (enrolment.cpp)
     void require(EnrolmentStep expected, const char* action) const;
     void advance();  // to the first pending pose, or processing queued when none is left
 

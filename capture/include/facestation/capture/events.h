@@ -1,15 +1,21 @@
-// What the station tells the people in front of it (issue 6, item 4): structured events (a prompt, a
-// countdown tick, progress of a long step, a quality verdict, an operator decision, an error, landmarks
-// that need review) emitted
-// to any number of sinks. The console (`facestation enrol`) prints them, the web UI streams them, the
-// simulated person listens to the prompts, and tests record them.
+// What the station tells the people in front of it: structured events (a prompt, a countdown tick,
+// progress of a long step, a quality verdict, an operator decision, an error, landmarks that need
+// review) emitted to any number of sinks. The console (`facestation enrol`) prints them, the web UI
+// streams them, the simulated person listens to the prompts, and tests record them. An event's detail
+// is typed (EventDetail); its JSON form is made where events are written (ui's event_json.h).
 #pragma once
 
+#include <cstddef>
+#include <cstdint>
 #include <functional>
 #include <mutex>
-#include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
+#include <variant>
 #include <vector>
+
+#include "facestation/capture/enrolment.h"
+#include "facestation/processing/capture_quality.h"
 
 namespace facestation::capture {
 
@@ -26,6 +32,48 @@ enum class EventKind {
 };
 std::string_view event_kind_name(EventKind kind);  // "state", "prompt", ...
 
+// kProgress "landmarks" at the start of an enrolment: who places the landmarks.
+struct LandmarkPlacement {
+    bool automatic = false;
+    std::int64_t model = 0;     // automatic: the landmarks model's id, name and training subjects
+    std::string name;
+    std::size_t subjects = 0;
+};
+
+// kError "resume": the acknowledged poses the catalogue lost, taken again.
+struct LostPoses {
+    std::vector<std::string> poses;
+};
+
+// kLandmarkReview: an automatic fit that is unsure (or failed: `fallback`) and who reviews it.
+struct LandmarkReviewRequest {
+    std::string reviewer;              // "operator" (now) or "later"
+    bool fallback = false;             // the fit failed (no face found): the operator places the landmarks
+    std::vector<std::string> reasons;
+    // Not for a fallback:
+    double overall_confidence = 0.0;   // [0, 1]
+    std::vector<double> confidence;    // per landmark, [0, 1]
+    std::int64_t model = 0;            // the landmarks model that made the fit
+    Prompt prompt;                     // what the screen asks (English, Portuguese)
+};
+
+// kQuality: the capture stored and every check's result.
+struct QualityVerdict {
+    std::int64_t capture = 0;
+    std::vector<processing::QualityCheck> checks;
+};
+
+// kProcessing: the job and its subject; when it ended, how long the pipeline took.
+struct JobProgress {
+    std::int64_t job = 0;
+    std::int64_t subject = 0;
+    std::optional<double> total_ms;
+};
+
+// What an event carries beyond its common fields; which one goes with which kind is said above each
+// type (kPrompt: the Prompt).
+using EventDetail = std::variant<std::monostate, Prompt, LandmarkPlacement, LostPoses, LandmarkReviewRequest, QualityVerdict, JobProgress>;
+
 struct Event {
     explicit Event(EventKind k = EventKind::kState) : kind(k) {}
 
@@ -37,10 +85,8 @@ struct Event {
     int seconds = 0;       // kCountdown
     bool passed = false;   // kQuality
     std::string message;   // human-readable, one line
-    nlohmann::json detail = nlohmann::json::object();  // the rest (prompt texts, quality figures, ...)
+    EventDetail detail;    // the rest (prompt texts, quality figures, ...)
 };
-
-nlohmann::json to_json(const Event& event);
 
 using EventSink = std::function<void(const Event&)>;
 

@@ -137,8 +137,6 @@ private:
     void emit_state();
     void reconcile_with_catalogue(std::int64_t last_known_capture);
     void lock_state();
-    // Poses of the saved state whose capture the catalogue lacks: reset in `state` to be taken again.
-    std::vector<std::string> find_lost_poses(nlohmann::json& state);
     void check_devices();
     void choose_landmark_model();
     // The landmarks of the scan just taken: the model's fit (fit_set gets its set), corrected by the
