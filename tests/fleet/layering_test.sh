@@ -44,5 +44,11 @@ cites=$(grep -rn --include='*.h' --include='*.cpp' --include='*.hpp' --include='
 if [ -n "$cites" ]; then
   echo "a comment cites an issue number or the reference file outside the repository:"; echo "$cites"; status=1
 fi
+# JSON is spoken at the edges (storage's files and tables, the fleet, ui): core's and capture's public
+# headers hold typed values only (capture::Event's detail, Enrolment's state as text).
+json_pub=$(grep -rn --include='*.h' --include='*.hpp' '#include [<"]nlohmann/' "$root/core/include" "$root/capture/include")
+if [ -n "$json_pub" ]; then
+  echo "a public header of core or capture includes nlohmann::json:"; echo "$json_pub"; status=1
+fi
 [ $status -eq 0 ] && echo "fleet layering: ok"
 exit $status
