@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "animation_truth.h"
+#include "expect_invalid.h"
 #include "facestation/core/error.h"
 #include "facestation/processing/animation.h"
 #include "facestation/processing/caricature.h"
@@ -16,20 +17,9 @@ using namespace facestation;
 using namespace facestation::processing;
 using facestation::testing::make_subject;
 using facestation::testing::moved;
+using facestation::testing::expect_invalid;
 
 namespace {
-
-// Expects Error(kInvalidArgument) whose message contains `needle`.
-template <typename F>
-void expect_invalid(F&& f, const std::string& needle) {
-    try {
-        f();
-        ADD_FAILURE() << "no error; expected one mentioning '" << needle << "'";
-    } catch (const Error& e) {
-        EXPECT_EQ(e.code(), ErrorCode::kInvalidArgument) << e.what();
-        EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << "message: " << e.what();
-    }
-}
 
 double max_abs(const Positions& A) { return A.cwiseAbs().maxCoeff(); }
 

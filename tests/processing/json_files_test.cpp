@@ -6,6 +6,7 @@
 #include <functional>
 #include <nlohmann/json.hpp>
 
+#include "expect_invalid.h"
 #include "facestation/core/error.h"
 #include "facestation/processing/animation.h"
 #include "facestation/processing/base_face.h"
@@ -13,20 +14,9 @@
 
 using namespace facestation;
 using namespace facestation::processing;
+using facestation::testing::expect_invalid;
 
 namespace {
-
-// Expects Error(kInvalidArgument) whose message contains `needle`.
-template <typename F>
-void expect_invalid(F&& f, const std::string& needle) {
-    try {
-        f();
-        ADD_FAILURE() << "no error; expected one mentioning '" << needle << "'";
-    } catch (const Error& e) {
-        EXPECT_EQ(e.code(), ErrorCode::kInvalidArgument) << e.what();
-        EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << "message: " << e.what();
-    }
-}
 
 // 48 landmarks spread over a 70 x 50 mm patch with some depth: a plausible, non-degenerate set.
 LandmarkPositions spread_landmarks() {
