@@ -33,23 +33,6 @@ void sleep_scaled(double seconds, double time_scale) {
     if (seconds * time_scale > 0.0) std::this_thread::sleep_for(std::chrono::duration<double>(seconds * time_scale));
 }
 
-RangeImage range_of(const drivers::RangeGrid& grid) {
-    RangeImage r;
-    r.width = grid.width;
-    r.height = grid.height;
-    r.xyz = grid.xyz;
-    r.valid = grid.valid;
-    return r;
-}
-
-ColourImage colour_of(const drivers::RgbImage& image) {
-    ColourImage c;
-    c.width = image.width;
-    c.height = image.height;
-    c.rgb = image.rgb;
-    return c;
-}
-
 ColourImage colour_of(const drivers::CameraFrame& frame) {
     ColourImage c;
     c.width = frame.width;
@@ -485,12 +468,12 @@ void EnrolmentStation::capture_current_pose() {
         if (p.state != drivers::ScannerState::kScanning) break;
         sleep_scaled(0.25, options_.time_scale);
     }
-    const drivers::ScanImages images = devices_.scanner->fetch();
+    drivers::ScanImages images = devices_.scanner->fetch();
     const drivers::CameraFrame photo = devices_.camera->grab(2000);
     devices_.lights->set_levels(options_.idle_levels, options_.fade_s);
 
     // Judge it while the person is still seated.
-    processing::PoseScan scan{pose, range_of(images.range), colour_of(images.colour), {}};
+    processing::PoseScan scan{pose, std::move(images.range), std::move(images.colour), {}};
     processing::ScanMesh raw = mesh_from_range_image(scan.range, &*scan.colour, options_.pipeline.mesh);
     if (observer_) observer_(pose, attempt, raw);
     std::optional<storage::LandmarkSet> fit_set;  // the automatic fit, stored before any correction

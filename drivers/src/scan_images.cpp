@@ -1,8 +1,6 @@
 // Names and sizes of the scanner value types.
 #include "facestation/drivers/scan_images.h"
 
-#include <algorithm>
-
 namespace facestation::drivers {
 
 std::string_view lens_name(ScannerLens lens) {
@@ -24,10 +22,6 @@ std::optional<ScanMode> parse_scan_mode(std::string_view name) {
 
 int range_width(ScanMode mode) { return mode == ScanMode::kFine ? 640 : 320; }
 int range_height(ScanMode mode) { return mode == ScanMode::kFine ? 480 : 240; }
-
-std::size_t RangeGrid::valid_count() const {
-    return static_cast<std::size_t>(std::count_if(valid.begin(), valid.end(), [](std::uint8_t v) { return v != 0; }));
-}
 
 std::size_t ScanImages::payload_bytes() const {
     return range.xyz.size() * sizeof(float) + range.valid.size() + colour.rgb.size();

@@ -52,7 +52,7 @@ double lamp_light(const std::vector<double>& levels, const Eigen::Vector3d& p, c
     return light;
 }
 
-void put_rgb(RgbImage& img, std::size_t pixel, double light, const Eigen::Vector3d& albedo) {
+void put_rgb(ColourImage& img, std::size_t pixel, double light, const Eigen::Vector3d& albedo) {
     for (int c = 0; c < 3; ++c)
         img.rgb[3 * pixel + static_cast<std::size_t>(c)] =
             static_cast<std::uint8_t>(std::clamp(255.0 * albedo[c] * light, 0.0, 255.0));
@@ -234,13 +234,8 @@ sim::ScannerOptions scanner_options(const FrameRequest& request) {
 
 ScanImages images_of(const sim::PersonScan& scan) {
     ScanImages s;
-    s.range.width = scan.scan.scan.range.width;
-    s.range.height = scan.scan.scan.range.height;
-    s.range.xyz = scan.scan.scan.range.xyz;
-    s.range.valid = scan.scan.scan.range.valid;
-    s.colour.width = scan.scan.scan.colour.width;
-    s.colour.height = scan.scan.scan.colour.height;
-    s.colour.rgb = scan.scan.scan.colour.rgb;
+    s.range = scan.scan.scan.range;
+    s.colour = scan.scan.scan.colour;
     return s;
 }
 

@@ -1,5 +1,5 @@
-// What a range scanner hands to the host: an organized range image and the registered colour image,
-// plus the scanner's configuration and identity. Plain value types, shared by every scanner backend
+// What a range scanner hands to the host: an organized range image and the registered colour image
+// (core's RangeImage and ColourImage), plus the scanner's configuration and identity. Plain value types, shared by every scanner backend
 // (hardware, simulated, replayed) and by the wire protocol (scanner_protocol.h), so that capture never
 // sees which backend produced a scan.
 //
@@ -13,6 +13,8 @@
 #include <string_view>
 #include <optional>
 #include <vector>
+
+#include "facestation/core/range_image.h"
 
 namespace facestation::drivers {
 
@@ -41,27 +43,10 @@ struct ScannerIdentity {
     std::string firmware;  // "1.4.0"
 };
 
-// width x height samples; xyz is width x height x 3 float (mm, scanner frame), 0 where invalid;
-// valid is width x height, 1 = measured.
-struct RangeGrid {
-    int width = 0;
-    int height = 0;
-    std::vector<float> xyz;
-    std::vector<std::uint8_t> valid;
-
-    std::size_t valid_count() const;
-};
-
-// width x height x 3 bytes, row-major RGB, row 0 at the top.
-struct RgbImage {
-    int width = 0;
-    int height = 0;
-    std::vector<std::uint8_t> rgb;
-};
-
+// Core's image types (range_image.h), so that a scan reaches processing and storage as it came.
 struct ScanImages {
-    RangeGrid range;
-    RgbImage colour;
+    RangeImage range;    // xyz in mm, scanner frame, 0 where invalid; valid: 1 = measured
+    ColourImage colour;  // row-major RGB, row 0 at the top
 
     // Bytes of image data (what the scan is for): xyz + validity + colour.
     std::size_t payload_bytes() const;
