@@ -21,7 +21,7 @@ constexpr double kPi = 3.14159265358979323846;
 struct RefinementPlan {
     struct Step {
         SubdivisionStencil stencil;
-        std::vector<char> on_boundary;  // per vertex after the step
+        std::vector<char> on_boundary;  // per vertex after the step: 0 interior, 1 outer contour, 2 mouth opening
         Eigen::Matrix<int, Eigen::Dynamic, 2, Eigen::RowMajor> edges;
     };
     std::vector<SubdivisionScheme> schedule;
@@ -45,8 +45,21 @@ const RefinementPlan& refinement_plan(const std::vector<SubdivisionScheme>& sche
         nv = step.stencil.S.rows();
         step.on_boundary.assign(static_cast<std::size_t>(nv), 0);
         const auto B = boundary_edges(F);
-        for (Eigen::Index e = 0; e < B.rows(); ++e)
+        std::vector<std::vector<int>> along(static_cast<std::size_t>(nv));
+        for (Eigen::Index e = 0; e < B.rows(); ++e) {
             step.on_boundary[static_cast<std::size_t>(B(e, 0))] = step.on_boundary[static_cast<std::size_t>(B(e, 1))] = 1;
+            along[static_cast<std::size_t>(B(e, 0))].push_back(B(e, 1));
+            along[static_cast<std::size_t>(B(e, 1))].push_back(B(e, 0));
+        }
+        // The mouth opening: the boundary loop through the inner lip corner (old vertices keep their ids).
+        std::vector<int> stack{*base_face().index_of("lip_inner_corner_r")};
+        while (!stack.empty()) {
+            const auto v = static_cast<std::size_t>(stack.back());
+            stack.pop_back();
+            if (step.on_boundary[v] != 1) continue;
+            step.on_boundary[v] = 2;
+            stack.insert(stack.end(), along[v].begin(), along[v].end());
+        }
         step.edges = unique_edges(F);
         plan->steps.push_back(std::move(step));
     }
@@ -69,8 +82,9 @@ Eigen::VectorXd mean_incident_edge_length(const Positions& V, const Eigen::Matri
 }
 
 // Projects the vertices listed in `which` along their normals; returns the level report.
-// Vertices on the two boundary loops go to the closest point instead: their normal averages only one
-// side of the fan, and along the mouth opening a line along it passes through the gap between the lips.
+// Vertices on the mouth opening go to the closest point instead: their normal averages only one side of
+// the fan, and a line along it passes through the gap between the lips. The outer contour's do too
+// unless options.contour_along_normal.
 // `step_moves` holds, per vertex, how far the step's smoothing moved it off the surface it was on
 // (zero for new vertices): the line must reach at least that far back.
 LevelReport project(const SurfaceQuery& scan, Positions& V, const RefinementPlan::Step& step, const std::vector<int>& which,
@@ -89,7 +103,8 @@ LevelReport project(const SurfaceQuery& scan, Positions& V, const RefinementPlan
         const double bound = std::max({options.min_ray_bound_mm, options.ray_bound_factor * scale(v),
                                        options.smoothing_bound_factor * step_moves(v)});
         std::optional<SurfacePoint> hit;
-        if (on_boundary[static_cast<std::size_t>(v)]) {
+        const char loop = on_boundary[static_cast<std::size_t>(v)];
+        if (loop == 2 || (loop == 1 && !options.contour_along_normal)) {
             hit = scan.closest_point(p, bound);
             if (hit) {
                 fallback[static_cast<std::size_t>(v)] = 0;
@@ -109,7 +124,7 @@ LevelReport project(const SurfaceQuery& scan, Positions& V, const RefinementPlan
             // Only a nearby closest point is taken: across a larger hole it would pull every vertex over
             // the hole onto the rim; there the subdivided position (a smooth fill) is kept instead.
             fell_back = true;
-            hit = scan.closest_point(p, options.fallback_radius_factor * scale(v));
+            if (options.fallback_radius_factor > 0.0) hit = scan.closest_point(p, options.fallback_radius_factor * scale(v));
         }
         fallback[static_cast<std::size_t>(v)] = fell_back ? 1 : 0;
         if (fell_back) ++report.fallbacks;
@@ -155,9 +170,20 @@ CorrespondenceResult correspond(const SurfaceQuery& scan, const Positions& landm
         }
         agreement += cp->normal.dot(base_normals.row(i).transpose());
         snapped.push_back(d);
-        V.row(i) = cp->point.transpose();
+        if (d <= options.landmark_snap_mm) V.row(i) = cp->point.transpose();
     }
     const double orientation = agreement >= 0.0 ? 1.0 : -1.0;
+    // A landmark off the surface moves along the base normal onto it; over a hole it stays (flagged).
+    const double min_cos = std::cos(options.max_normal_angle_deg * kPi / 180.0);
+    for (int i = 0; i < BaseFace::kLandmarkCount; ++i) {
+        if (snapped[static_cast<std::size_t>(i)] <= options.landmark_snap_mm) continue;
+        const Eigen::Vector3d p = V.row(i).transpose(), n = base_normals.row(i).transpose();
+        const auto hit = n.squaredNorm() > 0.5 ? scan.nearest_hit_on_line(p, n, std::max(options.min_ray_bound_mm, 2.0),
+                                                                          [&](const SurfacePoint& s) { return orientation * s.normal.dot(n) >= min_cos; })
+                                               : std::nullopt;
+        if (hit) V.row(i) = hit->point.transpose();
+        else result.fallback[static_cast<std::size_t>(i)] = 1;
+    }
     LevelReport level0;
     level0.level = 0;
     level0.vertices = static_cast<int>(V.rows());

@@ -101,6 +101,15 @@ nlohmann::json mesh_quality_json(const std::vector<PoseFigures>& poses, const st
 
 }  // namespace
 
+AlignmentError alignment_error(const ScanTruthRecord& neutral, const ScanTruthRecord& expression, const Eigen::Isometry3d& alignment,
+                               const Eigen::Vector3d& tip) {
+    // The true rigid motion from the expression scan's frame to the neutral's, at mid-sweep.
+    const Eigen::Isometry3d truth = neutral.camera.pose_at_row(0.5 * neutral.camera.height) *
+                                    expression.camera.pose_at_row(0.5 * expression.camera.height).inverse();
+    const Eigen::Isometry3d error = alignment * truth.inverse();
+    return {processing::rotation_angle_deg(error), (error * tip - tip).norm()};
+}
+
 EnrolmentEvaluation evaluate_enrolment(const processing::FaceModel& model, const std::vector<SubjectEvalInput>& subjects) {
     EnrolmentEvaluation out;
     const int nose = *processing::base_face().index_of("nose_tip");
@@ -129,16 +138,13 @@ EnrolmentEvaluation evaluate_enrolment(const processing::FaceModel& model, const
             f.correspondence_per_region = corr.per_region;
             out.correspondence_errors_mm.insert(out.correspondence_errors_mm.end(), corr.error_mm.begin(), corr.error_mm.end());
             out.correspondence_regions.insert(out.correspondence_regions.end(), corr.region.begin(), corr.region.end());
-            // The true rigid motion from the expression scan's frame to the neutral's, at mid-sweep.
-            const Eigen::Isometry3d truth = s.neutral_truth.camera.pose_at_row(0.5 * s.neutral_truth.camera.height) *
-                                            p.truth.camera.pose_at_row(0.5 * p.truth.camera.height).inverse();
             const Eigen::Vector3d tip = s.neutral_corresponded.row(nose).transpose();
-            const Eigen::Isometry3d error = p.alignment * truth.inverse();
-            f.rotation_deg = processing::rotation_angle_deg(error);
-            f.translation_mm = (error * tip - tip).norm();
-            const Eigen::Isometry3d whole = p.whole_face_alignment * truth.inverse();
-            f.whole_face_rotation_deg = processing::rotation_angle_deg(whole);
-            f.whole_face_translation_mm = (whole * tip - tip).norm();
+            const AlignmentError stored = alignment_error(s.neutral_truth, p.truth, p.alignment, tip);
+            f.rotation_deg = stored.rotation_deg;
+            f.translation_mm = stored.translation_mm;
+            const AlignmentError whole = alignment_error(s.neutral_truth, p.truth, p.whole_face_alignment, tip);
+            f.whole_face_rotation_deg = whole.rotation_deg;
+            f.whole_face_translation_mm = whole.translation_mm;
             const Positions& D = truths[k].true_displacement;
             f.matrix_rms_mm = std::sqrt((p.displacement - D).rowwise().squaredNorm().mean());
             const Positions naive = p.corresponded - s.neutral_corresponded;

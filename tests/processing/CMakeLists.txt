@@ -3,6 +3,8 @@ facestation_test(processing_tests
   face_model_test.cpp
   subdivision_test.cpp
   correspondence_test.cpp
+  correspondence_reference_test.cpp
+  eval_correspondence_cli_test.cpp
   correspond_cli_test.cpp
   alignment_test.cpp
   scan_mesh_test.cpp

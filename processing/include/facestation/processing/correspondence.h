@@ -27,13 +27,28 @@ struct CorrespondenceOptions {
     // (exact landmarks): factor 1.5 gives a nose error of 1.2 mm mean, 4.0 gave 4.4 mm.
     double ray_bound_factor = 1.5;
     double smoothing_bound_factor = 2.0;
-    double min_ray_bound_mm = 1.0;
+    double min_ray_bound_mm = 1.0;  // also the reach of a landmark's line at level 0 (at least 2 mm)
     // A hit whose surface normal turns more than this from the vertex normal is not the same sheet
     // of surface (a nostril wall, the far side of a fold) and is skipped.
     double max_normal_angle_deg = 70.0;
-    // Where the line misses, the closest scan point is used if it lies within this many local edge
-    // lengths; otherwise the vertex keeps its subdivided position. Either way it is flagged.
-    double fallback_radius_factor = 1.0;
+    // Where the line misses (a hole), the closest scan point is used if it lies within this many local
+    // edge lengths; otherwise the vertex keeps its subdivided position. Either way it is flagged. 0:
+    // always the subdivided position. A closest point on the hole's rim pulls the vertex sideways, by a
+    // different amount in each scan; in the reference conditions (processing/README.md) 1.0 gave
+    // 0.925 mm mean, 0 gave 0.855 (nose 1.08 -> 0.77, brows 0.89 -> 0.73).
+    double fallback_radius_factor = 0.0;
+    // The outer contour's vertices project along their normals like the interior's (a miss keeps the
+    // subdivided position); the mouth opening's go to the closest point (a line along their one-sided
+    // normal passes through the gap between the lips). false: both loops to the closest point, which
+    // pulls a contour vertex beyond the scan's edge onto the edge (jaw 0.87 against 0.75 mm).
+    bool contour_along_normal = true;
+    // Level 0: a landmark within this distance of the scan goes to its closest point (a click lands on
+    // the surface); one farther off moves along the base mesh's normal onto the scan within
+    // min_ray_bound_mm, and one whose line misses stays where it was placed, flagged: it lies over a
+    // hole (brows, whose hair the laser does not see; lid margins; the jaw beyond the scan's edge), and
+    // the hole's rim is not where it is. Snapping every landmark to the closest point put the brows
+    // 1.40 mm off in the reference conditions, against 0.89 this way.
+    double landmark_snap_mm = 0.5;
     // A landmark farther than this from the scan is a placement error, not clicking noise.
     double max_landmark_distance_mm = 5.0;
 };

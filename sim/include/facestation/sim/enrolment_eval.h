@@ -69,6 +69,15 @@ struct EnrolmentEvaluation {
     nlohmann::json to_json() const;
 };
 
+// How far a stored alignment (expression scan frame -> neutral scan frame) is from the true rigid motion
+// between the two scans at mid-sweep: the angle of the residual rotation and the residual's move of
+// `tip` (a point of the neutral, mm; evaluations use the nose tip).
+struct AlignmentError {
+    double rotation_deg = 0.0, translation_mm = 0.0;
+};
+AlignmentError alignment_error(const ScanTruthRecord& neutral, const ScanTruthRecord& expression, const Eigen::Isometry3d& alignment,
+                               const Eigen::Vector3d& tip);
+
 // Throws Error(kInvalidArgument) for inconsistent sizes.
 EnrolmentEvaluation evaluate_enrolment(const processing::FaceModel& model, const std::vector<SubjectEvalInput>& subjects);
 
