@@ -23,7 +23,7 @@ inline const sim::ScannerOptions& landmark_test_scanner() {
 }
 
 inline storage::SubjectId store_landmark_training_person(storage::Catalogue& c, const processing::FaceModel& model, std::uint64_t seed,
-                                                         const std::vector<sim::Pose>& poses,
+                                                         const std::vector<Pose>& poses,
                                                          storage::LandmarkSource source = storage::LandmarkSource::kSimulated,
                                                          storage::LandmarkReview review = storage::LandmarkReview::kNone) {
     Triangles F;

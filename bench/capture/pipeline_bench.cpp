@@ -22,13 +22,13 @@ const std::vector<processing::PoseScan>& person_scans() {
         const sim::Person person = sim::make_person(model, 77);
         const sim::AlbedoTexture albedo = sim::paint_albedo(model, person);
         std::vector<processing::PoseScan> out;
-        for (const sim::Pose pose : sim::kAllPoses) {
+        for (const Pose pose : sim::kAllPoses) {
             sim::ScannerOptions o;
             o.drift_speed_mm_s = 0.3;
             o.drift_rotation_deg_s = 0.06;
             const auto s = sim::scan_person(model, person, albedo, pose, 0, o);
             const auto raw = processing::mesh_from_range_image(s.scan.scan.range);
-            out.push_back({std::string(sim::pose_name(pose)), s.scan.scan.range, std::nullopt,
+            out.push_back({std::string(pose_name(pose)), s.scan.scan.range, std::nullopt,
                            sim::place_landmarks(raw.mesh, s.truth.landmarks).landmarks});
         }
         return out;

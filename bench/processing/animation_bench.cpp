@@ -34,12 +34,12 @@ const PoseBasis& basis() {
         PoseBasis out;
         out.neutral = corresponded(model, person, Eigen::VectorXd(), F);
         for (std::size_t p = 1; p < sim::kAllPoses.size(); ++p) {
-            out.names.emplace_back(sim::pose_name(sim::kAllPoses[p]));
+            out.names.emplace_back(pose_name(sim::kAllPoses[p]));
             out.displacements.push_back(corresponded(model, person, person.style.pose_weights[p], F) - out.neutral);
         }
         out.names.emplace_back("joy_2");
         out.displacements.push_back(
-            corresponded(model, person, sim::scan_variation(model, person, sim::Pose::kJoy, 1).expression_weights, F) - out.neutral);
+            corresponded(model, person, sim::scan_variation(model, person, Pose::kJoy, 1).expression_weights, F) - out.neutral);
         return out;
     }();
     return b;

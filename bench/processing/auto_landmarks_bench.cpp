@@ -23,9 +23,9 @@ const Data& data() {
         Data out;
         const auto& m = processing::default_face_model();
         out.model = processing::train_landmark_model(
-            sim::simulated_landmark_training_set(m, 42000, 10, {sim::Pose::kNeutral, sim::Pose::kJoy}, sim::photo_scanner_options(320)));
+            sim::simulated_landmark_training_set(m, 42000, 10, {Pose::kNeutral, Pose::kJoy}, sim::photo_scanner_options(320)));
         sim::ScannerOptions fine;  // the station's defaults: FINE, 640 x 480 colour
-        out.scan = sim::simulated_landmark_scan(m, 43000, sim::Pose::kNeutral, 0, fine);
+        out.scan = sim::simulated_landmark_scan(m, 43000, Pose::kNeutral, 0, fine);
         // Load dlib's predictor outside the timing.
         processing::place_landmarks_automatically(out.model, out.scan.raw, &out.scan.scan.scan.scan.colour);
         return out;

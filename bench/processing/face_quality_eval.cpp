@@ -58,9 +58,9 @@ std::optional<Person> process_person(const processing::FaceModel& model, std::ui
     for (const auto pose : sim::kAllPoses) {
         scans.push_back(sim::scan_person(model, person, albedo, pose, 0));
         sim::OperatorOptions oo;
-        oo.seed = seed * 1000 + static_cast<std::uint64_t>(pose);
+        oo.seed = seed * 1000 + sim::seed_index(pose);
         processing::PoseScan ps;
-        ps.pose = std::string(sim::pose_name(pose));
+        ps.pose = std::string(pose_name(pose));
         ps.range = scans.back().scan.scan.range;
         ps.colour = scans.back().scan.scan.colour;
         ps.landmarks = sim::place_landmarks(scans.back().scan.scan.raw, scans.back().truth.landmarks, oo).landmarks;

@@ -131,9 +131,9 @@ int main(int argc, char** argv) {
     sim::ScannerOptions train_scanner = sim::photo_scanner_options(colour_width);
     sim::ScannerOptions test_scanner = train_scanner;
     if (mode == "fine") test_scanner.mode = sim::ScanMode::kFine;
-    std::vector<sim::Pose> poses;
-    for (const auto& p : train_poses) poses.push_back(*sim::parse_pose(p));
-    const sim::Pose expression = *sim::parse_pose(test_pose);
+    std::vector<Pose> poses;
+    for (const auto& p : train_poses) poses.push_back(*parse_pose(p));
+    const Pose expression = *parse_pose(test_pose);
 
     // Held-out people: seeds far from the training seeds (1..100), drawn with more variation.
     auto t0 = std::chrono::steady_clock::now();
@@ -152,7 +152,7 @@ int main(int argc, char** argv) {
         if (colour_width < 640) ao.face_size = 512, ao.head_size = 256;
         const sim::AlbedoTexture albedo = sim::paint_albedo(face_model, person, ao);
         Held x;
-        x.neutral = sim::simulated_landmark_scan(face_model, person, albedo, sim::Pose::kNeutral, 0, test_scanner, people);
+        x.neutral = sim::simulated_landmark_scan(face_model, person, albedo, Pose::kNeutral, 0, test_scanner, people);
         x.expression = sim::simulated_landmark_scan(face_model, person, albedo, expression, 0, test_scanner, people);
         sim::OperatorOptions oo;
         oo.seed = 77 + static_cast<std::uint64_t>(h);

@@ -26,7 +26,7 @@ const Pair& pair() {
         const auto& model = default_face_model();
         const sim::Person person = sim::make_person(model, 2);
         const sim::AlbedoTexture albedo = sim::paint_albedo(model, person);
-        Pair out{sim::scan_person(model, person, albedo, sim::Pose::kNeutral, 0), sim::scan_person(model, person, albedo, sim::Pose::kJoy, 0),
+        Pair out{sim::scan_person(model, person, albedo, Pose::kNeutral, 0), sim::scan_person(model, person, albedo, Pose::kJoy, 0),
                  {}, {}};
         CorrespondenceOptions o;
         o.max_landmark_distance_mm = 15.0;  // the true jaw landmarks can lie just off the scan

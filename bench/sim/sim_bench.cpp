@@ -33,7 +33,7 @@ void scan(benchmark::State& state, int threads, sim::ScanMode mode) {
     o.mode = mode;
     std::size_t vertices = 0;
     for (auto _ : state) {
-        const auto s = sim::scan_person(model, f.person, f.albedo, sim::Pose::kJoy, 0, o);
+        const auto s = sim::scan_person(model, f.person, f.albedo, Pose::kJoy, 0, o);
         vertices = static_cast<std::size_t>(s.scan.scan.raw.V.rows());
         benchmark::DoNotOptimize(vertices);
     }

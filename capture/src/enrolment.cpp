@@ -17,22 +17,23 @@ namespace {
 const std::map<std::string, Prompt>& prompts() {
     static const std::map<std::string, Prompt> table = [] {
         std::map<std::string, Prompt> t;
-        auto add = [&t](const char* pose, const char* en, const char* pt) {
-            t[pose] = Prompt{pose, en, pt, std::string("pose/") + pose};
+        auto add = [&t](Pose p, const char* en, const char* pt) {
+            const std::string pose(pose_name(p));
+            t[pose] = Prompt{pose, en, pt, "pose/" + pose};
         };
-        add("neutral", "Relax your face and look straight at the scanner.", "Relaxe o rosto e olhe diretamente para o scanner.");
-        add("joy", "Smile broadly, as if you just heard good news.", "Sorria abertamente, como se tivesse acabado de receber uma boa notícia.");
-        add("sadness", "Look sad: lower the corners of your mouth and raise the inner ends of your brows.",
+        add(Pose::kNeutral, "Relax your face and look straight at the scanner.", "Relaxe o rosto e olhe diretamente para o scanner.");
+        add(Pose::kJoy, "Smile broadly, as if you just heard good news.", "Sorria abertamente, como se tivesse acabado de receber uma boa notícia.");
+        add(Pose::kSadness, "Look sad: lower the corners of your mouth and raise the inner ends of your brows.",
             "Faça uma expressão triste: abaixe os cantos da boca e levante o início das sobrancelhas.");
-        add("fear", "Look afraid: raise your brows, open your eyes wide and stretch your lips.",
+        add(Pose::kFear, "Look afraid: raise your brows, open your eyes wide and stretch your lips.",
             "Faça uma expressão de medo: levante as sobrancelhas, arregale os olhos e estique os lábios.");
-        add("anger", "Look angry: lower and draw your brows together and press your lips.",
+        add(Pose::kAnger, "Look angry: lower and draw your brows together and press your lips.",
             "Faça uma expressão de raiva: abaixe e junte as sobrancelhas e aperte os lábios.");
-        add("surprise", "Look surprised: raise your brows and let your jaw drop.",
+        add(Pose::kSurprise, "Look surprised: raise your brows and let your jaw drop.",
             "Faça uma expressão de surpresa: levante as sobrancelhas e deixe o queixo cair.");
-        add("disgust", "Look disgusted: wrinkle your nose and raise your upper lip.",
+        add(Pose::kDisgust, "Look disgusted: wrinkle your nose and raise your upper lip.",
             "Faça uma expressão de nojo: franza o nariz e levante o lábio superior.");
-        add("eyes_closed", "Close your eyes gently and keep still.", "Feche os olhos suavemente e fique parado.");
+        add(Pose::kEyesClosed, "Close your eyes gently and keep still.", "Feche os olhos suavemente e fique parado.");
         return t;
     }();
     return table;

@@ -5,6 +5,7 @@
 #include <map>
 
 #include "facestation/core/error.h"
+#include "facestation/core/pose.h"
 #include "facestation/processing/base_face.h"
 #include "facestation/processing/correspondence.h"
 
@@ -60,17 +61,17 @@ LandmarkTrainingSet landmark_training_set(const storage::Catalogue& catalogue, c
                                       " vertices, not " + std::to_string(vertices));
                 continue;
             }
-            has_neutral = has_neutral || pose == "neutral";
+            has_neutral = has_neutral || is_neutral(pose);
             faces.push_back({s.pseudonym, pose, mesh->V});
         }
         if (!has_neutral) {
             // Say it once: the neutral's own reason is listed already when it was there but unusable.
-            if (newest.count("neutral") == 0) out.skipped.push_back(s.pseudonym + ": no accepted neutral with a corresponded mesh");
+            if (newest.count(std::string(kNeutralPoseName)) == 0) out.skipped.push_back(s.pseudonym + ": no accepted neutral with a corresponded mesh");
             if (!faces.empty()) out.skipped.push_back(s.pseudonym + ": " + std::to_string(faces.size()) + " expression(s) left out with the neutral");
             continue;
         }
         // The neutral first: the expression space is measured from it.
-        std::stable_partition(faces.begin(), faces.end(), [](const auto& f) { return f.pose == "neutral"; });
+        std::stable_partition(faces.begin(), faces.end(), [](const auto& f) { return is_neutral(f.pose); });
         if (progress) progress("read " + s.pseudonym + " (" + std::to_string(faces.size()) + " poses)");
         for (auto& f : faces) out.faces.push_back(std::move(f));
         out.subjects.push_back(s.id);

@@ -19,6 +19,7 @@
 #include "facestation/core/error.h"
 #include "facestation/core/file_read.h"
 #include "facestation/core/image_io.h"
+#include "facestation/core/pose.h"
 #include "facestation/core/range_image_io.h"
 #include "facestation/processing/base_face.h"
 #include "facestation/storage/capture_files.h"
@@ -352,11 +353,11 @@ void EnrolmentStation::check_devices() {
 const processing::CorrespondedScan* EnrolmentStation::neutral() {
     if (neutral_) return &*neutral_;
     for (const auto& p : enrolment_.poses())
-        if (p.pose == "neutral" && p.status == PoseStatus::kAccepted && !p.capture_id.empty()) {
+        if (is_neutral(p.pose) && p.status == PoseStatus::kAccepted && !p.capture_id.empty()) {
             const auto capture = catalogue_.capture(storage::CaptureId(std::stoll(p.capture_id)));
             const auto sets = catalogue_.landmarks(capture.id);
             if (sets.empty()) return nullptr;
-            processing::PoseScan scan{"neutral", capture_range_image(catalogue_, capture), std::nullopt, sets.back().positions};
+            processing::PoseScan scan{std::string(kNeutralPoseName), capture_range_image(catalogue_, capture), std::nullopt, sets.back().positions};
             neutral_ = processing::correspond_scan(scan, options_.pipeline);
             return &*neutral_;
         }
@@ -502,7 +503,7 @@ void EnrolmentStation::capture_current_pose() {
     }
     processing::CorrespondedScan corresponded = std::move(*corresponded_or);
     processing::QualityReport quality = corresponded.quality;
-    if (pose != "neutral") {
+    if (!is_neutral(pose)) {
         if (const auto* n = neutral()) {
             const auto related = processing::relate_to_neutral(corresponded, *n, options_.pipeline);
             quality.merge(related.quality);
@@ -546,7 +547,7 @@ void EnrolmentStation::capture_current_pose() {
         ++summary_.retakes;
         summary_.rejection_reasons.push_back(pose + " #" + std::to_string(attempt) + ": " + quality.reasons());
     }
-    if (pose == "neutral" && passed) neutral_ = std::move(corresponded);
+    if (is_neutral(pose) && passed) neutral_ = std::move(corresponded);
 
     enrolment_.capture_assessed(passed, quality.reasons(), capture_key(id));
     save();
@@ -584,7 +585,7 @@ StationSummary EnrolmentStation::run() {
                 case OperatorDecision::kAcceptAnyway:
                     enrolment_.accept_anyway(record.capture_id);
                     e.message = "operator accepted " + record.pose + " anyway";
-                    if (record.pose == "neutral") neutral_.reset();
+                    if (is_neutral(record.pose)) neutral_.reset();
                     catalogue_.set_capture_verdict(storage::CaptureId(std::stoll(record.capture_id)), storage::CaptureVerdict::kAccepted,
                                                    "accepted by the operator: " + record.rejections.back());
                     break;
@@ -607,7 +608,7 @@ StationSummary EnrolmentStation::run() {
             continue;
         }
         capture_current_pose();
-        if (enrolment_.step() != EnrolmentStep::kPose || enrolment_.current().pose != "neutral") emit_state();
+        if (enrolment_.step() != EnrolmentStep::kPose || !is_neutral(enrolment_.current().pose)) emit_state();
     }
     bool session_open = false;
     for (const auto& s : catalogue_.sessions(subject_))

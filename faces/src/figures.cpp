@@ -66,7 +66,7 @@ nlohmann::json write_fig3(const Face& face, const fs::path& heat_out, const fs::
     write_png(heat_out, tile_grid(tiles, 4));
 
     std::size_t k = 0;
-    const auto joy = std::find(b.names.begin(), b.names.end(), "joy");
+    const auto joy = std::find(b.names.begin(), b.names.end(), pose_name(Pose::kJoy));
     if (joy != b.names.end()) k = static_cast<std::size_t>(joy - b.names.begin());
     // Vertices that move more than 1 mm, thinned to every 16th so the vectors stay readable.
     processing::LineSegments lines;
@@ -85,7 +85,7 @@ nlohmann::json write_fig3(const Face& face, const fs::path& heat_out, const fs::
     return {{"heatmaps", {{"file", heat_out.filename().string()}, {"subject", face.subject.pseudonym}, {"poses", b.names},
                           {"columns", 4}, {"scale_mm", {0.0, max_mm}}, {"colour_map", "turbo (blue 0 mm, red max)"}}},
             {"vectors", {{"file", vectors_out.filename().string()}, {"pose", b.names[k]}, {"vectors", chosen.size()},
-                         {"drawn_on", "neutral"}, {"min_length_mm", 1.0}, {"every_nth_vertex", 16}}}};
+                         {"drawn_on", kNeutralPoseName}, {"min_length_mm", 1.0}, {"every_nth_vertex", 16}}}};
 }
 
 // Fig. 5: the first subject's expressions (top row) transferred to two others from their neutrals.
@@ -113,7 +113,7 @@ nlohmann::json write_fig5(const Face& source, const std::vector<const Face*>& ta
                         {"box_scale", {r.scale.x(), r.scale.y(), r.scale.z()}}});
     }
     write_png(out, tile_grid(tiles, static_cast<int>(poses.size()) + 1));
-    std::vector<std::string> columns{"neutral"};
+    std::vector<std::string> columns{std::string(kNeutralPoseName)};
     columns.insert(columns.end(), poses.begin(), poses.end());
     return {{"file", out.filename().string()}, {"rows", rows}, {"columns", columns}};
 }
@@ -165,13 +165,14 @@ void write_animation_outputs(const fs::path& data_dir, const fs::path& out_dir) 
 
     // 3 s: rest -> joy -> surprise -> rest, eased, at 30 fps.
     const auto has = [&](const std::string& p) { return std::find(first.basis.names.begin(), first.basis.names.end(), p) != first.basis.names.end(); };
-    if (has("joy") && has("surprise")) {
+    const std::string joy(pose_name(Pose::kJoy)), surprise(pose_name(Pose::kSurprise));
+    if (has(joy) && has(surprise)) {
         processing::Timeline t;
         t.curve = processing::Curve::kEaseInOut;
-        t.keys = {{0.0, {{"joy", 0.0}, {"surprise", 0.0}}},
-                  {1.0, {{"joy", 1.0}, {"surprise", 0.0}}},
-                  {2.0, {{"joy", 0.0}, {"surprise", 1.0}}},
-                  {3.0, {{"joy", 0.0}, {"surprise", 0.0}}}};
+        t.keys = {{0.0, {{joy, 0.0}, {surprise, 0.0}}},
+                  {1.0, {{joy, 1.0}, {surprise, 0.0}}},
+                  {2.0, {{joy, 0.0}, {surprise, 1.0}}},
+                  {3.0, {{joy, 0.0}, {surprise, 0.0}}}};
         const fs::path mp4 = out_dir / "animation-joy-surprise.mp4";
         Animation video;
         video.basis = first.basis;

@@ -7,6 +7,7 @@
 
 #include "facestation/core/error.h"
 #include "facestation/core/image_io.h"
+#include "facestation/core/pose.h"
 #include "facestation/processing/base_face.h"
 #include "facestation/processing/scan_mesh.h"
 #include "facestation/storage/capture_files.h"
@@ -79,7 +80,7 @@ storage::Subject store_reconstructed_subject(storage::Catalogue& catalogue, cons
         const auto session = catalogue.open_session({id, "reconstruction", "facestation reconstruct", storage::SessionMode::kOperator, std::nullopt});
         storage::NewCapture c;
         c.session = session;
-        c.pose = "neutral";
+        c.pose = std::string(kNeutralPoseName);
         c.settings_json = nlohmann::json{{"method", processing::method_name(r.method)}, {"pinhole", r.pinhole}}.dump();
         c.quality["residual_px"] = r.residual_px;
         c.verdict = storage::CaptureVerdict::kAccepted;

@@ -9,6 +9,7 @@
 #include <map>
 
 #include "facestation/core/error.h"
+#include "facestation/core/pose.h"
 #include "facestation/processing/base_face.h"
 #include "facestation/processing/face_regions.h"
 
@@ -125,7 +126,7 @@ QualityReport check_against_neutral(const std::string& pose, const Positions& di
     // shear does not. The figure is the largest difference between the thirds' mean displacements.
     // Drift towards or away from the scanner tilts the scan instead of shearing it: that is a rigid
     // motion the alignment takes out, and this check does not (and need not) see it.
-    const auto stable = least_moving_vertices(expression_of_pose(pose), 1000);
+    const auto stable = least_moving_vertices(parse_pose(pose), 1000);
     const Positions neutral = corresponded - displacement;
     double lo = 1e18, hi = -1e18;
     for (const int v : stable) {
@@ -149,15 +150,16 @@ QualityReport check_against_neutral(const std::string& pose, const Positions& di
                                  format("the parts of the face this pose should not move moved %.1f mm (limit %.1f mm): hold still during the sweep",
                                         stable_rms, o.max_stable_change_mm)));
     // The regions each pose must move (FACTS.md 5.2 prototypes).
-    static const std::map<std::string, std::vector<FaceRegion>> kExpected = {
-        {"joy", {FaceRegion::kMouth, FaceRegion::kCheeks}},
-        {"sadness", {FaceRegion::kBrows, FaceRegion::kMouth}},
-        {"fear", {FaceRegion::kBrows, FaceRegion::kMouth}},
-        {"anger", {FaceRegion::kBrows}},
-        {"surprise", {FaceRegion::kBrows, FaceRegion::kMouth, FaceRegion::kChinJaw}},
-        {"disgust", {FaceRegion::kNose, FaceRegion::kMouth}},
+    static const std::map<Pose, std::vector<FaceRegion>> kExpected = {
+        {Pose::kJoy, {FaceRegion::kMouth, FaceRegion::kCheeks}},
+        {Pose::kSadness, {FaceRegion::kBrows, FaceRegion::kMouth}},
+        {Pose::kFear, {FaceRegion::kBrows, FaceRegion::kMouth}},
+        {Pose::kAnger, {FaceRegion::kBrows}},
+        {Pose::kSurprise, {FaceRegion::kBrows, FaceRegion::kMouth, FaceRegion::kChinJaw}},
+        {Pose::kDisgust, {FaceRegion::kNose, FaceRegion::kMouth}},
     };
-    if (const auto it = kExpected.find(pose); it != kExpected.end()) {
+    const auto expression = parse_pose(pose);
+    if (const auto it = expression ? kExpected.find(*expression) : kExpected.end(); it != kExpected.end()) {
         double sum = 0.0;
         int n = 0;
         for (std::size_t v = 0; v < regions.size(); ++v)
@@ -171,14 +173,14 @@ QualityReport check_against_neutral(const std::string& pose, const Positions& di
                                      format("the face barely changed from the neutral (%.1f mm, need %.1f mm): show the expression more", change,
                                             o.min_expression_change_mm) + " (" + pose + ")"));
     }
-    if (pose == "eyes_closed") {
+    if (pose == pose_name(Pose::kEyesClosed)) {
         // Against the neutral's opening: people's open eyes differ by several millimetres.
         const auto e = lid_gaps(corresponded), n = lid_gaps(neutral);
         const double ratio = std::max(e[0] / std::max(n[0], 1e-6), e[1] / std::max(n[1], 1e-6));
         report.checks.push_back(make("eyes_closed", ratio <= o.max_closed_eye_ratio, ratio, o.max_closed_eye_ratio,
                                      format("the eyes are open (%.0f%% of the neutral's opening, limit %.0f%%): close your eyes",
                                             ratio * 100.0, o.max_closed_eye_ratio * 100.0)));
-    } else if (pose != "neutral") {
+    } else if (!is_neutral(pose)) {
         const auto e = lid_gaps(corresponded), n = lid_gaps(neutral);
         const double ratio = std::min(e[0] / std::max(n[0], 1e-6), e[1] / std::max(n[1], 1e-6));
         report.checks.push_back(make("eyes_open", ratio >= o.min_eye_opening_ratio, ratio, o.min_eye_opening_ratio,
@@ -199,12 +201,12 @@ void QualityReport::merge(const QualityReport& other) {
 QualityReport check_eyes(const std::string& pose, const Positions& corresponded, const QualityOptions& o) {
     const auto gaps = lid_gaps(corresponded);
     QualityReport report;
-    if (pose == "eyes_closed") {
+    if (pose == pose_name(Pose::kEyesClosed)) {
         const double widest = std::max(gaps[0], gaps[1]);
         report.checks.push_back(make("eyes_closed", widest <= o.max_eye_opening_mm, widest, o.max_eye_opening_mm,
                                      format("the eyes are open (lid gap %.1f mm, limit %.1f mm): close your eyes", widest,
                                             o.max_eye_opening_mm)));
-    } else if (pose == "neutral") {
+    } else if (is_neutral(pose)) {
         const double narrowest = std::min(gaps[0], gaps[1]);
         report.checks.push_back(make("eyes_open", narrowest >= o.min_neutral_eye_opening_mm, narrowest, o.min_neutral_eye_opening_mm,
                                      format("the eyes were shut (lid gap %.1f mm, need %.1f mm): keep your eyes open during the scan",

@@ -118,8 +118,29 @@ std::vector<int> stable_vertices(double threshold, int level) {
     return out;
 }
 
-const std::vector<double>& expression_motion(Expression expression) {
-    constexpr int kColumns = 7;  // kAny, then the six expressions in enum order (the file's columns)
+namespace {
+
+// The table's column of a pose: 0 pools all six expressions, then joy, sadness, surprise, fear, anger,
+// disgust (the order expression_motion_tool writes them in).
+std::size_t motion_column(std::optional<Pose> pose) {
+    if (!pose) return 0;
+    switch (*pose) {
+        case Pose::kJoy: return 1;
+        case Pose::kSadness: return 2;
+        case Pose::kSurprise: return 3;
+        case Pose::kFear: return 4;
+        case Pose::kAnger: return 5;
+        case Pose::kDisgust: return 6;
+        case Pose::kNeutral:
+        case Pose::kEyesClosed: return 0;
+    }
+    return 0;
+}
+
+}  // namespace
+
+const std::vector<double>& expression_motion(std::optional<Pose> pose) {
+    constexpr int kColumns = 7;  // all six pooled, then the six expressions (motion_column)
     static const std::array<std::vector<double>, kColumns> columns = [] {
         constexpr std::size_t n = std::size(detail::kExpressionMotion) / kColumns;
         static_assert(n * kColumns == std::size(detail::kExpressionMotion), "expression_motion.txt: 7 columns per row");
@@ -130,14 +151,14 @@ const std::vector<double>& expression_motion(Expression expression) {
         }
         return out;
     }();
-    const auto& column = columns.at(static_cast<std::size_t>(expression));
+    const auto& column = columns.at(motion_column(pose));
     if (column.size() != static_cast<std::size_t>(landmark_weights(4).rows()))
         throw_error(ErrorCode::kInternal, "expression_motion.txt has " + std::to_string(column.size()) + " rows, not one per vertex");
     return column;
 }
 
-std::vector<int> least_moving_vertices(Expression expression, int count) {
-    const auto& motion = expression_motion(expression);
+std::vector<int> least_moving_vertices(std::optional<Pose> pose, int count) {
+    const auto& motion = expression_motion(pose);
     if (count < 3 || count > static_cast<int>(motion.size()))
         throw_error(ErrorCode::kInvalidArgument, "least moving vertices: count must be 3-" + std::to_string(motion.size()) +
                                                      ", not " + std::to_string(count));
@@ -150,16 +171,6 @@ std::vector<int> least_moving_vertices(Expression expression, int count) {
     ids.resize(static_cast<std::size_t>(count));
     std::sort(ids.begin(), ids.end());
     return ids;
-}
-
-Expression expression_of_pose(const std::string& pose) {
-    if (pose == "joy") return Expression::kJoy;
-    if (pose == "sadness") return Expression::kSadness;
-    if (pose == "surprise") return Expression::kSurprise;
-    if (pose == "fear") return Expression::kFear;
-    if (pose == "anger") return Expression::kAnger;
-    if (pose == "disgust") return Expression::kDisgust;
-    return Expression::kAny;
 }
 
 }  // namespace facestation::processing

@@ -7,6 +7,7 @@
 #include <numeric>
 
 #include "facestation/core/error.h"
+#include "facestation/core/pose.h"
 #include "model_blob.h"
 #include "facestation/processing/auto_landmarks.h"
 #include "facestation/processing/base_face.h"
@@ -95,7 +96,7 @@ LandmarkModel train_landmark_model(const std::vector<LandmarkTrainingFace>& face
     std::vector<std::size_t> neutrals, expressions;
     for (std::size_t i = 0; i < faces.size(); ++i) {
         const auto& f = faces[i];
-        if (f.pose == "neutral") {
+        if (is_neutral(f.pose)) {
             neutrals.push_back(i);
             neutral_of.emplace(f.subject, i);
         }
@@ -109,7 +110,7 @@ LandmarkModel train_landmark_model(const std::vector<LandmarkTrainingFace>& face
         if (neutral_of.count(f.subject) && std::find(m.training_subjects.begin(), m.training_subjects.end(), f.subject) == m.training_subjects.end())
             m.training_subjects.push_back(f.subject);
     for (std::size_t i = 0; i < faces.size(); ++i)
-        if (faces[i].pose != "neutral" && neutral_of.count(faces[i].subject)) expressions.push_back(i);
+        if (!is_neutral(faces[i].pose) && neutral_of.count(faces[i].subject)) expressions.push_back(i);
     m.training_faces = static_cast<int>(neutrals.size() + expressions.size());
     m.vertices.resize(kSubsetVertices);
     std::iota(m.vertices.begin(), m.vertices.end(), 0);

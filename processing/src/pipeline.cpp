@@ -6,6 +6,7 @@
 #include <chrono>
 
 #include "facestation/core/error.h"
+#include "facestation/core/pose.h"
 #include "facestation/processing/base_face.h"
 #include "facestation/processing/face_regions.h"
 
@@ -54,14 +55,14 @@ CorrespondedScan correspond_scan(const PoseScan& scan, ScanMesh raw, const Pipel
     out.quality = check_scan(scan.range, out.raw, out.correspondence, options.quality);
     if (options.correspondence.levels == 4) {
         // Eyes closed is judged against the neutral (relate_to_neutral): open eyes differ between people.
-        const QualityReport eyes = scan.pose == "eyes_closed" ? QualityReport{} : check_eyes(scan.pose, out.correspondence.mesh.V, options.quality);
+        const QualityReport eyes = scan.pose == pose_name(Pose::kEyesClosed) ? QualityReport{} : check_eyes(scan.pose, out.correspondence.mesh.V, options.quality);
         out.quality.checks.insert(out.quality.checks.end(), eyes.checks.begin(), eyes.checks.end());
     }
     return out;
 }
 
 void refine_correspondence(CorrespondedScan& expression, const CorrespondedScan& neutral, const PipelineOptions& options) {
-    if (options.refine == RefineMethod::kNone || expression.pose == "neutral") return;
+    if (options.refine == RefineMethod::kNone || is_neutral(expression.pose)) return;
     const bool nicp = options.refine == RefineMethod::kNicp || options.refine == RefineMethod::kBoth;
     const bool flow = refine_method_uses_colour(options.refine);
     if (flow) {
@@ -100,7 +101,7 @@ PoseResult relate_to_neutral(const CorrespondedScan& expression, const Correspon
     out.pose = expression.pose;
     auto start = std::chrono::steady_clock::now();
     PoseAlignmentOptions alignment = options.alignment;
-    alignment.expression = expression_of_pose(expression.pose);  // the mask of the skin this expression moves least
+    alignment.expression = parse_pose(expression.pose);  // the mask of the skin this expression moves least
     out.alignment = align_pose_to_neutral(expression.correspondence.mesh.V, neutral.correspondence.mesh.V, neutral.raw.mesh,
                                           alignment);
     out.times.alignment_ms = ms_since(start);
@@ -134,15 +135,15 @@ PoseResult relate_to_neutral(const CorrespondedScan& expression, const Correspon
 
 SubjectResult process_subject(const std::vector<PoseScan>& scans, const PipelineOptions& options) {
     int neutrals = 0;
-    for (const auto& s : scans) neutrals += s.pose == "neutral" ? 1 : 0;
+    for (const auto& s : scans) neutrals += is_neutral(s.pose) ? 1 : 0;
     if (neutrals != 1)
         throw_error(ErrorCode::kInvalidArgument, "pipeline: a subject needs exactly one neutral scan, got " + std::to_string(neutrals));
     SubjectResult out;
     for (const auto& s : scans)
-        if (s.pose == "neutral") out.neutral = correspond_scan(s, options);
+        if (is_neutral(s.pose)) out.neutral = correspond_scan(s, options);
     out.times += out.neutral.times;
     for (const auto& s : scans) {
-        if (s.pose == "neutral") continue;
+        if (is_neutral(s.pose)) continue;
         out.scans.push_back(correspond_scan(s, options));
         refine_correspondence(out.scans.back(), out.neutral, options);
         out.poses.push_back(relate_to_neutral(out.scans.back(), out.neutral, options));

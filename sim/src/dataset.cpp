@@ -55,7 +55,7 @@ nlohmann::json person_json(const processing::FaceModel& model, const Person& p) 
     }
     style["field"] = field;
     for (Pose pose : kAllPoses) {
-        const auto i = static_cast<std::size_t>(pose);
+        const auto i = seed_index(pose);
         style["poses"][std::string(pose_name(pose))] = {{"weights", weights_json(model, p.style.pose_weights[i])},
                                                         {"balance", p.style.pose_balance[i]}};
     }
@@ -141,7 +141,7 @@ std::vector<DatasetSubject> write_dataset(const processing::FaceModel& model, co
                 so.seed = derive_seed(o.seed, 100 + static_cast<std::uint64_t>(k));
                 const PersonScan ps = scan_person(model, person, albedo, pose, 0, so, o.people);
                 OperatorOptions op = o.operator_clicks;
-                op.seed = derive_seed(derive_seed(o.seed, 200 + static_cast<std::uint64_t>(k)), static_cast<std::uint64_t>(pose));
+                op.seed = derive_seed(derive_seed(o.seed, 200 + static_cast<std::uint64_t>(k)), seed_index(pose));
                 const OperatorClicks clicks = place_landmarks(ps.scan.scan.raw, ps.truth.landmarks, op);
                 DatasetScan scan{pn, static_cast<std::size_t>(ps.scan.scan.raw.V.rows()), {}};
                 const std::string rel = std::string(name) + "/";

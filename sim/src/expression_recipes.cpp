@@ -4,25 +4,11 @@
 
 namespace facestation::sim {
 
-std::string_view pose_name(Pose pose) {
-    switch (pose) {
-        case Pose::kNeutral: return "neutral";
-        case Pose::kJoy: return "joy";
-        case Pose::kSadness: return "sadness";
-        case Pose::kSurprise: return "surprise";
-        case Pose::kFear: return "fear";
-        case Pose::kAnger: return "anger";
-        case Pose::kDisgust: return "disgust";
-        case Pose::kEyesClosed: return "eyes_closed";
-    }
-    return "neutral";
-}
-
-std::optional<Pose> parse_pose(std::string_view name) {
-    for (Pose p : kAllPoses)
-        if (pose_name(p) == name) return p;
-    return std::nullopt;
-}
+static_assert([] {
+    for (std::size_t i = 0; i < kAllPoses.size(); ++i)
+        if (seed_index(kAllPoses[i]) != i) return false;
+    return true;
+}(), "seed_index is a pose's place in kAllPoses");
 
 const std::vector<RecipeTerm>& recipe(Pose pose) {
     // AU25 (lips part) is jawOpen 0.1; AU26 (jaw drop) is jawOpen 0.3-0.45; AU23 (lip tightener) has no

@@ -38,7 +38,7 @@ LandmarkTestScan simulated_landmark_scan(const processing::FaceModel& model, con
         variation.head_offset = turn * variation.head_offset;
     }
     ScannerOptions o = scanner;
-    o.seed = person.seed * 7919 + static_cast<std::uint64_t>(pose) * 13 + static_cast<std::uint64_t>(scan_index) + 3;
+    o.seed = person.seed * 7919 + seed_index(pose) * 13 + static_cast<std::uint64_t>(scan_index) + 3;
     out.scan = scan_person(model, person, albedo, variation, scan_index, o);
     out.raw = processing::mesh_from_range_image(out.scan.scan.scan.range, &out.scan.scan.scan.colour);
     return out;

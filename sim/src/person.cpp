@@ -110,7 +110,7 @@ Person make_person(const processing::FaceModel& model, std::uint64_t seed, const
     static constexpr std::array<std::string_view, 8> kExtras{"mouthDimple", "eyeSquint", "mouthUpperUp", "mouthPress",
                                                              "cheekSquint", "noseSneer", "browDown", "mouthStretch"};
     for (Pose pose : kAllPoses) {
-        const auto pi = static_cast<std::size_t>(pose);
+        const auto pi = seed_index(pose);
         Eigen::VectorXd w = Eigen::VectorXd::Zero(model.expression_count());
         const double balance = s.balance_bias + r.normal(0.0, o.balance_sigma * 0.5);
         s.pose_balance[pi] = balance;
@@ -133,11 +133,11 @@ Person make_person(const processing::FaceModel& model, std::uint64_t seed, const
 
 ScanVariation scan_variation(const processing::FaceModel& model, const Person& person, Pose pose, int scan_index,
                              const PersonOptions& o) {
-    Random r(derive_seed(derive_seed(person.seed, kTagScan), static_cast<std::uint64_t>(pose) * 1000 + static_cast<std::uint64_t>(scan_index)));
+    Random r(derive_seed(derive_seed(person.seed, kTagScan), seed_index(pose) * 1000 + static_cast<std::uint64_t>(scan_index)));
     ScanVariation v;
     v.pose = pose;
     const double intensity = pose == Pose::kEyesClosed ? 1.0 : std::max(0.5, r.normal(1.0, o.scan_intensity_sigma));
-    v.expression_weights = person.style.pose_weights[static_cast<std::size_t>(pose)] * intensity;
+    v.expression_weights = person.style.pose_weights[seed_index(pose)] * intensity;
     // Micro-variation: nobody holds a face exactly the same twice; small positive weights on shapes a
     // relaxed face drifts through (mouthClose is left out: alone it opens the lips, FACTS.md 5.4).
     static constexpr std::array<const char*, 8> kMicro{"browInnerUp_L", "browInnerUp_R", "browDown_L", "browDown_R",

@@ -25,7 +25,7 @@ PersonScan scan_person(const processing::FaceModel& model, const Person& person,
     const Eigen::Isometry3d place =
         place_face(model.evaluate(person.identity_weights, Eigen::VectorXd(), processing::FaceModel::kNarrowFaceVertices), scanner.distance_mm);
     ScannerOptions o = scanner;
-    o.seed = derive_seed(derive_seed(scanner.seed, person.seed), static_cast<std::uint64_t>(pose) * 1000 + static_cast<std::uint64_t>(scan_index));
+    o.seed = derive_seed(derive_seed(scanner.seed, person.seed), seed_index(pose) * 1000 + static_cast<std::uint64_t>(scan_index));
     out.scan = simulate_scan(target, place * out.truth.variation.head_offset, o);
     out.truth.face_vertices = target.V;
     out.truth.model_landmarks = true_landmarks(target.V);

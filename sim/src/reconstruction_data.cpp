@@ -42,7 +42,7 @@ AlbedoOptions albedo_for(const ScannerOptions& scanner) {
 processing::TrainingFace training_face(const processing::FaceModel& model, const Person& person, const AlbedoTexture& albedo,
                                        std::uint64_t seed, Pose pose, int scan_index, Triangles* F, const ScannerOptions& scanner) {
     ScannerOptions o = scanner;
-    o.seed = seed * 131 + static_cast<std::uint64_t>(pose) * 7 + static_cast<std::uint64_t>(scan_index);
+    o.seed = seed * 131 + seed_index(pose) * 7 + static_cast<std::uint64_t>(scan_index);
     const PersonScan scan = scan_person(model, person, albedo, pose, scan_index, o);
     // The landmarks as a careful operator clicks them: on the scan's surface (a grazing cheek edge may
     // have dropped out a few millimetres from the true point).

@@ -41,7 +41,7 @@ PersonScan SimulatedSubject::scan(const ScannerOptions& scanner) {
             if (s.pose == pose_name(pose)) ++attempt;
     }
     // The script is drawn from the person, the pose and the attempt, so a rerun behaves the same.
-    Random r(derive_seed(derive_seed(person_.seed, 0x5c41'7700u), static_cast<std::uint64_t>(pose) * 100 + static_cast<std::uint64_t>(attempt)));
+    Random r(derive_seed(derive_seed(person_.seed, 0x5c41'7700u), seed_index(pose) * 100 + static_cast<std::uint64_t>(attempt)));
     Behaviour behaviour = Behaviour::kStill;
     const double u = r.uniform();
     if (script_.force) behaviour = *script_.force;

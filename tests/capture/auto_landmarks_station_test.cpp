@@ -63,7 +63,7 @@ TEST(AutoLandmarksStation, UsesTheModelWhenThereFallsBackWithoutAndAsksForReview
         storage::CatalogueOptions create;
         create.create = true;
         storage::Catalogue c(data, create);
-        for (std::uint64_t seed : {811u, 812u, 813u, 814u}) testing::store_landmark_training_person(c, model, seed, {sim::Pose::kNeutral});
+        for (std::uint64_t seed : {811u, 812u, 813u, 814u}) testing::store_landmark_training_person(c, model, seed, {Pose::kNeutral});
     }
     const std::string cli = std::string(facestation_test_cli_path()) + " ";
     const std::string enrol = cli + "enrol --sim --poses neutral --no-process --behaviour still --json --data " + data.string();

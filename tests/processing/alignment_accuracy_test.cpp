@@ -79,12 +79,7 @@ struct Errors {
 
 // Mean errors per method over 2 people x 6 expressions, with the per-expression table printed.
 Errors measure(const FaceModel& model, const char* label, double drift_mm_s, double drift_deg_s) {
-    const std::pair<sim::Pose, Expression> poses[] = {{sim::Pose::kJoy, Expression::kJoy},
-                                                      {sim::Pose::kSadness, Expression::kSadness},
-                                                      {sim::Pose::kSurprise, Expression::kSurprise},
-                                                      {sim::Pose::kFear, Expression::kFear},
-                                                      {sim::Pose::kAnger, Expression::kAnger},
-                                                      {sim::Pose::kDisgust, Expression::kDisgust}};
+    const Pose poses[] = {Pose::kJoy, Pose::kSadness, Pose::kSurprise, Pose::kFear, Pose::kAnger, Pose::kDisgust};
     sim::ScannerOptions scanner;
     scanner.drift_speed_mm_s = drift_mm_s;
     scanner.drift_rotation_deg_s = drift_deg_s;
@@ -96,12 +91,12 @@ Errors measure(const FaceModel& model, const char* label, double drift_mm_s, dou
         int unconverged = 0;
         const sim::Person person = sim::make_person(model, seed);
         const sim::AlbedoTexture albedo = sim::paint_albedo(model, person);
-        const sim::PersonScan ns = sim::scan_person(model, person, albedo, sim::Pose::kNeutral, 0, scanner);
+        const sim::PersonScan ns = sim::scan_person(model, person, albedo, Pose::kNeutral, 0, scanner);
         const ScanMesh nm = mesh_from_range_image(ns.scan.scan.range, &ns.scan.scan.colour);
         const auto nc = correspond(nm.mesh, sim::place_landmarks(nm.mesh, ns.truth.landmarks).landmarks);
         const Eigen::Vector3d nose = nc.mesh.V.row(*base_face().index_of("nose_tip")).transpose();
         for (std::size_t e = 0; e < 6; ++e) {
-            const sim::PersonScan es = sim::scan_person(model, person, albedo, poses[e].first, 0, scanner);
+            const sim::PersonScan es = sim::scan_person(model, person, albedo, poses[e], 0, scanner);
             const ScanMesh em = mesh_from_range_image(es.scan.scan.range, &es.scan.scan.colour);
             const auto ec = correspond(em.mesh, sim::place_landmarks(em.mesh, es.truth.landmarks).landmarks);
             // The true rigid motion from the expression scan's frame to the neutral's, at mid-sweep.
@@ -109,7 +104,7 @@ Errors measure(const FaceModel& model, const char* label, double drift_mm_s, dou
                                             es.scan.truth.pose_at_row(0.5 * es.scan.truth.height).inverse();
             for (std::size_t m = 0; m < ms.size(); ++m) {
                 PoseAlignmentOptions options = ms[m].options;
-                if (ms[m].knows_expression) options.expression = poses[e].second;
+                if (ms[m].knows_expression) options.expression = poses[e];
                 const auto a = align_pose_to_neutral(ec.mesh.V, nc.mesh.V, nm.mesh, options);
                 if (options.method == IcpMethod::kRobust && !a.converged) ++unconverged;
                 const Eigen::Isometry3d error = a.expression_to_neutral * truth.inverse();

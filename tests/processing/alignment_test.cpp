@@ -53,12 +53,11 @@ TEST(FaceRegions, CoverEveryVertexAndGiveAStableMaskAboveTheEyes) {
 }
 
 TEST(FaceRegions, ExpressionMotionTableGivesEachExpressionItsOwnStillVertices) {
-    for (const auto e : {Expression::kAny, Expression::kJoy, Expression::kSadness, Expression::kSurprise, Expression::kFear,
-                         Expression::kAnger, Expression::kDisgust})
-        ASSERT_EQ(expression_motion(e).size(), 9648u);
-    const auto& joy = expression_motion(Expression::kJoy);
-    const auto& surprise = expression_motion(Expression::kSurprise);
-    const auto& pooled = expression_motion(Expression::kAny);
+    ASSERT_EQ(expression_motion().size(), 9648u);
+    for (const Pose e : kExpressions) ASSERT_EQ(expression_motion(e).size(), 9648u);
+    const auto& joy = expression_motion(Pose::kJoy);
+    const auto& surprise = expression_motion(Pose::kSurprise);
+    const auto& pooled = expression_motion(std::nullopt);
     // Raised brows move the forehead; a smile moves the cheeks and mouth and leaves the forehead still.
     const auto& regions = vertex_regions(4);
     double joy_forehead = 0, surprise_forehead = 0, joy_mouth = 0, surprise_mouth_max = 0;
@@ -75,15 +74,15 @@ TEST(FaceRegions, ExpressionMotionTableGivesEachExpressionItsOwnStillVertices) {
     }
     EXPECT_LT(2.0 * joy_forehead, surprise_forehead);
     EXPECT_GT(joy_mouth, 2.0);
-    const auto still = least_moving_vertices(Expression::kSurprise, 1000);
+    const auto still = least_moving_vertices(Pose::kSurprise, 1000);
     ASSERT_EQ(still.size(), 1000u);
     EXPECT_TRUE(std::is_sorted(still.begin(), still.end()));
     double worst_kept = 0, moved = 0;
     for (const int v : still) worst_kept = std::max(worst_kept, surprise[static_cast<std::size_t>(v)]);
     for (const double m : surprise) moved += m > worst_kept ? 1 : 0;
     EXPECT_GE(moved, 9648 - 1000 - 50) << "the kept vertices are the least moving";
-    EXPECT_THROW(least_moving_vertices(Expression::kJoy, 2), Error);
-    EXPECT_THROW(least_moving_vertices(Expression::kJoy, 9649), Error);
+    EXPECT_THROW(least_moving_vertices(Pose::kJoy, 2), Error);
+    EXPECT_THROW(least_moving_vertices(Pose::kJoy, 9649), Error);
 }
 
 TEST(RobustIcp, IgnoresAPatchThatMovedWherePlainIcpIsPulledAway) {

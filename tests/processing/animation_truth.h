@@ -63,7 +63,7 @@ inline const MaterialPoints& material_points(const processing::FaceModel& model)
 }
 
 // The expression poses (neutral excluded), in sim order, and their names.
-inline std::vector<sim::Pose> expression_poses() {
+inline std::vector<Pose> expression_poses() {
     return {sim::kAllPoses.begin() + 1, sim::kAllPoses.end()};
 }
 
@@ -81,10 +81,10 @@ inline SimSubject make_subject(const processing::FaceModel& model, std::uint64_t
     SimSubject s;
     s.person = sim::make_person(model, seed, options);
     s.basis.neutral = mp.at(sim::person_vertices(model, s.person, Eigen::VectorXd()));
-    for (const sim::Pose pose : expression_poses()) {
+    for (const Pose pose : expression_poses()) {
         const Positions V =
-            mp.at(sim::person_vertices(model, s.person, s.person.style.pose_weights[static_cast<std::size_t>(pose)]));
-        s.basis.names.emplace_back(sim::pose_name(pose));
+            mp.at(sim::person_vertices(model, s.person, s.person.style.pose_weights[sim::seed_index(pose)]));
+        s.basis.names.emplace_back(pose_name(pose));
         s.basis.displacements.push_back(V - s.basis.neutral);
         s.poses.push_back(V);
     }

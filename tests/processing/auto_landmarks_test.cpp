@@ -33,7 +33,7 @@ const sim::ScannerOptions& scanner() {
 // Built once per test process (about 10 s).
 const processing::LandmarkModel& trained(const processing::FaceModel& face_model) {
     static const processing::LandmarkModel m = processing::train_landmark_model(
-        sim::simulated_landmark_training_set(face_model, kFirstTrainingSeed, kTrainingPeople, {sim::Pose::kNeutral, sim::Pose::kJoy}, scanner()));
+        sim::simulated_landmark_training_set(face_model, kFirstTrainingSeed, kTrainingPeople, {Pose::kNeutral, Pose::kJoy}, scanner()));
     return m;
 }
 
@@ -105,8 +105,8 @@ TEST(AutoLandmarks, HeldOutPeopleAgainstTruthAndTheOperator) {
         sim::AlbedoOptions ao;
         ao.face_size = 512, ao.head_size = 256;
         const sim::AlbedoTexture albedo = sim::paint_albedo(face_model, person, ao);
-        const auto n = sim::simulated_landmark_scan(face_model, person, albedo, sim::Pose::kNeutral, 0, scanner(), people);
-        const auto e = sim::simulated_landmark_scan(face_model, person, albedo, sim::Pose::kJoy, 0, scanner(), people);
+        const auto n = sim::simulated_landmark_scan(face_model, person, albedo, Pose::kNeutral, 0, scanner(), people);
+        const auto e = sim::simulated_landmark_scan(face_model, person, albedo, Pose::kJoy, 0, scanner(), people);
         Positions auto_lm[2], op_lm[2];
         int k = 0;
         for (const auto* s : {&n, &e}) {
@@ -165,10 +165,10 @@ TEST(AutoLandmarks, TurnedHeadAndHalfAFaceGetLowConfidence) {
     FACESTATION_REQUIRE_MODEL(face_model);
     const auto& model = trained(face_model);
     const std::uint64_t seed = kFirstHeldOutSeed + 20;
-    const auto frontal = sim::simulated_landmark_scan(face_model, seed, sim::Pose::kNeutral, 0, scanner());
+    const auto frontal = sim::simulated_landmark_scan(face_model, seed, Pose::kNeutral, 0, scanner());
     const auto straight = processing::place_landmarks_automatically(model, frontal.raw, &frontal.scan.scan.scan.colour);
 
-    const auto turned_scan = sim::simulated_landmark_scan(face_model, seed, sim::Pose::kNeutral, 0, scanner(), sim::held_out_people(), 30.0);
+    const auto turned_scan = sim::simulated_landmark_scan(face_model, seed, Pose::kNeutral, 0, scanner(), sim::held_out_people(), 30.0);
     const auto turned = processing::place_landmarks_automatically(model, turned_scan.raw, &turned_scan.scan.scan.scan.colour);
     EXPECT_TRUE(turned.needs_review);
     EXPECT_LT(turned.overall_confidence, straight.overall_confidence);
@@ -198,7 +198,7 @@ TEST(AutoLandmarks, TurnedHeadAndHalfAFaceGetLowConfidence) {
 
 TEST(AutoLandmarks, ModelSerialisesAndBadInputGivesClearErrors) {
     FACESTATION_REQUIRE_MODEL(face_model);
-    const auto faces = sim::simulated_landmark_training_set(face_model, kFirstTrainingSeed + 50, 3, {sim::Pose::kNeutral}, scanner());
+    const auto faces = sim::simulated_landmark_training_set(face_model, kFirstTrainingSeed + 50, 3, {Pose::kNeutral}, scanner());
     const auto model = processing::train_landmark_model(faces);
     EXPECT_EQ(model.subjects(), 3);
     EXPECT_EQ(model.expression.modes(), 0);
@@ -223,7 +223,7 @@ TEST(AutoLandmarks, ModelSerialisesAndBadInputGivesClearErrors) {
     auto bad = faces;
     bad[1].V.conservativeResize(100, 3);
     EXPECT_THROW(processing::train_landmark_model(bad), Error);
-    const auto scan = sim::simulated_landmark_scan(face_model, kFirstHeldOutSeed + 30, sim::Pose::kNeutral, 0, scanner());
+    const auto scan = sim::simulated_landmark_scan(face_model, kFirstHeldOutSeed + 30, Pose::kNeutral, 0, scanner());
     try {
         processing::place_landmarks_automatically(model, scan.raw, nullptr);
         ADD_FAILURE() << "a 3-subject model was used";

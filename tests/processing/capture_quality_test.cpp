@@ -24,7 +24,7 @@ struct Processed {
     CorrespondenceResult corr;
 };
 
-Processed process(sim::Pose pose, const sim::ScannerOptions& scanner = {}, int index = 0) {
+Processed process(Pose pose, const sim::ScannerOptions& scanner = {}, int index = 0) {
     const auto& model = default_face_model();
     static const sim::Person person = sim::make_person(model, 41);
     static const sim::AlbedoTexture albedo = sim::paint_albedo(model, person);
@@ -35,7 +35,7 @@ Processed process(sim::Pose pose, const sim::ScannerOptions& scanner = {}, int i
 }
 
 const Processed& neutral() {
-    static const Processed n = process(sim::Pose::kNeutral);
+    static const Processed n = process(Pose::kNeutral);
     return n;
 }
 
@@ -77,7 +77,7 @@ TEST(CaptureQuality, AFaceTooLargeForTheViewIsCutOff) {
     FACESTATION_REQUIRE_MODEL(model);
     sim::ScannerOptions tele;
     tele.lens = sim::Lens::kTele;  // 169 mm field of view at 1.2 m: the face does not fit
-    const Processed p = process(sim::Pose::kNeutral, tele);
+    const Processed p = process(Pose::kNeutral, tele);
     const QualityReport r = check_scan(p.sim.scan.scan.range, p.mesh, p.corr);
     EXPECT_FALSE(find(r, "in_view").passed) << r.reasons();
     EXPECT_NE(r.reasons().find("edge of the view"), std::string::npos);
@@ -87,7 +87,7 @@ TEST(CaptureQuality, DimLampsAndADarkRoomLoseCoverage) {
     FACESTATION_REQUIRE_MODEL(model);
     sim::ScannerOptions weak;
     weak.detection_threshold = 0.3;  // a weak laser return: much of the face drops out
-    const Processed p = process(sim::Pose::kNeutral, weak);
+    const Processed p = process(Pose::kNeutral, weak);
     const QualityReport r = check_scan(p.sim.scan.scan.range, p.mesh, p.corr);
     EXPECT_FALSE(r.passed());
     EXPECT_TRUE(!find(r, "coverage").passed || !find(r, "holes").passed) << r.reasons();
@@ -96,7 +96,7 @@ TEST(CaptureQuality, DimLampsAndADarkRoomLoseCoverage) {
 TEST(CaptureQuality, MotionDuringTheSweepFailsStillness) {
     FACESTATION_REQUIRE_MODEL(model);
     (void)model;
-    const QualityCheck calm = find(against_neutral("neutral", process(sim::Pose::kNeutral, {}, 1)), "stillness");
+    const QualityCheck calm = find(against_neutral("neutral", process(Pose::kNeutral, {}, 1)), "stillness");
     EXPECT_TRUE(calm.passed) << calm.value;
     sim::ScannerOptions restless;
     restless.drift_speed_mm_s = 12.0;  // the head drifts 30 mm over the 2.5 s sweep
@@ -105,7 +105,7 @@ TEST(CaptureQuality, MotionDuringTheSweepFailsStillness) {
     // motion), so most, not all, restless scans are caught.
     int caught = 0;
     for (int index = 1; index <= 3; ++index) {
-        const QualityCheck c = find(against_neutral("neutral", process(sim::Pose::kNeutral, restless, index)), "stillness");
+        const QualityCheck c = find(against_neutral("neutral", process(Pose::kNeutral, restless, index)), "stillness");
         std::printf("restless scan %d: shear %.2f mm\n", index, c.value);
         if (!c.passed) {
             ++caught;
@@ -118,21 +118,21 @@ TEST(CaptureQuality, MotionDuringTheSweepFailsStillness) {
 TEST(CaptureQuality, AnExpressionMustChangeTheFace) {
     FACESTATION_REQUIRE_MODEL(model);
     (void)model;
-    for (const auto& [name, pose] : std::map<std::string, sim::Pose>{{"joy", sim::Pose::kJoy}, {"surprise", sim::Pose::kSurprise}}) {
+    for (const auto& [name, pose] : std::map<std::string, Pose>{{"joy", Pose::kJoy}, {"surprise", Pose::kSurprise}}) {
         const QualityReport r = against_neutral(name, process(pose));
         EXPECT_TRUE(find(r, "expression_change").passed) << name << ": " << r.reasons();
     }
     // A neutral face offered as joy is refused.
-    const QualityCheck c = find(against_neutral("joy", process(sim::Pose::kNeutral, {}, 2)), "expression_change");
+    const QualityCheck c = find(against_neutral("joy", process(Pose::kNeutral, {}, 2)), "expression_change");
     EXPECT_FALSE(c.passed) << c.value;
 }
 
 TEST(CaptureQuality, EyesClosedIsChecked) {
     FACESTATION_REQUIRE_MODEL(model);
     (void)model;
-    const QualityCheck closed = find(against_neutral("eyes_closed", process(sim::Pose::kEyesClosed)), "eyes_closed");
+    const QualityCheck closed = find(against_neutral("eyes_closed", process(Pose::kEyesClosed)), "eyes_closed");
     EXPECT_TRUE(closed.passed) << closed.value;
-    const QualityCheck c = find(against_neutral("eyes_closed", process(sim::Pose::kNeutral, {}, 3)), "eyes_closed");
+    const QualityCheck c = find(against_neutral("eyes_closed", process(Pose::kNeutral, {}, 3)), "eyes_closed");
     EXPECT_FALSE(c.passed) << c.value;
     EXPECT_NE(c.reason.find("close your eyes"), std::string::npos);
 }

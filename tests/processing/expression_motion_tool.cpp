@@ -29,8 +29,8 @@ int main(int argc, char** argv) {
     try {
         const FaceModel& model = default_face_model();
         const Triangles faceF = model.triangles_of(FaceModel::kFacePolygons, FaceModel::kFaceVertices);
-        const sim::Pose expressions[] = {sim::Pose::kJoy,  sim::Pose::kSadness, sim::Pose::kSurprise,
-                                         sim::Pose::kFear, sim::Pose::kAnger,   sim::Pose::kDisgust};
+        const Pose expressions[] = {Pose::kJoy,  Pose::kSadness, Pose::kSurprise,
+                                         Pose::kFear, Pose::kAnger,   Pose::kDisgust};
         sim::ScannerOptions scanner;
         scanner.drift_speed_mm_s = 0.3;
         scanner.drift_rotation_deg_s = 0.06;
@@ -40,7 +40,7 @@ int main(int argc, char** argv) {
             const std::uint64_t seed = 1000u + static_cast<std::uint64_t>(p);
             const sim::Person person = sim::make_person(model, seed);
             const sim::AlbedoTexture albedo = sim::paint_albedo(model, person);
-            const sim::PersonScan ns = sim::scan_person(model, person, albedo, sim::Pose::kNeutral, 0, scanner);
+            const sim::PersonScan ns = sim::scan_person(model, person, albedo, Pose::kNeutral, 0, scanner);
             const ScanMesh nm = mesh_from_range_image(ns.scan.scan.range, &ns.scan.scan.colour);
             sim::OperatorOptions clicks;
             clicks.seed = seed;
@@ -58,7 +58,7 @@ int main(int argc, char** argv) {
                 at[static_cast<std::size_t>(i)] = face.closest_point(ns.scan.truth.to_model(nc.mesh.V.row(i).transpose()), 3.0);
             for (Eigen::Index i = 0; i < nv; ++i) count(i) += at[static_cast<std::size_t>(i)] ? 1 : 0;
             for (int e = 0; e < 6; ++e) {
-                const sim::Pose pose = expressions[e];
+                const Pose pose = expressions[e];
                 const sim::ScanVariation v = sim::scan_variation(model, person, pose, 0);
                 const Positions D = sim::person_vertices(model, person, v.expression_weights).topRows(neutral_face.rows()) - neutral_face;
                 for (Eigen::Index i = 0; i < nv; ++i) {

@@ -225,7 +225,7 @@ TEST(DeformationTransfer, LeaveOnePersonOutTableAgainstBoundingBoxTransfer) {
     std::vector<PoseBasis> bases;
     for (int i = 0; i < kPeople; ++i) {
         P.push_back(make_subject(model, 900 + static_cast<std::uint64_t>(i)));
-        pose.push_back(sim::scan_variation(model, P.back().person, sim::Pose::kNeutral, 0).head_offset);
+        pose.push_back(sim::scan_variation(model, P.back().person, Pose::kNeutral, 0).head_offset);
         PoseBasis b;
         b.neutral = moved(pose.back(), P.back().basis.neutral);
         b.names = P.back().basis.names;
@@ -283,14 +283,14 @@ TEST(DisplacementFill, OwnPosesOfAScannedPersonFoldNoMoreThanTheTruth) {
     const std::uint64_t seed = 3;
     const sim::Person person = sim::make_person(model, seed);
     const sim::AlbedoTexture albedo = sim::paint_albedo(model, person);
-    const std::vector<sim::Pose> poses{sim::Pose::kNeutral, sim::Pose::kJoy, sim::Pose::kEyesClosed};
+    const std::vector<Pose> poses{Pose::kNeutral, Pose::kJoy, Pose::kEyesClosed};
     std::vector<sim::PersonScan> scans;
     std::vector<PoseScan> inputs;
     for (const auto pose : poses) {
         scans.push_back(sim::scan_person(model, person, albedo, pose, 0));
         sim::OperatorOptions oo;
-        oo.seed = seed * 1000 + static_cast<std::uint64_t>(pose);
-        inputs.push_back({std::string(sim::pose_name(pose)), scans.back().scan.scan.range, std::nullopt,
+        oo.seed = seed * 1000 + sim::seed_index(pose);
+        inputs.push_back({std::string(pose_name(pose)), scans.back().scan.scan.range, std::nullopt,
                           sim::place_landmarks(scans.back().scan.scan.raw, scans.back().truth.landmarks, oo).landmarks});
     }
     const SubjectResult result = process_subject(inputs);

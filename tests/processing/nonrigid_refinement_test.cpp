@@ -41,7 +41,7 @@ const Subject& subject(const FaceModel& model) {
         s = std::make_unique<Subject>();
         s->person = sim::make_person(model, 2);
         s->albedo = sim::paint_albedo(model, s->person);
-        s->neutral = sim::scan_person(model, s->person, s->albedo, sim::Pose::kNeutral, 0);
+        s->neutral = sim::scan_person(model, s->person, s->albedo, Pose::kNeutral, 0);
         s->neutral_corr = correspond(s->neutral.scan.scan.raw, s->neutral.truth.landmarks, lenient());
     }
     return *s;
@@ -96,8 +96,8 @@ TEST(NonrigidRefinement, BeatsTheBareCorrespondenceInEveryExpressionWithoutFoldi
     const Subject& s = subject(model);
     const sim::EvalTruth nt{&s.neutral.scan.truth, &s.neutral.truth.face_vertices};
     std::vector<double> pooled_before, pooled_after;
-    for (const auto pose : {sim::Pose::kJoy, sim::Pose::kSadness, sim::Pose::kSurprise, sim::Pose::kFear, sim::Pose::kAnger,
-                            sim::Pose::kDisgust}) {
+    for (const auto pose : {Pose::kJoy, Pose::kSadness, Pose::kSurprise, Pose::kFear, Pose::kAnger,
+                            Pose::kDisgust}) {
         const sim::PersonScan e = sim::scan_person(model, s.person, s.albedo, pose, 0);
         const CorrespondenceResult bare = correspond(e.scan.scan.raw, e.truth.landmarks, lenient());
         const SurfaceQuery scan(e.scan.scan.raw.V, e.scan.scan.raw.F);
@@ -112,20 +112,20 @@ TEST(NonrigidRefinement, BeatsTheBareCorrespondenceInEveryExpressionWithoutFoldi
         const double thin = thin_share(r.V, moved), bare_thin = thin_share(bare.mesh.V, moved);
         std::printf("%-9s bare %.3f / %.3f mm  refined %.3f / %.3f mm  (against the neutral: %d flipped, bare %d; min angle %.1f deg; "
                     "under 10 deg %.2f %%, bare %.2f %%; kept %d; %.0f ms)\n",
-                    std::string(sim::pose_name(pose)).c_str(), before.overall.mean, before.overall.p95, after.overall.mean,
+                    std::string(pose_name(pose)).c_str(), before.overall.mean, before.overall.p95, after.overall.mean,
                     after.overall.p95, flips, bare_flips, angle, 100 * thin, 100 * bare_thin, r.kept_count, r.total_ms);
         // Every expression's mean improves. The p95 is asserted pooled: surprise's alone rose (3.68 -> 3.81 mm
         // on this tuning person); on the 10 held-out people every expression's p95 fell too, so nicp is the
         // station's default (README, Correspondence refinement).
-        EXPECT_LT(after.overall.mean, before.overall.mean) << sim::pose_name(pose);
+        EXPECT_LT(after.overall.mean, before.overall.mean) << pose_name(pose);
         pooled_before.insert(pooled_before.end(), before.error_mm.begin(), before.error_mm.end());
         pooled_after.insert(pooled_after.end(), after.error_mm.begin(), after.error_mm.end());
         // No folding: triangles facing against the neutral's (the lips roll, so the bare mesh has some
         // too) no more than the bare mesh's; the smallest angle above 0.1 degree and no more thin
         // (< 10 degree) triangles than the bare mesh's plus half a per cent.
-        EXPECT_LE(flips, bare_flips) << sim::pose_name(pose);
-        EXPECT_GT(angle, 0.1) << sim::pose_name(pose);
-        EXPECT_LE(thin, bare_thin + 0.005) << sim::pose_name(pose);
+        EXPECT_LE(flips, bare_flips) << pose_name(pose);
+        EXPECT_GT(angle, 0.1) << pose_name(pose);
+        EXPECT_LE(thin, bare_thin + 0.005) << pose_name(pose);
     }
     const DistanceStats b = summarise(pooled_before), a = summarise(pooled_after);
     std::printf("all six: bare %.3f / %.3f mm, refined %.3f / %.3f mm\n", b.mean, b.p95, a.mean, a.p95);
@@ -146,7 +146,7 @@ TEST(NonrigidRefinement, LeavesANeutralToNeutralPairUnchanged) {
 TEST(NonrigidRefinement, KeepsAndFlagsTheVerticesOverAHoleInTheCheek) {
     FACESTATION_REQUIRE_MODEL(model);
     const Subject& s = subject(model);
-    const sim::PersonScan e = sim::scan_person(model, s.person, s.albedo, sim::Pose::kJoy, 0);
+    const sim::PersonScan e = sim::scan_person(model, s.person, s.albedo, Pose::kJoy, 0);
     // The hole: raw triangles within 10 mm of one cheek's centre (cheek_hole.h).
     const CorrespondenceResult whole = correspond(e.scan.scan.raw, e.truth.landmarks, lenient());
     const CheekHole hole = cut_cheek_hole(e.scan.scan.raw, whole.mesh.V);

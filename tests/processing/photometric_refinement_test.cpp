@@ -42,7 +42,7 @@ const Subject& subject(const FaceModel& model) {
         s = std::make_unique<Subject>();
         s->person = sim::make_person(model, 3);
         s->albedo = sim::paint_albedo(model, s->person);
-        s->neutral = sim::scan_person(model, s->person, s->albedo, sim::Pose::kNeutral, 0);
+        s->neutral = sim::scan_person(model, s->person, s->albedo, Pose::kNeutral, 0);
         s->neutral_corr = correspond(s->neutral.scan.scan.raw, s->neutral.truth.landmarks, lenient());
     }
     return *s;
@@ -121,8 +121,8 @@ TEST(PhotometricRefinement, BothBeatsTheBareCorrespondenceInEveryExpressionAndFl
     const Subject& s = subject(model);
     const sim::EvalTruth nt{&s.neutral.scan.truth, &s.neutral.truth.face_vertices};
     std::vector<double> pooled_before, pooled_flow;
-    for (const auto pose : {sim::Pose::kJoy, sim::Pose::kSadness, sim::Pose::kSurprise, sim::Pose::kFear, sim::Pose::kAnger,
-                            sim::Pose::kDisgust}) {
+    for (const auto pose : {Pose::kJoy, Pose::kSadness, Pose::kSurprise, Pose::kFear, Pose::kAnger,
+                            Pose::kDisgust}) {
         const sim::PersonScan e = sim::scan_person(model, s.person, s.albedo, pose, 0);
         const CorrespondenceResult bare = correspond(e.scan.scan.raw, e.truth.landmarks, lenient());
         const sim::EvalTruth et{&e.scan.truth, &e.truth.face_vertices};
@@ -147,22 +147,22 @@ TEST(PhotometricRefinement, BothBeatsTheBareCorrespondenceInEveryExpressionAndFl
             const double thin = thin_share(r->V, moved), bare_thin = thin_share(bare.mesh.V, moved);
             std::printf("%-9s %s: bare %.3f / %.3f mm, refined %.3f / %.3f mm (consistent %.0f %%, kept %d, flipped %d vs bare %d, "
                         "min angle %.1f deg, thin %.2f %% vs %.2f %%, %.0f ms)\n",
-                        std::string(sim::pose_name(pose)).c_str(), name, before.overall.mean, before.overall.p95, after.overall.mean,
+                        std::string(pose_name(pose)).c_str(), name, before.overall.mean, before.overall.p95, after.overall.mean,
                         after.overall.p95, 100 * r->consistent_share, r->kept_count, flips, bare_flips, angle, 100 * thin, 100 * bare_thin,
                         r->total_ms);
             if (r == &both) {
-                EXPECT_LT(after.overall.mean, before.overall.mean) << name << " " << sim::pose_name(pose);
-                EXPECT_LT(after.overall.p95, before.overall.p95) << name << " " << sim::pose_name(pose);
+                EXPECT_LT(after.overall.mean, before.overall.mean) << name << " " << pose_name(pose);
+                EXPECT_LT(after.overall.p95, before.overall.p95) << name << " " << pose_name(pose);
             } else {
-                EXPECT_LT(after.overall.mean, 1.15 * before.overall.mean) << name << " " << sim::pose_name(pose);
-                EXPECT_LT(after.overall.p95, 1.15 * before.overall.p95) << name << " " << sim::pose_name(pose);
+                EXPECT_LT(after.overall.mean, 1.15 * before.overall.mean) << name << " " << pose_name(pose);
+                EXPECT_LT(after.overall.p95, 1.15 * before.overall.p95) << name << " " << pose_name(pose);
                 pooled_flow.insert(pooled_flow.end(), after.error_mm.begin(), after.error_mm.end());
             }
             // The fold guard's bound, against the flow's input (the bare result, or NICP's for both).
             const Positions& input = r == &flow ? bare.mesh.V : nicp.V;
-            EXPECT_EQ(folded_triangles(r->V, input, bare.mesh.F), 0) << name << " " << sim::pose_name(pose);
-            EXPECT_LE(thin, bare_thin + 0.02) << name << " " << sim::pose_name(pose);
-            EXPECT_LT(r->kept_count, r->V.rows() / 2) << name << " " << sim::pose_name(pose);
+            EXPECT_EQ(folded_triangles(r->V, input, bare.mesh.F), 0) << name << " " << pose_name(pose);
+            EXPECT_LE(thin, bare_thin + 0.02) << name << " " << pose_name(pose);
+            EXPECT_LT(r->kept_count, r->V.rows() / 2) << name << " " << pose_name(pose);
             EXPECT_GE(r->min_angle_deg, 0.0);
         }
     }
@@ -196,8 +196,8 @@ TEST(PhotometricRefinement, EstimatesEachScansColourMisregistrationFromItsShadin
     FACESTATION_REQUIRE_MODEL(model);
     const Subject& s = subject(model);
     double naive_all = 0.0, err_all = 0.0;
-    for (const auto pose : {sim::Pose::kNeutral, sim::Pose::kJoy, sim::Pose::kSurprise, sim::Pose::kDisgust}) {
-        const sim::PersonScan e = pose == sim::Pose::kNeutral ? s.neutral : sim::scan_person(model, s.person, s.albedo, pose, 0);
+    for (const auto pose : {Pose::kNeutral, Pose::kJoy, Pose::kSurprise, Pose::kDisgust}) {
+        const sim::PersonScan e = pose == Pose::kNeutral ? s.neutral : sim::scan_person(model, s.person, s.albedo, pose, 0);
         const auto truth = true_misregistration(e);
         const Misregistration m = estimate_misregistration(e.scan.scan.raw, e.scan.scan.colour);
         double naive = 0.0, err = 0.0, largest = 0.0;
@@ -209,9 +209,9 @@ TEST(PhotometricRefinement, EstimatesEachScansColourMisregistrationFromItsShadin
         naive /= static_cast<double>(truth.size());
         err /= static_cast<double>(truth.size());
         std::printf("%-9s misregistration: true %.2f px mean (%.2f max), estimate off by %.2f px (used %d, residual %.4f -> %.4f)\n",
-                    std::string(sim::pose_name(pose)).c_str(), naive, largest, err, m.used ? 1 : 0, m.residual_before, m.residual_after);
-        EXPECT_TRUE(m.used) << sim::pose_name(pose);
-        EXPECT_LT(err, 0.9 * naive) << sim::pose_name(pose);
+                    std::string(pose_name(pose)).c_str(), naive, largest, err, m.used ? 1 : 0, m.residual_before, m.residual_after);
+        EXPECT_TRUE(m.used) << pose_name(pose);
+        EXPECT_LT(err, 0.9 * naive) << pose_name(pose);
         naive_all += naive;
         err_all += err;
     }
@@ -231,7 +231,7 @@ TEST(PhotometricRefinement, LeavesANeutralToNeutralPairUnchanged) {
 TEST(PhotometricRefinement, KeepsAndFlagsTheVerticesOverAHoleInTheCheek) {
     FACESTATION_REQUIRE_MODEL(model);
     const Subject& s = subject(model);
-    const sim::PersonScan e = sim::scan_person(model, s.person, s.albedo, sim::Pose::kJoy, 0);
+    const sim::PersonScan e = sim::scan_person(model, s.person, s.albedo, Pose::kJoy, 0);
     const CorrespondenceResult whole = correspond(e.scan.scan.raw, e.truth.landmarks, lenient());
     const CheekHole hole = cut_cheek_hole(e.scan.scan.raw, whole.mesh.V);
     ASSERT_GT(hole.cheek_vertices, 100);
@@ -337,7 +337,7 @@ TEST(PhotometricRefinement, BadParametersGiveAClearError) {
 TEST(PhotometricRefinement, ThePipelineRunsEveryMethodAndNeedsColourForTheFlow) {
     FACESTATION_REQUIRE_MODEL(model);
     const Subject& s = subject(model);
-    const sim::PersonScan e = sim::scan_person(model, s.person, s.albedo, sim::Pose::kSurprise, 0);
+    const sim::PersonScan e = sim::scan_person(model, s.person, s.albedo, Pose::kSurprise, 0);
     PipelineOptions o;
     o.correspondence = lenient();
     const auto pose_scan = [](const sim::PersonScan& p, const char* pose) {

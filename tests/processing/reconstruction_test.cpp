@@ -63,7 +63,7 @@ const Trained& small(const processing::FaceModel& face_model) {
         Triangles F;
         for (int p = 0; p < 5; ++p) {
             auto person = sim::simulated_training_faces(face_model, kFirstTrainingSeed + 50 + static_cast<std::uint64_t>(p),
-                                                        {sim::Pose::kNeutral, sim::Pose::kJoy, sim::Pose::kSurprise}, &F, scanner());
+                                                        {Pose::kNeutral, Pose::kJoy, Pose::kSurprise}, &F, scanner());
             faces.insert(faces.end(), person.begin(), person.end());
         }
         out.model = processing::train_reconstruction_model(faces, F);
@@ -232,8 +232,8 @@ TEST(Reconstruction, RefusesBadInput) {
                   processing::parse_landmarks_2d(R"({"image":{"width":640,"height":480},"landmarks":[{"name":"nose_tip","x":700,"y":10}]})", "t");
               }),
               ErrorCode::kInvalidArgument);
-    std::vector<processing::TrainingFace> two{sim::simulated_training_face(face_model, 1, sim::Pose::kNeutral, 0, nullptr, scanner()),
-                                              sim::simulated_training_face(face_model, 2, sim::Pose::kNeutral, 0, nullptr, scanner())};
+    std::vector<processing::TrainingFace> two{sim::simulated_training_face(face_model, 1, Pose::kNeutral, 0, nullptr, scanner()),
+                                              sim::simulated_training_face(face_model, 2, Pose::kNeutral, 0, nullptr, scanner())};
     processing::ReconstructionTrainingOptions to;
     to.geometry_modes = 5;
     EXPECT_EQ(code_of([&] { processing::train_reconstruction_model(two, t.model.F, to); }), ErrorCode::kInvalidArgument);

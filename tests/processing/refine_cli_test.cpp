@@ -26,7 +26,7 @@ TEST(RefineCli, EveryMethodNameIsAcceptedAndAnUnknownOneIsAOneLineError) {
     fs::create_directories(dir);
     const sim::Person person = sim::make_person(model, 4);
     const sim::AlbedoTexture albedo = sim::paint_albedo(model, person);
-    for (const auto& [name, pose] : {std::pair{"neutral", sim::Pose::kNeutral}, std::pair{"joy", sim::Pose::kJoy}}) {
+    for (const auto& [name, pose] : {std::pair{"neutral", Pose::kNeutral}, std::pair{"joy", Pose::kJoy}}) {
         const sim::PersonScan s = sim::scan_person(model, person, albedo, pose, 0);
         write_ply(dir / (std::string(name) + "_raw.ply"), s.scan.scan.raw);
         write_png(dir / (std::string(name) + ".png"), s.scan.scan.colour);

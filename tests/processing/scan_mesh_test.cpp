@@ -20,7 +20,7 @@ const sim::PersonScan& neutral_scan() {
         const auto& model = default_face_model();
         const sim::Person person = sim::make_person(model, 31);
         const sim::AlbedoTexture albedo = sim::paint_albedo(model, person);
-        return sim::scan_person(model, person, albedo, sim::Pose::kNeutral, 0);
+        return sim::scan_person(model, person, albedo, Pose::kNeutral, 0);
     }();
     return s;
 }

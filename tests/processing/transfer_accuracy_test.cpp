@@ -34,7 +34,7 @@ std::vector<Person> make_people(const FaceModel& model, const sim::PersonOptions
     for (int i = 0; i < kPeople; ++i) {
         Person p;
         p.truth = facestation::testing::make_subject(model, 900 + static_cast<std::uint64_t>(i), options);
-        p.pose = sim::scan_variation(model, p.truth.person, sim::Pose::kNeutral, 0).head_offset;
+        p.pose = sim::scan_variation(model, p.truth.person, Pose::kNeutral, 0).head_offset;
         p.basis.neutral = moved(p.pose, p.truth.basis.neutral);
         p.basis.names = p.truth.basis.names;
         for (const Positions& M : p.truth.basis.displacements) p.basis.displacements.push_back(M * p.pose.linear().transpose());

@@ -49,11 +49,11 @@ TEST(LandmarksAutoCli, TrainsOnReviewedLandmarksOnlyPlacesAHeldOutScanAndRefuses
         create.create = true;
         storage::Catalogue c(data, create);
         for (std::uint64_t seed : {801u, 802u, 803u})
-            testing::store_landmark_training_person(c, model, seed, {sim::Pose::kNeutral, sim::Pose::kJoy});
+            testing::store_landmark_training_person(c, model, seed, {Pose::kNeutral, Pose::kJoy});
         // An automatic fit an operator confirmed trains; one nobody looked at does not.
-        testing::store_landmark_training_person(c, model, 804, {sim::Pose::kNeutral}, storage::LandmarkSource::kAuto,
+        testing::store_landmark_training_person(c, model, 804, {Pose::kNeutral}, storage::LandmarkSource::kAuto,
                                                 storage::LandmarkReview::kReviewed);
-        const auto s = testing::store_landmark_training_person(c, model, 805, {sim::Pose::kNeutral}, storage::LandmarkSource::kAuto);
+        const auto s = testing::store_landmark_training_person(c, model, 805, {Pose::kNeutral}, storage::LandmarkSource::kAuto);
         unreviewed = c.subject(s).pseudonym;
         storage::Catalogue(empty, create);
     }
@@ -65,7 +65,7 @@ TEST(LandmarksAutoCli, TrainsOnReviewedLandmarksOnlyPlacesAHeldOutScanAndRefuses
     sim::AlbedoOptions ao;
     ao.face_size = 512;
     ao.head_size = 256;
-    const auto scan = sim::scan_person(model, person, sim::paint_albedo(model, person, ao), sim::Pose::kNeutral, 0, testing::landmark_test_scanner());
+    const auto scan = sim::scan_person(model, person, sim::paint_albedo(model, person, ao), Pose::kNeutral, 0, testing::landmark_test_scanner());
     const fs::path raw = dir.path / "raw.ply", colour = dir.path / "colour.png", out = dir.path / "lm.json";
     write_ply(raw, scan.scan.scan.raw);
     write_png(colour, scan.scan.scan.colour);

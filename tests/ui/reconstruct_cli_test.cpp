@@ -44,11 +44,11 @@ std::string store_simulated_person(storage::Catalogue& c, const processing::Face
     const auto session = c.open_session({subject, "test", "test", storage::SessionMode::kOperator, std::nullopt});
     std::optional<processing::CorrespondedScan> neutral;
     storage::CaptureId neutral_id;
-    for (sim::Pose pose : {sim::Pose::kNeutral, sim::Pose::kJoy, sim::Pose::kSurprise}) {
+    for (Pose pose : {Pose::kNeutral, Pose::kJoy, Pose::kSurprise}) {
         const auto scan = sim::scan_person(model, person, albedo, pose, 0, scanner);
         sim::OperatorOptions careful;
         careful.click_sigma_mm = 0;
-        processing::PoseScan ps{std::string(sim::pose_name(pose)), scan.scan.scan.range, scan.scan.scan.colour,
+        processing::PoseScan ps{std::string(pose_name(pose)), scan.scan.scan.range, scan.scan.scan.colour,
                                 sim::place_landmarks(scan.scan.scan.raw, scan.truth.landmarks, careful).landmarks};
         const auto corresponded = processing::correspond_scan(ps);
         storage::NewCapture nc;
@@ -65,7 +65,7 @@ std::string store_simulated_person(storage::Catalogue& c, const processing::Face
         set.positions = ps.landmarks;
         c.add_landmarks(set);
         c.put_mesh(id, 4, corresponded.correspondence.mesh);
-        if (pose == sim::Pose::kNeutral) {
+        if (pose == Pose::kNeutral) {
             neutral = corresponded;
             neutral_id = id;
             continue;

@@ -123,15 +123,11 @@ void run(const EvalCorrArgs& a) {
         if (!lens) throw_error(ErrorCode::kInvalidArgument, "unknown lens \"" + l + "\" (tele, middle, wide)");
         lenses.push_back(*lens);
     }
-    std::vector<sim::Pose> poses;
+    std::vector<Pose> poses;
     for (const auto& p : split(a.poses)) {
-        bool found = false;
-        for (const auto pose : sim::kAllPoses)
-            if (sim::pose_name(pose) == p && pose != sim::Pose::kNeutral) {
-                poses.push_back(pose);
-                found = true;
-            }
-        if (!found) throw_error(ErrorCode::kInvalidArgument, "unknown expression \"" + p + "\"");
+        const auto pose = parse_pose(p);
+        if (!pose || *pose == Pose::kNeutral) throw_error(ErrorCode::kInvalidArgument, "unknown expression \"" + p + "\"");
+        poses.push_back(*pose);
     }
     const auto landmark_modes = split(a.landmarks);
     for (const auto& m : landmark_modes)
@@ -191,7 +187,7 @@ void run(const EvalCorrArgs& a) {
             const sim::Person person = sim::make_person(model, seed);
             const sim::AlbedoTexture albedo = sim::paint_albedo(model, person);
             std::vector<sim::PersonScan> scans;
-            scans.push_back(sim::scan_person(model, person, albedo, sim::Pose::kNeutral, 0, so));
+            scans.push_back(sim::scan_person(model, person, albedo, Pose::kNeutral, 0, so));
             for (const auto pose : poses) scans.push_back(sim::scan_person(model, person, albedo, pose, 0, so));
             std::vector<sim::ScanTruthRecord> records;
             for (const auto& s : scans) records.push_back(sim::make_truth_record(s, seed, 1, "still"));
@@ -200,7 +196,7 @@ void run(const EvalCorrArgs& a) {
                 std::vector<std::size_t> used;  // index into scans of each bare result
                 for (std::size_t i = 0; i < scans.size(); ++i) {
                     processing::PoseScan ps;
-                    ps.pose = std::string(sim::pose_name(i == 0 ? sim::Pose::kNeutral : poses[i - 1]));
+                    ps.pose = std::string(pose_name(i == 0 ? Pose::kNeutral : poses[i - 1]));
                     ps.range = scans[i].scan.scan.range;
                     ps.colour = scans[i].scan.scan.colour;
                     if (mode == "exact") {
@@ -240,7 +236,7 @@ void run(const EvalCorrArgs& a) {
                     const auto truths = sim::evaluate_subject_poses(model, records[0], scans[0].truth.face_vertices,
                                                                     bare[0].correspondence.mesh.V, inputs);
                     for (std::size_t i = 0; i < refined.size(); ++i) {
-                        const std::string pose(sim::pose_name(poses[used[i + 1] - 1]));
+                        const std::string pose(pose_name(poses[used[i + 1] - 1]));
                         const auto& c = truths[i].correspondence;
                         auto& e = cell.error[pose];
                         e.insert(e.end(), c.error_mm.begin(), c.error_mm.end());
@@ -254,7 +250,7 @@ void run(const EvalCorrArgs& a) {
                     cell.previous_measured = {bare[0].correspondence.mesh.V, {}, {}};
                     cell.previous_true = cell.previous_measured;
                     for (std::size_t i = 0; i < refined.size(); ++i) {
-                        const std::string pose(sim::pose_name(poses[used[i + 1] - 1]));
+                        const std::string pose(pose_name(poses[used[i + 1] - 1]));
                         cell.previous_measured.names.push_back(pose);
                         cell.previous_measured.displacements.push_back(related[i].displacement);
                         cell.previous_true.names.push_back(pose);

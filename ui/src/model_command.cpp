@@ -10,6 +10,7 @@
 #include "facestation/faces/catalogue_faces.h"
 #include "facestation/capture/landmark_models.h"
 #include "facestation/core/error.h"
+#include "facestation/core/pose.h"
 #include "facestation/ui/cli_support.h"
 #include "facestation/faces/reconstruction_catalogue.h"
 
@@ -64,7 +65,7 @@ void train_landmarks(storage::Catalogue& c, const ModelArgs& a, const std::vecto
     o.shape_modes = a.modes;
     o.expression_modes = a.modes;
     int neutrals = 0;
-    for (const auto& f : set.faces) neutrals += f.pose == "neutral" ? 1 : 0;
+    for (const auto& f : set.faces) neutrals += is_neutral(f.pose) ? 1 : 0;
     progress("training on " + std::to_string(set.faces.size()) + " faces (" + std::to_string(neutrals) + " neutral) of " +
                  std::to_string(set.subjects.size()) + " subjects",
              a.json);

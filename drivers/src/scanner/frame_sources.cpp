@@ -261,7 +261,7 @@ FrameSource make_sim_scanner_source(std::uint64_t seed) {
         });
         sim::ScannerOptions options = scanner_options(request);
         options.seed = seed * 7919u + request.scan_id;
-        return images_of(sim::scan_person(model, *state->person, *state->albedo, sim::Pose::kNeutral,
+        return images_of(sim::scan_person(model, *state->person, *state->albedo, Pose::kNeutral,
                                           static_cast<int>(request.scan_id), options));
     };
 }

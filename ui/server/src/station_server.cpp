@@ -333,7 +333,7 @@ struct StationServer::Impl {
         std::lock_guard lock(cache_mutex);
         auto it = example_pngs.find(pose);
         if (it != example_pngs.end()) return it->second;
-        const auto p = sim::parse_pose(pose);
+        const auto p = parse_pose(pose);
         if (!p) fail(404, "not_found", "no pose \"" + pose + "\"");
         // An average face (identity weights 0) making the pose as person 0 makes it: the example the
         // prompt shows, rendered from the face model.

@@ -13,6 +13,8 @@
 #include <string>
 #include <vector>
 
+#include "facestation/core/pose.h"
+
 namespace facestation::capture {
 
 // kLandmarkReview ("landmark_review"): the scan just taken holds automatic landmarks that need an
@@ -22,7 +24,12 @@ enum class EnrolmentStep { kConsent, kDeviceCheck, kPose, kLandmarkReview, kProc
 std::string_view enrolment_step_name(EnrolmentStep step);
 
 struct EnrolmentPlan {
-    std::vector<std::string> poses{"neutral", "joy", "sadness", "fear", "anger", "surprise", "disgust", "eyes_closed"};
+    // Pose names, as stored and prompted (an unknown one is rejected); by default every pose in enrolment order.
+    std::vector<std::string> poses = [] {
+        std::vector<std::string> names;
+        for (const Pose p : kEnrolmentPoses) names.emplace_back(pose_name(p));
+        return names;
+    }();
     int max_attempts = 3;  // per pose; after the last rejected attempt the operator decides
 };
 

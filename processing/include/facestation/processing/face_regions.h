@@ -8,6 +8,7 @@
 // tests/processing/expression_motion_tool.cpp); rigid alignment keeps to the vertices it moves least.
 #pragma once
 
+#include <optional>
 #include <string_view>
 #include <string>
 #include <vector>
@@ -15,6 +16,7 @@
 #include <Eigen/SparseCore>
 
 #include "facestation/core/mesh.h"
+#include "facestation/core/pose.h"
 
 namespace facestation::processing {
 
@@ -40,17 +42,14 @@ const std::vector<FaceRegion>& vertex_regions(int level = 4);
 // Vertices at `level` whose weight on the forehead, temple and nose-bridge landmarks is >= threshold.
 std::vector<int> stable_vertices(double threshold = 0.6, int level = 4);
 
-// The expression a scan shows, when the caller knows it (enrolment prompts each pose); kAny pools all six.
-enum class Expression { kAny, kJoy, kSadness, kSurprise, kFear, kAnger, kDisgust };
-// The expression of a pose name ("joy", ...); kAny for any other pose (neutral, eyes_closed, unknown).
-Expression expression_of_pose(const std::string& pose);
-
 // Per vertex of the corresponded mesh (level 4: 9,648 entries): RMS motion along the surface normal, mm,
-// that `expression` gives the skin there (kAny: over all six), over the simulated people of the table.
-const std::vector<double>& expression_motion(Expression expression = Expression::kAny);
+// that the pose a scan shows gives the skin there, over the simulated people of the table. `pose` is the
+// scan's pose when the caller knows it (enrolment prompts each); one of the six expressions has its own
+// column, any other pose (neutral, eyes closed) or none pools all six.
+const std::vector<double>& expression_motion(std::optional<Pose> pose = std::nullopt);
 
-// The `count` level-4 vertices that `expression` moves least, in increasing id order. Throws
-// Error(kInvalidArgument) unless 3 <= count <= 9,648.
-std::vector<int> least_moving_vertices(Expression expression, int count);
+// The `count` level-4 vertices that `pose` moves least (pooled as expression_motion()), in increasing id
+// order. Throws Error(kInvalidArgument) unless 3 <= count <= 9,648.
+std::vector<int> least_moving_vertices(std::optional<Pose> pose, int count);
 
 }  // namespace facestation::processing

@@ -20,7 +20,7 @@ enum class IcpMethod { kRobust, kPcl };
 
 struct PoseAlignmentOptions {
     AlignmentMask mask = AlignmentMask::kStableRegions;
-    Expression expression = Expression::kAny;  // the scan's expression, when known (enrolment prompts it)
+    std::optional<Pose> expression;            // the scan's pose, when known (enrolment prompts it)
     int stable_vertex_count = 1000;            // kStableRegions: this many least-moving vertices
     double stable_threshold = 0.6;             // kLandmarkRegions: see stable_vertices()
     IcpMethod method = IcpMethod::kRobust;

@@ -52,7 +52,7 @@ struct FieldMode {
 struct ExpressionStyle {
     Eigen::Vector3d axis_scale{1, 1, 1};  // person's narrow-face bounding box / the model mean's, per axis
     double balance_bias = 0.0;            // person-level left/right bias (added to each pose's balance)
-    std::array<Eigen::VectorXd, kAllPoses.size()> pose_weights;  // 53 ICT weights per pose (index: Pose)
+    std::array<Eigen::VectorXd, kAllPoses.size()> pose_weights;  // 53 ICT weights per pose (index: seed_index(pose))
     std::array<double, kAllPoses.size()> pose_balance{};         // balance used per pose
     std::vector<FieldMode> field;
     double field_wavelength_mm = 90.0;
