@@ -266,11 +266,7 @@ struct Fit {
     Eigen::VectorXd c;  // shape then expression coefficients
 };
 
-}  // namespace
-
-AutoLandmarks place_landmarks_automatically(const LandmarkModel& model, const ScanMesh& raw, const ColourImage* colour,
-                                            const AutoLandmarkOptions& options) {
-    const auto t0 = std::chrono::steady_clock::now();
+void check_inputs(const LandmarkModel& model, const ScanMesh& raw, const AutoLandmarkOptions& options) {
     if (options.min_training_subjects < 2 || options.iterations < 0 || options.regularisation < 0 || options.max_pair_mm <= 0 ||
         options.min_cutoff_mm <= 0 || options.review_below < 0 || options.review_below > 1 || options.nonrigid_pairings < 0 ||
         options.nonrigid_point_weight < 0 || options.colour_window_px < 3 || options.colour_window_px > 64 ||
@@ -289,140 +285,172 @@ AutoLandmarks place_landmarks_automatically(const LandmarkModel& model, const Sc
     if (extent.x() < 60 || extent.y() < 60)
         throw_error(ErrorCode::kNotFound, "automatic landmarks: no face in the scan (it spans " + format_mm(extent.x()) + " x " +
                                               format_mm(extent.y()) + " mm)");
+}
 
-    const SurfaceQuery query(scan.V, scan.F);
-    const int ks = model.shape.modes(), ke = model.expression.modes(), k = ks + ke;
-    Eigen::MatrixXd B(3 * nv, k);
-    B << model.shape.basis, model.expression.basis;
-    Eigen::VectorXd sigma(k);
-    sigma << model.shape.stddev, model.expression.stddev;
-    const Eigen::VectorXd mean = model.shape.mean;
-    auto surface = [&](const Eigen::VectorXd& c) {
+// What every stage of the fit shares: the scan, the model's span (shape then expression modes, B:
+// 3nv x k, with their standard deviations) and the lifted dlib points that pull on the fit.
+struct FitProblem {
+    const LandmarkModel& model;
+    const SurfaceQuery& query;
+    const AutoLandmarkOptions& options;
+    Eigen::Index nv = 0;
+    int k = 0;
+    Eigen::MatrixXd B;
+    Eigen::VectorXd sigma;
+    Eigen::VectorXd mean;
+    Positions lifted;             // 48 x 3, NaN where dlib gave no point (all NaN without colour)
+    std::vector<int> lifted_ids;  // the landmarks with a lifted point, when the colour seeded the pose
+    double lm_weight = 0.0;
+
+    FitProblem(const LandmarkModel& m, const SurfaceQuery& q, const AutoLandmarkOptions& o)
+        : model(m), query(q), options(o), nv(static_cast<Eigen::Index>(m.vertices.size())) {
+        const int ks = m.shape.modes(), ke = m.expression.modes();
+        k = ks + ke;
+        B.resize(3 * nv, k);
+        B << m.shape.basis, m.expression.basis;
+        sigma.resize(k);
+        sigma << m.shape.stddev, m.expression.stddev;
+        mean = m.shape.mean;
+        lifted = Positions::Constant(kLandmarks, 3, std::numeric_limits<double>::quiet_NaN());
+        lm_weight = o.landmark_2d_sigma_mm > 0 ? 1.0 / (o.landmark_2d_sigma_mm * o.landmark_2d_sigma_mm) : 0.0;
+    }
+
+    // The model surface of coefficients c (model frame, nv x 3).
+    Positions surface(const Eigen::VectorXd& c) const {
         const Eigen::VectorXd x = mean + B * c;
         Positions P(nv, 3);
         for (Eigen::Index i = 0; i < nv; ++i) P.row(i) = x.segment<3>(3 * i).transpose();
         return P;
-    };
-    const int nose = *base_face().index_of("nose_tip");
+    }
+};
 
-    // Initial pose: the model's mean nose tip on the scan's, frontal (the training scans' pose); dlib's
-    // points, when found, decide the rotation.
-    AutoLandmarks out;
+// Initial pose: the model's mean nose tip on the scan's, frontal (the training scans' pose); dlib's
+// points, when found, decide the rotation.
+Fit initial_pose(FitProblem& problem, const ScanMesh& raw, const ColourImage* colour, const Positions& mean_surface,
+                 const Eigen::Vector3d& tip, int nose, AutoLandmarks& out) {
     Fit fit;
-    fit.c = Eigen::VectorXd::Zero(k);
-    const Positions mean_surface = surface(fit.c);
-    const Eigen::Vector3d tip = nose_tip_of(scan.V);
+    fit.c = Eigen::VectorXd::Zero(problem.k);
     fit.T.translation() = tip - mean_surface.row(nose).transpose();
-    Positions lifted = Positions::Constant(kLandmarks, 3, std::numeric_limits<double>::quiet_NaN());
-    if (colour && options.use_colour) {
-        lifted = lifted_dlib_landmarks(raw, *colour);
-        if (const auto T = pose_from_points(mean_surface.topRows(kLandmarks), lifted)) {
+    if (colour && problem.options.use_colour) {
+        problem.lifted = lifted_dlib_landmarks(raw, *colour);
+        if (const auto T = pose_from_points(mean_surface.topRows(kLandmarks), problem.lifted)) {
             // Trust it only where it agrees with the geometry: the nose within 25 mm, the turn plausible.
             const Eigen::Vector3d moved_tip = *T * mean_surface.row(nose).transpose();
             if ((moved_tip - tip).norm() < 25.0 && rotation_angle_deg(*T) < 60.0) {
                 fit.T = *T;
                 out.used_colour = true;
-                out.colour_landmarks = lifted;
+                out.colour_landmarks = problem.lifted;
             }
         }
     }
-    std::vector<int> lifted_ids;
     for (int l = 0; l < kLandmarks; ++l)
-        if (out.used_colour && !std::isnan(lifted(l, 0))) lifted_ids.push_back(l);
-    const double lm_weight = options.landmark_2d_sigma_mm > 0 ? 1.0 / (options.landmark_2d_sigma_mm * options.landmark_2d_sigma_mm) : 0.0;
+        if (out.used_colour && !std::isnan(problem.lifted(l, 0))) problem.lifted_ids.push_back(l);
+    return fit;
+}
 
-    // One Gauss-Newton step of the rigid pose on the point-to-plane residuals (about the centroid of
-    // the model points, for conditioning), with the lifted dlib points as 3D pairs. Returns the pairs
-    // it used.
-    auto rigid_step = [&](const Positions& X, Eigen::Isometry3d& T, double max_pair, double cutoff, bool with_points) {
-        const Positions Y = transformed(T, X);
-        std::vector<Pair> used = pair_up(query, Y, vertex_normals(Y, model.triangles), max_pair, cutoff);
-        const Eigen::Vector3d centre = Y.colwise().mean().transpose();
-        Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
-        Eigen::Matrix<double, 6, 1> g = Eigen::Matrix<double, 6, 1>::Zero();
-        for (Eigen::Index i = 0; i < nv; ++i) {
-            const Pair& q = used[static_cast<std::size_t>(i)];
-            if (q.w <= 0) continue;
-            Eigen::Matrix<double, 6, 1> J;
-            J << (Y.row(i).transpose() - centre).cross(q.n), q.n;
-            H += q.w * J * J.transpose();
-            g += q.w * J * q.r;
-        }
-        if (with_points)
-            for (int l : lifted_ids) {
-                const Eigen::Vector3d y = Y.row(l).transpose(), e = y - lifted.row(l).transpose();
-                for (int a = 0; a < 3; ++a) {
-                    const Eigen::Vector3d u = Eigen::Vector3d::Unit(a);
-                    Eigen::Matrix<double, 6, 1> J;
-                    J << (y - centre).cross(u), u;
-                    H += lm_weight * J * J.transpose();
-                    g += lm_weight * J * e(a);
-                }
-            }
-        if (H.trace() > 0) T = apply_update(T, -H.ldlt().solve(g), centre);
-        return used;
-    };
-
-    // Without dlib's pose, a coarse search over head turns about the scan's nose tip, then nods about the
-    // best turn: each candidate gets three rigid steps and the one that matches most of the model wins.
-    if (!out.used_colour && options.iterations > 0) {
-        const Eigen::Isometry3d frontal = fit.T;
-        constexpr double kDeg = 3.14159265358979323846 / 180.0;
-        double best = -1, best_yaw = 0;
-        auto consider = [&](double yaw, double pitch) {
-            Eigen::Isometry3d T = Eigen::Translation3d(tip) * Eigen::AngleAxisd(yaw * kDeg, Eigen::Vector3d::UnitY()) *
-                                  Eigen::AngleAxisd(pitch * kDeg, Eigen::Vector3d::UnitX()) * Eigen::Translation3d(-tip) * frontal;
-            std::vector<Pair> used;
-            for (int it = 0; it < 3; ++it) used = rigid_step(mean_surface, T, options.max_pair_mm, 10.0 * std::pow(0.75, it), false);
-            double score = 0;
-            for (const Pair& q : used) score += q.w;
-            if (score > best) best = score, best_yaw = yaw, fit.T = T;
-        };
-        for (double yaw : {-30.0, -15.0, 0.0, 15.0, 30.0}) consider(yaw, 0.0);
-        const double yaw = best_yaw;
-        for (double pitch : {-10.0, 10.0}) consider(yaw, pitch);
+// One Gauss-Newton step of the rigid pose on the point-to-plane residuals (about the centroid of
+// the model points, for conditioning), with the lifted dlib points as 3D pairs. Returns the pairs
+// it used.
+std::vector<Pair> rigid_step(const FitProblem& problem, const Positions& X, Eigen::Isometry3d& T, double max_pair, double cutoff,
+                             bool with_points) {
+    const Positions Y = transformed(T, X);
+    std::vector<Pair> used = pair_up(problem.query, Y, vertex_normals(Y, problem.model.triangles), max_pair, cutoff);
+    const Eigen::Vector3d centre = Y.colwise().mean().transpose();
+    Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
+    Eigen::Matrix<double, 6, 1> g = Eigen::Matrix<double, 6, 1>::Zero();
+    for (Eigen::Index i = 0; i < problem.nv; ++i) {
+        const Pair& q = used[static_cast<std::size_t>(i)];
+        if (q.w <= 0) continue;
+        Eigen::Matrix<double, 6, 1> J;
+        J << (Y.row(i).transpose() - centre).cross(q.n), q.n;
+        H += q.w * J * J.transpose();
+        g += q.w * J * q.r;
     }
+    if (with_points)
+        for (int l : problem.lifted_ids) {
+            const Eigen::Vector3d y = Y.row(l).transpose(), e = y - problem.lifted.row(l).transpose();
+            for (int a = 0; a < 3; ++a) {
+                const Eigen::Vector3d u = Eigen::Vector3d::Unit(a);
+                Eigen::Matrix<double, 6, 1> J;
+                J << (y - centre).cross(u), u;
+                H += problem.lm_weight * J * J.transpose();
+                g += problem.lm_weight * J * e(a);
+            }
+        }
+    if (H.trace() > 0) T = apply_update(T, -H.ldlt().solve(g), centre);
+    return used;
+}
 
-    std::vector<Pair> pairs;
+// Without dlib's pose, a coarse search over head turns about the scan's nose tip, then nods about the
+// best turn: each candidate gets three rigid steps and the one that matches most of the model wins.
+void search_head_turn(const FitProblem& problem, const Positions& mean_surface, const Eigen::Vector3d& tip, Fit& fit) {
+    const Eigen::Isometry3d frontal = fit.T;
+    constexpr double kDeg = 3.14159265358979323846 / 180.0;
+    double best = -1, best_yaw = 0;
+    auto consider = [&](double yaw, double pitch) {
+        Eigen::Isometry3d T = Eigen::Translation3d(tip) * Eigen::AngleAxisd(yaw * kDeg, Eigen::Vector3d::UnitY()) *
+                              Eigen::AngleAxisd(pitch * kDeg, Eigen::Vector3d::UnitX()) * Eigen::Translation3d(-tip) * frontal;
+        std::vector<Pair> used;
+        for (int it = 0; it < 3; ++it) used = rigid_step(problem, mean_surface, T, problem.options.max_pair_mm, 10.0 * std::pow(0.75, it), false);
+        double score = 0;
+        for (const Pair& q : used) score += q.w;
+        if (score > best) best = score, best_yaw = yaw, fit.T = T;
+    };
+    for (double yaw : {-30.0, -15.0, 0.0, 15.0, 30.0}) consider(yaw, 0.0);
+    const double yaw = best_yaw;
+    for (double pitch : {-10.0, 10.0}) consider(yaw, pitch);
+}
+
+// Coefficient step: a linear least-squares problem in the model frame with Tikhonov weight
+// regularisation / sigma_k^2 (a MAP estimate with 1 mm residual noise).
+// The rigid step's pairs serve again (its move is small against the pairs' tangent planes): half
+// the closest-point queries.
+void coefficient_step(const FitProblem& problem, const std::vector<Pair>& pairs, Fit& fit) {
+    const int k = problem.k;
+    const Eigen::Matrix3d Rt = fit.T.linear().transpose();
+    const Eigen::Isometry3d Tinv = fit.T.inverse();
+    Eigen::MatrixXd A = Eigen::MatrixXd::Zero(k, k);
+    Eigen::VectorXd b = Eigen::VectorXd::Zero(k);
+    Eigen::RowVectorXd a(k);
+    for (Eigen::Index i = 0; i < problem.nv; ++i) {
+        const Pair& q = pairs[static_cast<std::size_t>(i)];
+        if (q.w <= 0) continue;
+        const Eigen::Vector3d n = Rt * q.n, p = Tinv * q.p;
+        a = n.transpose() * problem.B.middleRows(3 * i, 3);
+        const double rhs = n.dot(p - problem.mean.segment<3>(3 * i));
+        A.noalias() += q.w * a.transpose() * a;
+        b += q.w * rhs * a.transpose();
+    }
+    for (int l : problem.lifted_ids) {
+        const Eigen::Vector3d p = Tinv * Eigen::Vector3d(problem.lifted.row(l).transpose());
+        const auto Bl = problem.B.middleRows(3 * l, 3);
+        A.noalias() += problem.lm_weight * Bl.transpose() * Bl;
+        b += problem.lm_weight * Bl.transpose() * (p - problem.mean.segment<3>(3 * l));
+    }
+    for (int j = 0; j < k; ++j) A(j, j) += problem.options.regularisation / (problem.sigma(j) * problem.sigma(j));
+    fit.c = A.ldlt().solve(b);
+}
+
+// The fit proper: rigid steps with shrinking pair distances and cut-offs, each followed by a
+// coefficient step.
+void fit_model(const FitProblem& problem, Fit& fit) {
+    const AutoLandmarkOptions& options = problem.options;
     for (int it = 0; it < options.iterations; ++it) {
         const double cutoff = std::max(options.min_cutoff_mm, 10.0 * std::pow(0.75, it));
         const double max_pair = std::max(3.0 * options.min_cutoff_mm, options.max_pair_mm * std::pow(0.85, it));
-        const Positions X = surface(fit.c);
-        pairs = rigid_step(X, fit.T, max_pair, cutoff, true);
-
-        if (!options.fit_coefficients) continue;
-        // Coefficient step: a linear least-squares problem in the model frame with Tikhonov weight
-        // regularisation / sigma_k^2 (a MAP estimate with 1 mm residual noise).
-        // The rigid step's pairs serve again (its move is small against the pairs' tangent planes): half
-        // the closest-point queries.
-        const Eigen::Matrix3d Rt = fit.T.linear().transpose();
-        const Eigen::Isometry3d Tinv = fit.T.inverse();
-        Eigen::MatrixXd A = Eigen::MatrixXd::Zero(k, k);
-        Eigen::VectorXd b = Eigen::VectorXd::Zero(k);
-        Eigen::RowVectorXd a(k);
-        for (Eigen::Index i = 0; i < nv; ++i) {
-            const Pair& q = pairs[static_cast<std::size_t>(i)];
-            if (q.w <= 0) continue;
-            const Eigen::Vector3d n = Rt * q.n, p = Tinv * q.p;
-            a = n.transpose() * B.middleRows(3 * i, 3);
-            const double rhs = n.dot(p - mean.segment<3>(3 * i));
-            A.noalias() += q.w * a.transpose() * a;
-            b += q.w * rhs * a.transpose();
-        }
-        for (int l : lifted_ids) {
-            const Eigen::Vector3d p = Tinv * Eigen::Vector3d(lifted.row(l).transpose());
-            const auto Bl = B.middleRows(3 * l, 3);
-            A.noalias() += lm_weight * Bl.transpose() * Bl;
-            b += lm_weight * Bl.transpose() * (p - mean.segment<3>(3 * l));
-        }
-        for (int j = 0; j < k; ++j) A(j, j) += options.regularisation / (sigma(j) * sigma(j));
-        fit.c = A.ldlt().solve(b);
+        const Positions X = problem.surface(fit.c);
+        const std::vector<Pair> pairs = rigid_step(problem, X, fit.T, max_pair, cutoff, true);
+        if (options.fit_coefficients) coefficient_step(problem, pairs, fit);
     }
+}
 
-    // Final pairing for the figures.
-    const Positions X = surface(fit.c);
-    const Positions Y = transformed(fit.T, X);
-    pairs = pair_up(query, Y, vertex_normals(Y, model.triangles), 3.0 * options.min_cutoff_mm, 2.0 * options.min_cutoff_mm);
+// Final pairing for the figures: the fitted surface's residual and coverage, and the check that the
+// scan held a face at all.
+std::vector<Pair> final_pairing(const FitProblem& problem, const Positions& Y, AutoLandmarks& out) {
+    const AutoLandmarkOptions& options = problem.options;
+    const Eigen::Index nv = problem.nv;
+    std::vector<Pair> pairs =
+        pair_up(problem.query, Y, vertex_normals(Y, problem.model.triangles), 3.0 * options.min_cutoff_mm, 2.0 * options.min_cutoff_mm);
     double sw = 0, swr = 0;
     int found = 0, inliers = 0;
     for (const Pair& q : pairs) {
@@ -433,110 +461,115 @@ AutoLandmarks place_landmarks_automatically(const LandmarkModel& model, const Sc
     }
     out.residual_mm = sw > 0 ? std::sqrt(swr / sw) : 0.0;
     out.coverage = static_cast<double>(found) / static_cast<double>(nv);
-    out.pose = fit.T;
-    out.head_turn_deg = rotation_angle_deg(fit.T);
     // A face-like scan lets the model settle on most of it; a plane or a ball leaves the nose and the eye
     // sockets without a match.
     // (Not for iterations = 0, the unfitted baseline, which may start far off.)
     if (options.iterations > 0 && static_cast<double>(inliers) < 0.3 * static_cast<double>(nv))
         throw_error(ErrorCode::kNotFound, "automatic landmarks: no face in the scan (the face model matched " +
                                               std::to_string(100 * inliers / nv) + "% of its points)");
+    return pairs;
+}
 
-    // Non-rigid stage: the fitted surface deformed onto the scan where the model's span cannot follow.
-    // Unknown displacements D (nv x 3) minimise sum_i w_i ((n_i . (y_i + d_i - p_i))^2 + eps |y_i + d_i - p_i|^2)
-    // + stiffness * sum_edges |d_a - d_b|^2: a 3nv sparse system (1,908 unknowns), factorised per solve.
-    // Points without a pair follow their neighbours (the membrane's harmonic fill), so holes and the
-    // missing half of a face keep the model's shape.
-    Positions Yd = Y;
-    if (!options.nonrigid_stiffness.empty() && options.iterations > 0 && options.fit_coefficients) {
-        const auto edges = unique_edges(model.triangles);
-        std::vector<Eigen::Triplet<double>> membrane;
-        for (Eigen::Index e = 0; e < edges.rows(); ++e) {
-            const int a = edges(e, 0), b = edges(e, 1);
-            for (int c = 0; c < 3; ++c) {
-                membrane.emplace_back(3 * a + c, 3 * a + c, 1.0);
-                membrane.emplace_back(3 * b + c, 3 * b + c, 1.0);
-                membrane.emplace_back(3 * a + c, 3 * b + c, -1.0);
-                membrane.emplace_back(3 * b + c, 3 * a + c, -1.0);
-            }
+// Non-rigid stage: the fitted surface deformed onto the scan where the model's span cannot follow.
+// Unknown displacements D (nv x 3) minimise sum_i w_i ((n_i . (y_i + d_i - p_i))^2 + eps |y_i + d_i - p_i|^2)
+// + stiffness * sum_edges |d_a - d_b|^2: a 3nv sparse system (1,908 unknowns), factorised per solve.
+// Points without a pair follow their neighbours (the membrane's harmonic fill), so holes and the
+// missing half of a face keep the model's shape.
+Positions deform_onto_scan(const FitProblem& problem, const Positions& Y) {
+    const AutoLandmarkOptions& options = problem.options;
+    const Eigen::Index nv = problem.nv;
+    const auto edges = unique_edges(problem.model.triangles);
+    std::vector<Eigen::Triplet<double>> membrane;
+    for (Eigen::Index e = 0; e < edges.rows(); ++e) {
+        const int a = edges(e, 0), b = edges(e, 1);
+        for (int c = 0; c < 3; ++c) {
+            membrane.emplace_back(3 * a + c, 3 * a + c, 1.0);
+            membrane.emplace_back(3 * b + c, 3 * b + c, 1.0);
+            membrane.emplace_back(3 * a + c, 3 * b + c, -1.0);
+            membrane.emplace_back(3 * b + c, 3 * a + c, -1.0);
         }
-        Eigen::SparseMatrix<double> L(3 * nv, 3 * nv);
-        L.setFromTriplets(membrane.begin(), membrane.end());
-        Positions D = Positions::Zero(nv, 3);
-        const double eps = options.nonrigid_point_weight;
-        Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver;
-        bool analysed = false;
-        for (double stiffness : options.nonrigid_stiffness) {
-            for (int pass = 0; pass < options.nonrigid_pairings; ++pass) {
-                const Positions Ycur = Y + D;
-                const std::vector<Pair> q = pair_up(query, Ycur, vertex_normals(Ycur, model.triangles), 3.0 * options.min_cutoff_mm,
-                                                    2.0 * options.min_cutoff_mm);
-                std::vector<Eigen::Triplet<double>> data;
-                Eigen::VectorXd rhs = Eigen::VectorXd::Zero(3 * nv);
-                for (Eigen::Index i = 0; i < nv; ++i) {
-                    const Pair& p = q[static_cast<std::size_t>(i)];
-                    // A tiny pull towards no displacement keeps every block positive definite.
-                    Eigen::Matrix3d H = 1e-4 * Eigen::Matrix3d::Identity();
-                    Eigen::Vector3d g = Eigen::Vector3d::Zero();
-                    if (p.w > 0) {
-                        const Eigen::Matrix3d M = p.w * (p.n * p.n.transpose() + eps * Eigen::Matrix3d::Identity());
-                        H += M;
-                        g = M * (p.p - Y.row(i).transpose());
-                    }
-                    for (int r = 0; r < 3; ++r)
-                        for (int c = 0; c < 3; ++c) data.emplace_back(3 * static_cast<int>(i) + r, 3 * static_cast<int>(i) + c, H(r, c));
-                    rhs.segment<3>(3 * i) = g;
-                }
-                Eigen::SparseMatrix<double> A(3 * nv, 3 * nv);
-                A.setFromTriplets(data.begin(), data.end());
-                A += stiffness * L;
-                if (!analysed) solver.analyzePattern(A), analysed = true;
-                solver.factorize(A);
-                if (solver.info() != Eigen::Success) break;
-                const Eigen::VectorXd x = solver.solve(rhs);
-                for (Eigen::Index i = 0; i < nv; ++i) D.row(i) = x.segment<3>(3 * i).transpose();
-            }
-        }
-        Yd = Y + D;
     }
+    Eigen::SparseMatrix<double> L(3 * nv, 3 * nv);
+    L.setFromTriplets(membrane.begin(), membrane.end());
+    Positions D = Positions::Zero(nv, 3);
+    const double eps = options.nonrigid_point_weight;
+    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver;
+    bool analysed = false;
+    for (double stiffness : options.nonrigid_stiffness) {
+        for (int pass = 0; pass < options.nonrigid_pairings; ++pass) {
+            const Positions Ycur = Y + D;
+            const std::vector<Pair> q = pair_up(problem.query, Ycur, vertex_normals(Ycur, problem.model.triangles), 3.0 * options.min_cutoff_mm,
+                                                2.0 * options.min_cutoff_mm);
+            std::vector<Eigen::Triplet<double>> data;
+            Eigen::VectorXd rhs = Eigen::VectorXd::Zero(3 * nv);
+            for (Eigen::Index i = 0; i < nv; ++i) {
+                const Pair& p = q[static_cast<std::size_t>(i)];
+                // A tiny pull towards no displacement keeps every block positive definite.
+                Eigen::Matrix3d H = 1e-4 * Eigen::Matrix3d::Identity();
+                Eigen::Vector3d g = Eigen::Vector3d::Zero();
+                if (p.w > 0) {
+                    const Eigen::Matrix3d M = p.w * (p.n * p.n.transpose() + eps * Eigen::Matrix3d::Identity());
+                    H += M;
+                    g = M * (p.p - Y.row(i).transpose());
+                }
+                for (int r = 0; r < 3; ++r)
+                    for (int c = 0; c < 3; ++c) data.emplace_back(3 * static_cast<int>(i) + r, 3 * static_cast<int>(i) + c, H(r, c));
+                rhs.segment<3>(3 * i) = g;
+            }
+            Eigen::SparseMatrix<double> A(3 * nv, 3 * nv);
+            A.setFromTriplets(data.begin(), data.end());
+            A += stiffness * L;
+            if (!analysed) solver.analyzePattern(A), analysed = true;
+            solver.factorize(A);
+            if (solver.info() != Eigen::Success) break;
+            const Eigen::VectorXd x = solver.solve(rhs);
+            for (Eigen::Index i = 0; i < nv; ++i) D.row(i) = x.segment<3>(3 * i).transpose();
+        }
+    }
+    return Y + D;
+}
 
-    // Local refinement of each landmark: its patch of the fitted surface translated onto the scan.
+// Local refinement of each landmark: its patch of the fitted surface translated onto the scan.
+Positions refine_landmarks(const FitProblem& problem, const Positions& Yd) {
+    const AutoLandmarkOptions& options = problem.options;
     Positions refined = Yd.topRows(kLandmarks);
-    if (options.refine_radius_mm > 0 && options.refine_iterations > 0) {
-        const Positions N = vertex_normals(Yd, model.triangles);
-        const double r2 = options.refine_radius_mm * options.refine_radius_mm;
-        for (int l = 0; l < kLandmarks; ++l) {
-            std::vector<Eigen::Index> patch;
-            for (Eigen::Index i = 0; i < nv; ++i)
-                if ((Yd.row(i) - Yd.row(l)).squaredNorm() <= r2) patch.push_back(i);
-            Eigen::Vector3d delta = Eigen::Vector3d::Zero();
-            for (int it = 0; it < options.refine_iterations; ++it) {
-                Eigen::Matrix3d H = options.refine_prior * Eigen::Matrix3d::Identity();
-                Eigen::Vector3d g = options.refine_prior * delta;
-                for (Eigen::Index i : patch) {
-                    const Eigen::Vector3d y = Yd.row(i).transpose() + delta;
-                    const auto hit = query.closest_point(y, 3.0 * options.min_cutoff_mm);
-                    if (!hit || hit->normal.dot(N.row(i).transpose()) < 0.5) continue;
-                    const Eigen::Vector3d d = y - hit->point;
-                    const double r = hit->normal.dot(d);
-                    if ((d - r * hit->normal).norm() > 1.0 + 0.1 * std::abs(r)) continue;
-                    const double w = tukey(r / (2.0 * options.min_cutoff_mm));
-                    H += w * hit->normal * hit->normal.transpose();
-                    g += w * hit->normal * r;
-                }
-                delta -= H.ldlt().solve(g);
-                if (delta.norm() > options.max_refine_mm) delta *= options.max_refine_mm / delta.norm();
+    if (!(options.refine_radius_mm > 0 && options.refine_iterations > 0)) return refined;
+    const Positions N = vertex_normals(Yd, problem.model.triangles);
+    const double r2 = options.refine_radius_mm * options.refine_radius_mm;
+    for (int l = 0; l < kLandmarks; ++l) {
+        std::vector<Eigen::Index> patch;
+        for (Eigen::Index i = 0; i < problem.nv; ++i)
+            if ((Yd.row(i) - Yd.row(l)).squaredNorm() <= r2) patch.push_back(i);
+        Eigen::Vector3d delta = Eigen::Vector3d::Zero();
+        for (int it = 0; it < options.refine_iterations; ++it) {
+            Eigen::Matrix3d H = options.refine_prior * Eigen::Matrix3d::Identity();
+            Eigen::Vector3d g = options.refine_prior * delta;
+            for (Eigen::Index i : patch) {
+                const Eigen::Vector3d y = Yd.row(i).transpose() + delta;
+                const auto hit = problem.query.closest_point(y, 3.0 * options.min_cutoff_mm);
+                if (!hit || hit->normal.dot(N.row(i).transpose()) < 0.5) continue;
+                const Eigen::Vector3d d = y - hit->point;
+                const double r = hit->normal.dot(d);
+                if ((d - r * hit->normal).norm() > 1.0 + 0.1 * std::abs(r)) continue;
+                const double w = tukey(r / (2.0 * options.min_cutoff_mm));
+                H += w * hit->normal * hit->normal.transpose();
+                g += w * hit->normal * r;
             }
-            refined.row(l) += delta.transpose();
+            delta -= H.ldlt().solve(g);
+            if (delta.norm() > options.max_refine_mm) delta *= options.max_refine_mm / delta.norm();
         }
+        refined.row(l) += delta.transpose();
     }
+    return refined;
+}
 
-    if (colour && options.colour_features && options.iterations > 0) refine_lip_corners(raw, *colour, refined, options);
-
-    // Landmarks on the scan's surface, with their confidence from the fit around them.
+// Landmarks on the scan's surface, with their confidence from the fit around them. Returns how many
+// are unsure (confidence below 0.3).
+int place_with_confidence(const FitProblem& problem, const Positions& refined, const std::vector<Pair>& pairs, const Positions& mean_shape,
+                          AutoLandmarks& out) {
+    const AutoLandmarkOptions& options = problem.options;
     out.positions.resize(kLandmarks, 3);
     out.confidence.assign(kLandmarks, 0.0);
-    const Positions mean_shape = surface(Eigen::VectorXd::Zero(k));
     const double pose_factor =
         out.head_turn_deg <= options.max_head_turn_deg ? 1.0 : std::exp(-std::pow((out.head_turn_deg - options.max_head_turn_deg) / 10.0, 2));
     int low = 0;
@@ -544,12 +577,12 @@ AutoLandmarks place_landmarks_automatically(const LandmarkModel& model, const Sc
         const Eigen::Vector3d y = refined.row(l).transpose();
         // Always on the scan (correspondence needs its landmarks there); how far it had to move is part
         // of its confidence.
-        const auto hit = query.closest_point(y);
+        const auto hit = problem.query.closest_point(y);
         out.positions.row(l) = hit ? hit->point.transpose() : y.transpose();
         const double snap = hit ? (hit->point - y).norm() : 1e9;
         int near = 0, matched = 0;
         double r2 = 0, w = 0;
-        for (Eigen::Index i = 0; i < nv; ++i) {
+        for (Eigen::Index i = 0; i < problem.nv; ++i) {
             if ((mean_shape.row(i) - mean_shape.row(l)).squaredNorm() > 20.0 * 20.0) continue;
             ++near;
             const Pair& q = pairs[static_cast<std::size_t>(i)];
@@ -564,12 +597,19 @@ AutoLandmarks place_landmarks_automatically(const LandmarkModel& model, const Sc
     double sum = 0;
     for (double c : out.confidence) sum += c;
     out.overall_confidence = sum / kLandmarks;
+    return low;
+}
 
+// Why an operator should look at the fit: a turned head, a missing side, a poor residual, many unsure
+// landmarks or a low overall confidence.
+void review_reasons(const FitProblem& problem, const std::vector<Pair>& pairs, const Positions& mean_shape, int nose, int low,
+                    AutoLandmarks& out) {
+    const AutoLandmarkOptions& options = problem.options;
     if (out.head_turn_deg > options.max_head_turn_deg) out.review_reasons.push_back("head turned " + format_mm(out.head_turn_deg) + " deg");
     // Coverage per side of the face (model frame +x is the subject's left).
     for (int side = 0; side < 2; ++side) {
         int n = 0, m = 0;
-        for (Eigen::Index i = 0; i < nv; ++i) {
+        for (Eigen::Index i = 0; i < problem.nv; ++i) {
             const double x = mean_shape(i, 0) - mean_shape(nose, 0);
             if (side == 0 ? x < 25.0 : x > -25.0) continue;
             ++n;
@@ -584,6 +624,36 @@ AutoLandmarks place_landmarks_automatically(const LandmarkModel& model, const Sc
     if (out.overall_confidence < options.review_below)
         out.review_reasons.push_back("overall confidence " + format_mm(100 * out.overall_confidence) + "%");
     out.needs_review = !out.review_reasons.empty();
+}
+
+}  // namespace
+
+AutoLandmarks place_landmarks_automatically(const LandmarkModel& model, const ScanMesh& raw, const ColourImage* colour,
+                                            const AutoLandmarkOptions& options) {
+    const auto t0 = std::chrono::steady_clock::now();
+    check_inputs(model, raw, options);
+    const SurfaceQuery query(raw.mesh.V, raw.mesh.F);
+    FitProblem problem(model, query, options);
+    const int nose = *base_face().index_of("nose_tip");
+
+    AutoLandmarks out;
+    const Positions mean_surface = problem.surface(Eigen::VectorXd::Zero(problem.k));
+    const Eigen::Vector3d tip = nose_tip_of(raw.mesh.V);
+    Fit fit = initial_pose(problem, raw, colour, mean_surface, tip, nose, out);
+    if (!out.used_colour && options.iterations > 0) search_head_turn(problem, mean_surface, tip, fit);
+    fit_model(problem, fit);
+
+    const Positions Y = transformed(fit.T, problem.surface(fit.c));
+    out.pose = fit.T;
+    out.head_turn_deg = rotation_angle_deg(fit.T);
+    const std::vector<Pair> pairs = final_pairing(problem, Y, out);
+    const bool nonrigid = !options.nonrigid_stiffness.empty() && options.iterations > 0 && options.fit_coefficients;
+    Positions refined = refine_landmarks(problem, nonrigid ? deform_onto_scan(problem, Y) : Y);
+    if (colour && options.colour_features && options.iterations > 0) refine_lip_corners(raw, *colour, refined, options);
+
+    const Positions mean_shape = problem.surface(Eigen::VectorXd::Zero(problem.k));
+    const int low = place_with_confidence(problem, refined, pairs, mean_shape, out);
+    review_reasons(problem, pairs, mean_shape, nose, low, out);
     out.milliseconds = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     return out;
 }

@@ -295,6 +295,282 @@ Misregistration estimate_misregistration(const Mesh& raw, const ColourImage& col
 }
 
 namespace {
+
+// A scan's colour-to-range misregistration: the one given, else estimated (when the options ask for it,
+// into `estimated`), else none.
+const Misregistration* misregistration_of(const FlowScan& scan, const PhotometricOptions& o, Misregistration& estimated) {
+    if (!o.estimate_misregistration) return nullptr;
+    if (scan.misregistration) return scan.misregistration;
+    estimated = estimate_misregistration(*scan.raw, *scan.colour, o.misregistration);
+    return &estimated;
+}
+
+// The neutral's image chart: each corresponded neutral vertex's pixel (fixed), the z-buffered
+// rasterisation of the corresponded mesh (per pixel the front-most triangle and its barycentrics), the
+// face's bounding box and which vertices the chart observes.
+struct Chart {
+    int W = 0, H = 0;
+    std::vector<Eigen::Vector2d> pn;  // per neutral vertex, its pixel
+    std::vector<char> n_ok;           // the vertex found the neutral scan
+    cv::Mat tri, depth, bary;         // per pixel: triangle (-1: none), its depth, barycentrics
+    cv::Rect roi;                     // the face pixels' bounding box with the margin
+    std::vector<char> visible;        // the vertex is the front surface at its own pixel
+};
+
+Chart make_chart(const Positions& neutral_V, const Triangles& F, const SurfaceQuery& nsurf, const ImageMesh& nimg, int W, int H,
+                 const PhotometricOptions& o) {
+    const Eigen::Index n = neutral_V.rows();
+    Chart c;
+    c.W = W;
+    c.H = H;
+    // Each corresponded neutral vertex's pixel (fixed: the chart).
+    c.pn.resize(static_cast<std::size_t>(n));
+    c.n_ok.assign(static_cast<std::size_t>(n), 0);
+    for (Eigen::Index i = 0; i < n; ++i) {
+        const auto hit = nsurf.closest_point(neutral_V.row(i).transpose(), o.max_surface_distance_mm);
+        if (!hit) continue;
+        c.pn[static_cast<std::size_t>(i)] = nimg.pixel_of(*hit);
+        c.n_ok[static_cast<std::size_t>(i)] = 1;
+    }
+    // The chart's rasterisation: per neutral pixel, the front-most corresponded triangle and barycentrics
+    // (depth: the scanner looks along -z, so larger z is nearer).
+    c.tri = cv::Mat(H, W, CV_32S, cv::Scalar(-1));
+    c.depth = cv::Mat(H, W, CV_64F, cv::Scalar(-1e30));
+    c.bary = cv::Mat(H, W, CV_64FC2);
+    const auto& pn = c.pn;
+    const auto& n_ok = c.n_ok;
+    for (Eigen::Index f = 0; f < F.rows(); ++f) {
+        const int a = F(f, 0), b = F(f, 1), d = F(f, 2);
+        if (!n_ok[static_cast<std::size_t>(a)] || !n_ok[static_cast<std::size_t>(b)] || !n_ok[static_cast<std::size_t>(d)]) continue;
+        const Eigen::Vector2d pa = pn[static_cast<std::size_t>(a)], pb = pn[static_cast<std::size_t>(b)], pc = pn[static_cast<std::size_t>(d)];
+        Eigen::Matrix2d M;
+        M << pb - pa, pc - pa;
+        if (std::abs(M.determinant()) < 1e-9) continue;
+        const Eigen::Matrix2d Mi = M.inverse();
+        const int x0 = std::max(0, static_cast<int>(std::ceil(std::min({pa.x(), pb.x(), pc.x()})))),
+                  x1 = std::min(W - 1, static_cast<int>(std::floor(std::max({pa.x(), pb.x(), pc.x()}))));
+        const int y0 = std::max(0, static_cast<int>(std::ceil(std::min({pa.y(), pb.y(), pc.y()})))),
+                  y1 = std::min(H - 1, static_cast<int>(std::floor(std::max({pa.y(), pb.y(), pc.y()}))));
+        for (int y = y0; y <= y1; ++y)
+            for (int x = x0; x <= x1; ++x) {
+                const Eigen::Vector2d w = Mi * (Eigen::Vector2d(x, y) - pa);
+                if (w.x() < -1e-9 || w.y() < -1e-9 || w.x() + w.y() > 1 + 1e-9) continue;
+                const double z = (1 - w.x() - w.y()) * neutral_V(a, 2) + w.x() * neutral_V(b, 2) + w.y() * neutral_V(d, 2);
+                if (z <= c.depth.at<double>(y, x)) continue;
+                c.depth.at<double>(y, x) = z;
+                c.tri.at<int>(y, x) = static_cast<int>(f);
+                c.bary.at<cv::Vec2d>(y, x) = {w.x(), w.y()};
+            }
+    }
+    // The chart's face pixels' bounding box, with a margin for the patches and the largest flow.
+    c.roi = cv::Rect(0, 0, W, H);
+    {
+        std::vector<cv::Point> on;
+        cv::findNonZero(c.tri >= 0, on);
+        if (!on.empty()) {
+            const int margin = o.roi_margin_px;
+            const cv::Rect box = cv::boundingRect(on);
+            c.roi = cv::Rect(box.x - margin, box.y - margin, box.width + 2 * margin, box.height + 2 * margin) & cv::Rect(0, 0, W, H);
+        }
+    }
+    // A neutral vertex is observed if it is the front surface at its own pixel (within 1 mm of the z-buffer).
+    c.visible.assign(static_cast<std::size_t>(n), 0);
+    for (Eigen::Index i = 0; i < n; ++i) {
+        if (!n_ok[static_cast<std::size_t>(i)]) continue;
+        const Eigen::Vector2d p = pn[static_cast<std::size_t>(i)];
+        const int x = static_cast<int>(std::lround(p.x())), y = static_cast<int>(std::lround(p.y()));
+        if (x < 0 || y < 0 || x >= W || y >= H || c.tri.at<int>(y, x) < 0) continue;
+        c.visible[static_cast<std::size_t>(i)] = std::abs(c.depth.at<double>(y, x) - neutral_V(i, 2)) < 1.0;
+    }
+    return c;
+}
+
+// Undirected edges for the smoothing: per vertex, its neighbours.
+std::vector<std::vector<int>> vertex_neighbours(const Triangles& F, Eigen::Index n) {
+    std::vector<std::vector<int>> adjacency(static_cast<std::size_t>(n));
+    const auto E = unique_edges(F);
+    for (Eigen::Index e = 0; e < E.rows(); ++e) {
+        adjacency[static_cast<std::size_t>(E(e, 0))].push_back(E(e, 1));
+        adjacency[static_cast<std::size_t>(E(e, 1))].push_back(E(e, 0));
+    }
+    return adjacency;
+}
+
+// The fold guard: a triangle folds when it turns over against the input mesh or its smallest angle
+// falls below min(min_angle_deg, min_angle_fraction x the input's).
+class FoldGuard {
+public:
+    FoldGuard(const Positions& input, const Triangles& F, const PhotometricOptions& o) : F_(F) {
+        // The reference: each triangle's normal and smallest angle in the input.
+        input_normal_.resize(static_cast<std::size_t>(F.rows()));
+        angle_floor_.resize(static_cast<std::size_t>(F.rows()));
+        vertex_triangles_.resize(static_cast<std::size_t>(input.rows()));
+        for (Eigen::Index f = 0; f < F.rows(); ++f) {
+            const Eigen::Vector3d a = input.row(F(f, 0)), b = input.row(F(f, 1)), c = input.row(F(f, 2));
+            input_normal_[static_cast<std::size_t>(f)] = (b - a).cross(c - a);
+            angle_floor_[static_cast<std::size_t>(f)] = std::min(o.min_angle_deg, o.min_angle_fraction * triangle_min_angle(a, b, c));
+            for (int k = 0; k < 3; ++k) vertex_triangles_[static_cast<std::size_t>(F(f, k))].push_back(static_cast<int>(f));
+        }
+    }
+
+    // Undoes this pass's moves (V against `before`) at the triangles that would fold, until none does
+    // (the previous positions satisfy the bound, so this ends). Returns the vertex moves undone.
+    int undo_folds(Positions& V, const Positions& before) const {
+        int reverted = 0;
+        std::vector<int> check;
+        for (Eigen::Index f = 0; f < F_.rows(); ++f) check.push_back(static_cast<int>(f));
+        while (!check.empty()) {
+            std::vector<int> undone;
+            for (int f : check) {
+                if (!folds(V, f)) continue;
+                for (int c = 0; c < 3; ++c) {
+                    const int v = F_(f, c);
+                    if (V.row(v) == before.row(v)) continue;
+                    V.row(v) = before.row(v);
+                    undone.push_back(v);
+                    ++reverted;
+                }
+            }
+            check.clear();
+            for (int v : undone)
+                for (int f : vertex_triangles_[static_cast<std::size_t>(v)]) check.push_back(f);
+            std::sort(check.begin(), check.end());
+            check.erase(std::unique(check.begin(), check.end()), check.end());
+        }
+        return reverted;
+    }
+
+private:
+    bool folds(const Positions& P, Eigen::Index f) const {
+        const Eigen::Vector3d a = P.row(F_(f, 0)), b = P.row(F_(f, 1)), c = P.row(F_(f, 2));
+        const Eigen::Vector3d& n0 = input_normal_[static_cast<std::size_t>(f)];
+        if (n0.squaredNorm() < 1e-18) return false;  // degenerate already in the input: nothing to keep
+        return (b - a).cross(c - a).dot(n0) <= 0.0 || triangle_min_angle(a, b, c) < angle_floor_[static_cast<std::size_t>(f)];
+    }
+
+    const Triangles& F_;
+    std::vector<Eigen::Vector3d> input_normal_;
+    std::vector<double> angle_floor_;
+    std::vector<std::vector<int>> vertex_triangles_;
+};
+
+// The resampling map neutral pixel -> expression pixel, through the corresponded meshes, and the mask
+// of the chart pixels it covers.
+void resampling_map(const Chart& chart, const Triangles& F, const std::vector<char>& usable, const std::vector<Eigen::Vector2d>& pe,
+                    cv::Mat& map, cv::Mat& mask) {
+    map = cv::Mat(chart.H, chart.W, CV_32FC2, cv::Scalar(-1.0f, -1.0f));
+    mask = cv::Mat(chart.H, chart.W, CV_8U, cv::Scalar(0));
+    for (int y = 0; y < chart.H; ++y)
+        for (int x = 0; x < chart.W; ++x) {
+            const int f = chart.tri.at<int>(y, x);
+            if (f < 0) continue;
+            const int a = F(f, 0), b = F(f, 1), c = F(f, 2);
+            if (!usable[static_cast<std::size_t>(a)] || !usable[static_cast<std::size_t>(b)] || !usable[static_cast<std::size_t>(c)]) continue;
+            const cv::Vec2d w = chart.bary.at<cv::Vec2d>(y, x);
+            const Eigen::Vector2d q = (1 - w[0] - w[1]) * pe[static_cast<std::size_t>(a)] + w[0] * pe[static_cast<std::size_t>(b)] +
+                                      w[1] * pe[static_cast<std::size_t>(c)];
+            map.at<cv::Vec2f>(y, x) = {static_cast<float>(q.x()), static_cast<float>(q.y())};
+            mask.at<std::uint8_t>(y, x) = 255;
+        }
+}
+
+// The observed flow per vertex with its forward-backward check (weight 1 where it passed), and the
+// figures of the pass.
+struct ObservedFlow {
+    std::vector<Eigen::Vector2d> obs;
+    std::vector<double> weight;
+    std::vector<double> flows, inconsistencies;
+    int consistent = 0, candidates = 0;
+};
+
+ObservedFlow observe_flow(const Chart& chart, const std::vector<char>& usable, const cv::Mat& forward, const cv::Mat& backward,
+                          const PhotometricOptions& o) {
+    const std::size_t n = chart.pn.size();
+    ObservedFlow out;
+    out.obs.assign(n, Eigen::Vector2d::Zero());
+    out.weight.assign(n, 0.0);
+    for (std::size_t k = 0; k < n; ++k) {
+        if (!chart.visible[k] || !usable[k]) continue;
+        ++out.candidates;
+        bool ok1 = false, ok2 = false;
+        const cv::Vec2f fw = bilinear<cv::Vec2f>(forward, chart.pn[k], ok1);
+        const Eigen::Vector2d f(fw[0], fw[1]);
+        const cv::Vec2f bw = bilinear<cv::Vec2f>(backward, chart.pn[k] + f, ok2);
+        if (!ok1 || !ok2) continue;
+        const double inconsistency = (f + Eigen::Vector2d(bw[0], bw[1])).norm();
+        out.inconsistencies.push_back(inconsistency);
+        if (inconsistency > o.max_inconsistency_px || f.norm() > o.max_flow_px) continue;
+        out.obs[k] = f;
+        out.weight[k] = 1.0;
+        out.flows.push_back(f.norm());
+        ++out.consistent;
+    }
+    return out;
+}
+
+// The colour image is taken at one instant and the range rows over the 2.5 s sweep, so as the head
+// drifts each scan's colour is misregistered against its own raw mesh by a smooth, scan-specific
+// field (simulated: up to ~4 mm, 10 px, by the last row). The flow cannot tell it from sliding;
+// an affine field in the chart, fitted to the flow at the landmark vertices (where the bare
+// result is right, within the clicking) or at every consistent vertex, is taken off.
+void remove_flow_bias(const Chart& chart, ObservedFlow& flow, const PhotometricOptions& o, PhotometricResult& r) {
+    const auto& pn = chart.pn;
+    const int W = chart.W, H = chart.H;
+    const Eigen::Index n = static_cast<Eigen::Index>(pn.size());
+    std::vector<Eigen::Index> at;
+    const Eigen::Index upto = o.bias == FlowBias::kAllVertices ? n : std::min<Eigen::Index>(n, BaseFace::kLandmarkCount);
+    for (Eigen::Index i = 0; i < upto; ++i)
+        if (flow.weight[static_cast<std::size_t>(i)] > 0.0) at.push_back(i);
+    r.bias_landmarks = static_cast<int>(at.size());
+    if (at.size() < 8) return;
+    Eigen::MatrixXd A(static_cast<Eigen::Index>(at.size()), 3), B(static_cast<Eigen::Index>(at.size()), 2);
+    for (std::size_t k = 0; k < at.size(); ++k) {
+        const auto i = static_cast<std::size_t>(at[k]);
+        A.row(static_cast<Eigen::Index>(k)) << pn[i].x() / W, pn[i].y() / H, 1.0;
+        B.row(static_cast<Eigen::Index>(k)) = flow.obs[i].transpose();
+    }
+    const Eigen::MatrixXd X = A.colPivHouseholderQr().solve(B);
+    for (Eigen::Index i = 0; i < n; ++i) {
+        const auto k = static_cast<std::size_t>(i);
+        if (flow.weight[k] > 0.0) flow.obs[k] -= (Eigen::RowVector3d(pn[k].x() / W, pn[k].y() / H, 1.0) * X).transpose();
+    }
+    r.bias_px = (Eigen::RowVector3d(0.5, 0.5, 1.0) * X).norm();
+}
+
+// Screened smoothing (Jacobi), starting from the observations.
+std::vector<Eigen::Vector2d> smooth_flow(const ObservedFlow& observed, const std::vector<std::vector<int>>& adjacency, const PhotometricOptions& o) {
+    const std::size_t n = observed.obs.size();
+    std::vector<Eigen::Vector2d> flow = observed.obs, next(n);
+    for (int it = 0; it < o.smoothing_iterations; ++it) {
+        for (std::size_t k = 0; k < n; ++k) {
+            Eigen::Vector2d sum = observed.weight[k] * observed.obs[k];
+            double den = observed.weight[k];
+            for (int j : adjacency[k]) {
+                sum += o.smoothing * flow[static_cast<std::size_t>(j)];
+                den += o.smoothing;
+            }
+            next[k] = den > 0.0 ? Eigen::Vector2d(sum / den) : flow[k];
+        }
+        std::swap(flow, next);
+    }
+    return flow;
+}
+
+// Support: whether any observation reached the vertex through the smoothing.
+std::vector<double> flow_support(const ObservedFlow& observed, const std::vector<std::vector<int>>& adjacency, const PhotometricOptions& o) {
+    const std::size_t n = observed.weight.size();
+    std::vector<double> support = observed.weight, snext(n);
+    for (int it = 0; it < o.smoothing_iterations; ++it) {
+        for (std::size_t i = 0; i < n; ++i) {
+            double m = support[i];
+            for (int j : adjacency[i]) m = std::max(m, support[static_cast<std::size_t>(j)]);
+            snext[i] = m;
+        }
+        std::swap(support, snext);
+    }
+    return support;
+}
+
 }  // namespace
 
 void validate_photometric_options(const PhotometricOptions& o) {
@@ -333,14 +609,8 @@ PhotometricResult refine_photometric(const Positions& neutral_V, const Triangles
     PhotometricResult r;
     // Each scan's colour-to-range misregistration (given, estimated, or none).
     Misregistration nmis, emis;
-    const Misregistration* nm = neutral.misregistration;
-    const Misregistration* em = expression.misregistration;
-    if (o.estimate_misregistration) {
-        if (!nm) nm = &(nmis = estimate_misregistration(*neutral.raw, *neutral.colour, o.misregistration));
-        if (!em) em = &(emis = estimate_misregistration(*expression.raw, *expression.colour, o.misregistration));
-    } else {
-        nm = em = nullptr;
-    }
+    const Misregistration* nm = misregistration_of(neutral, o, nmis);
+    const Misregistration* em = misregistration_of(expression, o, emis);
     r.misregistration_px[0] = nm && nm->used ? nm->mean_px : 0.0;
     r.misregistration_px[1] = em && em->used ? em->mean_px : 0.0;
     const ImageMesh nimg(*neutral.raw, *neutral.colour, nm), eimg(*expression.raw, *expression.colour, em);
@@ -348,89 +618,12 @@ PhotometricResult refine_photometric(const Positions& neutral_V, const Triangles
     const cv::Mat ngrey = flow_image(*neutral.colour, o);
     const cv::Mat egrey = flow_image(*expression.colour, o);
     const int W = ngrey.cols, H = ngrey.rows;
-
-    // Each corresponded neutral vertex's pixel (fixed: the chart).
-    std::vector<Eigen::Vector2d> pn(static_cast<std::size_t>(n));
-    std::vector<char> n_ok(static_cast<std::size_t>(n), 0);
-    for (Eigen::Index i = 0; i < n; ++i) {
-        const auto hit = nsurf.closest_point(neutral_V.row(i).transpose(), o.max_surface_distance_mm);
-        if (!hit) continue;
-        pn[static_cast<std::size_t>(i)] = nimg.pixel_of(*hit);
-        n_ok[static_cast<std::size_t>(i)] = 1;
-    }
-    // The chart's rasterisation: per neutral pixel, the front-most corresponded triangle and barycentrics
-    // (depth: the scanner looks along -z, so larger z is nearer).
-    cv::Mat tri(H, W, CV_32S, cv::Scalar(-1)), depth(H, W, CV_64F, cv::Scalar(-1e30));
-    cv::Mat bary(H, W, CV_64FC2);
-    for (Eigen::Index f = 0; f < F.rows(); ++f) {
-        const int a = F(f, 0), b = F(f, 1), c = F(f, 2);
-        if (!n_ok[static_cast<std::size_t>(a)] || !n_ok[static_cast<std::size_t>(b)] || !n_ok[static_cast<std::size_t>(c)]) continue;
-        const Eigen::Vector2d pa = pn[static_cast<std::size_t>(a)], pb = pn[static_cast<std::size_t>(b)], pc = pn[static_cast<std::size_t>(c)];
-        Eigen::Matrix2d M;
-        M << pb - pa, pc - pa;
-        if (std::abs(M.determinant()) < 1e-9) continue;
-        const Eigen::Matrix2d Mi = M.inverse();
-        const int x0 = std::max(0, static_cast<int>(std::ceil(std::min({pa.x(), pb.x(), pc.x()})))),
-                  x1 = std::min(W - 1, static_cast<int>(std::floor(std::max({pa.x(), pb.x(), pc.x()}))));
-        const int y0 = std::max(0, static_cast<int>(std::ceil(std::min({pa.y(), pb.y(), pc.y()})))),
-                  y1 = std::min(H - 1, static_cast<int>(std::floor(std::max({pa.y(), pb.y(), pc.y()}))));
-        for (int y = y0; y <= y1; ++y)
-            for (int x = x0; x <= x1; ++x) {
-                const Eigen::Vector2d w = Mi * (Eigen::Vector2d(x, y) - pa);
-                if (w.x() < -1e-9 || w.y() < -1e-9 || w.x() + w.y() > 1 + 1e-9) continue;
-                const double z = (1 - w.x() - w.y()) * neutral_V(a, 2) + w.x() * neutral_V(b, 2) + w.y() * neutral_V(c, 2);
-                if (z <= depth.at<double>(y, x)) continue;
-                depth.at<double>(y, x) = z;
-                tri.at<int>(y, x) = static_cast<int>(f);
-                bary.at<cv::Vec2d>(y, x) = {w.x(), w.y()};
-            }
-    }
-    // The chart's face pixels' bounding box, with a margin for the patches and the largest flow.
-    cv::Rect roi(0, 0, W, H);
-    {
-        std::vector<cv::Point> on;
-        cv::findNonZero(tri >= 0, on);
-        if (!on.empty()) {
-            const int margin = o.roi_margin_px;
-            const cv::Rect box = cv::boundingRect(on);
-            roi = cv::Rect(box.x - margin, box.y - margin, box.width + 2 * margin, box.height + 2 * margin) & cv::Rect(0, 0, W, H);
-        }
-    }
-    // A neutral vertex is observed if it is the front surface at its own pixel (within 1 mm of the z-buffer).
-    std::vector<char> visible(static_cast<std::size_t>(n), 0);
-    for (Eigen::Index i = 0; i < n; ++i) {
-        if (!n_ok[static_cast<std::size_t>(i)]) continue;
-        const Eigen::Vector2d p = pn[static_cast<std::size_t>(i)];
-        const int x = static_cast<int>(std::lround(p.x())), y = static_cast<int>(std::lround(p.y()));
-        if (x < 0 || y < 0 || x >= W || y >= H || tri.at<int>(y, x) < 0) continue;
-        visible[static_cast<std::size_t>(i)] = std::abs(depth.at<double>(y, x) - neutral_V(i, 2)) < 1.0;
-    }
-
-    // Undirected edges for the smoothing.
-    std::vector<std::vector<int>> adjacency(static_cast<std::size_t>(n));
-    const auto E = unique_edges(F);
-    for (Eigen::Index e = 0; e < E.rows(); ++e) {
-        adjacency[static_cast<std::size_t>(E(e, 0))].push_back(E(e, 1));
-        adjacency[static_cast<std::size_t>(E(e, 1))].push_back(E(e, 0));
-    }
+    const Chart chart = make_chart(neutral_V, F, nsurf, nimg, W, H, o);
+    const auto& pn = chart.pn;
+    const std::vector<std::vector<int>> adjacency = vertex_neighbours(F, n);
 
     r.V = bare.mesh.V;
-    // The fold guard's reference: each triangle's normal and smallest angle in the input.
-    std::vector<Eigen::Vector3d> input_normal(static_cast<std::size_t>(F.rows()));
-    std::vector<double> angle_floor(static_cast<std::size_t>(F.rows()));
-    std::vector<std::vector<int>> vertex_triangles(static_cast<std::size_t>(n));
-    for (Eigen::Index f = 0; f < F.rows(); ++f) {
-        const Eigen::Vector3d a = bare.mesh.V.row(F(f, 0)), b = bare.mesh.V.row(F(f, 1)), c = bare.mesh.V.row(F(f, 2));
-        input_normal[static_cast<std::size_t>(f)] = (b - a).cross(c - a);
-        angle_floor[static_cast<std::size_t>(f)] = std::min(o.min_angle_deg, o.min_angle_fraction * triangle_min_angle(a, b, c));
-        for (int k = 0; k < 3; ++k) vertex_triangles[static_cast<std::size_t>(F(f, k))].push_back(static_cast<int>(f));
-    }
-    const auto folds = [&](const Positions& P, Eigen::Index f) {
-        const Eigen::Vector3d a = P.row(F(f, 0)), b = P.row(F(f, 1)), c = P.row(F(f, 2));
-        const Eigen::Vector3d& n0 = input_normal[static_cast<std::size_t>(f)];
-        if (n0.squaredNorm() < 1e-18) return false;  // degenerate already in the input: nothing to keep
-        return (b - a).cross(c - a).dot(n0) <= 0.0 || triangle_min_angle(a, b, c) < angle_floor[static_cast<std::size_t>(f)];
-    };
+    const FoldGuard guard(bare.mesh.V, F, o);
     std::vector<char> moved_once(static_cast<std::size_t>(n), 0);
     std::vector<char> usable(static_cast<std::size_t>(n), 0);  // placed on the expression scan by the bare method
     std::vector<Eigen::Vector2d> pe(static_cast<std::size_t>(n));
@@ -452,21 +645,8 @@ PhotometricResult refine_photometric(const Positions& neutral_V, const Triangles
     const bool move_landmarks = o.move_landmarks;
     for (int pass = 0; pass < o.iterations; ++pass) {
         locate_expression();
-        // The resampling map neutral pixel -> expression pixel, through the corresponded meshes.
-        cv::Mat map(H, W, CV_32FC2, cv::Scalar(-1.0f, -1.0f));
-        cv::Mat mask(H, W, CV_8U, cv::Scalar(0));
-        for (int y = 0; y < H; ++y)
-            for (int x = 0; x < W; ++x) {
-                const int f = tri.at<int>(y, x);
-                if (f < 0) continue;
-                const int a = F(f, 0), b = F(f, 1), c = F(f, 2);
-                if (!usable[static_cast<std::size_t>(a)] || !usable[static_cast<std::size_t>(b)] || !usable[static_cast<std::size_t>(c)]) continue;
-                const cv::Vec2d w = bary.at<cv::Vec2d>(y, x);
-                const Eigen::Vector2d q = (1 - w[0] - w[1]) * pe[static_cast<std::size_t>(a)] + w[0] * pe[static_cast<std::size_t>(b)] +
-                                          w[1] * pe[static_cast<std::size_t>(c)];
-                map.at<cv::Vec2f>(y, x) = {static_cast<float>(q.x()), static_cast<float>(q.y())};
-                mask.at<std::uint8_t>(y, x) = 255;
-            }
+        cv::Mat map, mask;
+        resampling_map(chart, F, usable, pe, map, mask);
         cv::Mat warped;
         cv::remap(egrey, warped, map, cv::noArray(), cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(128));
         ngrey.copyTo(warped, ~mask);  // off the face: the neutral itself, no flow
@@ -476,93 +656,24 @@ PhotometricResult refine_photometric(const Positions& neutral_V, const Triangles
         cv::Mat forward(H, W, CV_32FC2, cv::Scalar(0.0f, 0.0f)), backward(H, W, CV_32FC2, cv::Scalar(0.0f, 0.0f));
         {
             cv::Mat fw, bw;
-            const cv::Mat a = ngrey(roi).clone(), b = warped(roi).clone();  // DIS takes continuous images
+            const cv::Mat a = ngrey(chart.roi).clone(), b = warped(chart.roi).clone();  // DIS takes continuous images
             dis->calc(a, b, fw);
             dis->calc(b, a, bw);
-            fw.copyTo(forward(roi));
-            bw.copyTo(backward(roi));
+            fw.copyTo(forward(chart.roi));
+            bw.copyTo(backward(chart.roi));
         }
         r.flow_ms += ms_since(tf);
 
-        // Observed flow per vertex, with its forward-backward check.
-        std::vector<Eigen::Vector2d> obs(static_cast<std::size_t>(n), Eigen::Vector2d::Zero());
-        std::vector<double> weight(static_cast<std::size_t>(n), 0.0);
-        std::vector<double> flows, inconsistencies;
-        int consistent = 0, candidates = 0;
-        for (Eigen::Index i = 0; i < n; ++i) {
-            const auto k = static_cast<std::size_t>(i);
-            if (!visible[k] || !usable[k]) continue;
-            ++candidates;
-            bool ok1 = false, ok2 = false;
-            const cv::Vec2f fw = bilinear<cv::Vec2f>(forward, pn[k], ok1);
-            const Eigen::Vector2d f(fw[0], fw[1]);
-            const cv::Vec2f bw = bilinear<cv::Vec2f>(backward, pn[k] + f, ok2);
-            if (!ok1 || !ok2) continue;
-            const double inconsistency = (f + Eigen::Vector2d(bw[0], bw[1])).norm();
-            inconsistencies.push_back(inconsistency);
-            if (inconsistency > o.max_inconsistency_px || f.norm() > o.max_flow_px) continue;
-            obs[k] = f;
-            weight[k] = 1.0;
-            flows.push_back(f.norm());
-            ++consistent;
-        }
-        // The colour image is taken at one instant and the range rows over the 2.5 s sweep, so as the head
-        // drifts each scan's colour is misregistered against its own raw mesh by a smooth, scan-specific
-        // field (simulated: up to ~4 mm, 10 px, by the last row). The flow cannot tell it from sliding;
-        // an affine field in the chart, fitted to the flow at the landmark vertices (where the bare
-        // result is right, within the clicking) or at every consistent vertex, is taken off.
-        if (o.bias != FlowBias::kNone) {
-            std::vector<Eigen::Index> at;
-            const Eigen::Index upto = o.bias == FlowBias::kAllVertices ? n : std::min<Eigen::Index>(n, BaseFace::kLandmarkCount);
-            for (Eigen::Index i = 0; i < upto; ++i)
-                if (weight[static_cast<std::size_t>(i)] > 0.0) at.push_back(i);
-            r.bias_landmarks = static_cast<int>(at.size());
-            if (at.size() >= 8) {
-                Eigen::MatrixXd A(static_cast<Eigen::Index>(at.size()), 3), B(static_cast<Eigen::Index>(at.size()), 2);
-                for (std::size_t k = 0; k < at.size(); ++k) {
-                    const auto i = static_cast<std::size_t>(at[k]);
-                    A.row(static_cast<Eigen::Index>(k)) << pn[i].x() / W, pn[i].y() / H, 1.0;
-                    B.row(static_cast<Eigen::Index>(k)) = obs[i].transpose();
-                }
-                const Eigen::MatrixXd X = A.colPivHouseholderQr().solve(B);
-                for (Eigen::Index i = 0; i < n; ++i) {
-                    const auto k = static_cast<std::size_t>(i);
-                    if (weight[k] > 0.0) obs[k] -= (Eigen::RowVector3d(pn[k].x() / W, pn[k].y() / H, 1.0) * X).transpose();
-                }
-                r.bias_px = (Eigen::RowVector3d(0.5, 0.5, 1.0) * X).norm();
-            }
-        }
-        // Screened smoothing (Jacobi), starting from the observations.
-        std::vector<Eigen::Vector2d> flow = obs, next(static_cast<std::size_t>(n));
-        for (int it = 0; it < o.smoothing_iterations; ++it) {
-            for (Eigen::Index i = 0; i < n; ++i) {
-                const auto k = static_cast<std::size_t>(i);
-                Eigen::Vector2d sum = weight[k] * obs[k];
-                double den = weight[k];
-                for (int j : adjacency[k]) {
-                    sum += o.smoothing * flow[static_cast<std::size_t>(j)];
-                    den += o.smoothing;
-                }
-                next[k] = den > 0.0 ? Eigen::Vector2d(sum / den) : flow[k];
-            }
-            std::swap(flow, next);
-        }
-        // Support: whether any observation reached the vertex through the smoothing.
-        std::vector<double> support = weight, snext(static_cast<std::size_t>(n));
-        for (int it = 0; it < o.smoothing_iterations; ++it) {
-            for (Eigen::Index i = 0; i < n; ++i) {
-                double m = support[static_cast<std::size_t>(i)];
-                for (int j : adjacency[static_cast<std::size_t>(i)]) m = std::max(m, support[static_cast<std::size_t>(j)]);
-                snext[static_cast<std::size_t>(i)] = m;
-            }
-            std::swap(support, snext);
-        }
+        ObservedFlow observed = observe_flow(chart, usable, forward, backward, o);
+        if (o.bias != FlowBias::kNone) remove_flow_bias(chart, observed, o, r);
+        const std::vector<Eigen::Vector2d> flow = smooth_flow(observed, adjacency, o);
+        const std::vector<double> support = flow_support(observed, adjacency, o);
 
         // Move: the flowed chart point's expression pixel, back-projected onto the raw expression scan.
         const Positions before = r.V;
         for (Eigen::Index i = 0; i < n; ++i) {
             const auto k = static_cast<std::size_t>(i);
-            if (!usable[k] || !n_ok[k] || support[k] <= 0.0) continue;
+            if (!usable[k] || !chart.n_ok[k] || support[k] <= 0.0) continue;
             if (!move_landmarks && i < BaseFace::kLandmarkCount) continue;
             bool ok = false;
             const cv::Vec2f q = bilinear<cv::Vec2f>(map, pn[k] + flow[k], ok);
@@ -576,34 +687,11 @@ PhotometricResult refine_photometric(const Positions& neutral_V, const Triangles
             r.V.row(i) = p->transpose();
             moved_once[k] = 1;
         }
-        // Fold guard: undo this pass's moves at the triangles that would fold, until none does (the
-        // previous positions satisfy the bound, so this ends).
-        {
-            std::vector<int> check;
-            for (Eigen::Index f = 0; f < F.rows(); ++f) check.push_back(static_cast<int>(f));
-            while (!check.empty()) {
-                std::vector<int> undone;
-                for (int f : check) {
-                    if (!folds(r.V, f)) continue;
-                    for (int c = 0; c < 3; ++c) {
-                        const int v = F(f, c);
-                        if (r.V.row(v) == before.row(v)) continue;
-                        r.V.row(v) = before.row(v);
-                        undone.push_back(v);
-                        ++r.fold_reverted;
-                    }
-                }
-                check.clear();
-                for (int v : undone)
-                    for (int f : vertex_triangles[static_cast<std::size_t>(v)]) check.push_back(f);
-                std::sort(check.begin(), check.end());
-                check.erase(std::unique(check.begin(), check.end()), check.end());
-            }
-        }
+        r.fold_reverted += guard.undo_folds(r.V, before);
         r.iterations = pass + 1;
-        r.consistent_share = candidates ? double(consistent) / double(candidates) : 0.0;
-        r.flow_px = summarise(flows);
-        r.inconsistency_px = summarise(inconsistencies);
+        r.consistent_share = observed.candidates ? double(observed.consistent) / double(observed.candidates) : 0.0;
+        r.flow_px = summarise(observed.flows);
+        r.inconsistency_px = summarise(observed.inconsistencies);
     }
 
     r.kept.assign(static_cast<std::size_t>(n), 0);

@@ -199,8 +199,9 @@ Eigen::Isometry3d place_face(const Positions& V, double distance_mm) {
     return pose;
 }
 
-SimulatedScan simulate_scan(const ScanTarget& target, const Eigen::Isometry3d& pose0, const ScannerOptions& o) {
-    validate_scanner_options(o);
+namespace {
+
+void check_target(const ScanTarget& target) {
     if (target.V.rows() == 0 || target.F.rows() == 0) throw_error(ErrorCode::kInvalidArgument, "scanner: empty target");
     const auto nf = static_cast<std::size_t>(target.F.rows());
     if (target.material.size() != nf || target.triangle_id.size() != nf || target.raw_region.size() != nf ||
@@ -209,49 +210,26 @@ SimulatedScan simulate_scan(const ScanTarget& target, const Eigen::Isometry3d& p
     for (std::uint8_t m : target.material)
         if (m >= target.materials.size() || (target.materials[m].textured && !target.texture))
             throw_error(ErrorCode::kInvalidArgument, "scanner: target material out of range or textured without texture");
+}
 
-    const RayScene scene(target.V, target.F);
-    const double f = focal_length_mm(o.lens);
-    const double image_distance = f * o.distance_mm / (o.distance_mm - f);  // thin lens focused at the distance
-    const int W = range_width(o.mode), H = range_height(o.mode);
-    const Camera cam{W, H, o.sensor_width_mm / W, image_distance};
-    const Camera ccam{o.colour_width, o.colour_height, o.sensor_width_mm / o.colour_width, image_distance};
-    const double sweep = o.mode == ScanMode::kFine ? o.fine_sweep_s : o.fast_sweep_s;
+// A point of the target's surface: corners, and the texture coordinates of Embree's (u, v) on a triangle.
+struct TargetSurface {
+    const ScanTarget& target;
+    Eigen::Vector3d corner(int face, int k) const { return target.V.row(target.F(face, k)).transpose(); }
+    Eigen::Vector2d uv(int face, double u, double v) const {
+        return ((1 - u - v) * target.corner_uv.row(3 * face) + u * target.corner_uv.row(3 * face + 1) + v * target.corner_uv.row(3 * face + 2)).transpose();
+    }
+};
+
+// The range grid: one ray per pixel, each row at its own time through the moving head, with the laser's
+// visibility, detection and triangulation noise. Per pixel also the target triangle hit and Embree's
+// (u, v) on it, for the raw mesh's truth.
+void sweep_range(const RayScene& scene, const TargetSurface& surface, const Camera& cam, double f, const ScannerOptions& o,
+                 ScanTruth& truth, RangeImage& range, std::vector<int>& pixel_face, std::vector<float>& pixel_uv) {
+    const ScanTarget& target = surface.target;
+    const int W = cam.width, H = cam.height;
     const double cos_max = std::cos(o.max_incidence_deg * kPi / 180.0);
     const double t_max = 4.0 * o.max_range_mm;
-
-    SimulatedScan out;
-    ScanTruth& truth = out.truth;
-    truth.width = W;
-    truth.height = H;
-    truth.pixel_pitch_mm = cam.pitch;
-    truth.image_distance_mm = image_distance;
-    truth.row_time_s = sweep / H;
-    truth.colour_time_s = 0.0;
-    {
-        Random r(derive_seed(o.seed, 0xD81F7));
-        truth.motion.pose0 = pose0;
-        truth.motion.velocity = random_unit(r) * o.drift_speed_mm_s;
-        truth.motion.omega = random_unit(r) * (o.drift_rotation_deg_s * kPi / 180.0);
-        // The head turns about a point behind and below the face, roughly the top of the neck.
-        truth.motion.pivot = pose0 * Eigen::Vector3d(target.V.colwise().mean().transpose()) + Eigen::Vector3d(0, -60, -60);
-    }
-    const std::size_t npix = static_cast<std::size_t>(W) * static_cast<std::size_t>(H);
-    RangeImage& range = out.scan.range;
-    range.width = W;
-    range.height = H;
-    range.xyz.assign(3 * npix, 0.0f);
-    range.valid.assign(npix, 0);
-    truth.pixel_status.assign(npix, PixelStatus::kMiss);
-    truth.pixel_triangle.assign(npix, -1);
-    std::vector<int> pixel_face(npix, -1);          // target triangle
-    std::vector<float> pixel_uv(2 * npix, 0.0f);    // Embree's (u, v) on it
-
-    auto corner = [&](int face, int k) -> Eigen::Vector3d { return target.V.row(target.F(face, k)).transpose(); };
-    auto surface_uv = [&](int face, double u, double v) -> Eigen::Vector2d {
-        return ((1 - u - v) * target.corner_uv.row(3 * face) + u * target.corner_uv.row(3 * face + 1) + v * target.corner_uv.row(3 * face + 2)).transpose();
-    };
-
     parallel_rows(H, o.threads, [&](int row) {
         Random rng(derive_seed(o.seed, 1000 + static_cast<std::uint64_t>(row)));
         const Eigen::Isometry3d pose = truth.pose_at_row(row), inv = pose.inverse();
@@ -268,7 +246,7 @@ SimulatedScan simulate_scan(const ScanTarget& target, const Eigen::Isometry3d& p
             pixel_uv[2 * px + 1] = static_cast<float>(hit->v);
             truth.pixel_triangle[px] = target.triangle_id[static_cast<std::size_t>(face)];
             auto status = [&](PixelStatus s) { truth.pixel_status[px] = s; };
-            const Eigen::Vector3d a = corner(face, 0), b = corner(face, 1), c = corner(face, 2);
+            const Eigen::Vector3d a = surface.corner(face, 0), b = surface.corner(face, 1), c = surface.corner(face, 2);
             const Eigen::Vector3d P = (1 - hit->u - hit->v) * a + hit->u * b + hit->v * c;
             const Eigen::Vector3d n = (b - a).cross(c - a).normalized();
             const double cos_cam = -n.dot(d);
@@ -287,7 +265,7 @@ SimulatedScan simulate_scan(const ScanTarget& target, const Eigen::Isometry3d& p
             const SurfaceMaterial& m = target.materials[target.material[static_cast<std::size_t>(face)]];
             double reflectance = m.laser_reflectance;
             if (m.textured) {
-                const Eigen::Vector2d uv = surface_uv(face, hit->u, hit->v);
+                const Eigen::Vector2d uv = surface.uv(face, hit->u, hit->v);
                 reflectance = target.texture->sample(uv.x(), uv.y())(3);
             }
             const double falloff = o.distance_mm / laser_distance;
@@ -305,77 +283,69 @@ SimulatedScan simulate_scan(const ScanTarget& target, const Eigen::Isometry3d& p
             status(PixelStatus::kMeasured);
         }
     });
+}
 
-    // Colour image: same camera, taken at colour_time_s, Lambert + Blinn-Phong under the lamps with shadows.
-    ColourImage& colour = out.scan.colour;
+// Colour image: same camera, taken at colour_time_s, Lambert + Blinn-Phong under the lamps with shadows.
+void render_colour(const RayScene& scene, const TargetSurface& surface, const Camera& ccam, const ScanTruth& truth, const ScannerOptions& o,
+                   ColourImage& colour) {
+    const ScanTarget& target = surface.target;
+    const double t_max = 4.0 * o.max_range_mm;
     colour.width = o.colour_width;
     colour.height = o.colour_height;
     colour.rgb.assign(static_cast<std::size_t>(colour.width) * static_cast<std::size_t>(colour.height) * 3, 0);
     const Positions normals = vertex_normals(target.V, target.F);
-    {
-        const Eigen::Isometry3d pose = truth.motion.pose_at(truth.colour_time_s), inv = pose.inverse();
-        const Eigen::Vector3d origin = inv.translation();
-        std::vector<Eigen::Vector3d> lamp_pos;
-        for (const Lamp& lamp : o.lamps) lamp_pos.push_back(inv * lamp.position);
-        parallel_rows(colour.height, o.threads, [&](int row) {
-            Random rng(derive_seed(o.seed, 5000000 + static_cast<std::uint64_t>(row)));
-            for (int col = 0; col < colour.width; ++col) {
-                const Eigen::Vector3d d = inv.linear() * ccam.direction(row, col);
-                Eigen::Vector3d rgb(0.02, 0.02, 0.025);  // dark backdrop
-                if (const auto hit = scene.intersect(origin, d, t_max)) {
-                    const int face = hit->triangle;
-                    const double u = hit->u, v = hit->v;
-                    const Eigen::Vector3d a = corner(face, 0), b = corner(face, 1), c = corner(face, 2);
-                    const Eigen::Vector3d P = (1 - u - v) * a + u * b + v * c;
-                    Eigen::Vector3d N = ((1 - u - v) * normals.row(target.F(face, 0)) + u * normals.row(target.F(face, 1)) +
-                                         v * normals.row(target.F(face, 2))).transpose();
-                    if (N.squaredNorm() < 1e-12 || N.dot(-d) <= 0) N = (b - a).cross(c - a);
-                    N.normalize();
-                    if (N.dot(-d) < 0) N = -N;
-                    const SurfaceMaterial& m = target.materials[target.material[static_cast<std::size_t>(face)]];
-                    Eigen::Vector3d albedo = m.albedo;
-                    if (m.textured) {
-                        const Eigen::Vector2d uv = surface_uv(face, u, v);
-                        albedo = target.texture->sample(uv.x(), uv.y()).head<3>().cast<double>();
-                    }
-                    rgb = o.ambient * albedo;
-                    for (std::size_t i = 0; i < o.lamps.size(); ++i) {
-                        const Eigen::Vector3d to = lamp_pos[i] - P;
-                        const double dist = to.norm();
-                        const Eigen::Vector3d l = to / dist;
-                        const double ndl = N.dot(l);
-                        if (ndl <= 0 || (o.colour_shadows && scene.occluded(P, l, 0.05, dist))) continue;
-                        const double falloff = (1000.0 / dist) * (1000.0 / dist);
-                        const Eigen::Vector3d h = (l - d).normalized();
-                        const double spec = m.specular * std::pow(std::max(0.0, N.dot(h)), m.shininess);
-                        rgb += o.lamps[i].level * falloff * o.lamps[i].colour.cwiseProduct(albedo * ndl + Eigen::Vector3d::Constant(spec));
-                    }
+    const Eigen::Isometry3d pose = truth.motion.pose_at(truth.colour_time_s), inv = pose.inverse();
+    const Eigen::Vector3d origin = inv.translation();
+    std::vector<Eigen::Vector3d> lamp_pos;
+    for (const Lamp& lamp : o.lamps) lamp_pos.push_back(inv * lamp.position);
+    parallel_rows(colour.height, o.threads, [&](int row) {
+        Random rng(derive_seed(o.seed, 5000000 + static_cast<std::uint64_t>(row)));
+        for (int col = 0; col < colour.width; ++col) {
+            const Eigen::Vector3d d = inv.linear() * ccam.direction(row, col);
+            Eigen::Vector3d rgb(0.02, 0.02, 0.025);  // dark backdrop
+            if (const auto hit = scene.intersect(origin, d, t_max)) {
+                const int face = hit->triangle;
+                const double u = hit->u, v = hit->v;
+                const Eigen::Vector3d a = surface.corner(face, 0), b = surface.corner(face, 1), c = surface.corner(face, 2);
+                const Eigen::Vector3d P = (1 - u - v) * a + u * b + v * c;
+                Eigen::Vector3d N = ((1 - u - v) * normals.row(target.F(face, 0)) + u * normals.row(target.F(face, 1)) +
+                                     v * normals.row(target.F(face, 2))).transpose();
+                if (N.squaredNorm() < 1e-12 || N.dot(-d) <= 0) N = (b - a).cross(c - a);
+                N.normalize();
+                if (N.dot(-d) < 0) N = -N;
+                const SurfaceMaterial& m = target.materials[target.material[static_cast<std::size_t>(face)]];
+                Eigen::Vector3d albedo = m.albedo;
+                if (m.textured) {
+                    const Eigen::Vector2d uv = surface.uv(face, u, v);
+                    albedo = target.texture->sample(uv.x(), uv.y()).head<3>().cast<double>();
                 }
-                for (int k = 0; k < 3; ++k) {
-                    const double level = 255.0 * srgb_encode(o.exposure * rgb(k)) + o.colour_noise * rng.normal();
-                    colour.rgb[(static_cast<std::size_t>(row) * static_cast<std::size_t>(colour.width) + static_cast<std::size_t>(col)) * 3 +
-                               static_cast<std::size_t>(k)] = static_cast<std::uint8_t>(std::clamp(std::lround(level), 0L, 255L));
+                rgb = o.ambient * albedo;
+                for (std::size_t i = 0; i < o.lamps.size(); ++i) {
+                    const Eigen::Vector3d to = lamp_pos[i] - P;
+                    const double dist = to.norm();
+                    const Eigen::Vector3d l = to / dist;
+                    const double ndl = N.dot(l);
+                    if (ndl <= 0 || (o.colour_shadows && scene.occluded(P, l, 0.05, dist))) continue;
+                    const double falloff = (1000.0 / dist) * (1000.0 / dist);
+                    const Eigen::Vector3d h = (l - d).normalized();
+                    const double spec = m.specular * std::pow(std::max(0.0, N.dot(h)), m.shininess);
+                    rgb += o.lamps[i].level * falloff * o.lamps[i].colour.cwiseProduct(albedo * ndl + Eigen::Vector3d::Constant(spec));
                 }
             }
-        });
-    }
-
-    // Raw mesh: valid samples on the raw region, two triangles per grid cell whose edges are short
-    // compared with the pixel footprint (a longer edge spans a depth jump: nose silhouette, eyelid).
-    std::vector<int> vid(npix, -1);
-    std::vector<std::size_t> pix_of;
-    for (std::size_t px = 0; px < npix; ++px)
-        if (range.valid[px] && target.raw_region[static_cast<std::size_t>(pixel_face[px])]) {
-            vid[px] = static_cast<int>(pix_of.size());
-            pix_of.push_back(px);
+            for (int k = 0; k < 3; ++k) {
+                const double level = 255.0 * srgb_encode(o.exposure * rgb(k)) + o.colour_noise * rng.normal();
+                colour.rgb[(static_cast<std::size_t>(row) * static_cast<std::size_t>(colour.width) + static_cast<std::size_t>(col)) * 3 +
+                           static_cast<std::size_t>(k)] = static_cast<std::uint8_t>(std::clamp(std::lround(level), 0L, 255L));
+            }
         }
-    auto point = [&](std::size_t px) { return Eigen::Vector3d(range.xyz[3 * px], range.xyz[3 * px + 1], range.xyz[3 * px + 2]); };
-    const Triangles grid = processing::triangulate_range_grid(range, vid, [&](std::size_t px) {
-        return o.max_edge_factor * cam.pitch * (-point(px).z()) / image_distance;
     });
-    std::vector<int> tris(grid.data(), grid.data() + grid.size());
-    // Connected components by union-find; islands below min_component_vertices are dropped.
-    std::vector<int> parent(pix_of.size());
+}
+
+// Connected components of the triangles (vertex ids 0..vertex_count-1) by union-find; the new id of
+// each vertex of a component with at least min_vertices used vertices, -1 for the others (islands and
+// unused vertices). `count` gets the number kept.
+std::vector<int> keep_large_components(const std::vector<int>& tris, std::size_t vertex_count, int min_vertices, int& count) {
+    std::vector<int> parent(vertex_count);
     std::iota(parent.begin(), parent.end(), 0);
     auto find = [&](int x) {
         while (parent[static_cast<std::size_t>(x)] != x) x = parent[static_cast<std::size_t>(x)] = parent[static_cast<std::size_t>(parent[static_cast<std::size_t>(x)])];
@@ -388,15 +358,43 @@ SimulatedScan simulate_scan(const ScanTarget& target, const Eigen::Isometry3d& p
             if (rk != r0) parent[static_cast<std::size_t>(std::max(rk, r0))] = std::min(rk, r0);
         }
     }
-    std::vector<int> size(pix_of.size(), 0);
-    std::vector<char> used(pix_of.size(), 0);
+    std::vector<int> size(vertex_count, 0);
+    std::vector<char> used(vertex_count, 0);
     for (int v : tris) used[static_cast<std::size_t>(v)] = 1;
-    for (std::size_t v = 0; v < pix_of.size(); ++v)
+    for (std::size_t v = 0; v < vertex_count; ++v)
         if (used[v]) ++size[static_cast<std::size_t>(find(static_cast<int>(v)))];
-    std::vector<int> new_id(pix_of.size(), -1);
+    std::vector<int> new_id(vertex_count, -1);
+    count = 0;
+    for (std::size_t v = 0; v < vertex_count; ++v)
+        if (used[v] && size[static_cast<std::size_t>(find(static_cast<int>(v)))] >= min_vertices) new_id[v] = count++;
+    return new_id;
+}
+
+// Raw mesh: valid samples on the raw region, two triangles per grid cell whose edges are short
+// compared with the pixel footprint (a longer edge spans a depth jump: nose silhouette, eyelid).
+// Islands below min_component_vertices are dropped. Each vertex takes the colour under its range pixel
+// and the truth of the triangle its ray hit.
+void build_raw_mesh(const ScanTarget& target, const Camera& cam, const ScannerOptions& o, const std::vector<int>& pixel_face,
+                    const std::vector<float>& pixel_uv, SimulatedScan& out) {
+    const RangeImage& range = out.scan.range;
+    const ColourImage& colour = out.scan.colour;
+    ScanTruth& truth = out.truth;
+    const int W = cam.width, H = cam.height;
+    const std::size_t npix = static_cast<std::size_t>(W) * static_cast<std::size_t>(H);
+    std::vector<int> vid(npix, -1);
+    std::vector<std::size_t> pix_of;
+    for (std::size_t px = 0; px < npix; ++px)
+        if (range.valid[px] && target.raw_region[static_cast<std::size_t>(pixel_face[px])]) {
+            vid[px] = static_cast<int>(pix_of.size());
+            pix_of.push_back(px);
+        }
+    auto point = [&](std::size_t px) { return Eigen::Vector3d(range.xyz[3 * px], range.xyz[3 * px + 1], range.xyz[3 * px + 2]); };
+    const Triangles grid = processing::triangulate_range_grid(range, vid, [&](std::size_t px) {
+        return o.max_edge_factor * cam.pitch * (-point(px).z()) / cam.image_distance;
+    });
+    const std::vector<int> tris(grid.data(), grid.data() + grid.size());
     int count = 0;
-    for (std::size_t v = 0; v < pix_of.size(); ++v)
-        if (used[v] && size[static_cast<std::size_t>(find(static_cast<int>(v)))] >= o.min_component_vertices) new_id[v] = count++;
+    const std::vector<int> new_id = keep_large_components(tris, pix_of.size(), o.min_component_vertices, count);
     Mesh& raw = out.scan.raw;
     raw.V.resize(count, 3);
     raw.colours.resize(count, 3);
@@ -434,6 +432,53 @@ SimulatedScan simulate_scan(const ScanTarget& target, const Eigen::Isometry3d& p
         kept.insert(kept.end(), {a, new_id[static_cast<std::size_t>(tris[t + 1])], new_id[static_cast<std::size_t>(tris[t + 2])]});
     }
     raw.F = Eigen::Map<Triangles>(kept.data(), static_cast<Eigen::Index>(kept.size() / 3), 3);
+}
+
+}  // namespace
+
+SimulatedScan simulate_scan(const ScanTarget& target, const Eigen::Isometry3d& pose0, const ScannerOptions& o) {
+    validate_scanner_options(o);
+    check_target(target);
+
+    const RayScene scene(target.V, target.F);
+    const double f = focal_length_mm(o.lens);
+    const double image_distance = f * o.distance_mm / (o.distance_mm - f);  // thin lens focused at the distance
+    const int W = range_width(o.mode), H = range_height(o.mode);
+    const Camera cam{W, H, o.sensor_width_mm / W, image_distance};
+    const Camera ccam{o.colour_width, o.colour_height, o.sensor_width_mm / o.colour_width, image_distance};
+    const double sweep = o.mode == ScanMode::kFine ? o.fine_sweep_s : o.fast_sweep_s;
+
+    SimulatedScan out;
+    ScanTruth& truth = out.truth;
+    truth.width = W;
+    truth.height = H;
+    truth.pixel_pitch_mm = cam.pitch;
+    truth.image_distance_mm = image_distance;
+    truth.row_time_s = sweep / H;
+    truth.colour_time_s = 0.0;
+    {
+        Random r(derive_seed(o.seed, 0xD81F7));
+        truth.motion.pose0 = pose0;
+        truth.motion.velocity = random_unit(r) * o.drift_speed_mm_s;
+        truth.motion.omega = random_unit(r) * (o.drift_rotation_deg_s * kPi / 180.0);
+        // The head turns about a point behind and below the face, roughly the top of the neck.
+        truth.motion.pivot = pose0 * Eigen::Vector3d(target.V.colwise().mean().transpose()) + Eigen::Vector3d(0, -60, -60);
+    }
+    const std::size_t npix = static_cast<std::size_t>(W) * static_cast<std::size_t>(H);
+    RangeImage& range = out.scan.range;
+    range.width = W;
+    range.height = H;
+    range.xyz.assign(3 * npix, 0.0f);
+    range.valid.assign(npix, 0);
+    truth.pixel_status.assign(npix, PixelStatus::kMiss);
+    truth.pixel_triangle.assign(npix, -1);
+    std::vector<int> pixel_face(npix, -1);          // target triangle
+    std::vector<float> pixel_uv(2 * npix, 0.0f);    // Embree's (u, v) on it
+
+    const TargetSurface surface{target};
+    sweep_range(scene, surface, cam, f, o, truth, range, pixel_face, pixel_uv);
+    render_colour(scene, surface, ccam, truth, o, out.scan.colour);
+    build_raw_mesh(target, cam, o, pixel_face, pixel_uv, out);
     return out;
 }
 
