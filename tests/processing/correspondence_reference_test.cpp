@@ -30,15 +30,15 @@ ReferenceFigures reference_errors(const processing::FaceModel& model, const std:
     for (const std::uint64_t seed : seeds) {
         const sim::Person person = sim::make_person(model, seed, people);
         const sim::AlbedoTexture albedo = sim::paint_albedo(model, person);
-        const auto scan = [&](sim::Pose pose) { return sim::scan_person(model, person, albedo, pose, 0, so, people); };
+        const auto scan = [&](Pose pose) { return sim::scan_person(model, person, albedo, pose, 0, so, people); };
         const auto corresponded = [&](const sim::PersonScan& s) {
             processing::PoseScan ps{"scan", s.scan.scan.range, s.scan.scan.colour, s.truth.landmarks};
             return processing::correspond_scan(ps, po).correspondence.mesh.V;
         };
-        const sim::PersonScan neutral = scan(sim::Pose::kNeutral);
+        const sim::PersonScan neutral = scan(Pose::kNeutral);
         const Positions neutral_V = corresponded(neutral);
-        for (const sim::Pose pose : sim::kAllPoses) {
-            if (pose == sim::Pose::kNeutral || pose == sim::Pose::kEyesClosed) continue;
+        for (const Pose pose : sim::kAllPoses) {
+            if (pose == Pose::kNeutral || pose == Pose::kEyesClosed) continue;
             const sim::PersonScan e = scan(pose);
             const auto ev = sim::evaluate_correspondence(model, {&neutral.scan.truth, &neutral.truth.face_vertices},
                                                          {&e.scan.truth, &e.truth.face_vertices}, neutral_V, corresponded(e));

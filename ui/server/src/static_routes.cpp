@@ -2,6 +2,7 @@
 // pose examples the kiosk's prompts show (rendered once from the face model, then cached).
 #include "facestation/core/error.h"
 #include "facestation/core/image_io.h"
+#include "facestation/core/pose.h"
 #include "facestation/processing/face_model.h"
 #include "facestation/processing/mesh_render.h"
 #include "facestation/sim/expression_recipes.h"
@@ -18,7 +19,7 @@ std::string example_png(StationServer::Impl& s, const std::string& pose) {
     std::lock_guard lock(s.cache_mutex);
     auto it = s.example_pngs.find(pose);
     if (it != s.example_pngs.end()) return it->second;
-    const auto p = sim::parse_pose(pose);
+    const auto p = parse_pose(pose);
     if (!p) fail(404, "not_found", "no pose \"" + pose + "\"");
     // An average face (identity weights 0) making the pose as person 0 makes it: the example the
     // prompt shows, rendered from the face model.
