@@ -7,12 +7,16 @@
 // box transfer of the raw matrices (the station before), bounding-box and deformation transfer of the
 // filled ones: error against the target's own true poses (mean, p95) and folds per transfer.
 //
-//   build/bench/processing/face_quality_eval [--people 10] [--seed 1] [--render DIR]
+//   build/bench/processing/face_quality_eval [--people 10] [--seed 1] [--render DIR] [--cache FILE [--refill]]
+//                                            [--no-transfers]
 //
-// Prints Markdown tables on stdout and progress on stderr; --render writes before/after PNGs.
+// Prints Markdown tables on stdout and progress on stderr; --render writes before/after PNGs. --cache
+// keeps the processed people in FILE (written on the first run, read on later ones); --refill runs the
+// fill again on the cached raw matrices with the pipeline's reliability, to try a change to the fill.
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <map>
 #include <string>
@@ -22,6 +26,7 @@
 #include "facestation/core/image_io.h"
 #include "facestation/core/stats.h"
 #include "facestation/processing/face_model.h"
+#include "facestation/processing/displacement_fill.h"
 #include "facestation/processing/face_regions.h"
 #include "facestation/processing/mesh_quality.h"
 #include "facestation/processing/mesh_render.h"
@@ -43,10 +48,115 @@ double seconds_since(std::chrono::steady_clock::time_point t0) {
 
 struct Person {
     std::uint64_t seed = 0;
-    processing::SubjectResult result;
+    std::vector<processing::PoseResult> poses;  // pose, raw and filled matrices, reliability, folds
     std::vector<Positions> true_D;  // per pose, the neutral's frame
     processing::PoseBasis raw, filled, truth;
 };
+
+// The processed people kept in one binary file (--cache), so that the fill and the transfers can be
+// tried again without scanning and processing everyone (minutes) each time.
+template <typename T>
+void put(std::ostream& o, const T& v) { o.write(reinterpret_cast<const char*>(&v), sizeof v); }
+template <typename T>
+T get(std::istream& i) {
+    T v{};
+    i.read(reinterpret_cast<char*>(&v), sizeof v);
+    return v;
+}
+void put_matrix(std::ostream& o, const Positions& M) {
+    put<std::int64_t>(o, M.rows());
+    o.write(reinterpret_cast<const char*>(M.data()), static_cast<std::streamsize>(M.size() * sizeof(double)));
+}
+Positions get_matrix(std::istream& i) {
+    Positions M(get<std::int64_t>(i), 3);
+    i.read(reinterpret_cast<char*>(M.data()), static_cast<std::streamsize>(M.size() * sizeof(double)));
+    return M;
+}
+void put_string(std::ostream& o, const std::string& s) {
+    put<std::int64_t>(o, static_cast<std::int64_t>(s.size()));
+    o.write(s.data(), static_cast<std::streamsize>(s.size()));
+}
+std::string get_string(std::istream& i) {
+    std::string s(static_cast<std::size_t>(get<std::int64_t>(i)), '\0');
+    i.read(s.data(), static_cast<std::streamsize>(s.size()));
+    return s;
+}
+
+void save_people(const std::string& path, const std::vector<Person>& P) {
+    std::ofstream o(path, std::ios::binary);
+    put<std::int64_t>(o, static_cast<std::int64_t>(P.size()));
+    for (const auto& p : P) {
+        put(o, p.seed);
+        put_matrix(o, p.raw.neutral);
+        put<std::int64_t>(o, static_cast<std::int64_t>(p.poses.size()));
+        for (std::size_t k = 0; k < p.poses.size(); ++k) {
+            const auto& r = p.poses[k];
+            put_string(o, r.pose);
+            put_matrix(o, r.raw_displacement);
+            put_matrix(o, r.displacement);
+            put_matrix(o, p.true_D[k]);
+            const auto n = static_cast<std::int64_t>(r.reliability.confidence.size());
+            put(o, n);
+            o.write(reinterpret_cast<const char*>(r.reliability.confidence.data()), static_cast<std::streamsize>(n * 8));
+            o.write(reinterpret_cast<const char*>(r.reliability.reasons.data()), static_cast<std::streamsize>(n));
+        }
+    }
+}
+
+// The reliability the pipeline gave before its fold passes: the fold marks taken off again (default
+// ReliabilityOptions: untrusted reasons give 0, the landmark and near reasons 0.5).
+processing::VertexReliability before_fold_passes(processing::VertexReliability r) {
+    using processing::UnreliableReason;
+    const auto bit = [](UnreliableReason x) { return static_cast<std::uint8_t>(x); };
+    const std::uint8_t zero = bit(UnreliableReason::kFallback) | bit(UnreliableReason::kHole) | bit(UnreliableReason::kGrazing) |
+                              bit(UnreliableReason::kNeighbourJump) | bit(UnreliableReason::kSubdivisionJump);
+    const std::uint8_t half = bit(UnreliableReason::kLandmark) | bit(UnreliableReason::kNearUnreliable);
+    for (Eigen::Index v = 0; v < r.confidence.size(); ++v) {
+        auto& why = r.reasons[static_cast<std::size_t>(v)];
+        why &= static_cast<std::uint8_t>(~bit(UnreliableReason::kFold));
+        r.confidence(v) = (why & zero) ? 0.0 : (why & half) ? 0.5 : 1.0;
+    }
+    return r;
+}
+
+std::vector<Person> load_people(const std::string& path, bool refill) {
+    std::ifstream i(path, std::ios::binary);
+    std::vector<Person> P(static_cast<std::size_t>(get<std::int64_t>(i)));
+    const Triangles& F = processing::corresponded_triangles();
+    for (auto& p : P) {
+        p.seed = get<std::uint64_t>(i);
+        const Positions N = get_matrix(i);
+        p.raw.neutral = p.filled.neutral = p.truth.neutral = N;
+        p.poses.resize(static_cast<std::size_t>(get<std::int64_t>(i)));
+        for (auto& r : p.poses) {
+            r.pose = get_string(i);
+            r.raw_displacement = get_matrix(i);
+            r.displacement = get_matrix(i);
+            p.true_D.push_back(get_matrix(i));
+            const auto n = get<std::int64_t>(i);
+            r.reliability.confidence.resize(n);
+            r.reliability.reasons.resize(static_cast<std::size_t>(n));
+            i.read(reinterpret_cast<char*>(r.reliability.confidence.data()), static_cast<std::streamsize>(n * 8));
+            i.read(reinterpret_cast<char*>(r.reliability.reasons.data()), static_cast<std::streamsize>(n));
+            if (refill) {
+                // The fill as the code now does it, from the pipeline's own reliability.
+                auto filled = processing::fill_displacements(N, F, r.raw_displacement, before_fold_passes(r.reliability));
+                r.displacement = std::move(filled.D);
+                r.reliability = std::move(filled.reliability);
+                r.filled = filled.filled;
+            }
+            r.filled = static_cast<int>((r.reliability.confidence.array() < 1.0).count());
+            r.raw_mesh_quality = processing::measure_mesh_quality(N, N + r.raw_displacement, F);
+            r.mesh_quality = processing::measure_mesh_quality(N, N + r.displacement, F);
+            for (auto* b : {&p.raw, &p.filled, &p.truth}) b->names.push_back(r.pose);
+            p.raw.displacements.push_back(r.raw_displacement);
+            p.filled.displacements.push_back(r.displacement);
+            p.truth.displacements.push_back(p.true_D.back());
+        }
+    }
+    if (!i) throw std::runtime_error("cannot read the cache " + path);
+    return P;
+}
 
 std::optional<Person> process_person(const processing::FaceModel& model, std::uint64_t seed) {
     Person p;
@@ -66,8 +176,9 @@ std::optional<Person> process_person(const processing::FaceModel& model, std::ui
         ps.landmarks = sim::place_landmarks(scans.back().scan.scan.raw, scans.back().truth.landmarks, oo).landmarks;
         inputs.push_back(std::move(ps));
     }
+    processing::SubjectResult result;
     try {
-        p.result = processing::process_subject(inputs);
+        result = processing::process_subject(inputs);
     } catch (const Error& e) {
         std::cerr << "person " << seed << " skipped: " << e.what() << "\n";
         return std::nullopt;
@@ -75,13 +186,14 @@ std::optional<Person> process_person(const processing::FaceModel& model, std::ui
     std::vector<sim::ScanTruthRecord> records;
     for (const auto& s : scans) records.push_back(sim::make_truth_record(s, seed, 1, "still"));
     std::vector<sim::PoseTruthInput> truth_inputs;
-    for (std::size_t k = 0; k < p.result.scans.size(); ++k)
-        truth_inputs.push_back({&records[k + 1], &scans[k + 1].truth.face_vertices, &p.result.scans[k].correspondence.mesh.V});
-    const Positions& N = p.result.neutral.correspondence.mesh.V;
+    for (std::size_t k = 0; k < result.scans.size(); ++k)
+        truth_inputs.push_back({&records[k + 1], &scans[k + 1].truth.face_vertices, &result.scans[k].correspondence.mesh.V});
+    const Positions& N = result.neutral.correspondence.mesh.V;
     const auto truths = sim::evaluate_subject_poses(model, records[0], scans[0].truth.face_vertices, N, truth_inputs);
     p.raw.neutral = p.filled.neutral = p.truth.neutral = N;
-    for (std::size_t k = 0; k < p.result.poses.size(); ++k) {
-        const auto& r = p.result.poses[k];
+    p.poses = result.poses;
+    for (std::size_t k = 0; k < p.poses.size(); ++k) {
+        const auto& r = p.poses[k];
         p.true_D.push_back(truths[k].true_displacement);
         for (auto* b : {&p.raw, &p.filled, &p.truth}) b->names.push_back(r.pose);
         p.raw.displacements.push_back(r.raw_displacement);
@@ -175,14 +287,19 @@ Eigen::AlignedBox3d box_of(const Positions& V) {
 int main(int argc, char** argv) {
     int people = 10;
     std::uint64_t first_seed = 1;
-    std::string render_dir;
-    for (int i = 1; i + 1 < argc; i += 2) {
+    std::string render_dir, cache;
+    bool refill = false, transfers = true;
+    for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
-        if (a == "--people") people = std::stoi(argv[i + 1]);
-        else if (a == "--seed") first_seed = std::stoull(argv[i + 1]);
-        else if (a == "--render") render_dir = argv[i + 1];
+        const bool value = i + 1 < argc;
+        if (a == "--people" && value) people = std::stoi(argv[++i]);
+        else if (a == "--seed" && value) first_seed = std::stoull(argv[++i]);
+        else if (a == "--render" && value) render_dir = argv[++i];
+        else if (a == "--cache" && value) cache = argv[++i];
+        else if (a == "--refill") refill = true;
+        else if (a == "--no-transfers") transfers = false;
         else {
-            std::cerr << "usage: face_quality_eval [--people 10] [--seed 1] [--render DIR]\n";
+            std::cerr << "usage: face_quality_eval [--people 10] [--seed 1] [--render DIR] [--cache FILE [--refill]] [--no-transfers]\n";
             return 2;
         }
     }
@@ -190,10 +307,16 @@ int main(int argc, char** argv) {
     const Triangles& F = processing::corresponded_triangles();
     const auto t0 = std::chrono::steady_clock::now();
     std::vector<Person> P;
-    for (int i = 0; i < people; ++i) {
-        auto p = process_person(model, first_seed + static_cast<std::uint64_t>(i));
-        if (p) P.push_back(std::move(*p));
-        std::cerr << "processed " << i + 1 << " of " << people << " people, " << seconds_since(t0) << " s\n";
+    if (!cache.empty() && std::filesystem::exists(cache)) {
+        P = load_people(cache, refill);
+        std::cerr << "read " << P.size() << " people from " << cache << (refill ? " (filled again)" : "") << ", " << seconds_since(t0) << " s\n";
+    } else {
+        for (int i = 0; i < people; ++i) {
+            auto p = process_person(model, first_seed + static_cast<std::uint64_t>(i));
+            if (p) P.push_back(std::move(*p));
+            std::cerr << "processed " << i + 1 << " of " << people << " people, " << seconds_since(t0) << " s\n";
+        }
+        if (!cache.empty()) save_people(cache, P);
     }
     if (P.size() < 2) {
         std::cerr << "fewer than two people processed\n";
@@ -211,7 +334,7 @@ int main(int argc, char** argv) {
         std::vector<int> fr, ff, ft, cr, cf, filled;
         int worst = -1000000;
         for (const auto& p : P) {
-            const auto& r = p.result.poses[k];
+            const auto& r = p.poses[k];
             const Positions& N = p.raw.neutral;
             fr.push_back(r.raw_mesh_quality.folded);
             ff.push_back(r.mesh_quality.folded);
@@ -228,6 +351,19 @@ int main(int argc, char** argv) {
                     counts(ft).c_str(), worst, counts(cr).c_str(), counts(cf).c_str(), counts(filled).c_str());
     }
     std::printf("\n(triangles of 18,944 per pose: mean over people, max)\n\n");
+    std::printf("Filled poses folding more than 10 (person, pose: folds per region, the truth's):\n\n");
+    for (const auto& p : P)
+        for (std::size_t k = 0; k < K; ++k) {
+            const auto& q = p.poses[k].mesh_quality;
+            if (q.folded <= 10) continue;
+            std::printf("- person %llu, %s: %d (truth %d):", static_cast<unsigned long long>(p.seed), names[k].c_str(), q.folded,
+                        folds(p.raw.neutral, p.true_D[k], F));
+            for (int r = 0; r < processing::kFaceRegionCount; ++r)
+                if (q.per_region[static_cast<std::size_t>(r)].folded)
+                    std::printf(" %s %d", std::string(processing::face_region_name(static_cast<FaceRegion>(r))).c_str(), q.per_region[static_cast<std::size_t>(r)].folded);
+            std::printf("\n");
+        }
+    std::printf("\n");
     std::printf("## Matrix error against the true displacement, raw -> filled (mm, mean / p95)\n\n");
     std::printf("| pose | eyes | nose | mouth | all |\n|---|---|---|---|---|\n");
     std::array<RegionErrors, 2> pooled;
@@ -253,12 +389,15 @@ int main(int argc, char** argv) {
         const char* name;
         bool filled;
         processing::TransferMethod method;
+        bool repair;
     };
-    const std::vector<Method> methods{{"box, raw (before)", false, processing::TransferMethod::kBoundingBox},
-                                      {"box, filled", true, processing::TransferMethod::kBoundingBox},
-                                      {"deformation, filled", true, processing::TransferMethod::kDeformation}};
+    const std::vector<Method> methods{{"box, raw (before)", false, processing::TransferMethod::kBoundingBox, false},
+                                      {"box, filled", true, processing::TransferMethod::kBoundingBox, false},
+                                      {"box, filled, repaired", true, processing::TransferMethod::kBoundingBox, true},
+                                      {"deformation, filled, repaired", true, processing::TransferMethod::kDeformation, true}};
     const auto tt = std::chrono::steady_clock::now();
     for (const bool average : {false, true}) {
+        if (!transfers) break;
         std::vector<std::vector<std::vector<double>>> err(methods.size(), std::vector<std::vector<double>>(K + 1));
         std::vector<std::vector<std::vector<int>>> fold(methods.size(), std::vector<std::vector<int>>(K + 1));
         for (std::size_t t = 0; t < P.size(); ++t) {
@@ -270,6 +409,7 @@ int main(int argc, char** argv) {
                 if (average) bases.push_back(processing::average_pose_basis(others));
                 processing::TransferOptions o;
                 o.method = methods[m].method;
+                if (!methods[m].repair) o.fold_repair.passes = 0;
                 for (const auto& base : bases) {
                     const auto r = processing::transfer_poses(base, P[t].raw.neutral, o);
                     for (std::size_t k = 0; k < K; ++k) {
@@ -304,7 +444,7 @@ int main(int argc, char** argv) {
         std::size_t pk = 0, pp = 0;
         for (std::size_t i = 0; i < P.size(); ++i)
             for (std::size_t k = 0; k < K; ++k)
-                if (P[i].result.poses[k].raw_mesh_quality.folded > P[pp].result.poses[pk].raw_mesh_quality.folded) pp = i, pk = k;
+                if (P[i].poses[k].raw_mesh_quality.folded > P[pp].poses[pk].raw_mesh_quality.folded) pp = i, pk = k;
         const Person& p = P[pp];
         const auto box = box_of(p.raw.neutral);
         write_png(std::filesystem::path(render_dir) / "own_pose_raw_filled_truth.png",

@@ -3,6 +3,8 @@
 #include "facestation/processing/displacement_fill.h"
 
 #include <Eigen/SparseCholesky>
+#include <algorithm>
+#include <iterator>
 #include <cmath>
 #include <mutex>
 #include <string>
@@ -227,35 +229,94 @@ Positions fill_once(const Eigen::SparseMatrix<double>& K, const Positions& D, co
 
 }  // namespace
 
+namespace {
+
+// The fold passes: while the posed face folds, the corners of its folded triangles and `rings` rings
+// around them are distrusted (one ring more each pass, so a fold whose neighbourhood itself pulls
+// the wrong way is filled from farther out) and the fill runs again from D. Returns the fills run.
+// Triangles in `keep` (increasing ids, may be null) are folds the caller accepts and are not counted.
+std::vector<int> new_folds(const Positions& neutral, const Positions& posed, const Triangles& F, const MeshQualityOptions& quality,
+                           const std::vector<int>* keep) {
+    std::vector<int> folded = measure_mesh_quality(neutral, posed, F, quality).folded_ids;
+    if (!keep || keep->empty()) return folded;
+    std::vector<int> out;
+    std::set_difference(folded.begin(), folded.end(), keep->begin(), keep->end(), std::back_inserter(out));
+    return out;
+}
+
+int fold_passes(const Eigen::SparseMatrix<double>& K, const Adjacency& a, const Positions& neutral, const Triangles& F,
+                const Positions& D, int passes, int first_rings, double data_weight, const MeshQualityOptions& quality,
+                const std::vector<int>* keep, VertexReliability& reliability, Positions& out) {
+    const Eigen::Index n = D.rows();
+    int run = 0;
+    for (int pass = 0; pass < passes; ++pass) {
+        const std::vector<int> folded = new_folds(neutral, neutral + out, F, quality, keep);
+        if (folded.empty()) break;
+        std::vector<char> front(static_cast<std::size_t>(n), 0);
+        for (const int f : folded)
+            for (int k = 0; k < 3; ++k) front[static_cast<std::size_t>(F(f, k))] = 1;
+        for (int ring = 0; ring < first_rings + pass; ++ring) {
+            std::vector<char> next = front;
+            for (Eigen::Index v = 0; v < n; ++v)
+                if (front[static_cast<std::size_t>(v)])
+                    for (int j = a.start[static_cast<std::size_t>(v)]; j < a.start[static_cast<std::size_t>(v) + 1]; ++j)
+                        next[static_cast<std::size_t>(a.ids[static_cast<std::size_t>(j)])] = 1;
+            front = std::move(next);
+        }
+        for (Eigen::Index v = 0; v < n; ++v)
+            if (front[static_cast<std::size_t>(v)]) mark(reliability, v, UnreliableReason::kFold, 0.0);
+        out = fill_once(K, D, reliability.confidence, data_weight);
+        ++run;
+    }
+    return run;
+}
+
+}  // namespace
+
 FilledDisplacements fill_displacements(const Positions& neutral, const Triangles& F, const Positions& D,
                                        const VertexReliability& reliability, const FillOptions& options) {
     if (neutral.rows() != D.rows() || reliability.confidence.size() != D.rows() ||
         reliability.reasons.size() != static_cast<std::size_t>(D.rows()))
         invalid("displacement fill: the neutral, the matrix and the reliability differ in vertex count");
-    if (!(options.data_weight >= 0.0) || options.fold_passes < 0) invalid("displacement fill: options must not be negative");
+    if (!(options.data_weight >= 0.0) || options.fold_passes < 0 || options.fold_rings < 0)
+        invalid("displacement fill: options must not be negative");
     if (F.size() > 0 && (F.minCoeff() < 0 || F.maxCoeff() >= D.rows())) invalid("displacement fill: a triangle index is out of range");
     const Adjacency a = adjacency(F, D.rows());
     const Eigen::SparseMatrix<double> K = detail::stiffness_matrix(detail::triangle_metrics(neutral, F), F, D.rows());
     FilledDisplacements out;
     out.reliability = reliability;
     out.D = fill_once(K, D, out.reliability.confidence, options.data_weight);
-    out.passes = 1;
-    for (int pass = 0; pass < options.fold_passes; ++pass) {
-        const MeshQuality q = measure_mesh_quality(neutral, neutral + out.D, F, options.quality);
-        if (q.folded == 0) break;
-        // A fold that survives the fill has a trusted corner: distrust the corners and their ring.
-        for (const int f : q.folded_ids)
-            for (int k = 0; k < 3; ++k) {
-                const int v = F(f, k);
-                mark(out.reliability, v, UnreliableReason::kFold, 0.0);
-                for (int j = a.start[static_cast<std::size_t>(v)]; j < a.start[static_cast<std::size_t>(v) + 1]; ++j)
-                    mark(out.reliability, a.ids[static_cast<std::size_t>(j)], UnreliableReason::kFold, 0.0);
-            }
-        out.D = fill_once(K, D, out.reliability.confidence, options.data_weight);
-        ++out.passes;
-    }
+    out.passes = 1 + fold_passes(K, a, neutral, F, D, options.fold_passes, options.fold_rings, options.data_weight, options.quality,
+                                 nullptr, out.reliability, out.D);
     count(out.reliability);
     out.filled = out.reliability.untrusted + out.reliability.partly;
+    return out;
+}
+
+FoldRepair repair_folds(const Positions& neutral, const Triangles& F, const Positions& D, const FoldRepairOptions& options,
+                        const std::vector<int>& keep) {
+    if (neutral.rows() != D.rows()) invalid("fold repair: the neutral and the matrix differ in vertex count");
+    if (options.passes < 0 || options.rings < 0) invalid("fold repair: options must not be negative");
+    if (F.size() > 0 && (F.minCoeff() < 0 || F.maxCoeff() >= D.rows())) invalid("fold repair: a triangle index is out of range");
+    if (!std::is_sorted(keep.begin(), keep.end()) || (!keep.empty() && (keep.front() < 0 || keep.back() >= F.rows())))
+        invalid("fold repair: the folds to keep must be increasing triangle ids");
+    FoldRepair out;
+    out.D = D;
+    out.folded_before = measure_mesh_quality(neutral, neutral + D, F, options.quality).folded;
+    out.added_before = static_cast<int>(new_folds(neutral, neutral + D, F, options.quality, &keep).size());
+    out.folded_after = out.folded_before;
+    out.added_after = out.added_before;
+    if (out.added_before == 0 || options.passes == 0) return out;
+    const Adjacency a = adjacency(F, D.rows());
+    const Eigen::SparseMatrix<double> K = detail::stiffness_matrix(detail::triangle_metrics(neutral, F), F, D.rows());
+    VertexReliability r;
+    r.confidence = Eigen::VectorXd::Ones(D.rows());
+    r.reasons.assign(static_cast<std::size_t>(D.rows()), 0);
+    out.passes = fold_passes(K, a, neutral, F, D, options.passes, options.rings, 0.0, options.quality, &keep, r, out.D);
+    count(r);
+    out.filled = r.untrusted;
+    out.folded_after = measure_mesh_quality(neutral, neutral + out.D, F, options.quality).folded;
+    out.added_after = static_cast<int>(new_folds(neutral, neutral + out.D, F, options.quality, &keep).size());
     return out;
 }
 

@@ -49,12 +49,18 @@ MeshQuality measure_mesh_quality(const Positions& neutral, const Positions& pose
     const double min_cos = std::cos(options.fold_angle_deg * kPi / 180.0);
     MeshQuality q;
     q.triangles = static_cast<int>(F.rows());
+    // A triangle a millionth of the mean area is degenerate (the corresponded mesh has a few with zero
+    // area at the eye and mouth corners): its normal is rounding noise, and a rigid move of the whole
+    // face would "fold" it.
+    double mean_area = 0.0;
+    for (Eigen::Index f = 0; f < F.rows(); ++f) mean_area += area_vector(neutral, F, f).norm();
+    const double degenerate = F.rows() > 0 ? 1e-6 * mean_area / static_cast<double>(F.rows()) : 0.0;
     for (Eigen::Index f = 0; f < F.rows(); ++f) {
         const Eigen::Vector3d n0 = area_vector(neutral, F, f), n1 = area_vector(posed, F, f);
         const double a0 = n0.norm(), a1 = n1.norm();
         RegionQuality* r = regions ? &q.per_region[static_cast<std::size_t>(region[static_cast<std::size_t>(f)])] : nullptr;
         if (r) ++r->triangles;
-        if (!(a0 > 0.0)) continue;
+        if (!(a0 > degenerate)) continue;
         // A posed triangle of zero area has turned by an undefined angle: it counts as collapsed only.
         const bool folded = a1 > 0.0 && n0.dot(n1) < min_cos * a0 * a1;
         const bool collapsed = a1 < options.collapse_area_ratio * a0;

@@ -32,6 +32,34 @@ Positions scaled(const Positions& M, const Eigen::Vector3d& s) {
     return out;
 }
 
+// The fold repair of every transferred pose on the target's neutral (the corresponded mesh only: other
+// meshes come without their triangles). The base pose's own folds are kept: the repair removes what the
+// transfer added, and a face transferred onto itself stays itself.
+void repair(const PoseBasis& base, const TransferOptions& options, TransferResult& r) {
+    r.folded_before_repair.clear();
+    if (r.target.neutral.rows() != kTableOne[4].vertices) return;
+    const Triangles& F = corresponded_triangles();
+    for (std::size_t k = 0; k < r.target.displacements.size(); ++k) {
+        Positions& M = r.target.displacements[k];
+        // The base's folds, the triangles it turns nearly as far, and their neighbours: around a fold of
+        // its own a pose may fold one triangle more or less after a transfer that is exact up to rounding
+        // (or up to the sliver guard).
+        MeshQualityOptions near = options.fold_repair.quality;
+        near.fold_angle_deg = std::max(1.0, near.fold_angle_deg - 10.0);
+        const std::vector<int> folded = measure_mesh_quality(base.neutral, base.neutral + base.displacements[k], F, near).folded_ids;
+        std::vector<char> corner(static_cast<std::size_t>(base.neutral.rows()), 0);
+        for (const int f : folded)
+            for (int c = 0; c < 3; ++c) corner[static_cast<std::size_t>(F(f, c))] = 1;
+        std::vector<int> own;
+        for (Eigen::Index f = 0; f < F.rows(); ++f)
+            if (corner[static_cast<std::size_t>(F(f, 0))] || corner[static_cast<std::size_t>(F(f, 1))] || corner[static_cast<std::size_t>(F(f, 2))])
+                own.push_back(static_cast<int>(f));
+        FoldRepair fixed = repair_folds(r.target.neutral, F, M, options.fold_repair, own);
+        r.folded_before_repair.push_back(fixed.folded_before);
+        M = std::move(fixed.D);
+    }
+}
+
 }  // namespace
 
 Eigen::Vector3d bounding_box_extent(const Positions& V) {
@@ -102,6 +130,7 @@ TransferResult transfer_poses(const PoseBasis& base, const Positions& target_neu
     r.target.displacements.reserve(base.displacements.size());
     if (options.method == TransferMethod::kBoundingBox) {
         for (const Positions& M : base.displacements) r.target.displacements.push_back(rotated(to_target, scaled(M, r.scale)));
+        repair(base, options, r);
         return r;
     }
     if (target_neutral.rows() != kTableOne[4].vertices)
@@ -116,6 +145,7 @@ TransferResult transfer_poses(const PoseBasis& base, const Positions& target_neu
         const Positions anchored = scaled(rows_of(M, anchors), r.scale);
         r.target.displacements.push_back(rotated(to_target, dt.transfer(M, anchored)));
     }
+    repair(base, options, r);
     return r;
 }
 

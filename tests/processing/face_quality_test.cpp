@@ -156,6 +156,58 @@ TEST(DisplacementFill, BadParametersGiveAClearError) {
     expect_invalid([&] { fill_displacements(s.basis.neutral.topRows(100), F, D, r); }, "vertex count");
 }
 
+// A true expression with folds planted (vertices of the eyes and nose pushed past a neighbour, as a
+// base whose slivers do not fit the target's neutral makes): the repair removes every planted fold,
+// leaves the truth's own folds (given as kept) and every row it did not refill, and brings the refilled
+// vertices back near the truth.
+TEST(DisplacementFill, FoldRepairRemovesPlantedFoldsAndKeepsTheRest) {
+    FACESTATION_REQUIRE_MODEL(model);
+    const SimSubject s = make_subject(model, 14);
+    const Triangles& F = corresponded_triangles();
+    const Positions& N = s.basis.neutral;
+    const Positions& truth = s.basis.displacements[0];
+    const auto& regions = vertex_regions();
+    const Positions normals = vertex_normals(N, F);
+    Positions D = truth;
+    int planted = 0;
+    for (int v = 48; v < N.rows() && planted < 10; v += 97)
+        if (regions[static_cast<std::size_t>(v)] == FaceRegion::kEyes || regions[static_cast<std::size_t>(v)] == FaceRegion::kNose) {
+            // Past a neighbour, as a base's displacement on a thinner lid does.
+            Eigen::Index f = 0;
+            while (F(f, 0) != v && F(f, 1) != v && F(f, 2) != v) ++f;
+            const int u = F(f, 0) != v ? F(f, 0) : F(f, 1);
+            D.row(v) += 2.5 * (N.row(u) - N.row(v)) - 1.0 * normals.row(v);
+            ++planted;
+        }
+    ASSERT_EQ(planted, 10);
+    const std::vector<int> own = measure_mesh_quality(N, N + truth, F).folded_ids;
+    const FoldRepair r = repair_folds(N, F, D, {}, own);
+    std::printf("fold repair: %d folds (%d added to the truth's %zu) -> %d (%d added) after %d passes, %d vertices refilled\n",
+                r.folded_before, r.added_before, own.size(), r.folded_after, r.added_after, r.passes, r.filled);
+    EXPECT_GE(r.added_before, 20);
+    EXPECT_EQ(r.added_after, 0);
+    EXPECT_EQ(r.folded_after, folds(N, r.D));
+    EXPECT_LE(r.folded_after, static_cast<int>(own.size()));
+    EXPECT_LT(r.filled, 600) << "the repair should stay near the folds";
+    int kept = 0;
+    double worst = 0.0;
+    for (Eigen::Index v = 0; v < N.rows(); ++v) {
+        if (r.D.row(v) == D.row(v)) ++kept;
+        else worst = std::max(worst, (r.D.row(v) - truth.row(v)).norm());
+    }
+    EXPECT_GE(kept, N.rows() - r.filled);
+    EXPECT_LT(worst, 2.0) << "a refilled vertex should come back near the true motion";
+    // Nothing added: nothing changes.
+    const FoldRepair same = repair_folds(N, F, truth, {}, own);
+    EXPECT_EQ(same.passes, 0);
+    EXPECT_EQ(same.D, truth);
+    FoldRepairOptions bad;
+    bad.passes = -1;
+    expect_invalid([&] { repair_folds(N, F, D, bad); }, "negative");
+    expect_invalid([&] { repair_folds(N.topRows(10), F, D); }, "vertex count");
+    expect_invalid([&] { repair_folds(N, F, D, {}, {5, 3}); }, "increasing");
+}
+
 TEST(DeformationTransfer, OfASubjectOntoItselfGivesBackItsOwnPoses) {
     FACESTATION_REQUIRE_MODEL(model);
     const SimSubject s = make_subject(model, 13);

@@ -71,9 +71,11 @@ struct FillOptions {
     // A partly trusted vertex (0 < c < 1) is held to its own displacement with weight
     // data_weight * c / (1 - c) against its neighbours' pull (1 per edge).
     double data_weight = 1.0;
-    // After a fill, the corners of triangles still folded against the neutral (and their neighbours)
-    // are untrusted and the fill runs again, at most this many more times.
-    int fold_passes = 2;
+    // After a fill, the corners of triangles still folded against the neutral and fold_rings rings
+    // around them (one ring more each pass) are untrusted and the fill runs again, at most this many
+    // more times.
+    int fold_passes = 6;
+    int fold_rings = 1;
     MeshQualityOptions quality;
 };
 
@@ -89,5 +91,30 @@ struct FilledDisplacements {
 // Error(kInvalidArgument) for shapes that differ or a negative option.
 FilledDisplacements fill_displacements(const Positions& neutral, const Triangles& F, const Positions& D,
                                        const VertexReliability& reliability, const FillOptions& options = {});
+
+struct FoldRepairOptions {
+    int passes = 6;  // fills at most
+    int rings = 1;   // rings around a fold's corners refilled in the first pass; one more each pass
+    MeshQualityOptions quality;
+};
+
+struct FoldRepair {
+    Positions D;            // #V x 3, the repaired matrix (D itself where nothing folded)
+    int folded_before = 0;  // folded triangles of neutral + D
+    int folded_after = 0;   // ... of neutral + the repaired matrix
+    int added_before = 0;   // those of them not in `keep`
+    int added_after = 0;
+    int passes = 0;         // fills run
+    int filled = 0;         // vertices refilled
+};
+
+// The same fold passes on a matrix with no reliability of its own (a transfer's): where neutral + D
+// folds, the folds' corners and rings around them are filled from the rest of D by the cotangent
+// Laplacian on the neutral; every other row stays exactly. Folds of the triangles in `keep`
+// (increasing ids: the base pose's own folds, which its transfer onto itself must give back) are left
+// alone. Throws Error(kInvalidArgument) for shapes that differ, an index out of range, `keep` not
+// increasing or a negative option.
+FoldRepair repair_folds(const Positions& neutral, const Triangles& F, const Positions& D, const FoldRepairOptions& options = {},
+                        const std::vector<int>& keep = {});
 
 }  // namespace facestation::processing

@@ -26,8 +26,8 @@ struct RegionQuality {
     int collapsed = 0;
 };
 
-// The counts of one posed mesh. A triangle may be both folded and collapsed; triangles of zero area
-// in the neutral (no normal to compare) count as neither.
+// The counts of one posed mesh. A triangle may be both folded and collapsed; triangles of (nearly)
+// zero area in the neutral (under a millionth of the mean: no normal to compare) count as neither.
 struct MeshQuality {
     int triangles = 0;
     int folded = 0;

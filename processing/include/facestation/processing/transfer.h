@@ -14,6 +14,7 @@
 #include "facestation/core/mesh.h"
 #include "facestation/processing/animation.h"
 #include "facestation/processing/deformation_transfer.h"
+#include "facestation/processing/displacement_fill.h"
 
 namespace facestation::processing {
 
@@ -43,6 +44,10 @@ struct TransferOptions {
     FitVertices fit = FitVertices::kStableRegions;
     TransferMethod method = TransferMethod::kBoundingBox;
     DeformationTransferOptions deformation;
+    // Where a transferred pose folds on the target's own neutral (its eye slivers and nostrils are not
+    // the base's), the folds are refilled from the rest of the pose (displacement_fill.h,
+    // repair_folds); only on the 9,648-vertex corresponded mesh. passes = 0 keeps the raw transfer.
+    FoldRepairOptions fold_repair;
 };
 
 // "box" or "deformation"; nullopt for anything else.
@@ -65,6 +70,7 @@ struct TransferResult {
     PoseBasis target;  // the target's neutral (its own frame) and the transferred displacements (same frame)
     Eigen::Isometry3d target_to_base = Eigen::Isometry3d::Identity();  // base ~ T * target
     Eigen::Vector3d scale{1, 1, 1};  // per-axis factor applied to the base displacements (base frame)
+    std::vector<int> folded_before_repair;  // per pose, the folds of the transfer before options.fold_repair
 };
 
 // The base's poses on `target_neutral` (#V x 3 mm, any frame, in correspondence with base.neutral).
