@@ -3,11 +3,14 @@
 # glue), and the one export path from a Face to .glb / .ply / .png / .mp4 that the command line, the web
 # server and the demo's figures all use. Between processing (the geometry) and ui (commands, server):
 # uses core, processing and storage; never capture, drivers, sim or ui.
+# OpenCV's Hershey font and lines for the figures' labels (figure_labels.cpp only).
+find_package(OpenCV REQUIRED COMPONENTS core imgproc)
 add_library(facestation_faces
   src/catalogue_faces.cpp
   src/face_export.cpp
   src/face_edits.cpp
   src/figures.cpp
+  src/figure_labels.cpp
   src/speech_face.cpp
   src/viseme_set.cpp
   src/reconstruction_catalogue.cpp
@@ -16,5 +19,6 @@ add_library(facestation::faces ALIAS facestation_faces)
 target_include_directories(facestation_faces PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(facestation_faces
   PUBLIC facestation::core facestation::processing facestation::speech facestation::storage
-  PRIVATE nlohmann_json::nlohmann_json)
+  PRIVATE nlohmann_json::nlohmann_json opencv_core opencv_imgproc)
+target_include_directories(facestation_faces SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 facestation_warnings(facestation_faces)

@@ -3,6 +3,8 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <cstdio>
 #include <nlohmann/json.hpp>
 
 #include "facestation/core/atomic_file.h"
@@ -12,6 +14,7 @@
 #include "facestation/faces/catalogue_faces.h"
 #include "facestation/faces/face_edits.h"
 #include "facestation/faces/face_export.h"
+#include "facestation/faces/figure_labels.h"
 #include "facestation/processing/caricature.h"
 
 namespace facestation::faces {
@@ -32,6 +35,20 @@ constexpr RenderSize kTile{256, 320};
 
 Positions posed(const PoseBasis& b, std::size_t k, double amount) { return b.neutral + amount * b.displacements[k]; }
 
+std::string percent(double a) { return std::to_string(static_cast<int>(std::lround(100.0 * a))) + " %"; }
+
+std::string number(double v) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%g", v);
+    return buf;
+}
+
+// What figures.json says of a labelled picture: where its labels are, for a reader or a test.
+nlohmann::json layout_json(const GridLayout& L, const std::string& title) {
+    return {{"title", title}, {"labels", L.labels},       {"title_px", L.title_height}, {"header_px", L.header_height}, {"row_names_px", L.row_label_width},
+            {"tile", {L.tile_width, L.tile_height}}, {"grid", {L.columns, L.rows}}, {"gap_px", L.gap}};
+}
+
 // Fig. 4: rows = the six expressions, columns = 0, 25, 50, 75, 100 %.
 nlohmann::json write_fig4(const Face& face, const fs::path& out) {
     const std::vector<double> amounts{0.0, 0.25, 0.5, 0.75, 1.0};
@@ -39,6 +56,9 @@ nlohmann::json write_fig4(const Face& face, const fs::path& out) {
     const Colours colours = texture_colours(face);
     std::vector<ColourImage> tiles;
     std::vector<std::string> rows;
+    GridLabels labels;
+    labels.title = "Fig. 4  " + face.subject.pseudonym + ": each expression at 0 to 100 %";
+    for (const double a : amounts) labels.columns.push_back(percent(a));
     for (const Pose expression : kExpressions) {
         const std::string pose(pose_name(expression));
         const auto it = std::find(face.basis.names.begin(), face.basis.names.end(), pose);
@@ -48,9 +68,11 @@ nlohmann::json write_fig4(const Face& face, const fs::path& out) {
             tiles.push_back(render_face(face, processing::interpolate(face.basis, pose, a), colours, box, kTile));
     }
     if (tiles.empty()) return {{"skipped", "the subject has none of the six expressions"}};
-    write_png(out, tile_grid(tiles, static_cast<int>(amounts.size())));
+    labels.rows = rows;
+    const LabelledGrid g = labelled_grid(tiles, static_cast<int>(amounts.size()), labels);
+    write_png(out, g.image);
     return {{"file", out.filename().string()}, {"subject", face.subject.pseudonym}, {"rows", rows}, {"columns_amount", amounts},
-            {"curve", "linear"}};
+            {"curve", "linear"}, {"layout", layout_json(g.layout, labels.title)}};
 }
 
 // Fig. 3: the heat map of displacement magnitude per pose (one colour scale for all), and the
@@ -63,7 +85,16 @@ nlohmann::json write_fig3(const Face& face, const fs::path& heat_out, const fs::
     std::vector<ColourImage> tiles;
     for (std::size_t k = 0; k < b.names.size(); ++k)
         tiles.push_back(render_face(face, posed(b, k, 1.0), processing::displacement_colours(b.displacements[k], max_mm), box, kTile));
-    write_png(heat_out, tile_grid(tiles, 4));
+    GridLabels labels;
+    labels.title = "Fig. 3  " + face.subject.pseudonym + ": displacement per pose";
+    labels.captions = b.names;
+    const LabelledGrid heat = labelled_grid(tiles, 4, labels);
+    ColourBar bar;
+    bar.lo = 0.0;
+    bar.hi = max_mm > 0.0 ? max_mm : 1.0;
+    bar.top = heat.layout.title_height;
+    BarLayout bar_at;
+    write_png(heat_out, with_colour_bar(heat.image, bar, &bar_at));
 
     std::size_t k = 0;
     const auto joy = std::find(b.names.begin(), b.names.end(), "joy");
@@ -81,11 +112,19 @@ nlohmann::json write_fig3(const Face& face, const fs::path& heat_out, const fs::
     }
     lines.colour = {200, 30, 30};
     lines.width_px = 1.5;
-    write_png(vectors_out, render_face(face, b.neutral, {}, box, {768, 960}, lines));
+    lines.head_px = 5.0;
+    GridLabels vlabels;
+    vlabels.title = "Fig. 3  " + face.subject.pseudonym + ": " + b.names[k] + ", moves over 1 mm (every 16th vertex)";
+    const LabelledGrid vectors = labelled_grid({render_face(face, b.neutral, {}, box, {768, 960}, lines)}, 1, vlabels, 0);
+    write_png(vectors_out, vectors.image);
     return {{"heatmaps", {{"file", heat_out.filename().string()}, {"subject", face.subject.pseudonym}, {"poses", b.names},
-                          {"columns", 4}, {"scale_mm", {0.0, max_mm}}, {"colour_map", "turbo (blue 0 mm, red max)"}}},
+                          {"columns", 4}, {"scale_mm", {0.0, max_mm}}, {"colour_map", "turbo (blue 0 mm, red max)"},
+                          {"layout", layout_json(heat.layout, labels.title)},
+                          {"colour_bar", {{"x", bar_at.x}, {"width", bar_at.width}, {"y_top", bar_at.y_top}, {"y_bottom", bar_at.y_bottom},
+                                          {"ticks", bar.ticks}, {"unit", bar.unit}}}}},
             {"vectors", {{"file", vectors_out.filename().string()}, {"pose", b.names[k]}, {"vectors", chosen.size()},
-                         {"drawn_on", "neutral"}, {"min_length_mm", 1.0}, {"every_nth_vertex", 16}}}};
+                         {"arrowheads", chosen.size()}, {"drawn_on", "neutral"}, {"min_length_mm", 1.0}, {"every_nth_vertex", 16},
+                         {"layout", layout_json(vectors.layout, vlabels.title)}}}};
 }
 
 // Fig. 5: the first subject's expressions (top row) transferred to two others from their neutrals.
@@ -97,6 +136,7 @@ nlohmann::json write_fig5(const Face& source, const std::vector<const Face*>& ta
     if (targets.empty() || poses.empty()) return {{"skipped", "needs at least two processed subjects"}};
     std::vector<ColourImage> tiles;
     nlohmann::json rows = nlohmann::json::array();
+    GridLabels labels;
     auto add_row = [&](const Face& face, const PoseBasis& basis) {
         const auto box = framing_box(basis);
         const Colours colours = texture_colours(face);
@@ -105,17 +145,22 @@ nlohmann::json write_fig5(const Face& source, const std::vector<const Face*>& ta
     };
     add_row(source, source.basis);
     rows.push_back({{"subject", source.subject.pseudonym}, {"role", "source (own expressions)"}});
+    labels.rows.push_back(source.subject.pseudonym + "\nown poses");
     for (const auto* t : targets) {
         processing::TransferResult r;
         const Face moved = transferred(source.basis, *t, &r);
         add_row(*t, moved.basis);
         rows.push_back({{"subject", t->subject.pseudonym}, {"role", "target (transferred from its neutral)"},
                         {"box_scale", {r.scale.x(), r.scale.y(), r.scale.z()}}});
+        labels.rows.push_back(t->subject.pseudonym + "\ntransferred");
     }
-    write_png(out, tile_grid(tiles, static_cast<int>(poses.size()) + 1));
     std::vector<std::string> columns{"neutral"};
     columns.insert(columns.end(), poses.begin(), poses.end());
-    return {{"file", out.filename().string()}, {"rows", rows}, {"columns", columns}};
+    labels.columns = columns;
+    labels.title = "Fig. 5  " + source.subject.pseudonym + "'s expressions transferred to other people from their neutral";
+    const LabelledGrid g = labelled_grid(tiles, static_cast<int>(poses.size()) + 1, labels);
+    write_png(out, g.image);
+    return {{"file", out.filename().string()}, {"rows", rows}, {"columns", columns}, {"layout", layout_json(g.layout, labels.title)}};
 }
 
 // Fig. 8: the subject at alpha = -0.5 .. 2 against the average neutral of every subject.
@@ -132,9 +177,13 @@ nlohmann::json write_fig8(const Face& face, const std::vector<Face>& all, const 
     }
     std::vector<ColourImage> tiles;
     for (const auto& s : shapes) tiles.push_back(render_face(face, s, {}, box, kTile));
-    write_png(out, tile_grid(tiles, static_cast<int>(alphas.size())));
+    GridLabels labels;
+    labels.title = "Fig. 8  " + face.subject.pseudonym + ": caricature against the average of " + std::to_string(all.size()) + " faces";
+    for (const double a : alphas) labels.columns.push_back("alpha " + number(a));
+    const LabelledGrid g = labelled_grid(tiles, static_cast<int>(alphas.size()), labels);
+    write_png(out, g.image);
     return {{"file", out.filename().string()}, {"subject", face.subject.pseudonym}, {"alphas", alphas},
-            {"average_of", all.size()}, {"shading", "untextured, so that the shape shows"}};
+            {"average_of", all.size()}, {"shading", "untextured, so that the shape shows"}, {"layout", layout_json(g.layout, labels.title)}};
 }
 
 }  // namespace

@@ -233,7 +233,12 @@ ColourImage render_mesh(const Mesh& mesh, const RenderOptions& o, const LineSegm
             rtcOccluded1(bvh.scene(), &ctx, &ray);
             if (ray.tfar < 0) continue;  // Embree sets tfar to -inf when something is in the way
             const auto fix = [](double x) { return static_cast<int>(std::lround((x - 0.5) * (1 << kShift))); };
-            cv::line(canvas, cv::Point(fix(px), fix(py)), cv::Point(fix(qx), fix(qy)), colour, thickness, cv::LINE_AA, kShift);
+            const double length = std::hypot(qx - px, qy - py);
+            if (lines.head_px > 0.0 && length > 0.0)
+                cv::arrowedLine(canvas, cv::Point(fix(px), fix(py)), cv::Point(fix(qx), fix(qy)), colour, thickness, cv::LINE_AA, kShift,
+                                std::min(0.5, lines.head_px / length));
+            else
+                cv::line(canvas, cv::Point(fix(px), fix(py)), cv::Point(fix(qx), fix(qy)), colour, thickness, cv::LINE_AA, kShift);
         }
     }
     return img;

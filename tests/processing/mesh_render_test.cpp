@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <random>
 
@@ -125,6 +126,38 @@ TEST(MeshRender, DrawsOnlyVisibleSegments) {
     behind.from.col(2).setConstant(-10);
     behind.to.col(2).setConstant(-10);
     EXPECT_EQ(render_mesh(m, o, behind).rgb, plain.rgb);
+}
+
+// An arrowhead is drawn at the `to` end only: red pixels off the shaft's row near the tip, none near
+// the tail.
+TEST(MeshRender, ArrowheadsMarkTheEndOfEachVector) {
+    RenderOptions o;
+    o.width = 80;
+    o.height = 60;
+    const Mesh m = square(100, 100);
+    LineSegments shaft;
+    shaft.from = Positions(1, 3);
+    shaft.from << -20, 0, 1;
+    shaft.to = Positions(1, 3);
+    shaft.to << 20, 0, 1;
+    shaft.colour = {255, 0, 0};
+    LineSegments arrow = shaft;
+    arrow.head_px = 8.0;
+    const ColourImage a = render_mesh(m, o, arrow), b = render_mesh(m, o, shaft);
+    const auto red_off_axis = [&](const ColourImage& im, int x0, int x1) {
+        int n = 0;
+        for (int y = 0; y < im.height; ++y)
+            for (int x = x0; x < x1; ++x) {
+                const auto p = pixel(im, y, x);
+                n += p[0] > 180 && p[1] < 120 && std::abs(y - 30) >= 2;
+            }
+        return n;
+    };
+    std::printf("red pixels off the shaft, tip half: arrow %d, plain %d; tail half: arrow %d\n", red_off_axis(a, 40, 80),
+                red_off_axis(b, 40, 80), red_off_axis(a, 0, 40));
+    EXPECT_GE(red_off_axis(a, 40, 80), 6);
+    EXPECT_EQ(red_off_axis(b, 40, 80), 0);
+    EXPECT_EQ(red_off_axis(a, 0, 40), 0);
 }
 
 TEST(MeshRender, DisplacementVectorsAndHeatMapChangeTheRender) {

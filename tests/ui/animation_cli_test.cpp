@@ -21,6 +21,7 @@
 
 #include "../cli_run.h"
 #include "../source_dir.h"
+#include "facestation/core/image_io.h"
 #include "facestation/core/mesh_io.h"
 #include "facestation/storage/catalogue.h"
 
@@ -315,14 +316,56 @@ TEST_F(AnimationCli, FiguresWritesTheDemoOutputs) {
     ASSERT_EQ(r.status, 0) << r.err;
     for (const char* f : {"fig3-heatmaps.png", "fig3-vectors.png", "fig4-poses.png", "fig8-caricature.png"})
         EXPECT_GT(png_size(out / f).first, 300) << f;
-    // Fig. 4: six rows (the expressions) of five 256 x 320 columns with 4 px gaps.
-    EXPECT_EQ(png_size(out / "fig4-poses.png"), std::make_pair(5 * 256 + 6 * 4, 6 * 320 + 7 * 4));
+    const auto figures = nlohmann::json::parse(slurp(out / "figures.json"));
+    // Fig. 4: six rows (the expressions) of five 256 x 320 columns with 4 px gaps, below a title and the
+    // column names, right of the row names.
+    const auto& L = figures["fig4"]["layout"];
+    const int title = L["title_px"], header = L["header_px"], names = L["row_names_px"];
+    EXPECT_GT(title, 0);
+    EXPECT_GT(header, 0);
+    EXPECT_GT(names, 0);
+    EXPECT_EQ(png_size(out / "fig4-poses.png"), std::make_pair(names + 5 * 256 + 6 * 4, title + header + 6 * 320 + 7 * 4));
+    EXPECT_EQ(L["labels"], 1 + 5 + 6) << "a title, five column names and six row names";
+    // Every figure's title names the subject by pseudonym.
+    for (const auto& f : {figures["fig4"], figures["fig3"]["heatmaps"], figures["fig3"]["vectors"], figures["fig8"]})
+        EXPECT_NE(f["layout"]["title"].get<std::string>().find(subject_), std::string::npos) << f.dump();
+    // The labels are drawn: dark text pixels in the title band, above every column and beside every row.
+    const ColourImage fig4 = read_png(out / "fig4-poses.png");
+    const auto dark = [](const ColourImage& im, int x0, int y0, int x1, int y1) {
+        int n = 0;
+        for (int y = y0; y < y1; ++y)
+            for (int x = x0; x < x1; ++x) {
+                const auto* p = &im.rgb[(static_cast<std::size_t>(y) * static_cast<std::size_t>(im.width) + static_cast<std::size_t>(x)) * 3];
+                n += p[0] < 90 && p[1] < 90 && p[2] < 90;
+            }
+        return n;
+    };
+    EXPECT_GT(dark(fig4, 0, 0, fig4.width, title), 100) << "title";
+    for (int c = 0; c < 5; ++c) {
+        const int x0 = names + 4 + c * (256 + 4);
+        EXPECT_GT(dark(fig4, x0, title, x0 + 256, title + header), 20) << "column " << c;
+    }
+    for (int r = 0; r < 6; ++r) {
+        const int y0 = title + header + 4 + r * (320 + 4);
+        EXPECT_GT(dark(fig4, 0, y0, names, y0 + 320), 20) << "row " << r;
+    }
+    // Fig. 3's heat maps carry a colour bar: red (the largest displacement) at its top, blue (0 mm) at
+    // its bottom, labelled in mm.
+    const auto& bar = figures["fig3"]["heatmaps"]["colour_bar"];
+    EXPECT_EQ(bar["unit"], "mm");
+    const ColourImage heat = read_png(out / "fig3-heatmaps.png");
+    const int bx = bar["x"].get<int>() + bar["width"].get<int>() / 2, top = bar["y_top"], bottom = bar["y_bottom"];
+    const auto* hi = &heat.rgb[(static_cast<std::size_t>(top + 1) * static_cast<std::size_t>(heat.width) + static_cast<std::size_t>(bx)) * 3];
+    const auto* lo = &heat.rgb[(static_cast<std::size_t>(bottom - 2) * static_cast<std::size_t>(heat.width) + static_cast<std::size_t>(bx)) * 3];
+    EXPECT_GT(hi[0], hi[2] + 50) << "the bar's top should be red";
+    EXPECT_GT(lo[2], lo[0] + 50) << "the bar's bottom should be blue";
+    EXPECT_GT(dark(heat, bx + bar["width"].get<int>(), top, heat.width, bottom), 50) << "tick values beside the bar";
+    EXPECT_EQ(figures["fig3"]["vectors"]["arrowheads"], figures["fig3"]["vectors"]["vectors"]);
     const auto report = validate_gltf(dir_, out / subject_ / "face.glb");
     EXPECT_EQ(report["issues"]["numErrors"], 0) << report.dump(1);
     const auto probe = nlohmann::json::parse(ffprobe_video(dir_, out / "animation-joy-surprise.mp4"), nullptr, false);
     EXPECT_EQ(probe["streams"][0]["codec_name"], "h264");
     EXPECT_EQ(probe["streams"][0]["nb_frames"], "91");
-    const auto figures = nlohmann::json::parse(slurp(out / "figures.json"));
     EXPECT_TRUE(figures["fig5"].contains("skipped")) << "one person: nobody to transfer to";
 }
 

@@ -7,6 +7,7 @@
 #include "facestation/core/image_io.h"
 #include "facestation/faces/catalogue_faces.h"
 #include "facestation/faces/face_export.h"
+#include "facestation/faces/figure_labels.h"
 #include "facestation/faces/viseme_set.h"
 #include "facestation/processing/base_face.h"
 #include "facestation/processing/face_model.h"
@@ -34,7 +35,7 @@ double lip_width(const Positions& V) {
 
 struct BuildArgs {
     std::string data, name = kVisemeSetName, sheet;
-    int vertices = 6000;
+    int vertices = faces::kVisemeHeadVertices;
     bool json = false;
 };
 
@@ -64,7 +65,11 @@ void run_build(const BuildArgs& a) {
         std::vector<ColourImage> tiles{faces::render_face(head, b.neutral, {}, box, {240, 300})};
         for (std::size_t k = 0; k < b.names.size(); ++k) tiles.push_back(faces::render_face(head, b.neutral + b.displacements[k], {}, box, {240, 300}));
         if (fs::path(a.sheet).has_parent_path()) fs::create_directories(fs::path(a.sheet).parent_path());
-        write_png(a.sheet, faces::tile_grid(tiles, 8));
+        faces::GridLabels labels;
+        labels.title = "Viseme set " + stored.subject.pseudonym + ": the neutral and every viseme";
+        labels.captions.push_back("neutral");
+        labels.captions.insert(labels.captions.end(), b.names.begin(), b.names.end());
+        write_png(a.sheet, faces::labelled_grid(tiles, 8, labels).image);
     }
     const json r = {{"name", stored.subject.pseudonym}, {"subject_id", stored.subject.id.value}, {"head_vertices", stored.set.head_vertices},
                     {"head_triangles", stored.set.head_triangles}, {"corresponded_vertices", b.neutral.rows()},

@@ -17,6 +17,8 @@ namespace facestation::faces {
 
 // The pseudonym the default set is stored under.
 inline constexpr const char* kVisemeSetName = "VISEMES-ICT";
+// The head's vertex count a default build decimates the model's face region to.
+inline constexpr int kVisemeHeadVertices = 6000;
 
 // Builds the head from `model` (its face region decimated to `target_vertices`, keeping the model's 48
 // landmark vertices `landmark_vertices`), corresponds every pose and stores the set under `name`

@@ -28,6 +28,7 @@ struct LineSegments {
     Positions to;          // #S x 3
     Rgb colour{20, 20, 20};
     double width_px = 1.0;
+    double head_px = 0.0;  // > 0: an arrowhead this long (pixels, at most half the segment) at each `to` end
 };
 
 struct RenderOptions {
