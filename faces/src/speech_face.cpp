@@ -40,7 +40,8 @@ PreparedSpeech prepare_speech(const storage::Catalogue& catalogue, const SpeechR
     so.voice = r.voice;
     so.words_per_minute = r.rate;
     p.speech = processing::synthesise_speech(r.text, so);
-    p.segments = processing::viseme_segments(p.speech.phonemes, processing::phoneme_table(language, p.speech.voice), p.speech.duration_s());
+    p.segments = processing::viseme_segments(p.speech.phonemes, processing::phoneme_table(language, p.speech.voice), p.speech.duration_s(),
+                                            processing::mouth_closing_s(p.speech));
 
     processing::SpeechTimelineOptions to;
     to.fps = r.fps;

@@ -96,7 +96,30 @@ const PhonemeTable& phoneme_table(Language language, std::string_view voice) {
     return phoneme_table(language);
 }
 
-SegmentResult viseme_segments(const std::vector<PhonemeEvent>& phonemes, const PhonemeTable& table, double duration_s) {
+double voiced_end_s(const SynthesisedSpeech& speech, double relative) {
+    if (speech.sample_rate <= 0 || speech.samples.empty()) return 0.0;
+    const std::size_t window = std::max<std::size_t>(1, static_cast<std::size_t>(speech.sample_rate) / 100);
+    std::vector<double> rms;
+    for (std::size_t i = 0; i < speech.samples.size(); i += window) {
+        double sum = 0.0;
+        const std::size_t end = std::min(speech.samples.size(), i + window);
+        for (std::size_t j = i; j < end; ++j) sum += static_cast<double>(speech.samples[j]) * speech.samples[j];
+        rms.push_back(std::sqrt(sum / static_cast<double>(end - i)));
+    }
+    const double loudest = *std::max_element(rms.begin(), rms.end());
+    if (!(loudest > 0.0)) return 0.0;
+    for (std::size_t w = rms.size(); w-- > 0;)
+        if (rms[w] > relative * loudest)
+            return std::min(speech.duration_s(), static_cast<double>((w + 1) * window) / speech.sample_rate);
+    return 0.0;
+}
+
+double mouth_closing_s(const SynthesisedSpeech& speech) {
+    return std::max(0.0, std::min(voiced_end_s(speech), speech.duration_s() - kMouthClosingS));
+}
+
+SegmentResult viseme_segments(const std::vector<PhonemeEvent>& phonemes, const PhonemeTable& table, double duration_s,
+                              double voiced_end_s) {
     SegmentResult r;
     std::set<std::string> unmapped;
     struct Mapped {
@@ -122,8 +145,15 @@ SegmentResult viseme_segments(const std::vector<PhonemeEvent>& phonemes, const P
             const double next = i + 1 < m.size() ? m[i + 1].t : duration_s;
             m[i].t = 0.5 * (m[i - 1].t + std::max(next, m[i - 1].t));
         }
-    // Silence from the start of the audio to the first phoneme.
+    // Silence from the start of the audio to the first phoneme, and from where the voice stops (after
+    // the last phoneme has begun) to the end.
     if (m.empty() || m.front().t > 0.0) m.insert(m.begin(), {0, 0.0, "_"});
+    // The engine's closing pause event may come at the very end (or not at all): events from the
+    // closing on are dropped (a final phoneme begun in the fade is not shown) and silence follows.
+    if (voiced_end_s > 0.0 && voiced_end_s < duration_s - 1e-3) {
+        while (m.size() > 1 && m.back().t >= voiced_end_s) m.pop_back();
+        if (m.back().viseme != 0) m.push_back({0, voiced_end_s, "_"});
+    }
     for (std::size_t i = 0; i < m.size(); ++i) {
         const double end = i + 1 < m.size() ? m[i + 1].t : duration_s;
         if (!r.segments.empty() && r.segments.back().viseme == m[i].viseme) {

@@ -185,6 +185,40 @@ TEST(SpeechTimelineTest, VisemeOnsetsFollowThePhonemeTimesWithinOneFrame) {
     EXPECT_EQ(late, 0);
 }
 
+// Speech ends with the mouth closed: the engine's last vowel used to stay open to the last frame (its
+// sound fades out to the end of the audio); now the mouth closes where the voice stops, at the latest
+// kMouthClosingS before the end.
+TEST(SpeechTimelineTest, SpeechEndsWithTheMouthClosedInEitherLanguage) {
+    int open_before = 0, sentences = 0;
+    for (const auto lang : {Language::kEnglish, Language::kPortuguese}) {
+        for (const auto& s : lang == Language::kEnglish ? kEnglish : kPortuguese) {
+            const auto speech = synthesise_speech(s, {lang, ""});
+            const double voiced = voiced_end_s(speech);
+            ASSERT_GT(voiced, 0.0) << s;
+            ASSERT_LE(voiced, speech.duration_s()) << s;
+            SpeechTimelineOptions o;
+            o.blinks = false;
+            const auto mouth_at_end = [&](double voiced_end) {
+                const auto seg = viseme_segments(speech.phonemes, phoneme_table(lang), speech.duration_s(), voiced_end);
+                const auto tl = speech_timeline(seg.segments, speech.duration_s(), o);
+                return tl.weights.row(tl.weights.rows() - 1).head(kVisemeCount - 1).sum();  // every viseme but silence
+            };
+            const double before = mouth_at_end(-1.0), after = mouth_at_end(mouth_closing_s(speech));
+            std::printf("%-2s voiced until %.2f of %.2f s; last frame's mouth weight %.2f -> %.2f  '%s'\n",
+                        std::string(language_code(lang)).c_str(), voiced, speech.duration_s(), before, after, s.c_str());
+            open_before += before > 0.1 ? 1 : 0;
+            ++sentences;
+            EXPECT_LT(after, 0.05) << "'" << s << "' ends with an open mouth";
+        }
+    }
+    EXPECT_GT(open_before, 0) << "without the closing, speech should still end open here (else the test shows nothing)";
+    std::printf("%d of %d sentences ended open before\n", open_before, sentences);
+    SynthesisedSpeech silent;
+    silent.sample_rate = 22050;
+    silent.samples.assign(22050, 0);
+    EXPECT_EQ(voiced_end_s(silent), 0.0);
+}
+
 TEST(SpeechTimelineTest, LongSilenceIsExactlyNeutralAndWeightsStayInRange) {
     const std::vector<VisemeSegment> seg = {{0, 0.0, 1.0, "_"}, {10, 1.0, 1.3, "a"}, {0, 1.3, 2.5, "_"}};
     SpeechTimelineOptions o;

@@ -192,9 +192,29 @@ int run_show(const CatalogueArgs& a) {
                             cap["files"].get<std::size_t>(), cap["landmark_sets"].get<std::size_t>(),
                             cap["mesh_levels"].dump().c_str());
         }
-        for (const auto& d : displacements)
-            std::printf("  displacements %-10s %lld x 3 (%s)\n", d["pose"].get<std::string>().c_str(),
-                        d["rows"].get<long long>(), d["provenance"].get<std::string>().c_str());
+        for (const auto& d : displacements) {
+            // The folds the processing measured (provenance detail of an own matrix): filled, then raw.
+            std::string folds;
+            const auto detail = json::parse(d["provenance_detail"].get<std::string>(), nullptr, false);
+            const auto count = [&](const char* key) -> std::string {
+                if (!detail.is_object() || !detail.contains(key) || !detail[key].is_object() || !detail[key].contains("folded")) return "";
+                const auto& q = detail[key];
+                std::string out = std::to_string(q["folded"].get<int>());
+                if (q.contains("per_region") && q["per_region"].is_object() && !q["per_region"].empty()) {
+                    std::string regions;
+                    for (const auto& [region, r] : q["per_region"].items())
+                        if (r.value("folded", 0) > 0) regions += (regions.empty() ? "" : ", ") + region + " " + std::to_string(r["folded"].get<int>());
+                    if (!regions.empty()) out += " (" + regions + ")";
+                }
+                return out;
+            };
+            if (const std::string f = count("mesh_quality"); !f.empty()) {
+                folds = ", folded triangles " + f;
+                if (const std::string raw = count("raw_mesh_quality"); !raw.empty()) folds += ", raw " + raw;
+            }
+            std::printf("  displacements %-10s %lld x 3 (%s%s)\n", d["pose"].get<std::string>().c_str(), d["rows"].get<long long>(),
+                        d["provenance"].get<std::string>().c_str(), folds.c_str());
+        }
     });
     return 0;
 }

@@ -3,6 +3,7 @@
 // meshes and registered colour images; `--kind landmarks` the automatic landmarks' face model of
 // processing/auto_landmarks.h from their corresponded meshes (capture/landmark_models.h says which).
 #include <chrono>
+#include <cstdio>
 #include <iostream>
 #include <memory>
 #include <sstream>
@@ -117,9 +118,19 @@ void train(const ModelArgs& a) {
     processing::ReconstructionTrainingOptions o;
     o.geometry_modes = a.modes;
     o.texture_modes = a.modes;
-    progress("training on " + std::to_string(set.faces.size()) + " faces of " + std::to_string(subjects.size()) + " subjects", a.json);
+    // Reading the catalogue (every subject's meshes and photos) and the training itself are timed apart:
+    // the first grows with the catalogue's files, the second with the faces and modes.
+    const auto t1 = std::chrono::steady_clock::now();
+    const double read_seconds = std::chrono::duration<double>(t1 - t0).count();
+    char took[64];
+    std::snprintf(took, sizeof took, "%.1f s", read_seconds);
+    progress("read " + std::to_string(set.faces.size()) + " faces of " + std::to_string(subjects.size()) + " subjects in " + took +
+                 "; training (PCAs, regression, 5-fold validation of the prior weight)",
+             a.json);
     const auto model = processing::train_reconstruction_model(set.faces, set.F, o);
-    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const auto t2 = std::chrono::steady_clock::now();
+    const double train_seconds = std::chrono::duration<double>(t2 - t1).count();
+    const double seconds = std::chrono::duration<double>(t2 - t0).count();
     const auto id = c.add_model(storage::NewModel(storage::ModelKind::kPca, a.name, processing::serialise_model(model), set.subjects,
                                                   faces::kReconstructionPurpose, processing::ReconstructionModel::kFormatVersion));
     auto head = [](const Eigen::VectorXd& v, int n) {
@@ -139,12 +150,15 @@ void train(const ModelArgs& a) {
                  {"prior_weight", model.prior_weight},
                  {"regression_ridge", model.regression_ridge},
                  {"format_version", processing::ReconstructionModel::kFormatVersion},
-                 {"seconds", seconds}};
+                 {"seconds", seconds},
+                 {"read_seconds", read_seconds},
+                 {"train_seconds", train_seconds}};
     if (a.json) std::cout << r.dump() << std::endl;
     else
         std::cout << "model " << id.value << " \"" << a.name << "\": " << set.faces.size() << " faces of " << subjects.size() << " subjects, "
                   << model.geometry.modes() << " geometry modes (first explains " << (model.geometry.variance_explained.size() ? 100 * model.geometry.variance_explained(0) : 0)
-                  << " %), prior weight " << model.prior_weight << " (validated), " << seconds << " s" << std::endl;
+                  << " %), prior weight " << model.prior_weight << " (validated), " << seconds << " s (reading the catalogue "
+                  << read_seconds << " s, training " << train_seconds << " s)" << std::endl;
 }
 
 void list(const ModelArgs& a) {

@@ -43,9 +43,19 @@ void run(const ReconstructArgs& a) {
     const std::string png = read_file_bytes(a.photo, "photo");
     const ColourImage photo = decode_png(png, a.photo);
     processing::Landmarks2D landmarks;
+    json faces_found;  // with --landmarks auto: how many faces the photo shows, and which one is used
     if (a.landmarks == "auto") {
         progress("finding the face and its 68 points (dlib)", a.json);
-        landmarks = processing::detect_landmarks_2d(photo).landmarks;
+        const auto detected = processing::detect_landmarks_2d(photo);
+        landmarks = detected.landmarks;
+        const Eigen::RowVector2d centre = detected.points68.colwise().mean();
+        faces_found = {{"count", detected.faces_found}, {"used_centre_px", {std::lround(centre.x()), std::lround(centre.y())}},
+                       {"used_box_width_px", std::lround(detected.box_width_px)}};
+        // A group photo would otherwise become one person's face without a word.
+        if (detected.faces_found > 1)
+            std::cerr << "facestation: warning: " << a.photo << " shows " << detected.faces_found << " faces; reconstructing the largest ("
+                      << std::lround(detected.box_width_px) << " px wide, centred at x " << std::lround(centre.x()) << ", y "
+                      << std::lround(centre.y()) << "); crop the photo to choose another" << std::endl;
     } else {
         landmarks = processing::read_landmarks_2d(a.landmarks);
     }
@@ -100,6 +110,7 @@ void run(const ReconstructArgs& a) {
         const auto subject = faces::store_reconstructed_subject(c, r, stored.model, png, landmarks, provenance.dump());
         result["subject"] = subject.pseudonym;
     }
+    if (!faces_found.is_null()) result["faces_found"] = faces_found;
     result["out"] = out.string();
     write_file_atomically(out / "reconstruction.json", result.dump(1) + "\n");
     if (a.json) std::cout << result.dump() << std::endl;

@@ -21,6 +21,9 @@
 #include "facestation/faces/catalogue_faces.h"
 #include "facestation/faces/face_export.h"
 #include "facestation/faces/speech_face.h"
+#include "facestation/faces/viseme_set.h"
+#include "facestation/processing/face_model.h"
+#include "facestation/sim/ict_landmarks.h"
 
 namespace facestation::ui {
 namespace {
@@ -72,6 +75,19 @@ std::string read_text(const SpeakArgs& a) {
     return checked_length(a.text, "--text");
 }
 
+// The station's own viseme set is built on first use (as `facestation visemes build` does, with its
+// progress) rather than refused: it needs only the face model. A set named with --visemes that is not
+// there is still an error.
+void ensure_default_viseme_set(const fs::path& data_dir, const std::string& name, bool json) {
+    if (name != kVisemeSetName) return;
+    if (faces::open_catalogue_read_only(data_dir).find_subject(name)) return;
+    progress("no viseme set " + name + " in the catalogue yet: building it once (facestation visemes build)", json);
+    storage::Catalogue catalogue(data_dir);
+    const auto& ids = sim::ict_landmark_vertices();
+    faces::build_and_store_viseme_set(catalogue, name, processing::default_face_model(), std::vector<int>(ids.begin(), ids.end()),
+                                      faces::kVisemeHeadVertices, [&](const std::string& m) { progress(m, json); });
+}
+
 void run_speak(const SpeakArgs& a) {
     const auto start = std::chrono::steady_clock::now();
     // Every check comes before anything is written.
@@ -96,6 +112,7 @@ void run_speak(const SpeakArgs& a) {
     request.blink_seed = a.blink_seed;
     request.blinks = !a.no_blinks;
     request.textured = kind == "mp4" || kind == "glb";
+    ensure_default_viseme_set(data_dir_or_default(a.data), a.visemes, a.json);
     const auto catalogue = faces::open_catalogue_read_only(data_dir_or_default(a.data));  // the viseme set is the station's
     // A fleet subject from the centre (STATION/ID, or --central): its neutral (and matrices), textured
     // from the object store on a joined station.

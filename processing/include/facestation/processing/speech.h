@@ -95,9 +95,21 @@ struct SegmentResult {
     std::vector<std::string> unmapped;      // phonemes the table does not know (each once); they hold the previous viseme
 };
 // Segments from the engine's events: each phoneme lasts until the next one starts (the last until
-// `duration_s`); a diphthong with a "split" entry shows its second element from halfway. Ignored marks
-// are skipped.
-SegmentResult viseme_segments(const std::vector<PhonemeEvent>& phonemes, const PhonemeTable& table, double duration_s);
+// `voiced_end_s`, then silence to `duration_s`; a negative voiced_end_s: the last until duration_s); a
+// diphthong with a "split" entry shows its second element from halfway. Ignored marks are skipped.
+SegmentResult viseme_segments(const std::vector<PhonemeEvent>& phonemes, const PhonemeTable& table, double duration_s,
+                              double voiced_end_s = -1.0);
+
+// Where the audio falls silent for good (s): the end of the last 10 ms window whose RMS is above
+// `relative` of the loudest window's. The engine's last phoneme event comes before a trailing pause
+// (long in Portuguese) that the mouth should close for. 0 for silent or empty audio.
+double voiced_end_s(const SynthesisedSpeech& speech, double relative = 0.05);
+
+// When the mouth starts to close, for viseme_segments' voiced_end_s: where the voice stops, and at the
+// latest kMouthClosingS before the audio ends (the engine's final vowel fades out to the last sample, and
+// speech must not end on an open mouth).
+inline constexpr double kMouthClosingS = 0.15;
+double mouth_closing_s(const SynthesisedSpeech& speech);
 
 // Coarticulation in the manner of Cohen & Massaro (1993): every segment s has a dominance
 //   D_s(t) = alpha_s                              inside the segment,
