@@ -129,7 +129,7 @@ ColourImage with_colour_bar(const ColourImage& image, const ColourBar& bar, BarL
     BarLayout b;
     b.x = image.width + kPad;
     b.width = kBarWidth;
-    b.y_top = std::clamp(bar.top + kLineHeight, 0, image.height - 2);  // room for the unit above
+    b.y_top = std::clamp(bar.top + kLineHeight + 8, 0, image.height - 2);  // room for the unit above the top tick
     b.y_bottom = std::max(b.y_top + 2, image.height - 8);
     const int h = b.y_bottom - b.y_top;
     Eigen::VectorXd values(h);
@@ -142,7 +142,7 @@ ColourImage with_colour_bar(const ColourImage& image, const ColourBar& bar, BarL
                         static_cast<std::size_t>(k)] = c(r, k);
     cv::Mat m = wrap(out);
     cv::rectangle(m, cv::Point(b.x - 1, b.y_top - 1), cv::Point(b.x + kBarWidth, b.y_bottom), cv::Scalar(25, 25, 25), 1);
-    draw_label(out, bar.unit, b.x, b.y_top - 5);
+    draw_label(out, bar.unit, b.x, b.y_top - 9);
     const double step = (bar.hi - bar.lo) / (bar.ticks - 1);
     for (int t = 0; t < bar.ticks; ++t) {
         const double v = bar.lo + step * t;

@@ -356,7 +356,9 @@ TEST_F(AnimationCli, FiguresWritesTheDemoOutputs) {
     const ColourImage heat = read_png(out / "fig3-heatmaps.png");
     const int bx = bar["x"].get<int>() + bar["width"].get<int>() / 2, top = bar["y_top"], bottom = bar["y_bottom"];
     const auto* hi = &heat.rgb[(static_cast<std::size_t>(top + 1) * static_cast<std::size_t>(heat.width) + static_cast<std::size_t>(bx)) * 3];
-    const auto* lo = &heat.rgb[(static_cast<std::size_t>(bottom - 2) * static_cast<std::size_t>(heat.width) + static_cast<std::size_t>(bx)) * 3];
+    // (Turbo's very bottom is a dark violet: look a sixth of the way up.)
+    const int low_row = bottom - 1 - (bottom - top) / 6;
+    const auto* lo = &heat.rgb[(static_cast<std::size_t>(low_row) * static_cast<std::size_t>(heat.width) + static_cast<std::size_t>(bx)) * 3];
     EXPECT_GT(hi[0], hi[2] + 50) << "the bar's top should be red";
     EXPECT_GT(lo[2], lo[0] + 50) << "the bar's bottom should be blue";
     EXPECT_GT(dark(heat, bx + bar["width"].get<int>(), top, heat.width, bottom), 50) << "tick values beside the bar";
