@@ -24,11 +24,11 @@ bool has_capture_file(const Capture& capture, FileRole role) {
 }
 
 RangeImage read_capture_range_image(const Catalogue& catalogue, const Capture& capture) {
-    return decode_range_image(catalogue.read_raw_file(capture_file(capture, FileRole::kRange)), "capture " + std::to_string(capture.id.value));
+    return decode_range_image(catalogue.records().read_raw_file(capture_file(capture, FileRole::kRange)), "capture " + std::to_string(capture.id.value));
 }
 
 ColourImage read_capture_colour_image(const Catalogue& catalogue, const Capture& capture) {
-    return decode_png(catalogue.read_raw_file(capture_file(capture, FileRole::kColour)), "capture " + std::to_string(capture.id.value));
+    return decode_png(catalogue.records().read_raw_file(capture_file(capture, FileRole::kColour)), "capture " + std::to_string(capture.id.value));
 }
 
 }  // namespace facestation::storage

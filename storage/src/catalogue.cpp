@@ -1,6 +1,7 @@
-// The catalogue's repository API (see catalogue.h): opening and migrating the database, and the
-// reads and writes of subjects, consent, sessions, captures, landmarks, meshes, displacement
-// matrices, models, jobs and the audit log, each through a cached prepared statement.
+// The catalogue (see catalogue.h): opening and migrating the database, and its facades' reads and
+// writes of subjects and consent (SubjectRegistry), sessions, captures, landmarks, meshes,
+// displacement matrices and models (CaptureRecords), jobs (JobQueue) and the audit log (AuditLog),
+// each through a cached prepared statement. Maintenance is in catalogue_maintenance.cpp.
 #include "facestation/storage/catalogue.h"
 
 #include <chrono>
@@ -91,7 +92,7 @@ fs::path database_path(const fs::path& data_dir) { return data_dir / "catalogue.
 fs::path file_store_path(const fs::path& data_dir) { return data_dir / "files"; }
 }  // namespace detail
 
-Catalogue::Impl::Impl(const fs::path& dir, const CatalogueOptions& opts)
+detail::CatalogueImpl::CatalogueImpl(const fs::path& dir, const CatalogueOptions& opts)
     : data_dir(dir), options(opts), files(detail::file_store_path(dir), opts.file_store) {
     const fs::path db_path = detail::database_path(dir);
     std::error_code ec;
@@ -151,7 +152,7 @@ Catalogue::Impl::Impl(const fs::path& dir, const CatalogueOptions& opts)
                                                  std::to_string(schema_version) + "); open it writable once");
 }
 
-void Catalogue::Impl::audit(const char* action, const char* target_kind, std::int64_t target_id,
+void detail::CatalogueImpl::audit(const char* action, const char* target_kind, std::int64_t target_id,
                             const std::string& detail_json) {
     if (schema_version < 2) return;  // the audit log arrived with schema 2
     db->prepare("INSERT INTO audit_log(time_ms, actor, action, target_kind, target_id, detail) VALUES (?,?,?,?,?,?)")
@@ -164,12 +165,12 @@ void Catalogue::Impl::audit(const char* action, const char* target_kind, std::in
         .run();
 }
 
-void Catalogue::Impl::require_writable() const {
+void detail::CatalogueImpl::require_writable() const {
     if (options.read_only) throw_error(ErrorCode::kInvalidArgument, "catalogue opened read-only");
 }
 
 Catalogue::Catalogue(const fs::path& data_dir, const CatalogueOptions& options)
-    : impl_(std::make_unique<Impl>(data_dir, options)) {}
+    : impl_(std::make_unique<detail::CatalogueImpl>(data_dir, options)) {}
 Catalogue::~Catalogue() = default;
 Catalogue::Catalogue(Catalogue&&) noexcept = default;
 Catalogue& Catalogue::operator=(Catalogue&&) noexcept = default;
@@ -192,6 +193,17 @@ void Catalogue::read_batch(const std::function<void()>& body) {
 }
 
 detail::Database& Catalogue::database() { return *impl_->db; }
+
+SubjectRegistry& Catalogue::registry() { return impl_->registry; }
+const SubjectRegistry& Catalogue::registry() const { return impl_->registry; }
+CaptureRecords& Catalogue::records() { return impl_->records; }
+const CaptureRecords& Catalogue::records() const { return impl_->records; }
+JobQueue& Catalogue::job_queue() { return impl_->job_queue; }
+const JobQueue& Catalogue::job_queue() const { return impl_->job_queue; }
+AuditLog& Catalogue::audit() { return impl_->audit_log; }
+const AuditLog& Catalogue::audit() const { return impl_->audit_log; }
+Maintenance& Catalogue::maintenance() { return impl_->maintenance; }
+const Maintenance& Catalogue::maintenance() const { return impl_->maintenance; }
 
 CatalogueInfo Catalogue::info() const {
     CatalogueInfo out;
@@ -227,7 +239,7 @@ CatalogueInfo Catalogue::info() const {
 
 // --- subjects
 
-SubjectId Catalogue::add_subject(const NewSubject& s) {
+SubjectId SubjectRegistry::add_subject(const NewSubject& s) {
     impl_->require_writable();
     auto& db = *impl_->db;
     auto tx = impl_->write();
@@ -253,7 +265,7 @@ SubjectId Catalogue::add_subject(const NewSubject& s) {
     return id;
 }
 
-std::optional<Subject> Catalogue::find_subject(SubjectId id) const {
+std::optional<Subject> SubjectRegistry::find_subject(SubjectId id) const {
     auto st = impl_->db->prepare(
         "SELECT id, pseudonym, display_name, created_ms, kind, provenance FROM subjects WHERE id = ?");
     st.bind(1, id.value);
@@ -261,7 +273,7 @@ std::optional<Subject> Catalogue::find_subject(SubjectId id) const {
     return read_subject(st);
 }
 
-std::optional<Subject> Catalogue::find_subject(const std::string& pseudonym) const {
+std::optional<Subject> SubjectRegistry::find_subject(const std::string& pseudonym) const {
     auto st = impl_->db->prepare(
         "SELECT id, pseudonym, display_name, created_ms, kind, provenance FROM subjects WHERE pseudonym = ?");
     st.bind(1, pseudonym);
@@ -269,20 +281,20 @@ std::optional<Subject> Catalogue::find_subject(const std::string& pseudonym) con
     return read_subject(st);
 }
 
-Subject Catalogue::subject(SubjectId id) const {
+Subject SubjectRegistry::subject(SubjectId id) const {
     auto s = find_subject(id);
     if (!s) throw_error(ErrorCode::kNotFound, "unknown subject " + std::to_string(id.value));
     return *s;
 }
 
-Subject Catalogue::resolve_subject(const std::string& key) const {
+Subject SubjectRegistry::resolve_subject(const std::string& key) const {
     if (auto s = find_subject(key)) return *s;
     if (!key.empty() && key.find_first_not_of("0123456789") == std::string::npos && key.size() < 19)
         if (auto s = find_subject(SubjectId(std::stoll(key)))) return *s;
     throw_error(ErrorCode::kNotFound, "unknown subject \"" + key + "\"");
 }
 
-std::vector<Subject> Catalogue::subjects(const SubjectQuery& q) const {
+std::vector<Subject> SubjectRegistry::subjects(const SubjectQuery& q) const {
     auto st = impl_->db->prepare(
         "SELECT id, pseudonym, display_name, created_ms, kind, provenance FROM subjects "
         "WHERE ?1 = '' OR instr(lower(pseudonym), lower(?1)) > 0 OR instr(lower(coalesce(display_name, '')), "
@@ -296,7 +308,7 @@ std::vector<Subject> Catalogue::subjects(const SubjectQuery& q) const {
 
 // --- consent
 
-ConsentId Catalogue::record_consent(SubjectId subject_id, const std::vector<std::string>& purposes,
+ConsentId SubjectRegistry::record_consent(SubjectId subject_id, const std::vector<std::string>& purposes,
                                     const std::string& operator_name, std::optional<TimeMs> given_ms) {
     impl_->require_writable();
     if (purposes.empty()) throw_error(ErrorCode::kInvalidArgument, "a consent record needs at least one purpose");
@@ -315,7 +327,7 @@ ConsentId Catalogue::record_consent(SubjectId subject_id, const std::vector<std:
     return id;
 }
 
-void Catalogue::withdraw_consent(ConsentId consent, const std::string& operator_name) {
+void SubjectRegistry::withdraw_consent(ConsentId consent, const std::string& operator_name) {
     impl_->require_writable();
     auto tx = impl_->write();
     auto& db = *impl_->db;
@@ -330,7 +342,7 @@ void Catalogue::withdraw_consent(ConsentId consent, const std::string& operator_
     tx.commit();
 }
 
-std::vector<ConsentRecord> Catalogue::consents(SubjectId subject_id) const {
+std::vector<ConsentRecord> SubjectRegistry::consents(SubjectId subject_id) const {
     auto st = impl_->db->prepare(
         "SELECT id, subject_id, purposes, given_ms, operator, withdrawn_ms, withdrawn_by FROM consents "
         "WHERE subject_id = ? ORDER BY id");
@@ -350,7 +362,7 @@ std::vector<ConsentRecord> Catalogue::consents(SubjectId subject_id) const {
     return out;
 }
 
-bool Catalogue::has_consent(SubjectId subject_id, const std::string& purpose) const {
+bool SubjectRegistry::has_consent(SubjectId subject_id, const std::string& purpose) const {
     for (const auto& c : consents(subject_id))
         if (!c.withdrawn_ms)
             for (const auto& p : c.purposes)
@@ -360,10 +372,10 @@ bool Catalogue::has_consent(SubjectId subject_id, const std::string& purpose) co
 
 // --- sessions
 
-SessionId Catalogue::open_session(const NewSession& s) {
+SessionId CaptureRecords::open_session(const NewSession& s) {
     impl_->require_writable();
     auto tx = impl_->write();
-    subject(s.subject);
+    impl_->registry.subject(s.subject);
     auto& db = *impl_->db;
     db.prepare("INSERT INTO sessions(subject_id, station, operator, mode, state, started_ms) VALUES (?,?,?,?,'open',?)")
         .bind(1, s.subject.value)
@@ -378,7 +390,7 @@ SessionId Catalogue::open_session(const NewSession& s) {
     return id;
 }
 
-void Catalogue::set_session_state(SessionId session, SessionState state) {
+void CaptureRecords::set_session_state(SessionId session, SessionState state) {
     impl_->require_writable();
     auto tx = impl_->write();
     auto& db = *impl_->db;
@@ -394,7 +406,7 @@ void Catalogue::set_session_state(SessionId session, SessionState state) {
     tx.commit();
 }
 
-std::vector<Session> Catalogue::sessions(SubjectId subject_id) const {
+std::vector<Session> CaptureRecords::sessions(SubjectId subject_id) const {
     auto st = impl_->db->prepare(
         "SELECT id, subject_id, station, operator, mode, state, started_ms, ended_ms FROM sessions "
         "WHERE subject_id = ? ORDER BY id");
@@ -417,7 +429,7 @@ std::vector<Session> Catalogue::sessions(SubjectId subject_id) const {
 
 // --- captures
 
-CaptureId Catalogue::add_capture(const NewCapture& c) {
+CaptureId CaptureRecords::add_capture(const NewCapture& c) {
     impl_->require_writable();
     auto& db = *impl_->db;
     // Files go to the store inside the write transaction: garbage collection also runs under the
@@ -482,7 +494,7 @@ void load_files(detail::Database& db, Capture& c) {
 }
 }  // namespace
 
-Capture Catalogue::capture(CaptureId id) const {
+Capture CaptureRecords::capture(CaptureId id) const {
     auto tx = impl_->read();
     Capture c;
     {
@@ -497,7 +509,7 @@ Capture Catalogue::capture(CaptureId id) const {
     return c;
 }
 
-void Catalogue::keep_capture_ids_above(CaptureId id) {
+void CaptureRecords::keep_capture_ids_above(CaptureId id) {
     impl_->require_writable();
     if (impl_->schema_version < 6) return;
     auto& db = *impl_->db;
@@ -509,7 +521,7 @@ void Catalogue::keep_capture_ids_above(CaptureId id) {
     tx.commit();
 }
 
-std::vector<Capture> Catalogue::captures(SessionId session) const {
+std::vector<Capture> CaptureRecords::captures(SessionId session) const {
     auto tx = impl_->read();
     std::vector<Capture> out;
     {
@@ -523,7 +535,7 @@ std::vector<Capture> Catalogue::captures(SessionId session) const {
     return out;
 }
 
-std::vector<Capture> Catalogue::subject_captures(SubjectId subject_id) const {
+std::vector<Capture> CaptureRecords::subject_captures(SubjectId subject_id) const {
     auto tx = impl_->read();
     std::vector<Capture> out;
     {
@@ -537,7 +549,7 @@ std::vector<Capture> Catalogue::subject_captures(SubjectId subject_id) const {
     return out;
 }
 
-void Catalogue::set_capture_verdict(CaptureId capture_id, CaptureVerdict verdict, const std::string& reason) {
+void CaptureRecords::set_capture_verdict(CaptureId capture_id, CaptureVerdict verdict, const std::string& reason) {
     impl_->require_writable();
     auto tx = impl_->write();
     auto& db = *impl_->db;
@@ -552,11 +564,11 @@ void Catalogue::set_capture_verdict(CaptureId capture_id, CaptureVerdict verdict
     tx.commit();
 }
 
-std::string Catalogue::read_raw_file(const RawFileRef& file) const { return impl_->files.get(file.sha256); }
+std::string CaptureRecords::read_raw_file(const RawFileRef& file) const { return impl_->files.get(file.sha256); }
 
 // --- landmarks
 
-LandmarkSetId Catalogue::add_landmarks(const LandmarkSet& set) {
+LandmarkSetId CaptureRecords::add_landmarks(const LandmarkSet& set) {
     impl_->require_writable();
     if (static_cast<Eigen::Index>(set.names.size()) != set.positions.rows())
         throw_error(ErrorCode::kInvalidArgument, "landmark set: " + std::to_string(set.names.size()) + " names for " +
@@ -644,7 +656,7 @@ LandmarkSetId Catalogue::add_landmarks(const LandmarkSet& set) {
     return id;
 }
 
-std::vector<LandmarkSet> Catalogue::landmarks(CaptureId capture_id) const {
+std::vector<LandmarkSet> CaptureRecords::landmarks(CaptureId capture_id) const {
     auto& db = *impl_->db;
     auto tx = impl_->read();
     const bool v4 = impl_->schema_version >= 4;
@@ -693,7 +705,7 @@ std::vector<LandmarkSet> Catalogue::landmarks(CaptureId capture_id) const {
     return out;
 }
 
-void Catalogue::set_landmark_review(LandmarkSetId set, LandmarkReview review) {
+void CaptureRecords::set_landmark_review(LandmarkSetId set, LandmarkReview review) {
     impl_->require_writable();
     if (impl_->schema_version < 4)
         throw_error(ErrorCode::kInvalidArgument, "landmark review: this catalogue (schema " + std::to_string(impl_->schema_version) +
@@ -712,7 +724,7 @@ void Catalogue::set_landmark_review(LandmarkSetId set, LandmarkReview review) {
     tx.commit();
 }
 
-std::vector<CaptureId> Catalogue::captures_needing_landmark_review() const {
+std::vector<CaptureId> CaptureRecords::captures_needing_landmark_review() const {
     std::vector<CaptureId> out;
     if (impl_->schema_version < 4) return out;
     auto& db = *impl_->db;
@@ -727,7 +739,7 @@ std::vector<CaptureId> Catalogue::captures_needing_landmark_review() const {
 
 // --- meshes
 
-void Catalogue::put_mesh(CaptureId capture_id, int level, const Mesh& mesh) {
+void CaptureRecords::put_mesh(CaptureId capture_id, int level, const Mesh& mesh) {
     impl_->require_writable();
     if (mesh.V.rows() == 0) throw_error(ErrorCode::kInvalidArgument, "put_mesh: empty mesh");
     auto& db = *impl_->db;
@@ -768,7 +780,7 @@ void Catalogue::put_mesh(CaptureId capture_id, int level, const Mesh& mesh) {
     tx.commit();
 }
 
-std::optional<Mesh> Catalogue::mesh(CaptureId capture_id, int level) const {
+std::optional<Mesh> CaptureRecords::mesh(CaptureId capture_id, int level) const {
     auto st = impl_->db->prepare(
         "SELECT m.vertices, t.blob FROM meshes m JOIN mesh_topologies t ON t.id = m.topology_id "
         "WHERE m.capture_id = ? AND m.level = ?");
@@ -781,7 +793,7 @@ std::optional<Mesh> Catalogue::mesh(CaptureId capture_id, int level) const {
     return m;
 }
 
-std::vector<int> Catalogue::mesh_levels(CaptureId capture_id) const {
+std::vector<int> CaptureRecords::mesh_levels(CaptureId capture_id) const {
     auto st = impl_->db->prepare("SELECT level FROM meshes WHERE capture_id = ? ORDER BY level");
     st.bind(1, capture_id.value);
     std::vector<int> out;
@@ -791,13 +803,13 @@ std::vector<int> Catalogue::mesh_levels(CaptureId capture_id) const {
 
 // --- displacement matrices
 
-void Catalogue::put_displacements(const NewDisplacements& d) {
+void CaptureRecords::put_displacements(const NewDisplacements& d) {
     impl_->require_writable();
     if (!d.D.allFinite()) throw_error(ErrorCode::kInvalidArgument, "displacement matrix has non-finite entries");
     const std::string blob = encode_displacements(d.D);
     auto& db = *impl_->db;
     auto tx = impl_->write();
-    subject(d.subject);
+    impl_->registry.subject(d.subject);
     db.prepare(
           "INSERT INTO displacements(subject_id, pose, capture_id, rows, blob, created_ms, provenance, "
           "provenance_detail) VALUES (?,?,?,?,?,?,?,?) ON CONFLICT(subject_id, pose) DO UPDATE SET "
@@ -817,7 +829,7 @@ void Catalogue::put_displacements(const NewDisplacements& d) {
     tx.commit();
 }
 
-std::vector<StoredDisplacements> Catalogue::displacements(SubjectId subject_id) const {
+std::vector<StoredDisplacements> CaptureRecords::displacements(SubjectId subject_id) const {
     std::vector<StoredDisplacements> out;
     if (impl_->schema_version < 2) {
         auto st = impl_->db->prepare(
@@ -851,7 +863,7 @@ std::vector<StoredDisplacements> Catalogue::displacements(SubjectId subject_id) 
 
 // --- models
 
-ModelId Catalogue::add_model(const NewModel& m) {
+ModelId CaptureRecords::add_model(const NewModel& m) {
     impl_->require_writable();
     auto& db = *impl_->db;
     auto tx = impl_->write();
@@ -865,7 +877,7 @@ ModelId Catalogue::add_model(const NewModel& m) {
         .run();
     const ModelId id(db.last_insert_rowid());
     for (SubjectId s : m.training_set) {
-        subject(s);
+        impl_->registry.subject(s);
         db.prepare("INSERT OR IGNORE INTO model_training_set(model_id, subject_id) VALUES (?,?)")
             .bind(1, id.value)
             .bind(2, s.value)
@@ -876,7 +888,7 @@ ModelId Catalogue::add_model(const NewModel& m) {
     return id;
 }
 
-std::vector<ModelInfo> Catalogue::models() const {
+std::vector<ModelInfo> CaptureRecords::models() const {
     auto& db = *impl_->db;
     auto tx = impl_->read();
     std::vector<ModelInfo> out;
@@ -902,7 +914,7 @@ std::vector<ModelInfo> Catalogue::models() const {
     return out;
 }
 
-std::string Catalogue::model_blob(ModelId model) const {
+std::string CaptureRecords::model_blob(ModelId model) const {
     auto st = impl_->db->prepare("SELECT blob FROM models WHERE id = ?");
     st.bind(1, model.value);
     if (!st.step()) throw_error(ErrorCode::kNotFound, "unknown model " + std::to_string(model.value));
@@ -911,7 +923,7 @@ std::string Catalogue::model_blob(ModelId model) const {
 
 // --- jobs
 
-JobId Catalogue::enqueue_job(const std::string& kind, std::optional<SubjectId> subject_id,
+JobId JobQueue::enqueue_job(const std::string& kind, std::optional<SubjectId> subject_id,
                              std::optional<CaptureId> capture_id) {
     impl_->require_writable();
     auto& db = *impl_->db;
@@ -949,7 +961,7 @@ Job read_job(const Statement& st) {
 }
 }  // namespace
 
-std::optional<Job> Catalogue::claim_job() {
+std::optional<Job> JobQueue::claim_job() {
     impl_->require_writable();
     auto tx = impl_->write();
     static const std::string sql =
@@ -973,7 +985,7 @@ std::optional<Job> Catalogue::claim_job() {
     return job;
 }
 
-void Catalogue::finish_job(JobId job, bool succeeded, const std::string& error) {
+void JobQueue::finish_job(JobId job, bool succeeded, const std::string& error) {
     impl_->require_writable();
     auto& db = *impl_->db;
     auto tx = impl_->write();
@@ -989,7 +1001,7 @@ void Catalogue::finish_job(JobId job, bool succeeded, const std::string& error) 
     tx.commit();
 }
 
-int Catalogue::requeue_stale_jobs(TimeMs stale_after_ms) {
+int JobQueue::requeue_stale_jobs(TimeMs stale_after_ms) {
     impl_->require_writable();
     auto& db = *impl_->db;
     auto tx = impl_->write();
@@ -1004,7 +1016,7 @@ int Catalogue::requeue_stale_jobs(TimeMs stale_after_ms) {
     return n;
 }
 
-int Catalogue::requeue_orphaned_jobs() {
+int JobQueue::requeue_orphaned_jobs() {
     impl_->require_writable();
     auto& db = *impl_->db;
     auto tx = impl_->write();
@@ -1036,7 +1048,7 @@ int Catalogue::requeue_orphaned_jobs() {
     return n;
 }
 
-int Catalogue::retry_failed_jobs(int max_attempts) {
+int JobQueue::retry_failed_jobs(int max_attempts) {
     impl_->require_writable();
     auto& db = *impl_->db;
     auto tx = impl_->write();
@@ -1050,7 +1062,7 @@ int Catalogue::retry_failed_jobs(int max_attempts) {
     return n;
 }
 
-std::vector<Job> Catalogue::jobs() const {
+std::vector<Job> JobQueue::jobs() const {
     static const std::string sql = "SELECT " + std::string(kJobColumns) + " FROM jobs ORDER BY id";
     auto st = impl_->db->prepare(sql.c_str());
     std::vector<Job> out;
@@ -1063,7 +1075,7 @@ std::vector<Job> Catalogue::jobs() const {
     return out;
 }
 
-void Catalogue::record_action(const std::string& action, const std::string& target_kind, std::int64_t target_id,
+void AuditLog::record_action(const std::string& action, const std::string& target_kind, std::int64_t target_id,
                               const std::string& detail_json) {
     impl_->require_writable();
     auto tx = impl_->write();
@@ -1071,7 +1083,7 @@ void Catalogue::record_action(const std::string& action, const std::string& targ
     tx.commit();
 }
 
-std::vector<AuditEntry> Catalogue::audit_log(int limit) const {
+std::vector<AuditEntry> AuditLog::audit_log(int limit) const {
     std::vector<AuditEntry> out;
     if (impl_->schema_version < 2) return out;
     auto st = impl_->db->prepare(

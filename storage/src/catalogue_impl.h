@@ -1,5 +1,6 @@
-// The state behind a Catalogue handle, shared by the .cpp files that implement it (catalogue.cpp:
-// the repository API; catalogue_maintenance.cpp: check, backup, garbage collection, erasure).
+// The state behind a Catalogue handle and its facades, shared by the .cpp files that implement them
+// (catalogue.cpp: opening, and the registry, records, job queue and audit log; catalogue_maintenance.cpp:
+// check, backup, garbage collection, erasure).
 #pragma once
 
 #include <memory>
@@ -11,7 +12,9 @@
 
 namespace facestation::storage {
 
-struct Catalogue::Impl {
+namespace detail {
+
+struct CatalogueImpl {
     std::filesystem::path data_dir;
     CatalogueOptions options;
     std::unique_ptr<detail::FaultVfs> vfs;  // declared before db: outlives the connection using it
@@ -20,7 +23,16 @@ struct Catalogue::Impl {
     int depth = 0;  // nesting of Transactions on db (write_batch joins)
     int schema_version = 0;
 
-    Impl(const std::filesystem::path& dir, const CatalogueOptions& opts);
+    // The facades, each working on this state (declared last: they only hold a pointer to it).
+    SubjectRegistry registry{*this};
+    CaptureRecords records{*this};
+    JobQueue job_queue{*this};
+    AuditLog audit_log{*this};
+    Maintenance maintenance{*this};
+
+    CatalogueImpl(const std::filesystem::path& dir, const CatalogueOptions& opts);
+    CatalogueImpl(const CatalogueImpl&) = delete;
+    CatalogueImpl& operator=(const CatalogueImpl&) = delete;
 
     detail::Transaction write() { return detail::Transaction(*db, detail::Transaction::Kind::kWrite, depth); }
     detail::Transaction read() { return detail::Transaction(*db, detail::Transaction::Kind::kRead, depth); }
@@ -30,7 +42,6 @@ struct Catalogue::Impl {
     void require_writable() const;
 };
 
-namespace detail {
 std::filesystem::path database_path(const std::filesystem::path& data_dir);
 std::filesystem::path file_store_path(const std::filesystem::path& data_dir);
 }  // namespace detail

@@ -1,5 +1,5 @@
 // The catalogue's operations beyond reads and writes: integrity check, online backup, garbage
-// collection of the file store, and erasure of a subject (see catalogue.h and README.md).
+// collection of the file store, and erasure of a subject: the Maintenance facade (catalogue_maintenance.h).
 #include <chrono>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -118,7 +118,7 @@ std::vector<std::string> missing_expected(detail::Database& db, const std::vecto
 
 }  // namespace
 
-CheckReport Catalogue::check(bool verify_files, const std::vector<ExpectedCapture>& expected) const {
+CheckReport Maintenance::check(bool verify_files, const std::vector<ExpectedCapture>& expected) const {
     CheckReport report;
     auto& db = *impl_->db;
     auto tx = impl_->read();
@@ -204,7 +204,7 @@ CheckReport Catalogue::check(bool verify_files, const std::vector<ExpectedCaptur
     return report;
 }
 
-void Catalogue::backup(const fs::path& destination) const {
+void Maintenance::backup(const fs::path& destination) const {
     std::error_code ec;
     if (fs::exists(destination, ec))
         throw_error(ErrorCode::kInvalidArgument, "backup: " + destination.string() + " already exists");
@@ -266,7 +266,7 @@ std::int64_t purge_quarantine(const fs::path& root, TimeMs now) {
 
 }  // namespace
 
-GarbageReport Catalogue::collect_garbage(const GarbageOptions& options) {
+GarbageReport Maintenance::collect_garbage(const GarbageOptions& options) {
     impl_->require_writable();
     GarbageReport report;
     auto& db = *impl_->db;
@@ -344,7 +344,7 @@ GarbageReport Catalogue::collect_garbage(const GarbageOptions& options) {
     return report;
 }
 
-ErasureReport Catalogue::erase_subject(SubjectId subject_id) {
+ErasureReport Maintenance::erase_subject(SubjectId subject_id) {
     impl_->require_writable();
     if (impl_->depth != 0) throw_error(ErrorCode::kInvalidArgument, "erase_subject cannot run inside write_batch");
     auto& db = *impl_->db;
@@ -352,7 +352,7 @@ ErasureReport Catalogue::erase_subject(SubjectId subject_id) {
     std::vector<std::string> candidate_files;
     {
         auto tx = impl_->write();
-        subject(subject_id);
+        impl_->registry.subject(subject_id);
         {
             auto st = db.prepare(
                 "SELECT DISTINCT cf.sha256 FROM capture_files cf JOIN captures c ON c.id = cf.capture_id "
@@ -409,7 +409,7 @@ ErasureReport Catalogue::erase_subject(SubjectId subject_id) {
     return report;
 }
 
-std::int64_t Catalogue::remove_erased_files(const std::vector<std::string>& candidates) {
+std::int64_t Maintenance::remove_erased_files(const std::vector<std::string>& candidates) {
     auto& db = *impl_->db;
     std::int64_t removed = 0;
     auto tx = impl_->write();
@@ -425,7 +425,7 @@ std::int64_t Catalogue::remove_erased_files(const std::vector<std::string>& cand
     return removed;
 }
 
-void Catalogue::finish_erasure_checkpoint(std::int64_t subject_id) {
+void Maintenance::finish_erasure_checkpoint(std::int64_t subject_id) {
     // secure_delete zeroed the freed cells; the WAL still holds the pages as they were before the
     // delete, and the file keeps them until a checkpoint. Readers that started before the delete
     // hold the checkpoint back: it is waited for (busy_timeout_ms), and if they stay, the error says
@@ -441,7 +441,7 @@ void Catalogue::finish_erasure_checkpoint(std::int64_t subject_id) {
     }
 }
 
-bool Catalogue::finish_erasure() {
+bool Maintenance::finish_erasure() {
     impl_->require_writable();
     const auto pending = read_pending_erasure(impl_->data_dir);
     if (!pending) return false;

@@ -13,8 +13,8 @@ namespace facestation::storage {
 
 void store_processing_results(Catalogue& catalogue, const ProcessingResults& results) {
     catalogue.write_batch([&] {
-        for (const auto& m : results.meshes) catalogue.put_mesh(m.capture, m.level, m.mesh);
-        for (const auto& d : results.displacements) catalogue.put_displacements(d);
+        for (const auto& m : results.meshes) catalogue.records().put_mesh(m.capture, m.level, m.mesh);
+        for (const auto& d : results.displacements) catalogue.records().put_displacements(d);
     });
 }
 
@@ -101,8 +101,8 @@ SubjectInputs select_subject_inputs(SubjectId subject, std::vector<Capture> capt
 }
 
 SubjectInputs select_subject_inputs(const Catalogue& catalogue, SubjectId subject) {
-    return select_subject_inputs(subject, catalogue.subject_captures(subject),
-                                 [&](CaptureId c) { return catalogue.landmarks(c); });
+    return select_subject_inputs(subject, catalogue.records().subject_captures(subject),
+                                 [&](CaptureId c) { return catalogue.records().landmarks(c); });
 }
 
 std::string subject_inputs_digest(const SubjectInputs& inputs, const std::string& options_json) {

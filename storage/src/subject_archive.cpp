@@ -73,7 +73,7 @@ std::string landmark_text(const LandmarkSet& s) {
 }  // namespace
 
 ExportReport export_subject(const Catalogue& catalogue, SubjectId subject_id, const fs::path& folder) {
-    const Subject subject = catalogue.subject(subject_id);
+    const Subject subject = catalogue.registry().subject(subject_id);
     std::error_code ec;
     if (fs::exists(folder, ec) && !fs::is_empty(folder, ec))
         throw_error(ErrorCode::kInvalidArgument, "export: " + folder.string() + " is not empty");
@@ -82,7 +82,7 @@ ExportReport export_subject(const Catalogue& catalogue, SubjectId subject_id, co
     Writer w{folder, json::array(), {}};
 
     json consents = json::array();
-    for (const auto& c : catalogue.consents(subject_id)) {
+    for (const auto& c : catalogue.registry().consents(subject_id)) {
         json j{{"purposes", c.purposes}, {"given_ms", c.given_ms}, {"operator", c.operator_name}};
         j["withdrawn_ms"] = c.withdrawn_ms ? json(*c.withdrawn_ms) : json(nullptr);
         j["withdrawn_by"] = c.withdrawn_by ? json(*c.withdrawn_by) : json(nullptr);
@@ -91,18 +91,18 @@ ExportReport export_subject(const Catalogue& catalogue, SubjectId subject_id, co
     std::map<std::int64_t, json> capture_keys;  // capture id -> {session, pose, attempt}
     json sessions = json::array();
     int capture_number = 0;
-    for (const auto& s : catalogue.sessions(subject_id)) {
+    for (const auto& s : catalogue.records().sessions(subject_id)) {
         json captures = json::array();
-        for (const auto& c : catalogue.captures(s.id)) {
+        for (const auto& c : catalogue.records().captures(s.id)) {
             const std::string dir = "captures/" + std::to_string(++capture_number) + "/";
             json files = json::array(), landmarks = json::array(), meshes = json::array();
             for (const auto& f : c.files)
                 files.push_back(
                     {{"role", f.role},
                      {"kind", f.kind},
-                     {"path", w.put(dir + safe_name(f.role) + "." + safe_name(f.kind), catalogue.read_raw_file(f))}});
+                     {"path", w.put(dir + safe_name(f.role) + "." + safe_name(f.kind), catalogue.records().read_raw_file(f))}});
             int k = 0;
-            for (const auto& l : catalogue.landmarks(c.id)) {
+            for (const auto& l : catalogue.records().landmarks(c.id)) {
                 json entry{{"source", to_string(l.source)},
                            {"author", l.author},
                            {"created_ms", l.created_ms},
@@ -113,8 +113,8 @@ ExportReport export_subject(const Catalogue& catalogue, SubjectId subject_id, co
                 if (l.overall_confidence) entry["overall_confidence"] = *l.overall_confidence;
                 landmarks.push_back(std::move(entry));
             }
-            for (int level : catalogue.mesh_levels(c.id)) {
-                const Mesh m = *catalogue.mesh(c.id, level);
+            for (int level : catalogue.records().mesh_levels(c.id)) {
+                const Mesh m = *catalogue.records().mesh(c.id, level);
                 const std::string rel = dir + "mesh_level" + std::to_string(level) + ".ply";
                 fs::create_directories((folder / rel).parent_path(), ec);
                 write_ply(folder / rel, m);
@@ -144,7 +144,7 @@ ExportReport export_subject(const Catalogue& catalogue, SubjectId subject_id, co
         sessions.push_back(sj);
     }
     json displacements = json::array();
-    for (const auto& d : catalogue.displacements(subject_id)) {
+    for (const auto& d : catalogue.records().displacements(subject_id)) {
         json j{{"pose", d.pose},
                {"provenance", to_string(d.provenance)},
                {"provenance_detail", d.provenance_detail},
@@ -211,34 +211,34 @@ SubjectId import_subject(Catalogue& catalogue, const fs::path& folder) {
     // Decoded in full before the transaction: a damaged or hostile file stops the import before any
     // file reaches the store (where it would stay as an orphan).
     const SubjectArchive a = decode_subject_archive(manifest_text, bytes);
-    if (catalogue.find_subject(a.subject.pseudonym))
+    if (catalogue.registry().find_subject(a.subject.pseudonym))
         throw_error(ErrorCode::kInvalidArgument, "import: subject " + a.subject.pseudonym + " is already in the catalogue");
 
     SubjectId id;
     catalogue.write_batch([&] {
-        id = catalogue.add_subject(a.subject);
+        id = catalogue.registry().add_subject(a.subject);
         for (const auto& c : a.consents) {
-            const ConsentId cid = catalogue.record_consent(id, c.purposes, c.operator_name, c.given_ms);
-            if (c.withdrawn) catalogue.withdraw_consent(cid, c.withdrawn_by);
+            const ConsentId cid = catalogue.registry().record_consent(id, c.purposes, c.operator_name, c.given_ms);
+            if (c.withdrawn) catalogue.registry().withdraw_consent(cid, c.withdrawn_by);
         }
         std::vector<std::map<std::pair<std::string, int>, CaptureId>> captures_by_key;
         for (const auto& s : a.sessions) {
             NewSession ns = s.session;
             ns.subject = id;
-            const SessionId sid = catalogue.open_session(ns);
+            const SessionId sid = catalogue.records().open_session(ns);
             auto& keys = captures_by_key.emplace_back();
             for (const auto& c : s.captures) {
                 NewCapture nc = c.capture;
                 nc.session = sid;
-                const CaptureId cid = catalogue.add_capture(nc);
+                const CaptureId cid = catalogue.records().add_capture(nc);
                 keys[{nc.pose, nc.attempt}] = cid;
                 for (LandmarkSet set : c.landmarks) {
                     set.capture = cid;
-                    catalogue.add_landmarks(set);
+                    catalogue.records().add_landmarks(set);
                 }
-                for (const auto& [level, mesh] : c.meshes) catalogue.put_mesh(cid, level, mesh);
+                for (const auto& [level, mesh] : c.meshes) catalogue.records().put_mesh(cid, level, mesh);
             }
-            if (s.state != SessionState::kOpen) catalogue.set_session_state(sid, s.state);
+            if (s.state != SessionState::kOpen) catalogue.records().set_session_state(sid, s.state);
         }
         for (const auto& d : a.displacements) {
             NewDisplacements nd = d.displacements;
@@ -250,7 +250,7 @@ SubjectId import_subject(Catalogue& catalogue, const fs::path& folder) {
                     if (it != captures_by_key[session].end()) nd.capture = it->second;
                 }
             }
-            catalogue.put_displacements(nd);
+            catalogue.records().put_displacements(nd);
         }
     });
     return id;

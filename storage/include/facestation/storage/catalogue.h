@@ -4,6 +4,14 @@
 // the repository API that capture, processing and ui use; outside storage/ only the fleet's sync
 // speaks SQL to it, on a handle's own connection (database()).
 //
+// A Catalogue owns the connection and hands out its facades, one per concern, all on that connection:
+//   registry()     subjects and consent                                   subject_registry.h
+//   records()      sessions, captures, landmarks, meshes, matrices, models capture_records.h
+//   job_queue()    processing jobs                                        job_queue.h
+//   audit()        the audit log                                          audit_log.h
+//   maintenance()  check, backup, garbage collection, erasure             catalogue_maintenance.h
+// e.g. catalogue.records().add_capture(c). A facade lives as long as its Catalogue.
+//
 // Durability: every write method is one transaction (or joins the caller's write_batch) and, with
 // synchronous=FULL, is on disk when it returns: a returned CaptureId is an acknowledged capture.
 // Raw files are written to the file store before the rows that reference them, so a crash can leave
@@ -27,13 +35,19 @@
 #include <string>
 #include <vector>
 
+#include "facestation/storage/audit_log.h"
+#include "facestation/storage/capture_records.h"
+#include "facestation/storage/catalogue_maintenance.h"
 #include "facestation/storage/file_store.h"
+#include "facestation/storage/job_queue.h"
 #include "facestation/storage/records.h"
+#include "facestation/storage/subject_registry.h"
 
 namespace facestation::storage {
 
 namespace detail {
 class Database;  // sqlite_db.h
+struct CatalogueImpl;
 }  // namespace detail
 
 inline constexpr int kSchemaVersion = 6;
@@ -55,20 +69,6 @@ struct CatalogueOptions {
     int schema_version = kSchemaVersion;
 };
 
-struct NewSession {
-    SubjectId subject;
-    std::string station;
-    std::string operator_name;
-    SessionMode mode = SessionMode::kOperator;
-    std::optional<TimeMs> started_ms;  // default: now
-};
-
-struct SubjectQuery {
-    std::string text;  // substring of the pseudonym or display name; empty: all
-    int limit = -1;    // -1: no limit
-    int offset = 0;
-};
-
 struct CatalogueInfo {
     std::filesystem::path data_dir;
     int schema_version = 0;
@@ -76,50 +76,6 @@ struct CatalogueInfo {
                  jobs_queued = 0, raw_files = 0, audit_entries = 0;
     std::int64_t database_bytes = 0;  // catalogue.db + WAL
     std::int64_t file_store_bytes = 0;
-};
-
-// The result of check(). ok() when the database, its foreign keys and every referenced file are
-// sound; orphans (files no row references, temporaries from a crash) are garbage, not damage.
-struct CheckReport {
-    std::vector<std::string> errors;        // integrity_check / foreign_key_check / blob / file problems
-    std::vector<std::string> orphan_files;  // content names no row references
-    std::vector<std::string> stray_files;   // temporaries and foreign files in the store
-    std::int64_t files_verified = 0;
-    std::int64_t blobs_verified = 0;
-    // Left by an interrupted enrolment, not damage: subjects with neither consent nor a session,
-    // sessions still open, and temporary files (".name.tmp*") beside the database in the data folder.
-    std::vector<SubjectId> stranded_subjects;
-    std::vector<SessionId> open_sessions;
-    std::vector<std::string> temporary_files;
-    bool ok() const { return errors.empty(); }
-};
-
-// A capture someone acknowledged (an enrolment's state file names it) and who did.
-struct ExpectedCapture {
-    CaptureId id;
-    std::string source;  // e.g. "enrolment-3.json (pose joy)"
-};
-
-struct GarbageOptions {
-    // gc refuses to remove anything while one of these is missing from the catalogue: the database
-    // lost acknowledged writes, and its unreferenced files are the only copy of those scans.
-    std::vector<ExpectedCapture> expected_captures;
-};
-
-// Files gc removes are moved to <data dir>/quarantine/gc-<time ms>/ and deleted by a later gc after
-// this long, so that a mistaken collection can still be undone by moving them back.
-inline constexpr std::int64_t kQuarantineDays = 7;
-
-struct GarbageReport {
-    std::int64_t files_removed = 0;  // moved to the quarantine (or, for an erasure's files, deleted)
-    std::int64_t bytes_removed = 0;
-    std::int64_t rows_removed = 0;  // raw_files and topologies nothing references
-    std::filesystem::path quarantine;       // where this run moved its files; empty when none
-    std::int64_t quarantine_purged = 0;     // older quarantine folders deleted
-};
-
-struct ErasureReport {
-    std::int64_t captures = 0, files = 0, displacements = 0, models_marked_stale = 0;
 };
 
 class Catalogue {
@@ -137,7 +93,8 @@ public:
     CatalogueInfo info() const;
 
     // Runs `body` in one write transaction: every write inside commits together or not at all
-    // (nested batches join the outer one). Rethrows what body throws, after rolling back.
+    // (nested batches join the outer one), whichever facades it goes through. Rethrows what body
+    // throws, after rolling back.
     void write_batch(const std::function<void()>& body);
     // The same as one read transaction: what `body` reads is one snapshot.
     void read_batch(const std::function<void()>& body);
@@ -147,118 +104,67 @@ public:
     // wrapper, busy timeout and error mapping as every method here.
     detail::Database& database();
 
-    // --- subjects and consent
-    SubjectId add_subject(const NewSubject& subject);
-    std::optional<Subject> find_subject(SubjectId id) const;
-    std::optional<Subject> find_subject(const std::string& pseudonym) const;
-    Subject subject(SubjectId id) const;  // throws kNotFound
-    // Pseudonym or numeric id, as typed on the command line. Throws kNotFound.
-    Subject resolve_subject(const std::string& pseudonym_or_id) const;
-    std::vector<Subject> subjects(const SubjectQuery& query = {}) const;
+    SubjectRegistry& registry();
+    const SubjectRegistry& registry() const;
+    CaptureRecords& records();
+    const CaptureRecords& records() const;
+    JobQueue& job_queue();
+    const JobQueue& job_queue() const;
+    AuditLog& audit();
+    const AuditLog& audit() const;
+    Maintenance& maintenance();
+    const Maintenance& maintenance() const;
 
-    ConsentId record_consent(SubjectId subject, const std::vector<std::string>& purposes,
-                             const std::string& operator_name, std::optional<TimeMs> given_ms = {});
-    void withdraw_consent(ConsentId consent, const std::string& operator_name);
-    std::vector<ConsentRecord> consents(SubjectId subject) const;
-    // True when an unwithdrawn consent record names `purpose`.
-    bool has_consent(SubjectId subject, const std::string& purpose) const;
-
-    // --- sessions and captures
-    SessionId open_session(const NewSession& session);
-    void set_session_state(SessionId session, SessionState state);
-    std::vector<Session> sessions(SubjectId subject) const;
-
-    // Stores the files, then the capture, in one transaction. Throws kNotFound (unknown session),
-    // kInvalidArgument ("duplicate capture: ..." for a (session, pose, attempt) already present).
-    CaptureId add_capture(const NewCapture& capture);
-    // No capture id up to `id` is given again (schema 6 on): for a resume that found acknowledged
-    // captures missing, whose loss took the id counter with it.
-    void keep_capture_ids_above(CaptureId id);
-    Capture capture(CaptureId id) const;  // throws kNotFound
-    std::vector<Capture> captures(SessionId session) const;
-    std::vector<Capture> subject_captures(SubjectId subject) const;
-    void set_capture_verdict(CaptureId capture, CaptureVerdict verdict, const std::string& reason);
-    // The verified bytes of a capture's raw file (kNotFound, kCorrupt).
-    std::string read_raw_file(const RawFileRef& file) const;
-
-    // --- landmarks, meshes, displacement matrices
-    // Throws Error(kInvalidArgument) for names, positions and confidences that disagree in count, a
-    // confidence outside [0, 1], or a model/confidence/review on a catalogue older than version 4;
-    // kNotFound for an unknown capture or model.
-    LandmarkSetId add_landmarks(const LandmarkSet& set);
-    std::vector<LandmarkSet> landmarks(CaptureId capture) const;  // oldest first
-    // An operator confirmed a set as it is (kReviewed), or asks for a review (kNeeded). kNotFound.
-    void set_landmark_review(LandmarkSetId set, LandmarkReview review);
-    // Captures whose newest landmark set waits for an operator's review, oldest first.
-    std::vector<CaptureId> captures_needing_landmark_review() const;
-
-    // The mesh of a capture at a subdivision level (replacing one stored before).
-    void put_mesh(CaptureId capture, int level, const Mesh& mesh);
-    std::optional<Mesh> mesh(CaptureId capture, int level) const;
-    std::vector<int> mesh_levels(CaptureId capture) const;
-
-    // One matrix per (subject, pose); a new one replaces the old.
-    void put_displacements(const NewDisplacements& displacements);
-    std::vector<StoredDisplacements> displacements(SubjectId subject) const;  // by pose
-
-    // --- models, jobs, audit
-    ModelId add_model(const NewModel& model);
-    std::vector<ModelInfo> models() const;
-    std::string model_blob(ModelId model) const;
-
-    JobId enqueue_job(const std::string& kind, std::optional<SubjectId> subject, std::optional<CaptureId> capture);
-    // Atomically moves the oldest queued job to running (attempts + 1); nullopt when none is queued.
-    std::optional<Job> claim_job();
-    void finish_job(JobId job, bool succeeded, const std::string& error = {});
-    // Jobs left running by a worker that died: those not updated for stale_after_ms go back to the
-    // queue (0: every running job, when no other worker can be alive). Returns how many.
-    int requeue_stale_jobs(TimeMs stale_after_ms);
-    // Jobs whose worker process is gone go back to the queue: claim_job lists the job in the claiming
-    // process's worker file (<data dir>/workers/<pid>.lock), which that process holds locked while it
-    // lives, so a job another live process runs is left alone whatever its age. A running job no file
-    // lists counts as orphaned. Returns how many were requeued.
-    int requeue_orphaned_jobs();
-    // Failed jobs tried fewer than max_attempts times go back to the queue (a full disk, a device
-    // that came back); the attempt count goes on from where it was. Returns how many.
-    int retry_failed_jobs(int max_attempts);
-    std::vector<Job> jobs() const;
-
-    std::vector<AuditEntry> audit_log(int limit = 100) const;  // newest first
-    // An action the catalogue does not see itself (an operator's login, override, export, ...), in the
-    // audit log under this handle's actor. detail_json: ids and counts only, never a secret.
-    void record_action(const std::string& action, const std::string& target_kind, std::int64_t target_id,
-                       const std::string& detail_json = "{}");
-
-    // --- operations (catalogue_maintenance.cpp)
-    // integrity_check, foreign_key_check, every blob's header and checksum, every referenced file's
-    // SHA-256 (verify_files), the audit log's count of captures against the rows, every expected
-    // capture, and the orphans of the file store; stranded subjects, open sessions, temporary files.
-    CheckReport check(bool verify_files = true, const std::vector<ExpectedCapture>& expected = {}) const;
-    // Online copy of the database with the SQLite backup API (readers and writers may go on).
-    // The file store is not copied: it is append-only and content-addressed, so rsync it after.
-    void backup(const std::filesystem::path& destination) const;
-    // Removes raw files and topologies no row references, and stray temporaries (files into the
-    // quarantine, see kQuarantineDays), then empties the WAL if no reader holds it; this also completes
-    // an erasure that a crash interrupted (those files are deleted at once). Refuses with
-    // Error(kCorrupt), removing nothing, when the database fails its integrity check, holds fewer
-    // captures than its audit log records (added minus erased), or misses an expected capture.
-    GarbageReport collect_garbage(const GarbageOptions& options = {});
-    // Erases a subject: its rows, its files, then secure_delete + checkpoint(TRUNCATE) + VACUUM so
-    // that no byte of it remains in the database or its WAL. Models trained on it are marked stale.
-    // The audit log records the erasure with ids and counts only. Throws kNotFound, kBusy (other
-    // connections kept the WAL from being emptied; the rows are gone, run erase again for the rest).
-    ErasureReport erase_subject(SubjectId subject);
-    // Finishes an erasure that a crash or a busy checkpoint left unfinished (its files removed, the
-    // database rebuilt and its WAL emptied). Returns false when none was pending. Throws kBusy as
-    // erase_subject does.
-    bool finish_erasure();
-
-    struct Impl;
+    // Until every caller goes through the facades: the former methods, forwarding.
+    SubjectId add_subject(const NewSubject& subject) { return registry().add_subject(subject); }
+    std::optional<Subject> find_subject(SubjectId id) const { return registry().find_subject(id); }
+    std::optional<Subject> find_subject(const std::string& pseudonym) const { return registry().find_subject(pseudonym); }
+    Subject subject(SubjectId id) const { return registry().subject(id); }
+    Subject resolve_subject(const std::string& pseudonym_or_id) const { return registry().resolve_subject(pseudonym_or_id); }
+    std::vector<Subject> subjects(const SubjectQuery& query = {}) const { return registry().subjects(query); }
+    ConsentId record_consent(SubjectId subject, const std::vector<std::string>& purposes, const std::string& operator_name, std::optional<TimeMs> given_ms = {}) { return registry().record_consent(subject, purposes, operator_name, given_ms); }
+    void withdraw_consent(ConsentId consent, const std::string& operator_name) { registry().withdraw_consent(consent, operator_name); }
+    std::vector<ConsentRecord> consents(SubjectId subject) const { return registry().consents(subject); }
+    bool has_consent(SubjectId subject, const std::string& purpose) const { return registry().has_consent(subject, purpose); }
+    SessionId open_session(const NewSession& session) { return records().open_session(session); }
+    void set_session_state(SessionId session, SessionState state) { records().set_session_state(session, state); }
+    std::vector<Session> sessions(SubjectId subject) const { return records().sessions(subject); }
+    CaptureId add_capture(const NewCapture& capture) { return records().add_capture(capture); }
+    void keep_capture_ids_above(CaptureId id) { records().keep_capture_ids_above(id); }
+    Capture capture(CaptureId id) const { return records().capture(id); }
+    std::vector<Capture> captures(SessionId session) const { return records().captures(session); }
+    std::vector<Capture> subject_captures(SubjectId subject) const { return records().subject_captures(subject); }
+    void set_capture_verdict(CaptureId capture, CaptureVerdict verdict, const std::string& reason) { records().set_capture_verdict(capture, verdict, reason); }
+    std::string read_raw_file(const RawFileRef& file) const { return records().read_raw_file(file); }
+    LandmarkSetId add_landmarks(const LandmarkSet& set) { return records().add_landmarks(set); }
+    std::vector<LandmarkSet> landmarks(CaptureId capture) const { return records().landmarks(capture); }
+    void set_landmark_review(LandmarkSetId set, LandmarkReview review) { records().set_landmark_review(set, review); }
+    std::vector<CaptureId> captures_needing_landmark_review() const { return records().captures_needing_landmark_review(); }
+    void put_mesh(CaptureId capture, int level, const Mesh& mesh) { records().put_mesh(capture, level, mesh); }
+    std::optional<Mesh> mesh(CaptureId capture, int level) const { return records().mesh(capture, level); }
+    std::vector<int> mesh_levels(CaptureId capture) const { return records().mesh_levels(capture); }
+    void put_displacements(const NewDisplacements& displacements) { records().put_displacements(displacements); }
+    std::vector<StoredDisplacements> displacements(SubjectId subject) const { return records().displacements(subject); }
+    ModelId add_model(const NewModel& model) { return records().add_model(model); }
+    std::vector<ModelInfo> models() const { return records().models(); }
+    std::string model_blob(ModelId model) const { return records().model_blob(model); }
+    JobId enqueue_job(const std::string& kind, std::optional<SubjectId> subject, std::optional<CaptureId> capture) { return job_queue().enqueue_job(kind, subject, capture); }
+    std::optional<Job> claim_job() { return job_queue().claim_job(); }
+    void finish_job(JobId job, bool succeeded, const std::string& error = {}) { job_queue().finish_job(job, succeeded, error); }
+    int requeue_stale_jobs(TimeMs stale_after_ms) { return job_queue().requeue_stale_jobs(stale_after_ms); }
+    int requeue_orphaned_jobs() { return job_queue().requeue_orphaned_jobs(); }
+    int retry_failed_jobs(int max_attempts) { return job_queue().retry_failed_jobs(max_attempts); }
+    std::vector<Job> jobs() const { return job_queue().jobs(); }
+    std::vector<AuditEntry> audit_log(int limit = 100) const { return audit().audit_log(limit); }
+    void record_action(const std::string& action, const std::string& target_kind, std::int64_t target_id, const std::string& detail_json = "{}") { audit().record_action(action, target_kind, target_id, detail_json); }
+    CheckReport check(bool verify_files = true, const std::vector<ExpectedCapture>& expected = {}) const { return maintenance().check(verify_files, expected); }
+    void backup(const std::filesystem::path& destination) const { maintenance().backup(destination); }
+    GarbageReport collect_garbage(const GarbageOptions& options = {}) { return maintenance().collect_garbage(options); }
+    ErasureReport erase_subject(SubjectId subject) { return maintenance().erase_subject(subject); }
+    bool finish_erasure() { return maintenance().finish_erasure(); }
 
 private:
-    std::int64_t remove_erased_files(const std::vector<std::string>& candidates);
-    void finish_erasure_checkpoint(std::int64_t subject_id);
-    std::unique_ptr<Impl> impl_;
+    std::unique_ptr<detail::CatalogueImpl> impl_;
 };
 
 }  // namespace facestation::storage
