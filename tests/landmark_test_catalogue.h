@@ -28,14 +28,14 @@ inline storage::SubjectId store_landmark_training_person(storage::Catalogue& c, 
                                                          storage::LandmarkReview review = storage::LandmarkReview::kNone) {
     Triangles F;
     const auto faces = sim::simulated_training_faces(model, seed, poses, &F, landmark_test_scanner());
-    const auto subject = c.add_subject(storage::NewSubject{});
-    const auto session = c.open_session({subject, "test", "test", storage::SessionMode::kOperator, std::nullopt});
+    const auto subject = c.registry().add_subject(storage::NewSubject{});
+    const auto session = c.records().open_session({subject, "test", "test", storage::SessionMode::kOperator, std::nullopt});
     for (const auto& face : faces) {
         storage::NewCapture nc;
         nc.session = session;
         nc.pose = face.pose;
         nc.verdict = storage::CaptureVerdict::kAccepted;
-        const auto id = c.add_capture(nc);
+        const auto id = c.records().add_capture(nc);
         storage::LandmarkSet set;
         set.capture = id;
         set.source = source;
@@ -44,11 +44,11 @@ inline storage::SubjectId store_landmark_training_person(storage::Catalogue& c, 
         set.positions = face.landmarks.rows() == processing::BaseFace::kLandmarkCount ? face.landmarks
                                                                                        : Positions(face.V.topRows(processing::BaseFace::kLandmarkCount));
         set.review = review;
-        c.add_landmarks(set);
+        c.records().add_landmarks(set);
         Mesh mesh;
         mesh.V = face.V;
         mesh.F = F;
-        c.put_mesh(id, 4, mesh);
+        c.records().put_mesh(id, 4, mesh);
     }
     return subject;
 }

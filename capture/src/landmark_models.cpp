@@ -35,9 +35,9 @@ LandmarkTrainingSet landmark_training_set(const storage::Catalogue& catalogue, c
             continue;
         }
         std::map<std::string, storage::Capture> newest;  // per pose, the newest accepted capture with a level-4 mesh
-        for (const auto& c : catalogue.subject_captures(s.id)) {
+        for (const auto& c : catalogue.records().subject_captures(s.id)) {
             if (c.verdict != storage::CaptureVerdict::kAccepted) continue;
-            const auto levels = catalogue.mesh_levels(c.id);
+            const auto levels = catalogue.records().mesh_levels(c.id);
             if (std::find(levels.begin(), levels.end(), 4) == levels.end()) continue;
             auto it = newest.find(c.pose);
             if (it == newest.end() || it->second.id < c.id) newest[c.pose] = c;
@@ -45,7 +45,7 @@ LandmarkTrainingSet landmark_training_set(const storage::Catalogue& catalogue, c
         std::vector<processing::LandmarkTrainingFace> faces;
         bool has_neutral = false;
         for (const auto& [pose, c] : newest) {
-            const auto sets = catalogue.landmarks(c.id);
+            const auto sets = catalogue.records().landmarks(c.id);
             if (sets.empty()) {
                 out.skipped.push_back(s.pseudonym + " " + pose + ": no landmarks");
                 continue;
@@ -54,7 +54,7 @@ LandmarkTrainingSet landmark_training_set(const storage::Catalogue& catalogue, c
                 out.skipped.push_back(s.pseudonym + " " + pose + ": automatic landmarks not reviewed by an operator");
                 continue;
             }
-            const auto mesh = catalogue.mesh(c.id, 4);
+            const auto mesh = catalogue.records().mesh(c.id, 4);
             if (!mesh || mesh->V.rows() != vertices) {
                 out.skipped.push_back(s.pseudonym + " " + pose + ": level-4 mesh of " + std::to_string(mesh ? mesh->V.rows() : 0) +
                                       " vertices, not " + std::to_string(vertices));
@@ -80,7 +80,7 @@ LandmarkTrainingSet landmark_training_set(const storage::Catalogue& catalogue, c
 
 std::optional<StoredLandmarkModel> find_landmark_model(const storage::Catalogue& catalogue, const std::string& name) {
     std::optional<storage::ModelInfo> best;
-    for (const auto& m : catalogue.models())
+    for (const auto& m : catalogue.records().models())
         if (m.purpose == kLandmarksPurpose && (name.empty() || m.name == name) && (!best || best->id < m.id)) best = m;
     if (!best) return std::nullopt;
     if (best->format_version != processing::LandmarkModel::kFormatVersion)
@@ -92,7 +92,7 @@ std::optional<StoredLandmarkModel> find_landmark_model(const storage::Catalogue&
         throw_error(ErrorCode::kUnsupported, "landmarks model \"" + best->name +
                                                  "\" is stale (a subject it was trained on was erased); retrain it with "
                                                  "`facestation model train --kind landmarks`");
-    return StoredLandmarkModel{*best, processing::deserialise_landmark_model(catalogue.model_blob(best->id))};
+    return StoredLandmarkModel{*best, processing::deserialise_landmark_model(catalogue.records().model_blob(best->id))};
 }
 
 StoredLandmarkModel load_landmark_model(const storage::Catalogue& catalogue, const std::string& name) {
@@ -106,7 +106,7 @@ StoredLandmarkModel load_landmark_model(const storage::Catalogue& catalogue, con
 
 storage::ModelId store_landmark_model(storage::Catalogue& catalogue, const std::string& name, const processing::LandmarkModel& model,
                                       const std::vector<storage::SubjectId>& training_set) {
-    return catalogue.add_model(storage::NewModel(storage::ModelKind::kPca, name, processing::serialise_landmark_model(model), training_set,
+    return catalogue.records().add_model(storage::NewModel(storage::ModelKind::kPca, name, processing::serialise_landmark_model(model), training_set,
                                                  kLandmarksPurpose, processing::LandmarkModel::kFormatVersion));
 }
 

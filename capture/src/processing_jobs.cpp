@@ -162,7 +162,7 @@ SubjectProcessing process_subject_in_catalogue(storage::Catalogue& catalogue, st
     const auto start = std::chrono::steady_clock::now();
     const auto inputs = select_subject_inputs(catalogue, subject);
     const double select_ms = ms_since(start);
-    auto computation = compute_subject_results(inputs, [&](const storage::RawFileRef& f) { return catalogue.read_raw_file(f); }, options);
+    auto computation = compute_subject_results(inputs, [&](const storage::RawFileRef& f) { return catalogue.records().read_raw_file(f); }, options);
     computation.report.load_ms += select_ms;
     const auto store_start = std::chrono::steady_clock::now();
     storage::store_processing_results(catalogue, computation.results);
@@ -175,8 +175,8 @@ std::vector<JobOutcome> run_processing_jobs(const std::filesystem::path& data_di
         // Only jobs whose worker is gone: another live `process` or station keeps its own, and this
         // run takes the others. Failed jobs get another attempt, up to kMaxJobAttempts in all.
         storage::Catalogue catalogue(data_dir);
-        catalogue.requeue_orphaned_jobs();
-        catalogue.retry_failed_jobs(kMaxJobAttempts);
+        catalogue.job_queue().requeue_orphaned_jobs();
+        catalogue.job_queue().retry_failed_jobs(kMaxJobAttempts);
     }
     std::mutex mutex;
     std::vector<JobOutcome> outcomes;
@@ -184,7 +184,7 @@ std::vector<JobOutcome> run_processing_jobs(const std::filesystem::path& data_di
     auto worker = [&] {
         try {
             storage::Catalogue catalogue(data_dir);
-            while (const auto job = catalogue.claim_job()) {
+            while (const auto job = catalogue.job_queue().claim_job()) {
                 JobOutcome outcome;
                 outcome.job = job->id;
                 if (job->subject) outcome.subject = *job->subject;
@@ -201,19 +201,19 @@ std::vector<JobOutcome> run_processing_jobs(const std::filesystem::path& data_di
                     if (!job->subject) throw_error(ErrorCode::kInvalidArgument, "a process_subject job needs a subject");
                     outcome.result = process_subject_in_catalogue(catalogue, *job->subject, options.pipeline);
                     outcome.succeeded = true;
-                    catalogue.finish_job(job->id, true);
+                    catalogue.job_queue().finish_job(job->id, true);
                 } catch (const Error& ex) {
                     outcome.code = ex.code();
                     outcome.error = std::string(error_code_name(ex.code())) + ": " + ex.what();
-                    catalogue.finish_job(job->id, false, outcome.error);
+                    catalogue.job_queue().finish_job(job->id, false, outcome.error);
                 } catch (const std::bad_alloc&) {
                     outcome.code = ErrorCode::kInternal;
                     outcome.error = "internal: out of memory";
-                    catalogue.finish_job(job->id, false, outcome.error);
+                    catalogue.job_queue().finish_job(job->id, false, outcome.error);
                 } catch (const std::exception& ex) {
                     outcome.code = ErrorCode::kInternal;
                     outcome.error = std::string("internal: ") + ex.what();
-                    catalogue.finish_job(job->id, false, outcome.error);
+                    catalogue.job_queue().finish_job(job->id, false, outcome.error);
                 }
                 if (options.events) {
                     Event e{EventKind::kProcessing};
@@ -244,7 +244,7 @@ std::vector<storage::Job> jobs_running_elsewhere(const std::filesystem::path& da
     o.read_only = true;
     const storage::Catalogue catalogue(data_dir, o);
     std::vector<storage::Job> out;
-    for (auto& j : catalogue.jobs())
+    for (auto& j : catalogue.job_queue().jobs())
         if (j.state == storage::JobState::kRunning && j.worker_pid && *j.worker_pid != ::getpid()) out.push_back(std::move(j));
     return out;
 }

@@ -195,7 +195,7 @@ void EnrolmentStation::lock_state() {
 }
 
 std::vector<std::string> EnrolmentStation::find_lost_poses(nlohmann::json& state) {
-    if (!catalogue_.find_subject(subject_)) {
+    if (!catalogue_.registry().find_subject(subject_)) {
         bool acknowledged = false;
         for (const auto& p : state.at("enrolment").at("poses")) acknowledged = acknowledged || !p.at("capture_id").get<std::string>().empty();
         if (!acknowledged) {
@@ -209,8 +209,8 @@ std::vector<std::string> EnrolmentStation::find_lost_poses(nlohmann::json& state
                                              ", which the catalogue does not hold: it lost the subject (restore catalogue.db from a backup)");
     }
     bool session_known = false;
-    for (const auto& s : catalogue_.sessions(subject_)) session_known = session_known || s.id == session_;
-    const auto captures = session_known ? catalogue_.captures(session_) : std::vector<storage::Capture>{};
+    for (const auto& s : catalogue_.records().sessions(subject_)) session_known = session_known || s.id == session_;
+    const auto captures = session_known ? catalogue_.records().captures(session_) : std::vector<storage::Capture>{};
     auto& enrolment = state.at("enrolment");
     auto& poses = enrolment.at("poses");
     std::vector<std::string> lost;
@@ -238,12 +238,12 @@ std::vector<std::string> EnrolmentStation::find_lost_poses(nlohmann::json& state
     enrolment["step"] = std::string(enrolment_step_name(EnrolmentStep::kPose));
     enrolment["current"] = first;
     // The lost rows took their ids' high-water mark with them: no new capture may get one of them.
-    catalogue_.keep_capture_ids_above(storage::CaptureId(state.value("last_capture", std::int64_t{0})));
+    catalogue_.records().keep_capture_ids_above(storage::CaptureId(state.value("last_capture", std::int64_t{0})));
     if (!session_known) {
         catalogue_.write_batch([&] {
-            if (catalogue_.consents(subject_).empty())
-                catalogue_.record_consent(subject_, enrolment.at("purposes").get<std::vector<std::string>>(), options_.operator_name);
-            session_ = catalogue_.open_session({subject_, options_.station_name, options_.operator_name, options_.mode, std::nullopt});
+            if (catalogue_.registry().consents(subject_).empty())
+                catalogue_.registry().record_consent(subject_, enrolment.at("purposes").get<std::vector<std::string>>(), options_.operator_name);
+            session_ = catalogue_.records().open_session({subject_, options_.station_name, options_.operator_name, options_.mode, std::nullopt});
         });
     }
     return lost;
@@ -253,12 +253,12 @@ void EnrolmentStation::begin(storage::SubjectId subject, const std::vector<std::
     lock_state();
     if (has_saved_state(options_.state_path))
         throw_error(ErrorCode::kInvalidArgument, "station: an enrolment is in progress (" + options_.state_path.string() + "); resume it");
-    catalogue_.subject(subject);  // throws kNotFound
+    catalogue_.registry().subject(subject);  // throws kNotFound
     choose_landmark_model();      // before anything is recorded: a required model that is missing stops here
     enrolment_.record_consent(purposes, options_.operator_name);
     catalogue_.write_batch([&] {
-        catalogue_.record_consent(subject, purposes, options_.operator_name);
-        session_ = catalogue_.open_session({subject, options_.station_name, options_.operator_name, options_.mode, std::nullopt});
+        catalogue_.registry().record_consent(subject, purposes, options_.operator_name);
+        session_ = catalogue_.records().open_session({subject, options_.station_name, options_.operator_name, options_.mode, std::nullopt});
     });
     subject_ = subject;
     save();
@@ -299,7 +299,7 @@ void EnrolmentStation::resume() {
 // Captures the catalogue acknowledged after the saved state (a crash between the two writes) are
 // applied to the state machine in order, so they are neither lost nor taken again.
 void EnrolmentStation::reconcile_with_catalogue(std::int64_t known) {
-    auto captures = catalogue_.captures(session_);
+    auto captures = catalogue_.records().captures(session_);
     std::sort(captures.begin(), captures.end(), [](const auto& a, const auto& b) { return a.id < b.id; });
     for (const auto& c : captures) {
         if (c.id.value <= known || enrolment_.step() != EnrolmentStep::kPose) continue;
@@ -353,8 +353,8 @@ const processing::CorrespondedScan* EnrolmentStation::neutral() {
     if (neutral_) return &*neutral_;
     for (const auto& p : enrolment_.poses())
         if (p.pose == "neutral" && p.status == PoseStatus::kAccepted && !p.capture_id.empty()) {
-            const auto capture = catalogue_.capture(storage::CaptureId(std::stoll(p.capture_id)));
-            const auto sets = catalogue_.landmarks(capture.id);
+            const auto capture = catalogue_.records().capture(storage::CaptureId(std::stoll(p.capture_id)));
+            const auto sets = catalogue_.records().landmarks(capture.id);
             if (sets.empty()) return nullptr;
             processing::PoseScan scan{"neutral", capture_range_image(catalogue_, capture), std::nullopt, sets.back().positions};
             neutral_ = processing::correspond_scan(scan, options_.pipeline);
@@ -446,7 +446,7 @@ void EnrolmentStation::capture_current_pose() {
     const PoseRecord& record = enrolment_.current();
     const std::string pose = record.pose;
     int attempt = 1;
-    for (const auto& c : catalogue_.captures(session_))
+    for (const auto& c : catalogue_.records().captures(session_))
         if (c.pose == pose) attempt = std::max(attempt, c.attempt + 1);
 
     const Prompt prompt = enrolment_.prompt();
@@ -524,10 +524,10 @@ void EnrolmentStation::capture_current_pose() {
                {"photo", "png", encode_png(colour_of(photo))}};
     storage::CaptureId id;
     catalogue_.write_batch([&] {
-        id = catalogue_.add_capture(c);
+        id = catalogue_.records().add_capture(c);
         if (fit_set) {
             fit_set->capture = id;
-            catalogue_.add_landmarks(*fit_set);
+            catalogue_.records().add_landmarks(*fit_set);
         }
         if (landmarks.source != storage::LandmarkSource::kAuto) {  // the placer's set: the newest, so the one used
             storage::LandmarkSet set;
@@ -538,7 +538,7 @@ void EnrolmentStation::capture_current_pose() {
             for (const auto& l : face.landmarks) set.names.push_back(l.name);
             set.positions = landmarks.positions;
             if (fit_set) set.review = storage::LandmarkReview::kReviewed;  // an operator's correction of the fit
-            catalogue_.add_landmarks(set);
+            catalogue_.records().add_landmarks(set);
         }
     });
     ++summary_.captures;
@@ -585,7 +585,7 @@ StationSummary EnrolmentStation::run() {
                     enrolment_.accept_anyway(record.capture_id);
                     e.message = "operator accepted " + record.pose + " anyway";
                     if (record.pose == "neutral") neutral_.reset();
-                    catalogue_.set_capture_verdict(storage::CaptureId(std::stoll(record.capture_id)), storage::CaptureVerdict::kAccepted,
+                    catalogue_.records().set_capture_verdict(storage::CaptureId(std::stoll(record.capture_id)), storage::CaptureVerdict::kAccepted,
                                                    "accepted by the operator: " + record.rejections.back());
                     break;
                 case OperatorDecision::kRetake:
@@ -610,17 +610,17 @@ StationSummary EnrolmentStation::run() {
         if (enrolment_.step() != EnrolmentStep::kPose || enrolment_.current().pose != "neutral") emit_state();
     }
     bool session_open = false;
-    for (const auto& s : catalogue_.sessions(subject_))
+    for (const auto& s : catalogue_.records().sessions(subject_))
         if (s.id == session_) session_open = s.state == storage::SessionState::kOpen;
     if (!session_open) {
         // A resumed enrolment whose ending was already recorded: nothing to queue again.
     } else if (enrolment_.step() == EnrolmentStep::kProcessingQueued) {
         catalogue_.write_batch([&] {
-            catalogue_.enqueue_job("process_subject", subject_, std::nullopt);
-            catalogue_.set_session_state(session_, storage::SessionState::kCompleted);
+            catalogue_.job_queue().enqueue_job("process_subject", subject_, std::nullopt);
+            catalogue_.records().set_session_state(session_, storage::SessionState::kCompleted);
         });
     } else if (enrolment_.step() == EnrolmentStep::kAborted) {
-        catalogue_.set_session_state(session_, storage::SessionState::kAborted);
+        catalogue_.records().set_session_state(session_, storage::SessionState::kAborted);
     }
     devices_.camera->stop();
     // The enrolment is over: its lock file goes (while still held, so nobody can take it meanwhile).

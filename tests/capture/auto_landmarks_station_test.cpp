@@ -49,8 +49,8 @@ std::vector<storage::LandmarkSet> neutral_sets(const fs::path& data, std::int64_
     storage::CatalogueOptions ro;
     ro.read_only = true;
     const storage::Catalogue c(data, ro);
-    for (const auto& cap : c.subject_captures(storage::SubjectId(subject)))
-        if (cap.pose == "neutral") return c.landmarks(cap.id);
+    for (const auto& cap : c.records().subject_captures(storage::SubjectId(subject)))
+        if (cap.pose == "neutral") return c.records().landmarks(cap.id);
     return {};
 }
 
@@ -75,7 +75,7 @@ TEST(AutoLandmarksStation, UsesTheModelWhenThereFallsBackWithoutAndAsksForReview
     {
         storage::CatalogueOptions ro;
         ro.read_only = true;
-        EXPECT_EQ(storage::Catalogue(data, ro).subjects().size(), 4u);  // nobody registered for nothing
+        EXPECT_EQ(storage::Catalogue(data, ro).registry().subjects().size(), 4u);  // nobody registered for nothing
     }
     r = testing::run_shell(dir.path, enrol + " --subject-seed 21");
     ASSERT_EQ(r.status, 0) << r.err;
@@ -172,10 +172,10 @@ TEST(AutoLandmarksStation, UsesTheModelWhenThereFallsBackWithoutAndAsksForReview
         storage::CatalogueOptions ro;
         ro.read_only = true;
         const storage::Catalogue c(data, ro);
-        const auto pending = c.captures_needing_landmark_review();
+        const auto pending = c.records().captures_needing_landmark_review();
         ASSERT_EQ(pending.size(), 1u);
         EXPECT_EQ(pending[0], sets[0].capture);
-        EXPECT_TRUE(c.check().ok());
+        EXPECT_TRUE(c.maintenance().check().ok());
     }
     r = testing::run_shell(dir.path, cli + "landmarks show --capture " + std::to_string(sets[0].capture.value) + " --data " + data.string());
     ASSERT_EQ(r.status, 0) << r.err;
@@ -193,13 +193,13 @@ TEST(AutoLandmarksStation, UsesTheModelWhenThereFallsBackWithoutAndAsksForReview
     EXPECT_EQ(sets[1].review, storage::LandmarkReview::kReviewed);
     storage::CatalogueOptions ro;
     ro.read_only = true;
-    EXPECT_TRUE(storage::Catalogue(data, ro).captures_needing_landmark_review().empty());
+    EXPECT_TRUE(storage::Catalogue(data, ro).records().captures_needing_landmark_review().empty());
 
     // Erasing a subject the model learned from makes it stale: it places nobody's landmarks any more
     // (auto falls back to the operator and says why; a required model stops the enrolment).
     {
         storage::Catalogue c(data);
-        EXPECT_EQ(c.erase_subject(c.subjects().front().id).models_marked_stale, 1);
+        EXPECT_EQ(c.maintenance().erase_subject(c.registry().subjects().front().id).models_marked_stale, 1);
     }
     r = testing::run_shell(dir.path, enrol + " --subject-seed 27 --auto-landmarks-min-subjects 3");
     ASSERT_EQ(r.status, 0) << r.err;

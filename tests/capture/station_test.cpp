@@ -86,10 +86,10 @@ TEST(Station, EnrolsAndProcessesOnePersonWithinTheAccuracyTargets) {
         storage::CatalogueOptions o;
         o.read_only = true;
         const storage::Catalogue catalogue(data, o);
-        const auto subject = catalogue.resolve_subject(summary["subject"].get<std::string>());
-        EXPECT_EQ(catalogue.displacements(subject.id).size(), 7u);
-        for (const auto& m : catalogue.displacements(subject.id)) EXPECT_EQ(m.D.rows(), 9648);
-        EXPECT_TRUE(catalogue.check().ok());
+        const auto subject = catalogue.registry().resolve_subject(summary["subject"].get<std::string>());
+        EXPECT_EQ(catalogue.records().displacements(subject.id).size(), 7u);
+        for (const auto& m : catalogue.records().displacements(subject.id)) EXPECT_EQ(m.D.rows(), 9648);
+        EXPECT_TRUE(catalogue.maintenance().check().ok());
     }
 
     r = run_cli(dir.path, "eval --json " + data);
@@ -146,8 +146,8 @@ TEST(Station, ResumesAfterSigkillWithoutLosingOrRepeatingCaptures) {
             storage::CatalogueOptions o;
             o.read_only = true;
             const storage::Catalogue catalogue(data, o);
-            for (const auto& s : catalogue.subjects())
-                for (const auto& c : catalogue.subject_captures(s.id))
+            for (const auto& s : catalogue.registry().subjects())
+                for (const auto& c : catalogue.records().subject_captures(s.id))
                     if (c.verdict == storage::CaptureVerdict::kAccepted) before[c.id.value] = c.pose;
         }
         const CliRun r = run_cli(dir.path, "enrol --sim --resume --no-process --json --data " + data);
@@ -161,16 +161,16 @@ TEST(Station, ResumesAfterSigkillWithoutLosingOrRepeatingCaptures) {
         storage::CatalogueOptions o;
         o.read_only = true;
         const storage::Catalogue catalogue(data, o);
-        ASSERT_EQ(catalogue.subjects().size(), 1u);
+        ASSERT_EQ(catalogue.registry().subjects().size(), 1u);
         std::map<std::string, int> accepted;
-        for (const auto& c : catalogue.subject_captures(catalogue.subjects()[0].id))
+        for (const auto& c : catalogue.records().subject_captures(catalogue.registry().subjects()[0].id))
             if (c.verdict == storage::CaptureVerdict::kAccepted) ++accepted[c.pose];
         EXPECT_EQ(accepted.size(), 8u);
         for (const auto& [pose, n] : accepted) EXPECT_EQ(n, 1) << pose << " accepted more than once";
         for (const auto& [id, pose] : before)
-            EXPECT_EQ(catalogue.capture(storage::CaptureId(id)).verdict, storage::CaptureVerdict::kAccepted) << pose << " was lost";
-        EXPECT_EQ(catalogue.jobs().size(), 1u);
-        EXPECT_TRUE(catalogue.check().ok());
+            EXPECT_EQ(catalogue.records().capture(storage::CaptureId(id)).verdict, storage::CaptureVerdict::kAccepted) << pose << " was lost";
+        EXPECT_EQ(catalogue.job_queue().jobs().size(), 1u);
+        EXPECT_TRUE(catalogue.maintenance().check().ok());
     }
 }
 
@@ -188,9 +188,9 @@ TEST(Station, ResumeRetakesPosesTheCatalogueLostAndRefusesASecondRunner) {
         storage::CatalogueOptions o;
         o.read_only = true;
         const storage::Catalogue catalogue(data, o);
-        subject = catalogue.subjects().at(0).id.value;
-        session = catalogue.sessions(catalogue.subjects()[0].id).at(0).id.value;
-        for (const auto& c : catalogue.subject_captures(catalogue.subjects()[0].id))
+        subject = catalogue.registry().subjects().at(0).id.value;
+        session = catalogue.records().sessions(catalogue.registry().subjects()[0].id).at(0).id.value;
+        for (const auto& c : catalogue.records().subject_captures(catalogue.registry().subjects()[0].id))
             if (c.verdict == storage::CaptureVerdict::kAccepted) ids[c.pose] = c.id.value;
     }
     ASSERT_EQ(ids.size(), 3u);
@@ -234,7 +234,7 @@ TEST(Station, ResumeRetakesPosesTheCatalogueLostAndRefusesASecondRunner) {
     o.read_only = true;
     const storage::Catalogue catalogue(data, o);
     std::map<std::string, std::int64_t> now;
-    for (const auto& c : catalogue.subject_captures(storage::SubjectId(subject)))
+    for (const auto& c : catalogue.records().subject_captures(storage::SubjectId(subject)))
         if (c.verdict == storage::CaptureVerdict::kAccepted) now[c.pose] = c.id.value;
     ASSERT_EQ(now.size(), 3u);
     EXPECT_EQ(now["neutral"], ids["neutral"]);

@@ -32,10 +32,10 @@ TEST(CatalogueCli, InitInfoSubjectsShowCheckBackupEraseRoundTrip) {
     SubjectId id;
     {
         Catalogue cat(dir / "data");
-        id = cat.add_subject({"S-CLI00001", std::string("Cli Person")});
-        const SessionId s = cat.open_session({id, "st", "op", SessionMode::kOperator, {}});
-        const CaptureId c = cat.add_capture(synthetic_capture(s, "neutral", 1, 1));
-        cat.put_displacements({id, "neutral", c, Provenance::kOwn, "", random_displacements(1, 100)});
+        id = cat.registry().add_subject({"S-CLI00001", std::string("Cli Person")});
+        const SessionId s = cat.records().open_session({id, "st", "op", SessionMode::kOperator, {}});
+        const CaptureId c = cat.records().add_capture(synthetic_capture(s, "neutral", 1, 1));
+        cat.records().put_displacements({id, "neutral", c, Provenance::kOwn, "", random_displacements(1, 100)});
     }
     r = run_cli(dir, "catalogue info --json" + data);
     ASSERT_EQ(r.status, 0) << r.err;
@@ -111,9 +111,9 @@ TEST(CatalogueCli, CheckOfADamagedCatalogueExitsCorruptWithOneJsonObject) {
     const std::string data = " --data " + (dir / "data").string();
     {
         Catalogue cat(dir / "data", create_options());
-        const SessionId s = cat.open_session({cat.add_subject({}), "st", "op", SessionMode::kOperator, {}});
-        const CaptureId c = cat.add_capture(synthetic_capture(s, "neutral", 1, 1));
-        std::filesystem::remove(cat.files().path_of(cat.capture(c).files[0].sha256));
+        const SessionId s = cat.records().open_session({cat.registry().add_subject({}), "st", "op", SessionMode::kOperator, {}});
+        const CaptureId c = cat.records().add_capture(synthetic_capture(s, "neutral", 1, 1));
+        std::filesystem::remove(cat.files().path_of(cat.records().capture(c).files[0].sha256));
     }
     CliRun r = run_cli(dir, "catalogue check --json" + data);
     EXPECT_EQ(r.status, 4);
@@ -130,8 +130,8 @@ TEST(CatalogueCli, AnEmptiedCatalogueIsNeverTakenForANewOneByCheckGcOrInit) {
     const std::string data = " --data " + (dir / "data").string();
     {
         Catalogue cat(dir / "data", create_options());
-        const SessionId s = cat.open_session({cat.add_subject({}), "st", "op", SessionMode::kOperator, {}});
-        for (int k = 0; k < 3; ++k) cat.add_capture(synthetic_capture(s, "pose" + std::to_string(k), 1, 40 + k));
+        const SessionId s = cat.records().open_session({cat.registry().add_subject({}), "st", "op", SessionMode::kOperator, {}});
+        for (int k = 0; k < 3; ++k) cat.records().add_capture(synthetic_capture(s, "pose" + std::to_string(k), 1, 40 + k));
     }
     // truncate -s 0 catalogue.db: once migrated by check into an empty catalogue, all scans then removed by gc.
     std::filesystem::resize_file(dir / "data" / "catalogue.db", 0);
@@ -155,8 +155,8 @@ TEST(CatalogueCli, GcRefusesWhileAnEnrolmentStateFileNamesACaptureTheCatalogueLa
     CaptureId kept;
     {
         Catalogue cat(dir / "data", create_options());
-        const SessionId s = cat.open_session({cat.add_subject({}), "st", "op", SessionMode::kOperator, {}});
-        kept = cat.add_capture(synthetic_capture(s, "neutral", 1, 50));
+        const SessionId s = cat.records().open_session({cat.registry().add_subject({}), "st", "op", SessionMode::kOperator, {}});
+        kept = cat.records().add_capture(synthetic_capture(s, "neutral", 1, 50));
         cat.files().put(random_bytes(51, 500));  // the lost joy capture's file, now an "orphan"
     }
     const nlohmann::json state{{"format", "facestation-station-state"}, {"version", 1}, {"subject", 1}, {"session", 1}, {"last_capture", kept.value + 1},
@@ -184,7 +184,7 @@ TEST(CatalogueCli, AFailedJobCarriesItsCodeAndIsRetriedUpToThreeAttempts) {
     const std::string data = " --data " + (dir / "data").string();
     {
         Catalogue cat(dir / "data", create_options());
-        cat.enqueue_job("process_subject", cat.add_subject({}), std::nullopt);  // no captures: nothing to process
+        cat.job_queue().enqueue_job("process_subject", cat.registry().add_subject({}), std::nullopt);  // no captures: nothing to process
     }
     for (int attempt = 1; attempt <= 3; ++attempt) {
         const CliRun r = run_cli(dir, "process" + data);

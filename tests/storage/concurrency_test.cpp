@@ -17,7 +17,7 @@ TEST(CatalogueConcurrency, OneWriterAndTwoReadersNeverSeeBusy) {
     SubjectId subject;
     {
         Catalogue cat(dir.path(), create_options());
-        subject = cat.add_subject({"S-CONCUR01", {}});
+        subject = cat.registry().add_subject({"S-CONCUR01", {}});
     }
     std::atomic<bool> stop{false};
     std::atomic<int> writes{0}, reads{0};
@@ -31,12 +31,12 @@ TEST(CatalogueConcurrency, OneWriterAndTwoReadersNeverSeeBusy) {
     std::thread writer([&] {
         try {
             Catalogue cat(dir.path());
-            const SessionId session = cat.open_session({subject, "st", "op", SessionMode::kOperator, {}});
+            const SessionId session = cat.records().open_session({subject, "st", "op", SessionMode::kOperator, {}});
             for (int i = 0; !stop; ++i) {
                 const std::string pose = "p" + std::to_string(i);
                 cat.write_batch([&] {
-                    const CaptureId c = cat.add_capture(synthetic_capture(session, pose, 1, i, 2000));
-                    cat.put_displacements({subject, pose, c, Provenance::kOwn, "", random_displacements(i, 1000)});
+                    const CaptureId c = cat.records().add_capture(synthetic_capture(session, pose, 1, i, 2000));
+                    cat.records().put_displacements({subject, pose, c, Provenance::kOwn, "", random_displacements(i, 1000)});
                 });
                 ++writes;
             }
@@ -50,15 +50,15 @@ TEST(CatalogueConcurrency, OneWriterAndTwoReadersNeverSeeBusy) {
             while (!stop) {
                 if (processing) {
                     // Every matrix read must belong to a capture that is there, whole.
-                    for (const auto& d : cat.displacements(subject)) {
+                    for (const auto& d : cat.records().displacements(subject)) {
                         if (d.D.rows() != 1000) throw std::runtime_error("partial matrix");
-                        if (!d.capture || cat.capture(*d.capture).pose != d.pose)
+                        if (!d.capture || cat.records().capture(*d.capture).pose != d.pose)
                             throw std::runtime_error("matrix without its capture");
                     }
                 } else {
-                    cat.subjects();
+                    cat.registry().subjects();
                     cat.info();
-                    cat.subject_captures(subject);
+                    cat.records().subject_captures(subject);
                 }
                 ++reads;
             }
@@ -79,8 +79,8 @@ TEST(CatalogueConcurrency, OneWriterAndTwoReadersNeverSeeBusy) {
     EXPECT_GT(writes.load(), 10);
     EXPECT_GT(reads.load(), 10);
     Catalogue cat(dir.path());
-    EXPECT_TRUE(cat.check().ok());
-    EXPECT_EQ(static_cast<int>(cat.displacements(subject).size()), writes.load());
+    EXPECT_TRUE(cat.maintenance().check().ok());
+    EXPECT_EQ(static_cast<int>(cat.records().displacements(subject).size()), writes.load());
 }
 
 }  // namespace

@@ -29,20 +29,20 @@ struct Ack {
 [[noreturn]] void child_writer(const std::filesystem::path& dir, SubjectId subject, std::int64_t first_seed, int fd) {
     try {
         Catalogue cat(dir);
-        const SessionId session = cat.open_session({subject, "station-crash", "op", SessionMode::kKiosk, {}});
+        const SessionId session = cat.records().open_session({subject, "station-crash", "op", SessionMode::kKiosk, {}});
         for (std::int64_t seed = first_seed;; ++seed) {
             CaptureId id;
             const std::string pose = "pose-" + std::to_string(seed);
             cat.write_batch([&] {
-                id = cat.add_capture(synthetic_capture(session, pose, 1, static_cast<std::uint64_t>(seed), kRawBytes));
-                cat.add_landmarks({{},
+                id = cat.records().add_capture(synthetic_capture(session, pose, 1, static_cast<std::uint64_t>(seed), kRawBytes));
+                cat.records().add_landmarks({{},
                                    id,
                                    LandmarkSource::kSimulated,
                                    "sim",
                                    0,
                                    landmark_names(),
                                    random_landmarks(static_cast<std::uint64_t>(seed))});
-                cat.put_displacements({subject, pose, id, Provenance::kOwn, "",
+                cat.records().put_displacements({subject, pose, id, Provenance::kOwn, "",
                                        random_displacements(static_cast<std::uint64_t>(seed), kMatrixRows)});
             });
             // Acknowledged: the batch returned, so it is on disk (synchronous=FULL).
@@ -60,7 +60,7 @@ TEST(CatalogueCrashSafety, AcknowledgedCapturesSurviveSigkillAtRandomMoments) {
     SubjectId subject;
     {
         Catalogue cat(dir.path(), create_options());
-        subject = cat.add_subject({"S-CRASH001", {}});
+        subject = cat.registry().add_subject({"S-CRASH001", {}});
     }
     std::mt19937 rng(20261213);
     std::uniform_int_distribution<int> delay_ms(5, 200);
@@ -89,18 +89,18 @@ TEST(CatalogueCrashSafety, AcknowledgedCapturesSurviveSigkillAtRandomMoments) {
         ::close(fds[0]);
 
         Catalogue cat(dir.path());
-        const CheckReport report = cat.check();
+        const CheckReport report = cat.maintenance().check();
         ASSERT_TRUE(report.ok()) << "trial " << trial << ": " << report.errors.front();
-        const auto matrices = cat.displacements(subject);
+        const auto matrices = cat.records().displacements(subject);
         std::map<std::string, const StoredDisplacements*> by_pose;
         for (const auto& d : matrices) by_pose[d.pose] = &d;
         for (const Ack& a : acked) {
             const std::string pose = "pose-" + std::to_string(a.seed);
-            const Capture c = cat.capture(CaptureId(a.capture));
+            const Capture c = cat.records().capture(CaptureId(a.capture));
             ASSERT_EQ(c.pose, pose) << "trial " << trial;
             ASSERT_EQ(c.files.size(), 1u);
-            ASSERT_EQ(cat.read_raw_file(c.files[0]), random_bytes(static_cast<std::uint64_t>(a.seed), kRawBytes));
-            const auto sets = cat.landmarks(c.id);
+            ASSERT_EQ(cat.records().read_raw_file(c.files[0]), random_bytes(static_cast<std::uint64_t>(a.seed), kRawBytes));
+            const auto sets = cat.records().landmarks(c.id);
             ASSERT_EQ(sets.size(), 1u);
             ASSERT_TRUE(sets[0].positions == random_landmarks(static_cast<std::uint64_t>(a.seed)));
             ASSERT_TRUE(by_pose.count(pose)) << "acknowledged matrix " << pose << " lost in trial " << trial;

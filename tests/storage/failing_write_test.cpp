@@ -17,9 +17,9 @@ using namespace testing;
 void expect_intact(const Catalogue& cat, const std::vector<std::pair<CaptureId, std::uint64_t>>& acked,
                    std::size_t raw_bytes) {
     for (const auto& [id, seed] : acked) {
-        const Capture c = cat.capture(id);
+        const Capture c = cat.records().capture(id);
         ASSERT_EQ(c.files.size(), 1u);
-        EXPECT_EQ(cat.read_raw_file(c.files[0]), random_bytes(seed, raw_bytes));
+        EXPECT_EQ(cat.records().read_raw_file(c.files[0]), random_bytes(seed, raw_bytes));
     }
 }
 
@@ -31,15 +31,15 @@ TEST(CatalogueFailingWrite, InjectedFileErrorGivesAClearErrorAndLosesNothing) {
         return step == FileStoreStep::kSync ? fail_with.load() : 0;
     };
     Catalogue cat(dir.path(), options);
-    const SessionId session = cat.open_session({cat.add_subject({}), "st", "op", SessionMode::kOperator, {}});
+    const SessionId session = cat.records().open_session({cat.registry().add_subject({}), "st", "op", SessionMode::kOperator, {}});
     std::vector<std::pair<CaptureId, std::uint64_t>> acked;
     for (std::uint64_t i = 0; i < 5; ++i)
-        acked.emplace_back(cat.add_capture(synthetic_capture(session, "p" + std::to_string(i), 1, i)), i);
+        acked.emplace_back(cat.records().add_capture(synthetic_capture(session, "p" + std::to_string(i), 1, i)), i);
 
     for (int err : {EIO, ENOSPC}) {
         fail_with = err;
         try {
-            cat.add_capture(synthetic_capture(session, "failing", 1, 100));
+            cat.records().add_capture(synthetic_capture(session, "failing", 1, 100));
             FAIL() << "capture acknowledged despite the failed fsync";
         } catch (const Error& e) {
             EXPECT_EQ(e.code(), ErrorCode::kIo) << e.what();
@@ -50,14 +50,14 @@ TEST(CatalogueFailingWrite, InjectedFileErrorGivesAClearErrorAndLosesNothing) {
             }
         }
     }
-    EXPECT_EQ(cat.captures(session).size(), 5u);  // the failed capture's row was rolled back
+    EXPECT_EQ(cat.records().captures(session).size(), 5u);  // the failed capture's row was rolled back
     expect_intact(cat, acked, 4096);
-    const auto report = cat.check();
+    const auto report = cat.maintenance().check();
     EXPECT_TRUE(report.ok());
     EXPECT_TRUE(report.orphan_files.empty());
     EXPECT_TRUE(report.stray_files.empty());
     fail_with = 0;
-    EXPECT_NO_THROW(cat.add_capture(synthetic_capture(session, "failing", 1, 100)));  // the retry works
+    EXPECT_NO_THROW(cat.records().add_capture(synthetic_capture(session, "failing", 1, 100)));  // the retry works
 }
 
 // SQLite's own writes failing (fault-injecting VFS): on the WAL while a capture commits.
@@ -76,12 +76,12 @@ TEST_P(CatalogueDatabaseFault, FailedCommitGivesAClearErrorAndLosesNothing) {
     SessionId session;
     {
         Catalogue cat(dir.path(), options);
-        session = cat.open_session({cat.add_subject({}), "st", "op", SessionMode::kOperator, {}});
+        session = cat.records().open_session({cat.registry().add_subject({}), "st", "op", SessionMode::kOperator, {}});
         for (std::uint64_t i = 0; i < 5; ++i)
-            acked.emplace_back(cat.add_capture(synthetic_capture(session, "p" + std::to_string(i), 1, i)), i);
+            acked.emplace_back(cat.records().add_capture(synthetic_capture(session, "p" + std::to_string(i), 1, i)), i);
         armed = true;
         try {
-            cat.add_capture(synthetic_capture(session, "failing", 1, 100));
+            cat.records().add_capture(synthetic_capture(session, "failing", 1, 100));
             FAIL() << "capture acknowledged despite the failed database write";
         } catch (const Error& e) {
             EXPECT_EQ(e.code(), ErrorCode::kIo) << e.what();
@@ -93,11 +93,11 @@ TEST_P(CatalogueDatabaseFault, FailedCommitGivesAClearErrorAndLosesNothing) {
         armed = false;
         expect_intact(cat, acked, 4096);  // the same handle goes on reading
         // ... and writing, once the disk is back
-        acked.emplace_back(cat.add_capture(synthetic_capture(session, "after", 1, 200)), 200);
+        acked.emplace_back(cat.records().add_capture(synthetic_capture(session, "after", 1, 200)), 200);
     }
     Catalogue cat(dir.path());
     expect_intact(cat, acked, 4096);
-    const auto report = cat.check();
+    const auto report = cat.maintenance().check();
     EXPECT_TRUE(report.ok()) << (report.errors.empty() ? "" : report.errors.front());
 }
 
@@ -144,16 +144,16 @@ TEST(CatalogueFailingWrite, FullFilesystemGivesDiskFullAndKeepsAcknowledgedCaptu
     SubjectId subject;
     {
         Catalogue cat(mnt / "data", create_options());
-        subject = cat.add_subject({"S-FULL0001", {}});
-        const SessionId session = cat.open_session({subject, "st", "op", SessionMode::kOperator, {}});
+        subject = cat.registry().add_subject({"S-FULL0001", {}});
+        const SessionId session = cat.records().open_session({subject, "st", "op", SessionMode::kOperator, {}});
         bool full = false;
         for (std::uint64_t i = 0; i < 1000 && !full; ++i) {
             try {
                 const std::string pose = "p" + std::to_string(i);
                 CaptureId id;
                 cat.write_batch([&] {
-                    id = cat.add_capture(synthetic_capture(session, pose, 1, i, kRaw));
-                    cat.put_displacements({subject, pose, id, Provenance::kOwn, "", random_displacements(i, 2000)});
+                    id = cat.records().add_capture(synthetic_capture(session, pose, 1, i, kRaw));
+                    cat.records().put_displacements({subject, pose, id, Provenance::kOwn, "", random_displacements(i, 2000)});
                 });
                 acked.emplace_back(id, i);
             } catch (const Error& e) {
@@ -167,13 +167,13 @@ TEST(CatalogueFailingWrite, FullFilesystemGivesDiskFullAndKeepsAcknowledgedCaptu
         ASSERT_GT(acked.size(), 3u);
         RecordProperty("acknowledged_before_full", static_cast<int>(acked.size()));
         // Still full: a further write fails the same way, and reads go on.
-        EXPECT_ERROR_CODE(cat.add_capture(synthetic_capture(session, "again", 1, 9999, kRaw)), ErrorCode::kIo);
+        EXPECT_ERROR_CODE(cat.records().add_capture(synthetic_capture(session, "again", 1, 9999, kRaw)), ErrorCode::kIo);
         expect_intact(cat, acked, kRaw);
     }
     Catalogue cat(mnt / "data");
     expect_intact(cat, acked, kRaw);
-    EXPECT_EQ(cat.displacements(subject).size(), acked.size());
-    const auto report = cat.check();
+    EXPECT_EQ(cat.records().displacements(subject).size(), acked.size());
+    const auto report = cat.maintenance().check();
     EXPECT_TRUE(report.ok()) << (report.errors.empty() ? "" : report.errors.front());
 }
 

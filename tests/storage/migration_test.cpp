@@ -70,30 +70,30 @@ TEST(CatalogueMigration, UpgradesAVersion1CatalogueWithData) {
         insert_v1_subject(dir.path());
         s = SubjectId(1);
         const SessionId session(1);
-        c = old.add_capture(synthetic_capture(session, "neutral", 1, 11));
-        old.add_landmarks({{}, c, LandmarkSource::kSimulated, "sim", 0, landmark_names(), random_landmarks(3)});
-        old.put_mesh(c, 4, grid_mesh(4));
+        c = old.records().add_capture(synthetic_capture(session, "neutral", 1, 11));
+        old.records().add_landmarks({{}, c, LandmarkSource::kSimulated, "sim", 0, landmark_names(), random_landmarks(3)});
+        old.records().put_mesh(c, 4, grid_mesh(4));
     }
     insert_v1_displacements(dir.path(), s, c, random_displacements(12));
 
     Catalogue cat(dir.path());
     EXPECT_EQ(cat.schema_version(), kSchemaVersion);
-    EXPECT_EQ(*cat.subject(s).display_name, "Old Timer");
-    EXPECT_EQ(cat.subject(s).kind, SubjectKind::kScanned);  // every subject before version 3 was scanned
-    EXPECT_EQ(cat.subject(s).provenance_json, "{}");
-    EXPECT_EQ(cat.consents(s).size(), 1u);
-    EXPECT_EQ(cat.captures(cat.sessions(s)[0].id)[0].files.size(), 1u);
-    EXPECT_TRUE(cat.landmarks(c)[0].positions == random_landmarks(3));
-    EXPECT_TRUE(cat.mesh(c, 4)->V == grid_mesh(4).V);
-    const auto d = cat.displacements(s);
+    EXPECT_EQ(*cat.registry().subject(s).display_name, "Old Timer");
+    EXPECT_EQ(cat.registry().subject(s).kind, SubjectKind::kScanned);  // every subject before version 3 was scanned
+    EXPECT_EQ(cat.registry().subject(s).provenance_json, "{}");
+    EXPECT_EQ(cat.registry().consents(s).size(), 1u);
+    EXPECT_EQ(cat.records().captures(cat.records().sessions(s)[0].id)[0].files.size(), 1u);
+    EXPECT_TRUE(cat.records().landmarks(c)[0].positions == random_landmarks(3));
+    EXPECT_TRUE(cat.records().mesh(c, 4)->V == grid_mesh(4).V);
+    const auto d = cat.records().displacements(s);
     ASSERT_EQ(d.size(), 1u);
     EXPECT_EQ(d[0].provenance, Provenance::kOwn);  // version-1 matrices were all computed from own captures
     EXPECT_TRUE(d[0].D == random_displacements(12));
-    EXPECT_EQ(cat.audit_log().back().action, "schema.migrate");
+    EXPECT_EQ(cat.audit().audit_log().back().action, "schema.migrate");
     // and the new tables work
-    cat.enqueue_job("correspond", s, c);
-    EXPECT_EQ(cat.jobs().size(), 1u);
-    const auto report = cat.check();
+    cat.job_queue().enqueue_job("correspond", s, c);
+    EXPECT_EQ(cat.job_queue().jobs().size(), 1u);
+    const auto report = cat.maintenance().check();
     EXPECT_TRUE(report.ok()) << (report.errors.empty() ? "" : report.errors[0]);
 }
 
@@ -109,24 +109,24 @@ TEST(CatalogueMigration, UpgradesAVersion3CatalogueToLandmarkFits) {
         v3.schema_version = 3;
         Catalogue old(dir.path(), v3);
         ASSERT_EQ(old.schema_version(), 3);
-        const SubjectId s = old.add_subject({});
-        const SessionId session = old.open_session({s, "station-1", "op", SessionMode::kOperator, std::nullopt});
-        c = old.add_capture(synthetic_capture(session, "neutral", 1, 21));
-        old.add_landmarks({{}, c, LandmarkSource::kManual, "op-anna", 0, landmark_names(), random_landmarks(5)});
-        model = old.add_model(NewModel(ModelKind::kPca, "lm", "blob", {s}, "landmarks", 1));
+        const SubjectId s = old.registry().add_subject({});
+        const SessionId session = old.records().open_session({s, "station-1", "op", SessionMode::kOperator, std::nullopt});
+        c = old.records().add_capture(synthetic_capture(session, "neutral", 1, 21));
+        old.records().add_landmarks({{}, c, LandmarkSource::kManual, "op-anna", 0, landmark_names(), random_landmarks(5)});
+        model = old.records().add_model(NewModel(ModelKind::kPca, "lm", "blob", {s}, "landmarks", 1));
         LandmarkSet fit{{}, c, LandmarkSource::kAuto, "auto", 0, landmark_names(), random_landmarks(6)};
         fit.model = model;
         try {
-            old.add_landmarks(fit);
+            old.records().add_landmarks(fit);
             FAIL() << "a version-3 catalogue stored a model id";
         } catch (const Error& e) {
             EXPECT_EQ(e.code(), ErrorCode::kInvalidArgument) << e.what();
         }
-        EXPECT_TRUE(old.captures_needing_landmark_review().empty());
+        EXPECT_TRUE(old.records().captures_needing_landmark_review().empty());
     }
     Catalogue cat(dir.path());
     EXPECT_EQ(cat.schema_version(), kSchemaVersion);  // through 4 (landmark fits) and on
-    auto sets = cat.landmarks(c);
+    auto sets = cat.records().landmarks(c);
     ASSERT_EQ(sets.size(), 1u);
     EXPECT_EQ(sets[0].source, LandmarkSource::kManual);
     EXPECT_FALSE(sets[0].model.has_value());
@@ -134,7 +134,7 @@ TEST(CatalogueMigration, UpgradesAVersion3CatalogueToLandmarkFits) {
     EXPECT_FALSE(sets[0].overall_confidence.has_value());
     EXPECT_EQ(sets[0].review, LandmarkReview::kNone);
     EXPECT_TRUE(sets[0].positions == random_landmarks(5));
-    EXPECT_TRUE(cat.captures_needing_landmark_review().empty());
+    EXPECT_TRUE(cat.records().captures_needing_landmark_review().empty());
 
     LandmarkSet fit{{}, c, LandmarkSource::kAuto, "landmarks model lm", 0, landmark_names(), random_landmarks(6)};
     fit.model = model;
@@ -142,8 +142,8 @@ TEST(CatalogueMigration, UpgradesAVersion3CatalogueToLandmarkFits) {
     fit.overall_confidence = 0.31;
     fit.review = LandmarkReview::kNeeded;
     fit.review_reasons = "left cheek missing";
-    const LandmarkSetId fit_id = cat.add_landmarks(fit);
-    sets = cat.landmarks(c);
+    const LandmarkSetId fit_id = cat.records().add_landmarks(fit);
+    sets = cat.records().landmarks(c);
     ASSERT_EQ(sets.size(), 2u);
     EXPECT_EQ(sets[1].model, model);
     ASSERT_EQ(sets[1].confidence.size(), 48u);
@@ -152,25 +152,25 @@ TEST(CatalogueMigration, UpgradesAVersion3CatalogueToLandmarkFits) {
     EXPECT_DOUBLE_EQ(*sets[1].overall_confidence, 0.31);
     EXPECT_EQ(sets[1].review, LandmarkReview::kNeeded);
     EXPECT_EQ(sets[1].review_reasons, "left cheek missing");
-    ASSERT_EQ(cat.captures_needing_landmark_review().size(), 1u);
-    EXPECT_EQ(cat.captures_needing_landmark_review()[0], c);
-    cat.set_landmark_review(fit_id, LandmarkReview::kReviewed);
-    EXPECT_EQ(cat.landmarks(c)[1].review, LandmarkReview::kReviewed);
-    EXPECT_TRUE(cat.captures_needing_landmark_review().empty());
+    ASSERT_EQ(cat.records().captures_needing_landmark_review().size(), 1u);
+    EXPECT_EQ(cat.records().captures_needing_landmark_review()[0], c);
+    cat.records().set_landmark_review(fit_id, LandmarkReview::kReviewed);
+    EXPECT_EQ(cat.records().landmarks(c)[1].review, LandmarkReview::kReviewed);
+    EXPECT_TRUE(cat.records().captures_needing_landmark_review().empty());
 
     // Bad fits are refused: an unknown model, a confidence per landmark that is not, one outside [0, 1].
     LandmarkSet bad = fit;
     bad.model = ModelId(model.value + 100);
-    EXPECT_THROW(cat.add_landmarks(bad), Error);
+    EXPECT_THROW(cat.records().add_landmarks(bad), Error);
     bad = fit;
     bad.confidence.pop_back();
-    EXPECT_THROW(cat.add_landmarks(bad), Error);
+    EXPECT_THROW(cat.records().add_landmarks(bad), Error);
     bad = fit;
     bad.confidence[3] = 1.5;
-    EXPECT_THROW(cat.add_landmarks(bad), Error);
-    EXPECT_EQ(cat.landmarks(c).size(), 2u);
-    EXPECT_EQ(cat.audit_log().front().action, "landmarks.review");  // newest first
-    const auto report = cat.check();
+    EXPECT_THROW(cat.records().add_landmarks(bad), Error);
+    EXPECT_EQ(cat.records().landmarks(c).size(), 2u);
+    EXPECT_EQ(cat.audit().audit_log().front().action, "landmarks.review");  // newest first
+    const auto report = cat.maintenance().check();
     EXPECT_TRUE(report.ok()) << (report.errors.empty() ? "" : report.errors[0]);
 }
 
@@ -190,8 +190,8 @@ TEST(CatalogueMigration, RefusesACatalogueFromANewerBuild) {
 TEST(CatalogueMigration, StoredBlobWithUnknownVersionIsRefusedOnLoad) {
     TempDir dir;
     Catalogue cat(dir.path(), create_options());
-    const SubjectId s = cat.add_subject({});
-    cat.put_displacements({s, "neutral", {}, Provenance::kOwn, "", random_displacements(1, 30)});
+    const SubjectId s = cat.registry().add_subject({});
+    cat.records().put_displacements({s, "neutral", {}, Provenance::kOwn, "", random_displacements(1, 30)});
     sqlite3* db = nullptr;
     ASSERT_EQ(sqlite3_open((dir / "catalogue.db").c_str(), &db), SQLITE_OK);
     // version field lives at bytes 4-5 of the blob header
@@ -200,13 +200,13 @@ TEST(CatalogueMigration, StoredBlobWithUnknownVersionIsRefusedOnLoad) {
               SQLITE_OK);
     sqlite3_close(db);
     try {
-        cat.displacements(s);
+        cat.records().displacements(s);
         FAIL() << "blob version 9 accepted";
     } catch (const Error& e) {
         EXPECT_EQ(e.code(), ErrorCode::kUnsupported) << e.what();
         EXPECT_NE(std::string(e.what()).find("version 9"), std::string::npos) << e.what();
     }
-    const auto report = cat.check();
+    const auto report = cat.maintenance().check();
     EXPECT_FALSE(report.ok());
 }
 

@@ -21,19 +21,19 @@ struct Exported {
 };
 
 Exported fill(Catalogue& cat) {
-    const SubjectId s = cat.add_subject({"S-EXPORT01", std::string("Export Person")});
-    const ConsentId consent = cat.record_consent(s, {"capture", "research"}, "op-anna");
-    cat.record_consent(s, {"model_training"}, "op-anna");
-    cat.withdraw_consent(consent, "op-ben");
-    const SessionId session = cat.open_session({s, "station-2", "op-anna", SessionMode::kKiosk, {}});
+    const SubjectId s = cat.registry().add_subject({"S-EXPORT01", std::string("Export Person")});
+    const ConsentId consent = cat.registry().record_consent(s, {"capture", "research"}, "op-anna");
+    cat.registry().record_consent(s, {"model_training"}, "op-anna");
+    cat.registry().withdraw_consent(consent, "op-ben");
+    const SessionId session = cat.records().open_session({s, "station-2", "op-anna", SessionMode::kKiosk, {}});
     NewCapture nc = synthetic_capture(session, "neutral", 1, 21);
     nc.files.push_back({"texture", "png", random_bytes(22, 3000)});
-    const CaptureId c = cat.add_capture(nc);
-    cat.add_capture(synthetic_capture(session, "smile", 2, 23));
-    cat.add_landmarks({{}, c, LandmarkSource::kManual, "op-anna", 0, landmark_names(), random_landmarks(24)});
-    cat.put_mesh(c, 4, grid_mesh(25));
-    cat.put_displacements({s, "neutral", c, Provenance::kOwn, "", random_displacements(26)});
-    cat.set_session_state(session, SessionState::kCompleted);
+    const CaptureId c = cat.records().add_capture(nc);
+    cat.records().add_capture(synthetic_capture(session, "smile", 2, 23));
+    cat.records().add_landmarks({{}, c, LandmarkSource::kManual, "op-anna", 0, landmark_names(), random_landmarks(24)});
+    cat.records().put_mesh(c, 4, grid_mesh(25));
+    cat.records().put_displacements({s, "neutral", c, Provenance::kOwn, "", random_displacements(26)});
+    cat.records().set_session_state(session, SessionState::kCompleted);
     return {s, c};
 }
 
@@ -49,34 +49,34 @@ TEST(CatalogueSubjectArchive, ExportThenImportRestoresTheSubject) {
 
     Catalogue target(dir / "b", create_options());
     const SubjectId s = import_subject(target, dir / "out");
-    const Subject subject = target.subject(s);
+    const Subject subject = target.registry().subject(s);
     EXPECT_EQ(subject.pseudonym, "S-EXPORT01");
     EXPECT_EQ(*subject.display_name, "Export Person");
-    const auto consents = target.consents(s);
+    const auto consents = target.registry().consents(s);
     ASSERT_EQ(consents.size(), 2u);
     EXPECT_TRUE(consents[0].withdrawn_ms);
-    EXPECT_FALSE(target.has_consent(s, "research"));
-    EXPECT_TRUE(target.has_consent(s, "model_training"));
-    const auto sessions = target.sessions(s);
+    EXPECT_FALSE(target.registry().has_consent(s, "research"));
+    EXPECT_TRUE(target.registry().has_consent(s, "model_training"));
+    const auto sessions = target.records().sessions(s);
     ASSERT_EQ(sessions.size(), 1u);
     EXPECT_EQ(sessions[0].mode, SessionMode::kKiosk);
     EXPECT_EQ(sessions[0].state, SessionState::kCompleted);
-    const auto captures = target.captures(sessions[0].id);
+    const auto captures = target.records().captures(sessions[0].id);
     ASSERT_EQ(captures.size(), 2u);
-    const Capture original = source.capture(e.capture);
+    const Capture original = source.records().capture(e.capture);
     EXPECT_EQ(captures[0].captured_ms, original.captured_ms);
     EXPECT_EQ(captures[0].device_serials, original.device_serials);
     ASSERT_EQ(captures[0].files.size(), 2u);
     for (std::size_t i = 0; i < 2; ++i) EXPECT_EQ(captures[0].files[i].sha256, original.files[i].sha256);
-    EXPECT_TRUE(target.landmarks(captures[0].id)[0].positions == random_landmarks(24));
-    const Mesh m = *target.mesh(captures[0].id, 4);
+    EXPECT_TRUE(target.records().landmarks(captures[0].id)[0].positions == random_landmarks(24));
+    const Mesh m = *target.records().mesh(captures[0].id, 4);
     EXPECT_LT((m.V - grid_mesh(25).V).cwiseAbs().maxCoeff(), 1e-4);  // PLY carries float32
     EXPECT_TRUE(m.F == grid_mesh(25).F);
-    const auto d = target.displacements(s);
+    const auto d = target.records().displacements(s);
     ASSERT_EQ(d.size(), 1u);
     EXPECT_TRUE(d[0].D == random_displacements(26));
     EXPECT_EQ(*d[0].capture, captures[0].id);
-    EXPECT_TRUE(target.check().ok());
+    EXPECT_TRUE(target.maintenance().check().ok());
 
     EXPECT_ERROR_CODE(import_subject(target, dir / "out"), ErrorCode::kInvalidArgument);
 }
@@ -88,19 +88,19 @@ TEST(CatalogueSubjectArchive, AnAutomaticFitKeepsItsConfidencesAndReviewState) {
     Catalogue source(dir / "a", create_options());
     const auto e = fill(source);
     LandmarkSet fit{{}, e.capture, LandmarkSource::kAuto, "landmarks model", 0, landmark_names(), random_landmarks(27)};
-    fit.model = source.add_model(NewModel(ModelKind::kPca, "lm", "blob", {e.subject}, "landmarks", 1));
+    fit.model = source.records().add_model(NewModel(ModelKind::kPca, "lm", "blob", {e.subject}, "landmarks", 1));
     for (int i = 0; i < 48; ++i) fit.confidence.push_back((i % 7) / 6.0);
     fit.overall_confidence = 0.42;
     fit.review = LandmarkReview::kNeeded;
     fit.review_reasons = "head turned 31 deg";
-    source.add_landmarks(fit);
+    source.records().add_landmarks(fit);
     export_subject(source, e.subject, dir / "out");
     Catalogue target(dir / "b", create_options());
     const SubjectId s = import_subject(target, dir / "out");
-    const auto captures = target.subject_captures(s);
+    const auto captures = target.records().subject_captures(s);
     std::vector<LandmarkSet> sets;
     for (const auto& c : captures)
-        if (c.pose == "neutral") sets = target.landmarks(c.id);
+        if (c.pose == "neutral") sets = target.records().landmarks(c.id);
     ASSERT_EQ(sets.size(), 2u);
     EXPECT_EQ(sets[0].review, LandmarkReview::kNone);
     EXPECT_TRUE(sets[0].confidence.empty());
@@ -111,7 +111,7 @@ TEST(CatalogueSubjectArchive, AnAutomaticFitKeepsItsConfidencesAndReviewState) {
     EXPECT_DOUBLE_EQ(*sets[1].overall_confidence, 0.42);
     EXPECT_EQ(sets[1].review, LandmarkReview::kNeeded);
     EXPECT_EQ(sets[1].review_reasons, "head turned 31 deg");
-    EXPECT_EQ(target.captures_needing_landmark_review().size(), 1u);
+    EXPECT_EQ(target.records().captures_needing_landmark_review().size(), 1u);
 }
 
 TEST(CatalogueSubjectArchive, ImportRefusesATamperedFileAndWritesNothing) {
@@ -125,7 +125,7 @@ TEST(CatalogueSubjectArchive, ImportRefusesATamperedFileAndWritesNothing) {
     }
     Catalogue target(dir / "b", create_options());
     EXPECT_ERROR_CODE(import_subject(target, dir / "out"), ErrorCode::kCorrupt);
-    EXPECT_TRUE(target.subjects().empty());
+    EXPECT_TRUE(target.registry().subjects().empty());
     EXPECT_TRUE(target.files().list().empty());
 }
 
@@ -151,7 +151,7 @@ TEST(CatalogueSubjectArchive, ImportOfAHostileMeshIsOneErrorAndLeavesNoOrphanFil
     std::ofstream(dir / "out" / "manifest.json", std::ios::trunc) << manifest.dump();
     Catalogue target(dir / "b", create_options());
     EXPECT_ERROR_CODE(import_subject(target, dir / "out"), ErrorCode::kInvalidArgument);
-    EXPECT_TRUE(target.subjects().empty());
+    EXPECT_TRUE(target.registry().subjects().empty());
     EXPECT_TRUE(target.files().list().empty());
 }
 
@@ -165,7 +165,7 @@ TEST(CatalogueSubjectArchive, ImportRefusesANewerExportFormat) {
     std::ofstream(dir / "out" / "manifest.json") << manifest.dump();
     Catalogue target(dir / "b", create_options());
     EXPECT_ERROR_CODE(import_subject(target, dir / "out"), ErrorCode::kUnsupported);
-    EXPECT_TRUE(target.subjects().empty());
+    EXPECT_TRUE(target.registry().subjects().empty());
 }
 
 TEST(CatalogueSubjectArchive, ExportRefusesANonEmptyFolder) {
@@ -206,7 +206,7 @@ TEST(CatalogueSubjectArchive, ImportChecksSizesBeforeReadingAFile) {
         EXPECT_EQ(err.code(), ErrorCode::kCorrupt);
         EXPECT_NE(std::string(err.what()).find("more than the limit of 1073741824"), std::string::npos) << err.what();
     }
-    EXPECT_TRUE(target.subjects().empty());
+    EXPECT_TRUE(target.registry().subjects().empty());
     EXPECT_TRUE(target.files().list().empty());
 }
 
