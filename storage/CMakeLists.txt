@@ -17,6 +17,7 @@ add_library(facestation_storage
   src/data_dir.cpp
   src/processing_results.cpp
   src/capture_files.cpp
+  src/provenance.cpp
 )
 add_library(facestation::storage ALIAS facestation_storage)
 target_include_directories(facestation_storage PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

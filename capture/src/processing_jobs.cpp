@@ -14,6 +14,7 @@
 #include "facestation/core/image_io.h"
 #include "facestation/core/range_image_io.h"
 #include "facestation/storage/capture_files.h"
+#include "facestation/storage/provenance.h"
 #include "facestation/storage/sha256.h"
 
 namespace facestation::capture {
@@ -90,10 +91,6 @@ SubjectComputation compute_subject_results(const SubjectInputs& inputs, const Ra
         const auto& pose = result.poses[i];
         const storage::CaptureId capture = capture_of[i + 1];
         stored.meshes.push_back({capture, 4, result.scans[i].correspondence.mesh});
-        const Eigen::Matrix4d T = pose.alignment.expression_to_neutral.matrix();
-        nlohmann::json transform = nlohmann::json::array();
-        for (int r = 0; r < 4; ++r)
-            for (int col = 0; col < 4; ++col) transform.push_back(T(r, col));
         const auto& scan = result.scans[i];
         const bool refined = scan.refinement || scan.photometric;
         nlohmann::json refinement{{"method", processing::refine_method_name(refined ? options.refine : processing::RefineMethod::kNone)}};
@@ -128,17 +125,14 @@ SubjectComputation compute_subject_results(const SubjectInputs& inputs, const Ra
                                             {"kept_vertices", r.kept_count}};
         }
         if (refined) refinement["ms"] = scan.times.refinement_ms;
-        const nlohmann::json detail{
-            {"method", refined ? "base mesh + 2 linear + 2 Loop subdivisions with normal projection; " + std::string(processing::refine_method_name(options.refine)) + " refinement; stable-region ICP"
-                                       : "base mesh + 2 linear + 2 Loop subdivisions with normal projection; stable-region ICP"},
+        // The measured record, for people and reports (the typed fields are set below).
+        const nlohmann::json record{
             {"refinement", refinement},
-            {"neutral_capture", capture_of[0].value},
             {"alignment",
              {{"mask", options.alignment.mask == processing::AlignmentMask::kStableRegions ? "stable_regions" : "whole_face"},
               {"landmark_fit_rms_mm", pose.alignment.landmark_fit_rms_mm},
               {"icp_rms_mm", pose.alignment.icp_rms_mm},
-              {"converged", pose.alignment.converged},
-              {"expression_to_neutral", transform}}},
+              {"converged", pose.alignment.converged}}},
             {"quality", quality_json(pose.quality)},
             // The stored matrix is the filled one; its folds and the raw matrix's (processing/README.md).
             {"mesh_quality", nlohmann::json::parse(processing::mesh_quality_json(pose.mesh_quality))},
@@ -150,7 +144,14 @@ SubjectComputation compute_subject_results(const SubjectInputs& inputs, const Ra
         d.pose = pose.pose;
         d.capture = capture;
         d.provenance = storage::Provenance::kOwn;
-        d.provenance_detail = detail.dump();
+        storage::MatrixProvenance provenance;
+        provenance.neutral_capture = capture_of[0];
+        provenance.method = refined ? "base mesh + 2 linear + 2 Loop subdivisions with normal projection; " +
+                                          std::string(processing::refine_method_name(options.refine)) + " refinement; stable-region ICP"
+                                    : "base mesh + 2 linear + 2 Loop subdivisions with normal projection; stable-region ICP";
+        provenance.expression_to_neutral = pose.alignment.expression_to_neutral.matrix();
+        provenance.record_json = record.dump();
+        d.provenance_detail = storage::encode_provenance(provenance);
         d.D = pose.displacement.cast<float>();
         stored.displacements.push_back(std::move(d));
         out.alignments.emplace_back(pose.pose, pose.alignment);

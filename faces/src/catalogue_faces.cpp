@@ -2,13 +2,13 @@
 #include "facestation/faces/catalogue_faces.h"
 
 #include <algorithm>
-#include <nlohmann/json.hpp>
 
 #include "facestation/core/error.h"
 #include "facestation/core/pose.h"
 #include "facestation/processing/scan_mesh.h"
 #include "facestation/processing/texture_coordinates.h"
 #include "facestation/storage/capture_files.h"
+#include "facestation/storage/provenance.h"
 
 namespace facestation::faces {
 
@@ -26,11 +26,11 @@ storage::Catalogue open_catalogue_read_only(const fs::path& dir) {
 namespace {
 
 storage::CaptureId neutral_capture_of(const storage::Subject& subject, const storage::StoredDisplacements& d) {
-    const auto detail = nlohmann::json::parse(d.provenance_detail, nullptr, false);
-    if (detail.is_discarded() || !detail.is_object() || !detail.contains("neutral_capture") || !detail["neutral_capture"].is_number_integer())
+    const auto neutral = storage::decode_provenance(d.provenance_detail).neutral_capture;
+    if (!neutral)
         throw_error(ErrorCode::kCorrupt, "subject " + subject.pseudonym + ": the " + d.pose +
                                              " matrix does not name its neutral capture (provenance_detail); reprocess the subject");
-    return storage::CaptureId(detail["neutral_capture"].get<std::int64_t>());
+    return *neutral;
 }
 
 // The newest accepted neutral capture that has a corresponded mesh: the neutral of a subject enrolled

@@ -8,6 +8,7 @@
 #include "facestation/core/pose.h"
 #include "facestation/faces/catalogue_faces.h"
 #include "facestation/processing/speech.h"
+#include "facestation/storage/provenance.h"
 
 namespace facestation::faces {
 
@@ -62,7 +63,10 @@ StoredVisemeSet build_and_store_viseme_set(storage::Catalogue& catalogue, const 
             d.pose = out.set.basis.names[k];
             d.capture = capture;
             d.provenance = storage::Provenance::kOwn;
-            d.provenance_detail = json{{"neutral_capture", capture.value}, {"artificial", true}}.dump();
+            storage::MatrixProvenance provenance;
+            provenance.neutral_capture = capture;
+            provenance.artificial = true;
+            d.provenance_detail = storage::encode_provenance(provenance);
             d.D = out.set.basis.displacements[k].cast<float>();
             catalogue.put_displacements(d);
         }

@@ -4,13 +4,13 @@
 #include "facestation/fleet/central_fetch.h"
 
 #include <algorithm>
-#include <nlohmann/json.hpp>
 #include <pqxx/pqxx>
 
 #include "central_connection.h"
 #include "facestation/core/error.h"
 #include "facestation/fleet/fleet_sync.h"
 #include "facestation/storage/blob_format.h"
+#include "facestation/storage/provenance.h"
 #include "facestation/storage/sha256.h"
 
 namespace facestation::fleet {
@@ -42,12 +42,11 @@ Provenance provenance_from(const std::string& text) {
 
 // The neutral capture a matrix was computed against (its provenance_detail), as the station's loader reads it.
 std::int64_t neutral_capture_of(const std::string& who, const StoredDisplacements& d) {
-    const auto detail = nlohmann::json::parse(d.provenance_detail, nullptr, false);
-    if (detail.is_discarded() || !detail.is_object() || !detail.contains("neutral_capture") ||
-        !detail["neutral_capture"].is_number_integer())
+    const auto neutral = storage::decode_provenance(d.provenance_detail).neutral_capture;
+    if (!neutral)
         throw_error(ErrorCode::kCorrupt, "subject " + who + ": the " + d.pose +
                                              " matrix at the centre does not name its neutral capture (provenance_detail)");
-    return detail["neutral_capture"].get<std::int64_t>();
+    return neutral->value;
 }
 
 

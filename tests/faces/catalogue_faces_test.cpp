@@ -9,6 +9,7 @@
 #include "facestation/core/image_io.h"
 #include "facestation/faces/catalogue_faces.h"
 #include "facestation/faces/face_edits.h"
+#include "facestation/storage/provenance.h"
 
 namespace facestation::faces {
 namespace {
@@ -43,7 +44,9 @@ Stored store_subject(storage::Catalogue& cat, const std::string& pseudonym, cons
             d.subject = out.subject.id;
             d.pose = poses[k];
             d.capture = out.neutral;
-            d.provenance_detail = nlohmann::json{{"neutral_capture", out.neutral.value}}.dump();
+            storage::MatrixProvenance provenance;
+            provenance.neutral_capture = out.neutral;
+            d.provenance_detail = storage::encode_provenance(provenance);
             d.D = storage::Displacements::Constant(testing::grid_mesh().V.rows(), 3, static_cast<float>(k + 1));
             cat.put_displacements(d);
         }

@@ -13,6 +13,7 @@
 #include "../storage/test_support.h"
 #include "facestation/core/mesh_io.h"
 #include "facestation/storage/catalogue.h"
+#include "facestation/storage/provenance.h"
 #include "fleet_support.h"
 
 namespace facestation::fleet {
@@ -67,7 +68,9 @@ SubjectId add_face(Catalogue& cat, const std::string& station, std::uint64_t see
         d.subject = s;
         d.pose = poses[k];
         d.capture = neutral;
-        d.provenance_detail = nlohmann::json{{"neutral_capture", neutral.value}}.dump();
+        storage::MatrixProvenance provenance;
+        provenance.neutral_capture = neutral;
+        d.provenance_detail = storage::encode_provenance(provenance);
         d.D = testing::random_displacements(seed * 10 + k, 9648) * 0.3f;
         cat.put_displacements(d);
     }

@@ -14,6 +14,7 @@ facestation_test(storage_tests
   erasure_test.cpp
   catalogue_cli_test.cpp
   damage_test.cpp
+  provenance_test.cpp
 )
 # SQLite directly only for what the API must not offer: building a schema-1 fixture row and
 # poking the database's bytes.

@@ -23,6 +23,7 @@
 #include "../source_dir.h"
 #include "facestation/core/mesh_io.h"
 #include "facestation/storage/catalogue.h"
+#include "facestation/storage/provenance.h"
 
 namespace facestation {
 namespace {
@@ -103,8 +104,7 @@ protected:
         for (const auto& d : c.displacements(s.id)) {
             out.M[d.pose] = d.D.cast<double>();
             if (out.neutral.V.rows() == 0) {
-                const auto detail = nlohmann::json::parse(d.provenance_detail);
-                out.neutral = *c.mesh(storage::CaptureId(detail.at("neutral_capture").get<std::int64_t>()), 4);
+                out.neutral = *c.mesh(*storage::decode_provenance(d.provenance_detail).neutral_capture, 4);
             }
         }
         return out;

@@ -24,6 +24,7 @@
 #include "facestation/sim/reconstruction_data.h"
 #include "facestation/sim/simulated_operator.h"
 #include "facestation/storage/catalogue.h"
+#include "facestation/storage/provenance.h"
 
 namespace facestation {
 namespace {
@@ -75,7 +76,9 @@ std::string store_simulated_person(storage::Catalogue& c, const processing::Face
         d.subject = subject;
         d.pose = ps.pose;
         d.capture = id;
-        d.provenance_detail = json{{"neutral_capture", neutral_id.value}}.dump();
+        storage::MatrixProvenance provenance;
+        provenance.neutral_capture = neutral_id;
+        d.provenance_detail = storage::encode_provenance(provenance);
         d.D = rel.displacement.cast<float>();
         c.put_displacements(d);
     }

@@ -19,6 +19,7 @@
 #include "facestation/ui/cli_support.h"
 #include "facestation/faces/catalogue_faces.h"
 #include "facestation/faces/figures.h"
+#include "facestation/storage/provenance.h"
 #include "sim_enrolment.h"
 
 namespace facestation::ui {
@@ -79,8 +80,8 @@ void write_person_files(const storage::Catalogue& catalogue, const storage::Subj
     std::optional<Mesh> neutral;
     for (const auto& m : matrices) {
         if (!neutral) {
-            const auto detail = nlohmann::json::parse(m.provenance_detail);
-            neutral = catalogue.mesh(storage::CaptureId(detail.at("neutral_capture").get<std::int64_t>()), 4);
+            const auto neutral_capture = storage::decode_provenance(m.provenance_detail).neutral_capture;
+            if (neutral_capture) neutral = catalogue.mesh(*neutral_capture, 4);
             if (!neutral) throw_error(ErrorCode::kNotFound, subject.pseudonym + ": no corresponded neutral mesh");
             write_ply(dir / "neutral.ply", *neutral);
         }

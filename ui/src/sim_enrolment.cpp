@@ -12,6 +12,7 @@
 #include "facestation/drivers/frame_source.h"
 #include "facestation/processing/face_model.h"
 #include "facestation/sim/simulated_operator.h"
+#include "facestation/storage/provenance.h"
 
 namespace facestation::ui {
 
@@ -201,8 +202,10 @@ std::vector<sim::SubjectEvalInput> load_eval_inputs(const std::filesystem::path&
         in.subject = subject.pseudonym;
         std::optional<storage::Capture> neutral;
         for (const auto& m : matrices) {
-            const auto detail = nlohmann::json::parse(m.provenance_detail);
-            const auto n = catalogue.capture(storage::CaptureId(detail.at("neutral_capture").get<std::int64_t>()));
+            const storage::MatrixProvenance provenance = storage::decode_provenance(m.provenance_detail);
+            if (!provenance.neutral_capture)
+                throw_error(ErrorCode::kCorrupt, subject.pseudonym + ": the " + m.pose + " matrix does not name its neutral capture");
+            const auto n = catalogue.capture(*provenance.neutral_capture);
             if (!neutral) {
                 neutral = n;
                 in.neutral_truth = truth_of(n);
@@ -216,11 +219,9 @@ std::vector<sim::SubjectEvalInput> load_eval_inputs(const std::filesystem::path&
             p.truth = truth_of(c);
             p.corresponded = mesh_of(c).V;
             p.displacement = m.D.cast<double>();
-            const auto& t = detail.at("alignment").at("expression_to_neutral");
-            Eigen::Matrix4d T;
-            for (int r = 0; r < 4; ++r)
-                for (int col = 0; col < 4; ++col) T(r, col) = t.at(static_cast<std::size_t>(r * 4 + col)).get<double>();
-            p.alignment.matrix() = T;
+            if (!provenance.expression_to_neutral)
+                throw_error(ErrorCode::kCorrupt, subject.pseudonym + ": the " + m.pose + " matrix has no alignment in its provenance");
+            p.alignment.matrix() = *provenance.expression_to_neutral;
             p.landmarks = latest_landmarks(c);
             in.poses.push_back(std::move(p));
         }

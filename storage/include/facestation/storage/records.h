@@ -145,7 +145,7 @@ struct NewDisplacements {
     std::string pose;
     std::optional<CaptureId> capture;  // the capture it was computed from (kOwn)
     Provenance provenance = Provenance::kOwn;
-    std::string provenance_detail;  // which base face, or the model/subject it was transferred from
+    std::string provenance_detail;  // stored form of a MatrixProvenance: encode_provenance/decode_provenance (provenance.h)
     Displacements D;                // #V x 3 float32, mm
 };
 
