@@ -27,6 +27,15 @@ std::string subject_glb(const storage::Catalogue& cat, const storage::Subject& s
     return faces::encode_face_glb(face, faces::default_animation(face));
 }
 
+// The subject of the path, once the operator has typed its pseudonym in the body's "confirm" (what
+// leaves the station or is erased is never one click away).
+storage::Subject confirmed_subject(const storage::Catalogue& cat, const httplib::Request& req, const json& body, const std::string& action) {
+    auto s = cat.subject(storage::SubjectId(id_at(req, 1)));
+    if (body.value("confirm", std::string()) != s.pseudonym)
+        fail(400, "confirmation", "type the subject's pseudonym " + s.pseudonym + " to confirm the " + action);
+    return s;
+}
+
 }  // namespace
 
 void StationServer::Impl::face_routes() {
@@ -48,9 +57,7 @@ void StationServer::Impl::face_routes() {
         require_csrf(req, c);
         const json body = body_json(req);
         auto cat = catalogue(c);
-        const auto s = cat.subject(storage::SubjectId(id_at(req, 1)));
-        if (body.value("confirm", std::string()) != s.pseudonym)
-            fail(400, "confirmation", "type the subject's pseudonym " + s.pseudonym + " to confirm the export");
+        const auto s = confirmed_subject(cat, req, body, "export");
         const auto folder = options.data_dir / "exports" / (s.pseudonym + "-" + std::to_string(storage::now_ms()));
         (void)storage::export_subject(cat, s.id, folder);
         audit(c, "operator.export", "subject", s.id.value);
@@ -64,9 +71,7 @@ void StationServer::Impl::face_routes() {
         require_csrf(req, c);
         const json body = body_json(req);
         auto cat = catalogue(c);
-        const auto s = cat.subject(storage::SubjectId(id_at(req, 1)));
-        if (body.value("confirm", std::string()) != s.pseudonym)
-            fail(400, "confirmation", "type the subject's pseudonym " + s.pseudonym + " to confirm the erasure");
+        const auto s = confirmed_subject(cat, req, body, "erasure");
         if (live.running() && live.subject() == s.id.value) fail(409, "busy", "the subject is being enrolled: abort first");
         (void)cat.erase_subject(s.id);
         {
