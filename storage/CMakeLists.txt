@@ -20,6 +20,7 @@ facestation_library(storage
     src/data_dir.cpp
     src/processing_results.cpp
     src/capture_files.cpp
+    src/provenance.cpp
   PUBLIC facestation::core
   PRIVATE SQLite::SQLite3 OpenSSL::Crypto nlohmann_json::nlohmann_json)
 

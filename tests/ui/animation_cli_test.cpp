@@ -24,6 +24,7 @@
 #include "facestation/core/image_io.h"
 #include "facestation/core/mesh_io.h"
 #include "facestation/storage/catalogue.h"
+#include "facestation/storage/provenance.h"
 
 namespace facestation {
 namespace {
@@ -104,8 +105,7 @@ protected:
         for (const auto& d : c.displacements(s.id)) {
             out.M[d.pose] = d.D.cast<double>();
             if (out.neutral.V.rows() == 0) {
-                const auto detail = nlohmann::json::parse(d.provenance_detail);
-                out.neutral = *c.mesh(storage::CaptureId(detail.at("neutral_capture").get<std::int64_t>()), 4);
+                out.neutral = *c.mesh(*storage::decode_provenance(d.provenance_detail).neutral_capture, 4);
             }
         }
         return out;
