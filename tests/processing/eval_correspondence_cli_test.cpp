@@ -68,7 +68,9 @@ TEST_F(EvalCli, ScoresAReferenceScanAndRejectsWhatTheStationWouldRetake) {
     const auto t = nlohmann::json::parse(tele.out);
     ASSERT_FALSE(t["skipped"].empty()) << tele.out;
     EXPECT_EQ(t["skipped"][0]["pose"], "neutral");
-    EXPECT_NE(t["skipped"][0]["reason"].get<std::string>().find("retake"), std::string::npos) << tele.out;
+    // The station's check ("retake: ...") or landmarks the scan does not hold (off the view).
+    const std::string reason = t["skipped"][0]["reason"].get<std::string>();
+    EXPECT_TRUE(reason.find("retake") != std::string::npos || reason.find("from the scan surface") != std::string::npos) << tele.out;
     EXPECT_FALSE(t.contains("results") && t["results"].contains("none/exact/tele")) << tele.out;
 }
 
