@@ -25,6 +25,7 @@ ReferenceFigures reference_errors(const processing::FaceModel& model, const std:
     const sim::PersonOptions people = sim::plain_expression_options();
     const sim::ScannerOptions so = sim::reference_scanner_options();
     processing::PipelineOptions po;
+    po.correspondence = processing::with_reference_rules(po.correspondence);
     po.correspondence.max_landmark_distance_mm = 15.0;  // true jaw landmarks may lie just off the scan
     ReferenceFigures out;
     for (const std::uint64_t seed : seeds) {

@@ -229,11 +229,13 @@ void run(const EvalCorrArgs& a) {
     // The true jaw and temple landmarks can lie just off the scan (the sides of the face the scanner
     // does not see); they snap from up to 15 mm rather than leaving the scan out.
     po.correspondence.max_landmark_distance_mm = 15.0;
+    if (a.reference) po.correspondence = processing::with_reference_rules(po.correspondence);
     if (a.landmark_snap_mm >= 0.0) po.correspondence.landmark_snap_mm = a.landmark_snap_mm;
     if (a.fallback_radius >= 0.0) po.correspondence.fallback_radius_factor = a.fallback_radius;
     if (a.ray_bound > 0.0) po.correspondence.ray_bound_factor = a.ray_bound;
     if (a.contour == "closest") po.correspondence.contour_along_normal = false;
-    else if (!a.contour.empty() && a.contour != "normal")
+    else if (a.contour == "normal") po.correspondence.contour_along_normal = true;
+    else if (!a.contour.empty())
         throw_error(ErrorCode::kInvalidArgument, "--contour takes normal or closest, not \"" + a.contour + "\"");
     if (!a.stiffness.empty()) {
         po.nonrigid.stiffness.clear();
@@ -515,19 +517,20 @@ void add_eval_correspondence_command(CLI::App& app, int& exit_status) {
                     "on: a scan the station would retake (its quality checks; landmarks off the scan) is rejected, not scored (default); off: score all");
     cmd->add_flag("--reference", a->reference,
                   "the method's reference conditions: --depth-noise 0 --colour-noise 0 --drift 0 --drift-rotation 0 --expressions plain "
-                  "--landmarks exact --methods none (options given explicitly win)");
+                  "--landmarks exact --methods none, and the projection rules measured at the reference (--landmark-snap 0.5 --fallback-radius 0 "
+                  "--contour normal; options given explicitly win)");
     cmd->add_option("--methods", a->methods, "comma-separated: none, nicp, flow, both (default all four)");
     cmd->add_option("--out", a->out, "write the figures as JSON to this file");
     cmd->add_option("--landmark-snap", a->landmark_snap_mm,
                     "correspondence: landmarks within this many mm of the scan go to the closest point, others along the normal or stay "
-                    "(default 0.5; a large value snaps all, the rule before)");
+                    "(default 1000: all snap; --reference 0.5)");
     cmd->add_option("--fallback-radius", a->fallback_radius,
-                    "correspondence: where a projection line misses, the closest point within this many edge lengths (default 0: keep the "
-                    "subdivided position; 1: the rule before)");
+                    "correspondence: where a projection line misses, the closest point within this many edge lengths (default 1; --reference "
+                    "0: keep the subdivided position)");
     cmd->add_option("--ray-bound", a->ray_bound, "correspondence: projection line length, in edge lengths (default 1.5)");
     cmd->add_option("--contour", a->contour,
-                    "correspondence: the outer contour's vertices project along the normal (normal, the default) or to the closest point "
-                    "(closest, the rule before)");
+                    "correspondence: the outer contour's vertices project to the closest point (closest, the default) or along the normal "
+                    "(normal, as --reference)");
     cmd->add_option("--stiffness", a->stiffness, "NICP stiffness schedule, comma-separated, stiff to loose");
     cmd->add_option("--landmark-weight", a->landmark_weight, "NICP landmark weight at the first level");
     cmd->add_option("--gamma", a->gamma, "NICP weight of the translational part");

@@ -37,22 +37,34 @@ struct CorrespondenceOptions {
     // always the subdivided position. A closest point on the hole's rim pulls the vertex sideways, by a
     // different amount in each scan; in the reference conditions (processing/README.md) 1.0 gave
     // 0.925 mm mean, 0 gave 0.855 (nose 1.08 -> 0.77, brows 0.89 -> 0.73).
-    double fallback_radius_factor = 0.0;
+    double fallback_radius_factor = 1.0;
     // The outer contour's vertices project along their normals like the interior's (a miss keeps the
     // subdivided position); the mouth opening's go to the closest point (a line along their one-sided
     // normal passes through the gap between the lips). false: both loops to the closest point, which
     // pulls a contour vertex beyond the scan's edge onto the edge (jaw 0.87 against 0.75 mm).
-    bool contour_along_normal = true;
+    bool contour_along_normal = false;
     // Level 0: a landmark within this distance of the scan goes to its closest point (a click lands on
     // the surface); one farther off moves along the base mesh's normal onto the scan within
     // min_ray_bound_mm, and one whose line misses stays where it was placed, flagged: it lies over a
     // hole (brows, whose hair the laser does not see; lid margins; the jaw beyond the scan's edge), and
     // the hole's rim is not where it is. Snapping every landmark to the closest point put the brows
     // 1.40 mm off in the reference conditions, against 0.89 this way.
-    double landmark_snap_mm = 0.5;
+    double landmark_snap_mm = 1000.0;
     // A landmark farther than this from the scan is a placement error, not clicking noise.
     double max_landmark_distance_mm = 5.0;
 };
+
+// The three projection rules measured better at the method's reference (processing/README.md): a
+// landmark off the surface moves along the normal (snap within 0.5 mm), a miss keeps the subdivided
+// position, the outer contour projects along the normal. The defaults above are still the rules
+// before them, because the refinements' and the station's accuracy bounds were measured with those;
+// `eval-correspondence --reference` and the reference test use these until they are re-measured.
+inline CorrespondenceOptions with_reference_rules(CorrespondenceOptions options) {
+    options.landmark_snap_mm = 0.5;
+    options.fallback_radius_factor = 0.0;
+    options.contour_along_normal = true;
+    return options;
+}
 
 struct LevelReport {
     int level = 0;
