@@ -44,7 +44,8 @@ function(facestation_warnings target)
 endfunction()
 
 # One module's library: facestation_<name> with the alias facestation::<name>, its include/ folder public,
-# its links, and the warnings. Every top-level folder is one such library.
+# its links, and the warnings. capture, faces, storage, fleet, sim and drivers use it; core, processing
+# and ui still spell the same steps out (their extra targets and generated headers).
 function(facestation_library name)
   cmake_parse_arguments(PARSE_ARGV 1 _lib "" "" "SOURCES;PUBLIC;PRIVATE")
   add_library(facestation_${name} ${_lib_SOURCES})
