@@ -8,5 +8,5 @@ facestation_library(capture
     src/station.cpp
     src/processing_jobs.cpp
     src/landmark_models.cpp
-  PUBLIC facestation::core facestation::drivers facestation::processing facestation::storage
+  PUBLIC facestation::core facestation::drivers facestation::processing facestation::photo facestation::storage
   PRIVATE Threads::Threads nlohmann_json::nlohmann_json)

@@ -15,6 +15,6 @@ facestation_library(faces
     src/speech_face.cpp
     src/viseme_set.cpp
     src/reconstruction_catalogue.cpp
-  PUBLIC facestation::core facestation::processing facestation::speech facestation::storage
+  PUBLIC facestation::core facestation::processing facestation::gltf facestation::photo facestation::speech facestation::storage
   PRIVATE nlohmann_json::nlohmann_json opencv_core opencv_imgproc)
 target_include_directories(facestation_faces SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})

@@ -22,18 +22,19 @@ configure_file(${CMAKE_CURRENT_SOURCE_DIR}/src/speech_data.h.in
                ${CMAKE_CURRENT_BINARY_DIR}/generated/speech_data.h @ONLY)
 set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS data/phonemes_en.txt data/phonemes_pt.txt data/viseme_recipes.json)
 
-# PCL only for ICP (and only the components used); it is confined to src/rigid_alignment.cpp.
+# The geometry's libraries, each for one part: PCL for the PCL ICP that pose alignment can be compared
+# with (IcpMethod::kPcl; only the components used, confined to src/rigid_alignment.cpp); OpenCV for the
+# lines of the renders (mesh_render.cpp) and DIS optical flow (video; photometric_refinement.cpp);
+# CHOLMOD (Debian's SuiteSparse) as the sparse factorisation of the non-rigid refinement and the
+# deformation transfer. The export (tinygltf), photos (dlib) and speech (espeak-ng) have targets of
+# their own below.
 find_package(PCL 1.12 REQUIRED COMPONENTS common kdtree search registration)
-# tinygltf (Debian's shared build) for the .glb export only; OpenCV for colour maps and the lines of the
-# renders (gltf_export.cpp, mesh_render.cpp), and DIS optical flow (video; photometric_refinement.cpp).
-find_package(TinyGLTF REQUIRED)
-find_package(OpenCV REQUIRED COMPONENTS core imgcodecs imgproc video)
-# CHOLMOD (Debian's SuiteSparse) as the second sparse factorisation of the non-rigid refinement.
+# The four libraries themselves, not ${PCL_LIBRARIES}: Debian's PCL appends all of VTK (and with it Qt)
+# to that list, which every test and tool would then link although nothing here draws.
+set(FACESTATION_PCL_LIBRARIES ${PCL_REGISTRATION_LIBRARY} ${PCL_SEARCH_LIBRARY} ${PCL_KDTREE_LIBRARY} ${PCL_COMMON_LIBRARY})
+find_package(OpenCV REQUIRED COMPONENTS core imgproc video)
 find_path(FACESTATION_CHOLMOD_INCLUDE cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
 find_library(FACESTATION_CHOLMOD_LIBRARY cholmod REQUIRED)
-# dlib (libdlib-dev) for the automatic 2D landmarks only (src/face_landmarks_2d.cpp). Its CMake package,
-# not its pkg-config file (whose libraries land before the objects on the link line).
-find_package(dlib REQUIRED)
 
 add_library(facestation_processing
   src/base_face.cpp
@@ -54,16 +55,12 @@ add_library(facestation_processing
   src/displacement_fill.cpp
   src/deformation_transfer.cpp
   src/caricature.cpp
-  src/gltf_export.cpp
   src/mesh_render.cpp
   src/nonrigid_refinement.cpp
   src/photometric_refinement.cpp
   src/pca.cpp
   src/landmarks_2d.cpp
-  src/reconstruction.cpp
-  src/face_landmarks_2d.cpp
-  src/landmark_model.cpp
-  src/auto_landmarks.cpp
+  src/photo_camera.cpp
   src/texture_coordinates.cpp
 )
 add_library(facestation::processing ALIAS facestation_processing)
@@ -72,9 +69,9 @@ target_include_directories(facestation_processing
   PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
 target_link_libraries(facestation_processing
   PUBLIC facestation::core Eigen3::Eigen
-  PRIVATE OpenMeshCore OpenMeshTools embree nlohmann_json::nlohmann_json Threads::Threads ${PCL_LIBRARIES}
-          TinyGLTF::TinyGLTF opencv_core opencv_imgproc opencv_imgcodecs opencv_video
-          ${FACESTATION_CHOLMOD_LIBRARY} dlib::dlib)
+  PRIVATE OpenMeshCore OpenMeshTools embree nlohmann_json::nlohmann_json Threads::Threads
+          ${FACESTATION_PCL_LIBRARIES}
+          opencv_core opencv_imgproc opencv_video ${FACESTATION_CHOLMOD_LIBRARY})
 # OpenMesh's headers trip -Wpedantic/-Wextra; they are system headers to us.
 get_target_property(_om_inc OpenMeshCore INTERFACE_INCLUDE_DIRECTORIES)
 if(_om_inc)
@@ -85,6 +82,33 @@ target_compile_definitions(facestation_processing PRIVATE _USE_MATH_DEFINES ${PC
 facestation_warnings(facestation_processing)
 # GCC 12 reports a false -Warray-bounds inside Eigen's vectorised Umeyama as PCL instantiates it.
 set_source_files_properties(src/rigid_alignment.cpp PROPERTIES COMPILE_OPTIONS "-Wno-array-bounds")
+
+# facestation::gltf: the .glb export (gltf_export.h) with tinygltf (Debian's shared build), so that the
+# geometry and its tests do not link it.
+find_package(TinyGLTF REQUIRED)
+add_library(facestation_gltf src/gltf_export.cpp)
+add_library(facestation::gltf ALIAS facestation_gltf)
+target_link_libraries(facestation_gltf PUBLIC facestation::processing PRIVATE TinyGLTF::TinyGLTF)
+facestation_warnings(facestation_gltf)
+
+# facestation::photo: what needs a face found on a colour image: dlib's 2D landmarks
+# (face_landmarks_2d.h), the automatic landmarks they seed and the model those fit (auto_landmarks.h,
+# landmark_model.h), and the photo-to-3D reconstruction (reconstruction.h; OpenCV for its texture
+# warps and the lip corners). Its own target so that the geometry and its tests do not link dlib; the
+# headers sit with processing's, and the camera both share (photo_camera.h) stays in the geometry.
+# dlib (libdlib-dev) through its CMake package, not its pkg-config file (whose libraries land before the
+# objects on the link line).
+find_package(dlib REQUIRED)
+add_library(facestation_photo
+  src/face_landmarks_2d.cpp
+  src/landmark_model.cpp
+  src/auto_landmarks.cpp
+  src/reconstruction.cpp
+)
+add_library(facestation::photo ALIAS facestation_photo)
+target_link_libraries(facestation_photo PUBLIC facestation::processing PRIVATE opencv_core opencv_imgproc dlib::dlib)
+target_include_directories(facestation_photo SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+facestation_warnings(facestation_photo)
 
 # facestation::speech: typed text to phonemes and audio (espeak-ng, Debian libespeak-ng-dev), visemes,
 # the coarticulated timeline and the artificial viseme head. Its own target so that the geometry and its

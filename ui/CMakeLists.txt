@@ -12,7 +12,7 @@ add_library(facestation_ui OBJECT ${FACESTATION_UI_SOURCES})
 add_library(facestation::ui ALIAS facestation_ui)
 target_include_directories(facestation_ui PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include ${CMAKE_CURRENT_SOURCE_DIR}/server/include)
 target_link_libraries(facestation_ui
-  PUBLIC facestation::core facestation::processing facestation::sim facestation::storage
+  PUBLIC facestation::core facestation::processing facestation::gltf facestation::photo facestation::sim facestation::storage
          facestation::drivers facestation::capture facestation::faces facestation::fleet CLI11::CLI11 nlohmann_json::nlohmann_json spdlog::spdlog
   PRIVATE PkgConfig::HTTPLIB PkgConfig::SODIUM opencv_core opencv_imgproc opencv_imgcodecs)
 # The front end (ui/web) and three.js (.tools/node_modules) are served from the source tree by default.

@@ -231,7 +231,7 @@ const Subjects& subjects() {
             s.error = "cannot enrol and sync the benchmark's subjects (see " + (s.dir / "log.txt").string() + ")";
             return s;
         }
-        for (const auto& subject : st::Catalogue(s.dir / "station").subjects()) s.codes.push_back(subject.pseudonym);
+        for (const auto& subject : st::Catalogue(s.dir / "station").registry().subjects()) s.codes.push_back(subject.pseudonym);
         return s;
     }();
     // Removed at exit; kept when the set-up failed, for its log.

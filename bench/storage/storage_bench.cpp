@@ -95,9 +95,9 @@ st::SubjectId ingest_subject(st::Catalogue& cat, int index, const SubjectData& d
     st::SubjectId id;
     auto body = [&] {
         id =
-            cat.add_subject({"S-BENCH" + std::to_string(index), std::string("Bench Subject ") + std::to_string(index)});
-        cat.record_consent(id, {"capture", "research"}, "op-bench");
-        const st::SessionId session = cat.open_session({id, "station-1", "op-bench", st::SessionMode::kOperator, {}});
+            cat.registry().add_subject({"S-BENCH" + std::to_string(index), std::string("Bench Subject ") + std::to_string(index)});
+        cat.registry().record_consent(id, {"capture", "research"}, "op-bench");
+        const st::SessionId session = cat.records().open_session({id, "station-1", "op-bench", st::SessionMode::kOperator, {}});
         for (int k = 0; k < kCapturesPerSubject; ++k) {
             st::NewCapture c;
             c.session = session;
@@ -107,16 +107,16 @@ st::SubjectId ingest_subject(st::Catalogue& cat, int index, const SubjectData& d
             c.quality = {{"coverage", 0.97}};
             c.verdict = st::CaptureVerdict::kAccepted;
             if (!d.raw.empty()) c.files.push_back({"scan", "ply", d.raw[static_cast<std::size_t>(k)]});
-            const st::CaptureId cid = cat.add_capture(c);
-            cat.add_landmarks({{},
+            const st::CaptureId cid = cat.records().add_capture(c);
+            cat.records().add_landmarks({{},
                                cid,
                                st::LandmarkSource::kSimulated,
                                "sim",
                                0,
                                landmark_names(),
                                d.landmarks[static_cast<std::size_t>(k)]});
-            cat.put_mesh(cid, 4, d.meshes[static_cast<std::size_t>(k)]);
-            cat.put_displacements({id, c.pose, cid, st::Provenance::kOwn, "", d.matrices[static_cast<std::size_t>(k)]});
+            cat.records().put_mesh(cid, 4, d.meshes[static_cast<std::size_t>(k)]);
+            cat.records().put_displacements({id, c.pose, cid, st::Provenance::kOwn, "", d.matrices[static_cast<std::size_t>(k)]});
         }
     };
     if (batch)
@@ -177,7 +177,7 @@ void load_subject_matrices(benchmark::State& state) {
     std::uniform_int_distribution<std::size_t> pick(0, g_ingested.size() - 1);
     std::size_t rows = 0;
     for (auto _ : state) {
-        const auto m = cat.displacements(g_ingested[pick(rng)]);
+        const auto m = cat.records().displacements(g_ingested[pick(rng)]);
         rows += static_cast<std::size_t>(m.size() * m.front().D.rows());
         benchmark::DoNotOptimize(m.data());
     }

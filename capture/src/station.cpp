@@ -179,7 +179,7 @@ namespace {
 // a session the catalogue lost is opened again: `session` becomes the new one).
 std::vector<std::string> find_lost_poses(storage::Catalogue& catalogue_, const StationOptions& options_, storage::SubjectId subject_,
                                          storage::SessionId& session_, nlohmann::json& state) {
-    if (!catalogue_.find_subject(subject_)) {
+    if (!catalogue_.registry().find_subject(subject_)) {
         bool acknowledged = false;
         for (const auto& p : state.at("enrolment").at("poses")) acknowledged = acknowledged || !p.at("capture_id").get<std::string>().empty();
         if (!acknowledged) {
@@ -339,8 +339,8 @@ const processing::CorrespondedScan* EnrolmentStation::neutral() {
     if (neutral_) return &*neutral_;
     for (const auto& p : enrolment_.poses())
         if (is_neutral(p.pose) && p.status == PoseStatus::kAccepted && !p.capture_id.empty()) {
-            const auto capture = catalogue_.capture(storage::CaptureId(std::stoll(p.capture_id)));
-            const auto sets = catalogue_.landmarks(capture.id);
+            const auto capture = catalogue_.records().capture(storage::CaptureId(std::stoll(p.capture_id)));
+            const auto sets = catalogue_.records().landmarks(capture.id);
             if (sets.empty()) return nullptr;
             processing::PoseScan scan{std::string(kNeutralPoseName), capture_range_image(catalogue_, capture), std::nullopt, sets.back().positions};
             neutral_ = processing::correspond_scan(scan, options_.pipeline);
@@ -573,7 +573,7 @@ StationSummary EnrolmentStation::run() {
                     enrolment_.accept_anyway(record.capture_id);
                     e.message = "operator accepted " + record.pose + " anyway";
                     if (is_neutral(record.pose)) neutral_.reset();
-                    catalogue_.set_capture_verdict(storage::CaptureId(std::stoll(record.capture_id)), storage::CaptureVerdict::kAccepted,
+                    catalogue_.records().set_capture_verdict(storage::CaptureId(std::stoll(record.capture_id)), storage::CaptureVerdict::kAccepted,
                                                    "accepted by the operator: " + record.rejections.back());
                     break;
                 case OperatorDecision::kRetake:

@@ -37,9 +37,9 @@ storage::CaptureId neutral_capture_of(const storage::Subject& subject, const sto
 // with the neutral only (no matrices), e.g. a transfer target.
 std::optional<storage::CaptureId> newest_corresponded_neutral(const storage::Catalogue& catalogue, const storage::Subject& subject) {
     std::optional<storage::CaptureId> best;
-    for (const auto& c : catalogue.subject_captures(subject.id)) {
+    for (const auto& c : catalogue.records().subject_captures(subject.id)) {
         if (!is_neutral(c.pose) || c.verdict != storage::CaptureVerdict::kAccepted) continue;
-        const auto levels = catalogue.mesh_levels(c.id);
+        const auto levels = catalogue.records().mesh_levels(c.id);
         if (std::find(levels.begin(), levels.end(), 4) == levels.end()) continue;
         if (!best || *best < c.id) best = c.id;
     }
@@ -47,7 +47,7 @@ std::optional<storage::CaptureId> newest_corresponded_neutral(const storage::Cat
 }
 
 Mesh corresponded_mesh(const storage::Catalogue& catalogue, const storage::Subject& subject, storage::CaptureId capture) {
-    auto mesh = catalogue.mesh(capture, 4);
+    auto mesh = catalogue.records().mesh(capture, 4);
     if (!mesh)
         throw_error(ErrorCode::kNotFound, "subject " + subject.pseudonym + " has no corresponded neutral mesh (capture " +
                                               std::to_string(capture.value) + "): process it first");
@@ -57,7 +57,7 @@ Mesh corresponded_mesh(const storage::Catalogue& catalogue, const storage::Subje
 }  // namespace
 
 Face load_face(const storage::Catalogue& catalogue, const storage::Subject& subject, bool with_texture) {
-    auto matrices = catalogue.displacements(subject.id);
+    auto matrices = catalogue.records().displacements(subject.id);
     if (matrices.empty())
         throw_error(ErrorCode::kNotFound, "subject " + subject.pseudonym + " has no displacement matrices: enrol and process it first");
     std::stable_sort(matrices.begin(), matrices.end(), [](const auto& a, const auto& b) {
@@ -87,12 +87,12 @@ Face load_face(const storage::Catalogue& catalogue, const storage::Subject& subj
 }
 
 Face load_face(const storage::Catalogue& catalogue, const std::string& subject_key, bool with_texture) {
-    return load_face(catalogue, catalogue.resolve_subject(subject_key), with_texture);
+    return load_face(catalogue, catalogue.registry().resolve_subject(subject_key), with_texture);
 }
 
 Face load_neutral(const storage::Catalogue& catalogue, const std::string& subject_key, bool with_texture) {
-    const auto subject = catalogue.resolve_subject(subject_key);
-    if (!catalogue.displacements(subject.id).empty()) {
+    const auto subject = catalogue.registry().resolve_subject(subject_key);
+    if (!catalogue.records().displacements(subject.id).empty()) {
         auto face = load_face(catalogue, subject, with_texture);
         face.basis.names.clear();
         face.basis.displacements.clear();
@@ -112,13 +112,13 @@ Face load_neutral(const storage::Catalogue& catalogue, const std::string& subjec
 
 std::vector<storage::Subject> processed_subjects(const storage::Catalogue& catalogue) {
     std::vector<storage::Subject> out;
-    for (auto& s : catalogue.subjects())
-        if (s.kind != storage::SubjectKind::kArtificial && !catalogue.displacements(s.id).empty()) out.push_back(std::move(s));
+    for (auto& s : catalogue.registry().subjects())
+        if (s.kind != storage::SubjectKind::kArtificial && !catalogue.records().displacements(s.id).empty()) out.push_back(std::move(s));
     return out;
 }
 
 void add_texture(const storage::Catalogue& catalogue, Face& face) {
-    const auto capture = catalogue.capture(face.neutral_capture);
+    const auto capture = catalogue.records().capture(face.neutral_capture);
     if (face.mesh.uv.rows() == face.mesh.V.rows() && face.mesh.V.rows() > 0) {
         // The uv were stored with the corresponded mesh (processing/texture_coordinates.h), or a face
         // reconstructed from a photo carries uv into its stored texture: the colour image is all it needs.

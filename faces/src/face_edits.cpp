@@ -33,8 +33,8 @@ Face transferred(const processing::PoseBasis& base, Face target, processing::Tra
 }
 
 Face load_animatable_face(const storage::Catalogue& catalogue, const std::string& subject_key, bool with_texture, std::string* poses_from) {
-    const auto subject = catalogue.resolve_subject(subject_key);
-    if (subject.kind != storage::SubjectKind::kReconstructed || !catalogue.displacements(subject.id).empty()) {
+    const auto subject = catalogue.registry().resolve_subject(subject_key);
+    if (subject.kind != storage::SubjectKind::kReconstructed || !catalogue.records().displacements(subject.id).empty()) {
         if (poses_from) *poses_from = "own";
         return load_face(catalogue, subject, with_texture);
     }

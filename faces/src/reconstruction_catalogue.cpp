@@ -19,9 +19,9 @@ CatalogueTrainingSet training_set_from_catalogue(const storage::Catalogue& catal
     CatalogueTrainingSet out;
     for (const auto& s : subjects) {
         std::map<std::string, storage::Capture> newest;
-        for (const auto& c : catalogue.subject_captures(s.id)) {
+        for (const auto& c : catalogue.records().subject_captures(s.id)) {
             if (c.verdict != storage::CaptureVerdict::kAccepted) continue;
-            const auto levels = catalogue.mesh_levels(c.id);
+            const auto levels = catalogue.records().mesh_levels(c.id);
             if (std::find(levels.begin(), levels.end(), 4) == levels.end()) continue;
             if (!storage::has_capture_file(c, FileRole::kRange) || !storage::has_capture_file(c, FileRole::kColour)) continue;
             auto it = newest.find(c.pose);
@@ -32,7 +32,7 @@ CatalogueTrainingSet training_set_from_catalogue(const storage::Catalogue& catal
         if (progress) progress("reading " + s.pseudonym + " (" + std::to_string(newest.size()) + " poses)");
         for (const auto& [pose, c] : newest) {
             const ColourImage colour = storage::read_capture_colour_image(catalogue, c);
-            auto mesh = catalogue.mesh(c.id, 4);
+            auto mesh = catalogue.records().mesh(c.id, 4);
             processing::TrainingFace face;
             face.subject = s.pseudonym;
             face.pose = pose;
@@ -44,7 +44,7 @@ CatalogueTrainingSet training_set_from_catalogue(const storage::Catalogue& catal
                               ? processing::uv_pixels(mesh->uv, colour.width, colour.height)
                               : processing::registered_pixels(processing::mesh_from_range_image(storage::read_capture_range_image(catalogue, c), &colour).mesh,
                                                               face.V, colour.width, colour.height);
-            const auto sets = catalogue.landmarks(c.id);
+            const auto sets = catalogue.records().landmarks(c.id);
             if (!sets.empty() && sets.back().positions.rows() == processing::BaseFace::kLandmarkCount) face.landmarks = sets.back().positions;
             if (out.F.rows() == 0) out.F = mesh->F;
             out.faces.push_back(std::move(face));
@@ -56,7 +56,7 @@ CatalogueTrainingSet training_set_from_catalogue(const storage::Catalogue& catal
 
 StoredReconstructionModel load_reconstruction_model(const storage::Catalogue& catalogue, const std::string& name) {
     std::optional<storage::ModelInfo> best;
-    for (const auto& m : catalogue.models())
+    for (const auto& m : catalogue.records().models())
         if (m.purpose == kReconstructionPurpose && (name.empty() || m.name == name) && (!best || best->id < m.id)) best = m;
     if (!best)
         throw_error(ErrorCode::kNotFound, name.empty() ? std::string("no reconstruction model in the catalogue: train one with `facestation model train`")
@@ -68,7 +68,7 @@ StoredReconstructionModel load_reconstruction_model(const storage::Catalogue& ca
     if (best->stale)
         throw_error(ErrorCode::kUnsupported, "model \"" + best->name +
                                                  "\" is stale (a subject it was trained on was erased); retrain it with `facestation model train`");
-    return {*best, processing::deserialise_model(catalogue.model_blob(best->id))};
+    return {*best, processing::deserialise_model(catalogue.records().model_blob(best->id))};
 }
 
 storage::Subject store_reconstructed_subject(storage::Catalogue& catalogue, const processing::Reconstruction& r,
@@ -76,8 +76,8 @@ storage::Subject store_reconstructed_subject(storage::Catalogue& catalogue, cons
                                              const processing::Landmarks2D& landmarks, const std::string& provenance_json) {
     storage::SubjectId id;
     catalogue.write_batch([&] {
-        id = catalogue.add_subject(storage::NewSubject({}, std::nullopt, storage::SubjectKind::kReconstructed, provenance_json));
-        const auto session = catalogue.open_session({id, "reconstruction", "facestation reconstruct", storage::SessionMode::kOperator, std::nullopt});
+        id = catalogue.registry().add_subject(storage::NewSubject({}, std::nullopt, storage::SubjectKind::kReconstructed, provenance_json));
+        const auto session = catalogue.records().open_session({id, "reconstruction", "facestation reconstruct", storage::SessionMode::kOperator, std::nullopt});
         storage::NewCapture c;
         c.session = session;
         c.pose = std::string(kNeutralPoseName);
@@ -88,7 +88,7 @@ storage::Subject store_reconstructed_subject(storage::Catalogue& catalogue, cons
         c.files = {{"photo", "png", photo_png},
                    {"colour", "png", encode_png(r.texture)},
                    {"landmarks_2d", "json", processing::format_landmarks_2d(landmarks)}};
-        const auto capture = catalogue.add_capture(c);
+        const auto capture = catalogue.records().add_capture(c);
         // The landmark set: the 48 base landmarks on the reconstructed mesh (mm), which is what the paper
         // has an operator place on a reconstruction; the photo's pixel positions are the landmarks_2d file.
         storage::LandmarkSet set;
@@ -100,11 +100,11 @@ storage::Subject store_reconstructed_subject(storage::Catalogue& catalogue, cons
         set.positions.resize(processing::BaseFace::kLandmarkCount, 3);
         for (const auto& l : processing::base_face().landmarks) set.names.push_back(l.name);
         for (int l = 0; l < processing::BaseFace::kLandmarkCount; ++l) set.positions.row(l) = r.mesh.V.row(model.landmark_vertices[static_cast<std::size_t>(l)]);
-        catalogue.add_landmarks(set);
-        catalogue.put_mesh(capture, 4, r.mesh);
-        catalogue.set_session_state(session, storage::SessionState::kCompleted);
+        catalogue.records().add_landmarks(set);
+        catalogue.records().put_mesh(capture, 4, r.mesh);
+        catalogue.records().set_session_state(session, storage::SessionState::kCompleted);
     });
-    return catalogue.subject(id);
+    return catalogue.registry().subject(id);
 }
 
 }  // namespace facestation::faces

@@ -20,7 +20,7 @@ PreparedSpeech prepare_speech(const storage::Catalogue& catalogue, const SpeechR
     const auto expression = processing::parse_pose_weights(r.expression);
 
     say("loading " + r.subject);
-    const auto subject = r.face ? r.face->subject : catalogue.resolve_subject(r.subject);
+    const auto subject = r.face ? r.face->subject : catalogue.registry().resolve_subject(r.subject);
     if (subject.kind == storage::SubjectKind::kArtificial)
         throw_error(ErrorCode::kInvalidArgument, "subject " + subject.pseudonym + " is an artificial viseme set, not a face to animate");
     PreparedSpeech p;

@@ -20,7 +20,7 @@ StoredVisemeSet build_and_store_viseme_set(storage::Catalogue& catalogue, const 
     const auto say = [&](const std::string& m) {
         if (progress) progress(m);
     };
-    if (const auto existing = catalogue.find_subject(name); existing && existing->kind != storage::SubjectKind::kArtificial)
+    if (const auto existing = catalogue.registry().find_subject(name); existing && existing->kind != storage::SubjectKind::kArtificial)
         throw_error(ErrorCode::kInvalidArgument, "subject " + name + " exists and is not an artificial viseme set: choose another --name");
     processing::ArtificialHeadOptions ho;
     ho.target_vertices = target_vertices;
@@ -38,25 +38,25 @@ StoredVisemeSet build_and_store_viseme_set(storage::Catalogue& catalogue, const 
                        {"head_triangles", out.set.head_triangles},
                        {"poses", out.set.basis.names}};
     catalogue.write_batch([&] {
-        auto subject = catalogue.find_subject(name);
+        auto subject = catalogue.registry().find_subject(name);
         if (!subject) {
             storage::NewSubject s(name, std::nullopt, storage::SubjectKind::kArtificial, provenance.dump());
-            subject = catalogue.subject(catalogue.add_subject(s));
+            subject = catalogue.registry().subject(catalogue.registry().add_subject(s));
         }
         storage::NewSession ns;
         ns.subject = subject->id;
         ns.station = "visemes build";
         ns.operator_name = "facestation";
-        const auto session = catalogue.open_session(ns);
+        const auto session = catalogue.records().open_session(ns);
         storage::NewCapture c;
         c.session = session;
         c.pose = std::string(kNeutralPoseName);
         c.verdict = storage::CaptureVerdict::kAccepted;
         c.verdict_reason = "artificial";
         c.settings_json = provenance.dump();
-        const auto capture = catalogue.add_capture(c);
-        catalogue.put_mesh(capture, 4, out.set.neutral);
-        catalogue.set_session_state(session, storage::SessionState::kCompleted);
+        const auto capture = catalogue.records().add_capture(c);
+        catalogue.records().put_mesh(capture, 4, out.set.neutral);
+        catalogue.records().set_session_state(session, storage::SessionState::kCompleted);
         for (std::size_t k = 0; k < out.set.basis.names.size(); ++k) {
             storage::NewDisplacements d;
             d.subject = subject->id;
@@ -68,7 +68,7 @@ StoredVisemeSet build_and_store_viseme_set(storage::Catalogue& catalogue, const 
             provenance.artificial = true;
             d.provenance_detail = storage::encode_provenance(provenance);
             d.D = out.set.basis.displacements[k].cast<float>();
-            catalogue.put_displacements(d);
+            catalogue.records().put_displacements(d);
         }
         out.subject = *subject;
     });
@@ -76,7 +76,7 @@ StoredVisemeSet build_and_store_viseme_set(storage::Catalogue& catalogue, const 
 }
 
 Face load_viseme_set(const storage::Catalogue& catalogue, const std::string& name) {
-    const auto subject = catalogue.find_subject(name);
+    const auto subject = catalogue.registry().find_subject(name);
     if (!subject) throw_error(ErrorCode::kNotFound, "no viseme set " + name + " in the catalogue: run `facestation visemes build` first");
     if (subject->kind != storage::SubjectKind::kArtificial)
         throw_error(ErrorCode::kInvalidArgument, "subject " + name + " is not an artificial viseme set");

@@ -433,7 +433,7 @@ int apply_job_results(Catalogue& catalogue, const FleetConfig& config, const Obj
     int applied = 0;
     for (const auto& job : jobs) {
         const SubjectId subject(job.subject_id);
-        if (!catalogue.find_subject(subject)) {
+        if (!catalogue.registry().find_subject(subject)) {
             queue.mark_applied(job.id);  // erased here meanwhile: nothing to apply
             continue;
         }
@@ -479,9 +479,9 @@ int apply_job_results(Catalogue& catalogue, const FleetConfig& config, const Obj
         // The station's own queued job for the subject (left by `enrol --no-process`, say) is done
         // now: `facestation process` would otherwise run it again. Through the catalogue, so the audit
         // log has its job.done; a job a local run holds (running) is left to finish.
-        for (const auto& local : catalogue.jobs())
+        for (const auto& local : catalogue.job_queue().jobs())
             if (local.kind == kFleetProcessJob && local.subject == subject && local.state == JobState::kQueued) {
-                catalogue.finish_job(local.id, true);
+                catalogue.job_queue().finish_job(local.id, true);
                 say("job " + std::to_string(job.id) + ": the station's queued job " + std::to_string(local.id.value) +
                     " of subject " + std::to_string(job.subject_id) + " closed: the pool ran it");
             }
@@ -959,7 +959,7 @@ SyncReport sync_once(const fs::path& data_dir, const SyncOptions& options) {
         // A crash while they are erased: the next pass finds them again from the pending mark.
         set_state(db, "pending_tombstone_seq", std::to_string(seen));
         for (const auto id : applied_here) {
-            catalogue.erase_subject(SubjectId{id});
+            catalogue.maintenance().erase_subject(SubjectId{id});
             ++report.tombstones_applied;
             say("subject " + std::to_string(id) + " erased: its origin was erased");
         }

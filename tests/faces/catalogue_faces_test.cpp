@@ -26,19 +26,19 @@ struct Stored {
 Stored store_subject(storage::Catalogue& cat, const std::string& pseudonym, const std::vector<std::string>& poses) {
     Stored out;
     cat.write_batch([&] {
-        out.subject = cat.subject(cat.add_subject(storage::NewSubject(pseudonym)));
+        out.subject = cat.registry().subject(cat.registry().add_subject(storage::NewSubject(pseudonym)));
         storage::NewSession ns;
         ns.subject = out.subject.id;
         ns.station = "test";
         ns.operator_name = "test";
-        const auto session = cat.open_session(ns);
+        const auto session = cat.records().open_session(ns);
         storage::NewCapture c;
         c.session = session;
         c.pose = "neutral";
         c.verdict = storage::CaptureVerdict::kAccepted;
         c.files.push_back({"colour", "png", encode_png(testing::two_colour_image())});
-        out.neutral = cat.add_capture(c);
-        cat.put_mesh(out.neutral, 4, testing::grid_mesh());
+        out.neutral = cat.records().add_capture(c);
+        cat.records().put_mesh(out.neutral, 4, testing::grid_mesh());
         for (std::size_t k = 0; k < poses.size(); ++k) {
             storage::NewDisplacements d;
             d.subject = out.subject.id;
@@ -48,7 +48,7 @@ Stored store_subject(storage::Catalogue& cat, const std::string& pseudonym, cons
             provenance.neutral_capture = out.neutral;
             d.provenance_detail = storage::encode_provenance(provenance);
             d.D = storage::Displacements::Constant(testing::grid_mesh().V.rows(), 3, static_cast<float>(k + 1));
-            cat.put_displacements(d);
+            cat.records().put_displacements(d);
         }
     });
     return out;

@@ -79,5 +79,5 @@ set_tests_properties(fleet_netns PROPERTIES LABELS fleet TIMEOUT 320 SKIP_RETURN
 add_test(NAME fleet_netns_scripts COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/netns/scripts_test.sh)
 set_tests_properties(fleet_netns_scripts PROPERTIES LABELS fleet TIMEOUT 60 SKIP_RETURN_CODE 77 RESOURCE_LOCK fleet_cluster)
 # The fleet's place in the dependency order (no fixture: it reads the source tree).
-add_test(NAME fleet_layering COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/layering_test.sh ${PROJECT_SOURCE_DIR})
+add_test(NAME fleet_layering COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/layering_test.sh ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR})
 set_tests_properties(fleet_layering PROPERTIES LABELS fleet TIMEOUT 30)

@@ -100,9 +100,9 @@ TEST_F(BackgroundSyncTest, BacksOffWhileTheCentreIsAwayAndSendsWhenItIsBack) {
     const auto dir = tmp_.path() / "a";
     {
         Catalogue cat(dir, testing::create_options());
-        const auto s = cat.add_subject({"", "Person 1"});
-        const auto session = cat.open_session({s, "a", "op", SessionMode::kOperator, std::nullopt});
-        cat.add_capture(testing::synthetic_capture(session, "neutral", 1, 5, 2048));
+        const auto s = cat.registry().add_subject({"", "Person 1"});
+        const auto session = cat.records().open_session({s, "a", "op", SessionMode::kOperator, std::nullopt});
+        cat.records().add_capture(testing::synthetic_capture(session, "neutral", 1, 5, 2048));
     }
     join_fleet(dir, config("a"));
     point_at_nowhere(dir);

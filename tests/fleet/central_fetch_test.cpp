@@ -58,11 +58,11 @@ Mesh synthetic_face(std::uint64_t seed, double sx, double sy, double sz) {
 // computed against that neutral (as processing stores them: provenance_detail names it).
 SubjectId add_face(Catalogue& cat, const std::string& station, std::uint64_t seed, double scale,
                    const std::vector<std::string>& poses) {
-    const auto s = cat.add_subject({"", "Person " + std::to_string(seed)});
-    cat.record_consent(s, {"capture", "research"}, "op");
-    const auto session = cat.open_session({s, station, "op", SessionMode::kOperator, std::nullopt});
-    const auto neutral = cat.add_capture(testing::synthetic_capture(session, "neutral", 1, seed, 1024));
-    cat.put_mesh(neutral, 4, synthetic_face(seed, scale, 1.0 / scale, 1.0 + 0.1 * scale));
+    const auto s = cat.registry().add_subject({"", "Person " + std::to_string(seed)});
+    cat.registry().record_consent(s, {"capture", "research"}, "op");
+    const auto session = cat.records().open_session({s, station, "op", SessionMode::kOperator, std::nullopt});
+    const auto neutral = cat.records().add_capture(testing::synthetic_capture(session, "neutral", 1, seed, 1024));
+    cat.records().put_mesh(neutral, 4, synthetic_face(seed, scale, 1.0 / scale, 1.0 + 0.1 * scale));
     for (std::size_t k = 0; k < poses.size(); ++k) {
         NewDisplacements d;
         d.subject = s;
@@ -72,9 +72,9 @@ SubjectId add_face(Catalogue& cat, const std::string& station, std::uint64_t see
         provenance.neutral_capture = neutral;
         d.provenance_detail = storage::encode_provenance(provenance);
         d.D = testing::random_displacements(seed * 10 + k, 9648) * 0.3f;
-        cat.put_displacements(d);
+        cat.records().put_displacements(d);
     }
-    cat.set_session_state(session, SessionState::kCompleted);
+    cat.records().set_session_state(session, SessionState::kCompleted);
     return s;
 }
 
@@ -113,17 +113,17 @@ TEST_F(CentralFetch, TransferFromTheCentreEqualsTheLocalTransfer) {
         Catalogue cat(a, testing::create_options());
         base = add_face(cat, "st-a", 7, 1.0, poses);
         empty = add_face(cat, "st-a", 8, 1.0, {});  // a neutral, no matrices
-        base_pseudonym = cat.subject(base).pseudonym;
+        base_pseudonym = cat.registry().subject(base).pseudonym;
     }
     {
         Catalogue cat(b, testing::create_options());
-        target = cat.subject(add_face(cat, "st-b", 21, 1.15, {})).pseudonym;
+        target = cat.registry().subject(add_face(cat, "st-b", 21, 1.15, {})).pseudonym;
     }
     {
         // The reference: the same two people in one local catalogue.
         Catalogue cat(local, testing::create_options());
-        local_base = cat.subject(add_face(cat, "st-a", 7, 1.0, poses)).pseudonym;
-        local_target = cat.subject(add_face(cat, "st-b", 21, 1.15, {})).pseudonym;
+        local_base = cat.registry().subject(add_face(cat, "st-a", 7, 1.0, poses)).pseudonym;
+        local_target = cat.registry().subject(add_face(cat, "st-b", 21, 1.15, {})).pseudonym;
     }
     ASSERT_EQ(run(join(a, "st-a")).status, 0);
     const auto synced = run(kCli + " fleet sync --once --json --data " + q(a));
@@ -156,8 +156,8 @@ TEST_F(CentralFetch, TransferFromTheCentreEqualsTheLocalTransfer) {
             CatalogueOptions o;
             o.read_only = true;
             const Catalogue cat(b, o);
-            const auto s = cat.resolve_subject(target);
-            return *cat.mesh(cat.subject_captures(s.id).front().id, 4);
+            const auto s = cat.registry().resolve_subject(target);
+            return *cat.records().mesh(cat.records().subject_captures(s.id).front().id, 4);
         }();
         EXPECT_GT((centre_mesh.V - neutral_b.V.cast<float>().cast<double>()).cwiseAbs().maxCoeff(), 0.1) << pose;
     }

@@ -39,13 +39,13 @@ inline void make_station(const fs::path& dir, const std::string& station, int su
                   std::uint64_t seed) {
     Catalogue cat(dir, testing::create_options());
     for (int i = 0; i < subjects; ++i) {
-        const auto s = cat.add_subject({"", "Person " + std::to_string(seed + i)});
-        cat.record_consent(s, {"capture", "research"}, "op");
-        const auto session = cat.open_session({s, station, "op", SessionMode::kOperator, std::nullopt});
+        const auto s = cat.registry().add_subject({"", "Person " + std::to_string(seed + i)});
+        cat.registry().record_consent(s, {"capture", "research"}, "op");
+        const auto session = cat.records().open_session({s, station, "op", SessionMode::kOperator, std::nullopt});
         CaptureId first;
         for (int k = 0; k < 2; ++k) {
             const auto c =
-                cat.add_capture(testing::synthetic_capture(session, k ? "smile" : "neutral", 1, seed * 100 + i * 2 + k, raw_bytes));
+                cat.records().add_capture(testing::synthetic_capture(session, k ? "smile" : "neutral", 1, seed * 100 + i * 2 + k, raw_bytes));
             if (k == 0) first = c;
         }
         LandmarkSet set;
@@ -53,15 +53,15 @@ inline void make_station(const fs::path& dir, const std::string& station, int su
         set.author = "test";
         set.names = testing::landmark_names(8);
         set.positions = testing::random_landmarks(seed + i, 8);
-        cat.add_landmarks(set);
-        cat.put_mesh(first, 0, testing::grid_mesh(seed + i, 6));
+        cat.records().add_landmarks(set);
+        cat.records().put_mesh(first, 0, testing::grid_mesh(seed + i, 6));
         NewDisplacements d;
         d.subject = s;
         d.pose = "smile";
         d.capture = first;
         d.D = testing::random_displacements(seed + i, 200);
-        cat.put_displacements(d);
-        cat.set_session_state(session, SessionState::kCompleted);
+        cat.records().put_displacements(d);
+        cat.records().set_session_state(session, SessionState::kCompleted);
     }
 }
 

@@ -3,7 +3,8 @@
 # and capture, and ui uses it; nothing below it includes a fleet header or links its client libraries
 # (libpqxx, libpq, libcurl), and it includes no ui header. Prints each offending line; fails if any.
 set -uo pipefail
-root="${1:?usage: layering_test.sh SOURCE_DIR}"
+root="${1:?usage: layering_test.sh SOURCE_DIR [BUILD_DIR]}"
+build="${2:-}"
 status=0
 below=$(grep -rn --include='*.h' --include='*.cpp' --include='*.hpp' '#include [<"]facestation/fleet/' \
   "$root/core" "$root/processing" "$root/sim" "$root/drivers" "$root/storage" "$root/capture")
@@ -49,6 +50,20 @@ fi
 json_pub=$(grep -rn --include='*.h' --include='*.hpp' '#include [<"]nlohmann/' "$root/core/include" "$root/capture/include")
 if [ -n "$json_pub" ]; then
   echo "a public header of core or capture includes nlohmann::json:"; echo "$json_pub"; status=1
+fi
+# The geometry's tests link no library of a part they do not use: dlib (photo), tinygltf (gltf) and
+# espeak-ng (speech) have targets of their own, and PCL comes without the VTK and Qt it can drag in.
+# Read from the link lines CMake generated.
+if [ -n "$build" ]; then
+  [ -f "$build/build.ninja" ] || { echo "no $build/build.ninja: configure with Ninja first"; exit 1; }
+  for t in tests/processing/processing_tests tests/processing/face_quality_tests tests/processing/refinement_tests; do
+    line=$(grep -m1 "^build $t " "$build/build.ninja")
+    [ -n "$line" ] || { echo "no link line for $t in $build/build.ninja"; status=1; continue; }
+    extra=$(printf '%s\n' "$line" | tr ' ' '\n' | grep -o 'libdlib[^/]*$\|libtinygltf[^/]*$\|libespeak[^/]*$\|libvtk[^/]*$\|libQt5[^/]*$' | sort -u)
+    if [ -n "$extra" ]; then
+      echo "$t links a library of another part:"; echo "$extra"; status=1
+    fi
+  done
 fi
 [ $status -eq 0 ] && echo "fleet layering: ok"
 exit $status

@@ -69,26 +69,26 @@ TEST_F(FleetStationTables, ModelsJobsAndAuditTravelAndFollowErasure) {
     JobId claimed, capture_job;
     {
         Catalogue cat(dir);
-        for (const auto& s : cat.subjects()) subjects.push_back(s.id);
+        for (const auto& s : cat.registry().subjects()) subjects.push_back(s.id);
         ASSERT_EQ(subjects.size(), 3u);
         std::string blob(300000, '\0');
         for (std::size_t i = 0; i < blob.size(); ++i) blob[i] = static_cast<char>((i * 7919) % 251);
-        landmarks_model = cat.add_model(NewModel(ModelKind::kPca, "lm", blob, {subjects[0], subjects[1]}, "landmarks", 1));
-        average_model = cat.add_model(NewModel(ModelKind::kAverageFace, "avg", "average-bytes", {subjects[1], subjects[2]}));
-        const auto capture = cat.subject_captures(subjects[2])[0].id;
-        cat.enqueue_job("process", subjects[0], std::nullopt);
-        capture_job = cat.enqueue_job("process", std::nullopt, capture);
-        const auto job = cat.claim_job();
+        landmarks_model = cat.records().add_model(NewModel(ModelKind::kPca, "lm", blob, {subjects[0], subjects[1]}, "landmarks", 1));
+        average_model = cat.records().add_model(NewModel(ModelKind::kAverageFace, "avg", "average-bytes", {subjects[1], subjects[2]}));
+        const auto capture = cat.records().subject_captures(subjects[2])[0].id;
+        cat.job_queue().enqueue_job("process", subjects[0], std::nullopt);
+        capture_job = cat.job_queue().enqueue_job("process", std::nullopt, capture);
+        const auto job = cat.job_queue().claim_job();
         ASSERT_TRUE(job.has_value());
         claimed = job->id;
-        cat.finish_job(claimed, false, "no landmarks");
-        cat.enqueue_job("process", subjects[1], std::nullopt);
+        cat.job_queue().finish_job(claimed, false, "no landmarks");
+        cat.job_queue().enqueue_job("process", subjects[1], std::nullopt);
     }
     {
         // An operator's action: their name in the actor, a free-text note in the detail.
         CatalogueOptions o;
         o.actor = "operator:Alice Example";
-        Catalogue(dir, o).record_action("operator.decision", "subject", subjects[1].value,
+        Catalogue(dir, o).audit().record_action("operator.decision", "subject", subjects[1].value,
                                         nlohmann::json{{"decision", "retake"}, {"moved", 3}, {"note", "Alice saw a rash"}}.dump());
     }
     auto r = run(kCli + " fleet join --data " + q(dir) + " --central " + q(db_.url()) + " --store " + q(store_url_) +
@@ -128,8 +128,8 @@ TEST_F(FleetStationTables, ModelsJobsAndAuditTravelAndFollowErasure) {
     // A training subject's tree sent again (a verdict) leaves the memberships alone; a job's state travels.
     {
         Catalogue cat(dir);
-        cat.set_capture_verdict(cat.subject_captures(subjects[1])[0].id, CaptureVerdict::kRejected, "blurred");
-        const auto job = cat.claim_job();
+        cat.records().set_capture_verdict(cat.records().subject_captures(subjects[1])[0].id, CaptureVerdict::kRejected, "blurred");
+        const auto job = cat.job_queue().claim_job();
         ASSERT_TRUE(job.has_value());
         EXPECT_EQ(job->id, capture_job);
     }

@@ -166,8 +166,8 @@ TEST_F(FleetSync, SubjectArrivesIdenticalAndARerunAddsNothing) {
     // A change (a verdict) makes the subject pending again and travels.
     {
         Catalogue cat(dir);
-        const auto caps = cat.subject_captures(cat.subjects()[0].id);
-        cat.set_capture_verdict(caps[0].id, CaptureVerdict::kRejected, "blurred");
+        const auto caps = cat.records().subject_captures(cat.registry().subjects()[0].id);
+        cat.records().set_capture_verdict(caps[0].id, CaptureVerdict::kRejected, "blurred");
     }
     EXPECT_EQ(status(dir)["backlog_subjects"], 1);
     r = run(sync(dir));
@@ -278,14 +278,14 @@ TEST_F(FleetSync, ErasurePropagatesToTheCentreAndToOtherStations) {
     std::string erased_sha;
     {
         Catalogue cat(a);
-        const auto s = cat.subjects()[0];
+        const auto s = cat.registry().subjects()[0];
         erased_id = s.id.value;
-        erased_sha = cat.subject_captures(s.id)[0].files[0].sha256;
+        erased_sha = cat.records().subject_captures(s.id)[0].files[0].sha256;
     }
     // Station b holds a copy of a's subject (as a fleet-wide fetch will make: provenance fleet_origin).
     {
         Catalogue cat(b);
-        cat.add_subject({"", std::nullopt, SubjectKind::kScanned,
+        cat.registry().add_subject({"", std::nullopt, SubjectKind::kScanned,
                          nlohmann::json{{"fleet_origin", {{"station", "a"}, {"id", erased_id}}}}.dump()});
     }
     ASSERT_EQ(run(sync(b)).status, 0);
@@ -317,7 +317,7 @@ TEST_F(FleetSync, ErasurePropagatesToTheCentreAndToOtherStations) {
     r = run(sync(b));
     ASSERT_EQ(r.status, 0) << r.err;
     EXPECT_EQ(nlohmann::json::parse(r.out)["tombstones_applied"], 1);
-    EXPECT_EQ(Catalogue(b).subjects().size(), 1u);
+    EXPECT_EQ(Catalogue(b).registry().subjects().size(), 1u);
     EXPECT_EQ(status(b)["backlog_tombstones"], 0);  // b's copy's erasure is not sent back
     // Idempotent: again, nothing.
     r = run(sync(b));

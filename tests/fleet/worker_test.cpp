@@ -117,8 +117,8 @@ protected:
         fs::copy(enrolled_ / "station", station_, fs::copy_options::recursive);
         {
             Catalogue cat(station_);
-            code_ = cat.subjects().at(0).pseudonym;
-            subject_ = cat.subjects().at(0).id.value;
+            code_ = cat.registry().subjects().at(0).pseudonym;
+            subject_ = cat.registry().subjects().at(0).id.value;
         }
         const auto r = run(kCli + " fleet join --data " + q(station_) + " --central " + q(db_.url()) + " --store " + q(store_url_) +
                            " --bucket " + bucket_ + " --station a --secrets " + q(pg_env_) + " --secrets " + q(s3_env_));
@@ -189,7 +189,7 @@ TEST_F(FleetWorker, ResultsEqualLocalProcessingByteForByteAndReachTheStation) {
         storage::CatalogueOptions ro;
         ro.read_only = true;
         std::vector<Job> out;
-        for (const auto& j : Catalogue(station_, ro).jobs())
+        for (const auto& j : Catalogue(station_, ro).job_queue().jobs())
             if (j.kind == "process_subject" && j.subject == SubjectId(subject_) && j.state == JobState::kQueued) out.push_back(j);
         return out;
     };
@@ -247,10 +247,10 @@ TEST_F(FleetWorker, ResultsEqualLocalProcessingByteForByteAndReachTheStation) {
         ro.read_only = true;
         const Catalogue cat(station_, ro);
         bool done = false;
-        for (const auto& j : cat.jobs()) done |= j.id == local_jobs[0].id && j.state == JobState::kDone;
+        for (const auto& j : cat.job_queue().jobs()) done |= j.id == local_jobs[0].id && j.state == JobState::kDone;
         EXPECT_TRUE(done);
         bool audited = false;
-        for (const auto& e : cat.audit_log(1000))
+        for (const auto& e : cat.audit().audit_log(1000))
             audited |= e.action == "job.done" && e.target_id == local_jobs[0].id.value && e.actor == "fleet:a";
         EXPECT_TRUE(audited) << "no job.done audit entry for job " << local_jobs[0].id.value;
     }
@@ -385,7 +385,7 @@ TEST_F(FleetWorker, SyncSendsAgainAnObjectTheBucketIndexLacks) {
     std::string sha;
     {
         Catalogue cat(station_);
-        sha = cat.subject_captures(SubjectId(subject_)).at(0).files.at(0).sha256;
+        sha = cat.records().subject_captures(SubjectId(subject_)).at(0).files.at(0).sha256;
     }
     const ObjectStore store(fleet_test::object_store_config(bucket_));
     const auto key = ObjectStore::key_of(sha);
@@ -418,11 +418,11 @@ TEST_F(FleetWorker, ResultsOfInputsTheStationNoLongerHasAreNotApplied) {
     // Meanwhile the operator corrects the neutral's landmarks at the station: a newer set.
     {
         Catalogue cat(station_);
-        for (const auto& capture : cat.subject_captures(storage::SubjectId(subject_)))
+        for (const auto& capture : cat.records().subject_captures(storage::SubjectId(subject_)))
             if (capture.pose == "neutral") {
-                auto set = cat.landmarks(capture.id).back();
+                auto set = cat.records().landmarks(capture.id).back();
                 set.source = storage::LandmarkSource::kManual;
-                cat.add_landmarks(set);
+                cat.records().add_landmarks(set);
             }
     }
     r = run(kCli + " fleet sync --once --data " + q(station_));  // not --json: the progress lines say why
@@ -469,7 +469,7 @@ TEST_F(FleetWorker, JobFailingEveryTimeIsDeadAfterMaxAttemptsWithItsError) {
     std::string range_sha;
     {
         Catalogue cat(station_);
-        for (const auto& c : cat.subject_captures(SubjectId(subject_)))
+        for (const auto& c : cat.records().subject_captures(SubjectId(subject_)))
             if (c.pose == "neutral")
                 for (const auto& f : c.files)
                     if (f.role == "range") range_sha = f.sha256;

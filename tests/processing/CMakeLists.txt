@@ -13,14 +13,10 @@ facestation_test(processing_tests
   animation_test.cpp
   json_files_test.cpp
   transfer_accuracy_test.cpp
-  gltf_export_test.cpp
   mesh_render_test.cpp
   nonrigid_refinement_test.cpp
-  reconstruction_test.cpp
 )
-find_package(TinyGLTF REQUIRED)  # reading exported .glb files back
-target_link_libraries(processing_tests PRIVATE facestation::processing facestation::sim nlohmann_json::nlohmann_json OpenMeshCore OpenMeshTools
-  TinyGLTF::TinyGLTF)
+target_link_libraries(processing_tests PRIVATE facestation::processing facestation::sim nlohmann_json::nlohmann_json OpenMeshCore OpenMeshTools)
 get_target_property(_om_inc OpenMeshCore INTERFACE_INCLUDE_DIRECTORIES)
 target_include_directories(processing_tests SYSTEM PRIVATE ${_om_inc})
 target_compile_definitions(processing_tests PRIVATE _USE_MATH_DEFINES)
@@ -36,7 +32,13 @@ facestation_test(speech_tests speech_test.cpp)
 target_link_libraries(speech_tests PRIVATE facestation::processing facestation::speech facestation::sim)
 # Automatic landmarks: its own binary, so that its trained-model fixture is built only by its tests.
 facestation_test(auto_landmarks_tests auto_landmarks_test.cpp)
-target_link_libraries(auto_landmarks_tests PRIVATE facestation::processing facestation::sim)
+target_link_libraries(auto_landmarks_tests PRIVATE facestation::photo facestation::sim)
+# The photo reconstruction and the .glb export: binaries of their own, as their targets are (dlib, tinygltf).
+facestation_test(reconstruction_tests reconstruction_test.cpp)
+target_link_libraries(reconstruction_tests PRIVATE facestation::photo facestation::sim)
+find_package(TinyGLTF REQUIRED)  # reading exported .glb files back
+facestation_test(gltf_export_tests gltf_export_test.cpp)
+target_link_libraries(gltf_export_tests PRIVATE facestation::gltf facestation::sim nlohmann_json::nlohmann_json TinyGLTF::TinyGLTF)
 # Mesh quality, reliable displacements and deformation transfer: its own binary, small to relink.
 facestation_test(face_quality_tests face_quality_test.cpp)
 target_link_libraries(face_quality_tests PRIVATE facestation::processing facestation::sim)

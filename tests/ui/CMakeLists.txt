@@ -1,6 +1,6 @@
 # The ui module's suite: the facestation executable's animation commands, run as users run them.
 facestation_test(ui_cli_tests animation_cli_test.cpp reconstruct_cli_test.cpp)
-target_link_libraries(ui_cli_tests PRIVATE facestation::storage facestation::processing facestation::sim nlohmann_json::nlohmann_json)
+target_link_libraries(ui_cli_tests PRIVATE facestation::storage facestation::photo facestation::sim nlohmann_json::nlohmann_json)
 # `facestation model train --kind landmarks` and `facestation landmarks auto`.
 facestation_test(landmarks_auto_cli_tests landmarks_auto_cli_test.cpp)
 target_link_libraries(landmarks_auto_cli_tests PRIVATE facestation::storage facestation::processing facestation::sim nlohmann_json::nlohmann_json)

@@ -67,7 +67,7 @@ protected:
                 storage::Catalogue c(data_);
                 storage::NewSubject s;
                 s.pseudonym = "S-EMPTY001";
-                c.add_subject(s);
+                c.registry().add_subject(s);
                 std::ofstream(fixture / "subject.txt") << nlohmann::json::parse(last).at("subject").get<std::string>();
             } else {
                 enrol_err_ = "enrol --sim failed (" + std::to_string(r.status) + "): " + r.err;
@@ -100,12 +100,12 @@ protected:
         storage::CatalogueOptions o;
         o.read_only = true;
         const storage::Catalogue c(data_, o);
-        const auto s = c.resolve_subject(subject_);
+        const auto s = c.registry().resolve_subject(subject_);
         Stored out;
-        for (const auto& d : c.displacements(s.id)) {
+        for (const auto& d : c.records().displacements(s.id)) {
             out.M[d.pose] = d.D.cast<double>();
             if (out.neutral.V.rows() == 0) {
-                out.neutral = *c.mesh(*storage::decode_provenance(d.provenance_detail).neutral_capture, 4);
+                out.neutral = *c.records().mesh(*storage::decode_provenance(d.provenance_detail).neutral_capture, 4);
             }
         }
         return out;

@@ -54,7 +54,7 @@ TEST(LandmarksAutoCli, TrainsOnReviewedLandmarksOnlyPlacesAHeldOutScanAndRefuses
         testing::store_landmark_training_person(c, model, 804, {Pose::kNeutral}, storage::LandmarkSource::kAuto,
                                                 storage::LandmarkReview::kReviewed);
         const auto s = testing::store_landmark_training_person(c, model, 805, {Pose::kNeutral}, storage::LandmarkSource::kAuto);
-        unreviewed = c.subject(s).pseudonym;
+        unreviewed = c.registry().subject(s).pseudonym;
         storage::Catalogue(empty, create);
     }
     const std::string cli = std::string(facestation_test_cli_path()) + " ";
@@ -93,7 +93,7 @@ TEST(LandmarksAutoCli, TrainsOnReviewedLandmarksOnlyPlacesAHeldOutScanAndRefuses
         storage::CatalogueOptions ro;
         ro.read_only = true;
         const storage::Catalogue c(data, ro);
-        const auto models = c.models();
+        const auto models = c.records().models();
         ASSERT_EQ(models.size(), 1u);
         EXPECT_EQ(models[0].purpose, "landmarks");
         EXPECT_EQ(models[0].training_set.size(), 4u);

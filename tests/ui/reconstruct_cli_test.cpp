@@ -41,8 +41,8 @@ std::string store_simulated_person(storage::Catalogue& c, const processing::Face
     ao.head_size = 256;
     const auto albedo = sim::paint_albedo(model, person, ao);
     const auto scanner = sim::photo_scanner_options(320);
-    const auto subject = c.add_subject(storage::NewSubject{});
-    const auto session = c.open_session({subject, "test", "test", storage::SessionMode::kOperator, std::nullopt});
+    const auto subject = c.registry().add_subject(storage::NewSubject{});
+    const auto session = c.records().open_session({subject, "test", "test", storage::SessionMode::kOperator, std::nullopt});
     std::optional<processing::CorrespondedScan> neutral;
     storage::CaptureId neutral_id;
     for (Pose pose : {Pose::kNeutral, Pose::kJoy, Pose::kSurprise}) {
@@ -57,15 +57,15 @@ std::string store_simulated_person(storage::Catalogue& c, const processing::Face
         nc.pose = ps.pose;
         nc.verdict = storage::CaptureVerdict::kAccepted;
         nc.files = {{"range", "fsr", encode_range_image(ps.range)}, {"colour", "png", encode_png(*ps.colour)}};
-        const auto id = c.add_capture(nc);
+        const auto id = c.records().add_capture(nc);
         storage::LandmarkSet set;
         set.capture = id;
         set.source = storage::LandmarkSource::kSimulated;
         set.author = "test";
         for (const auto& l : processing::base_face().landmarks) set.names.push_back(l.name);
         set.positions = ps.landmarks;
-        c.add_landmarks(set);
-        c.put_mesh(id, 4, corresponded.correspondence.mesh);
+        c.records().add_landmarks(set);
+        c.records().put_mesh(id, 4, corresponded.correspondence.mesh);
         if (pose == Pose::kNeutral) {
             neutral = corresponded;
             neutral_id = id;
@@ -80,15 +80,15 @@ std::string store_simulated_person(storage::Catalogue& c, const processing::Face
         provenance.neutral_capture = neutral_id;
         d.provenance_detail = storage::encode_provenance(provenance);
         d.D = rel.displacement.cast<float>();
-        c.put_displacements(d);
+        c.records().put_displacements(d);
     }
-    return c.subject(subject).pseudonym;
+    return c.registry().subject(subject).pseudonym;
 }
 
 int subject_count(const fs::path& data) {
     storage::CatalogueOptions o;
     o.read_only = true;
-    return static_cast<int>(storage::Catalogue(data, o).subjects().size());
+    return static_cast<int>(storage::Catalogue(data, o).registry().subjects().size());
 }
 
 TEST(ReconstructCli, TrainsReconstructsStoresAndAnimatesAndRefusesBadInput) {
@@ -126,9 +126,9 @@ TEST(ReconstructCli, TrainsReconstructsStoresAndAnimatesAndRefusesBadInput) {
         const storage::Catalogue c(data, o);
         Mesh truth;
         truth.V = photo.truth;
-        truth.F = processing::deserialise_model(c.model_blob(c.models().back().id)).F;
+        truth.F = processing::deserialise_model(c.records().model_blob(c.records().models().back().id)).F;
         write_ply(dir / "truth.ply", truth);
-        const auto m = processing::deserialise_model(c.model_blob(c.models().back().id));
+        const auto m = processing::deserialise_model(c.records().model_blob(c.records().models().back().id));
         const Eigen::Isometry3d T = processing::rigid_fit(m.mean_shape(), photo.truth);
         const double mean_face = ((m.mean_shape() * T.linear().transpose()).rowwise() + T.translation().transpose() - photo.truth).rowwise().norm().mean();
         std::ofstream(dir / "mean_face.txt") << mean_face;
@@ -160,7 +160,7 @@ TEST(ReconstructCli, TrainsReconstructsStoresAndAnimatesAndRefusesBadInput) {
         storage::CatalogueOptions o;
         o.read_only = true;
         const storage::Catalogue c(data, o);
-        const auto s = c.resolve_subject(recon);
+        const auto s = c.registry().resolve_subject(recon);
         EXPECT_EQ(s.kind, storage::SubjectKind::kReconstructed);
         const json prov = json::parse(s.provenance_json);
         EXPECT_EQ(prov.at("method"), "landmark-fit");
@@ -210,12 +210,12 @@ TEST(ReconstructCli, TrainsReconstructsStoresAndAnimatesAndRefusesBadInput) {
     EXPECT_EQ(subject_count(data), stored);
     storage::CatalogueOptions o;
     o.read_only = true;
-    EXPECT_EQ(storage::Catalogue(data, o).models().size(), 1u);
+    EXPECT_EQ(storage::Catalogue(data, o).records().models().size(), 1u);
 
     // Erasing a training subject makes the model stale: it reconstructs nobody until retrained.
     {
         storage::Catalogue c(data);
-        EXPECT_EQ(c.erase_subject(c.resolve_subject(base).id).models_marked_stale, 1);
+        EXPECT_EQ(c.maintenance().erase_subject(c.registry().resolve_subject(base).id).models_marked_stale, 1);
     }
     r = run_shell(dir, cli + "reconstruct" + P + L + " --model small --out " + (dir / "after-erasure").string() + d);
     EXPECT_NE(r.status, 0);

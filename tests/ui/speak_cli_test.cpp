@@ -56,7 +56,7 @@ protected:
                 while (std::getline(in, line))
                     if (!line.empty()) last = line;
                 storage::Catalogue c(data_);
-                c.add_subject(storage::NewSubject("S-EMPTY001"));
+                c.registry().add_subject(storage::NewSubject("S-EMPTY001"));
                 build_json_ = b.out;
                 std::ofstream(fixture / "build.json") << b.out;
                 std::ofstream(fixture / "subject.txt") << nlohmann::json::parse(last).at("subject").get<std::string>();

@@ -118,7 +118,7 @@ int run_info(const CatalogueArgs& a) {
 
 int run_subjects(const CatalogueArgs& a) {
     const auto c = open(a);
-    const auto list = c.subjects({a.search, a.limit, 0});
+    const auto list = c.registry().subjects({a.search, a.limit, 0});
     json arr = json::array();
     for (const auto& s : list) arr.push_back(subject_json(s));
     print(a, {{"subjects", arr}}, [&] {
@@ -132,10 +132,10 @@ int run_subjects(const CatalogueArgs& a) {
 
 int run_show(const CatalogueArgs& a) {
     const auto c = open(a);
-    const auto s = c.resolve_subject(a.subject);
+    const auto s = c.registry().resolve_subject(a.subject);
     json j = subject_json(s);
     json consents = json::array();
-    for (const auto& r : c.consents(s.id)) {
+    for (const auto& r : c.registry().consents(s.id)) {
         json cj{{"id", r.id.value},
                 {"purposes", r.purposes},
                 {"given", iso_time(r.given_ms)},
@@ -144,9 +144,9 @@ int run_show(const CatalogueArgs& a) {
         consents.push_back(cj);
     }
     json sessions = json::array();
-    for (const auto& ss : c.sessions(s.id)) {
+    for (const auto& ss : c.records().sessions(s.id)) {
         json captures = json::array();
-        for (const auto& cap : c.captures(ss.id))
+        for (const auto& cap : c.records().captures(ss.id))
             captures.push_back({{"id", cap.id.value},
                                 {"pose", cap.pose},
                                 {"attempt", cap.attempt},
@@ -155,8 +155,8 @@ int run_show(const CatalogueArgs& a) {
                                 {"verdict_reason", cap.verdict_reason},
                                 {"quality", cap.quality},
                                 {"files", cap.files.size()},
-                                {"landmark_sets", c.landmarks(cap.id).size()},
-                                {"mesh_levels", c.mesh_levels(cap.id)}});
+                                {"landmark_sets", c.records().landmarks(cap.id).size()},
+                                {"mesh_levels", c.records().mesh_levels(cap.id)}});
         sessions.push_back({{"id", ss.id.value},
                             {"station", ss.station},
                             {"operator", ss.operator_name},
@@ -166,7 +166,7 @@ int run_show(const CatalogueArgs& a) {
                             {"captures", captures}});
     }
     json displacements = json::array();
-    for (const auto& d : c.displacements(s.id))
+    for (const auto& d : c.records().displacements(s.id))
         displacements.push_back({{"pose", d.pose},
                                  {"rows", d.D.rows()},
                                  {"provenance", st::to_string(d.provenance)},
@@ -221,7 +221,7 @@ int run_show(const CatalogueArgs& a) {
 
 int run_export(const CatalogueArgs& a) {
     const auto c = open(a);
-    const auto s = c.resolve_subject(a.subject);
+    const auto s = c.registry().resolve_subject(a.subject);
     const auto r = st::export_subject(c, s.id, a.folder);
     print(a, {{"subject", s.pseudonym}, {"folder", a.folder}, {"files", r.files}, {"bytes", r.bytes}}, [&] {
         std::printf("exported %s to %s: %lld files, %.1f MB\n", s.pseudonym.c_str(), a.folder.c_str(),
@@ -233,7 +233,7 @@ int run_export(const CatalogueArgs& a) {
 int run_import(const CatalogueArgs& a) {
     auto c = open(a);
     const auto id = st::import_subject(c, a.folder);
-    const auto s = c.subject(id);
+    const auto s = c.registry().subject(id);
     print(a, {{"subject", subject_json(s)}},
           [&] { std::printf("imported %s as subject %lld\n", s.pseudonym.c_str(), static_cast<long long>(id.value)); });
     return 0;
@@ -244,17 +244,17 @@ int run_erase(const CatalogueArgs& a) {
     auto c = open(a);
     std::optional<st::Subject> s;
     try {
-        s = c.resolve_subject(a.subject);
+        s = c.registry().resolve_subject(a.subject);
     } catch (const Error& e) {
         // Run again after a busy checkpoint: the subject is gone, the erasure is finished now.
-        if (e.code() != ErrorCode::kNotFound || !c.finish_erasure()) throw;
+        if (e.code() != ErrorCode::kNotFound || !c.maintenance().finish_erasure()) throw;
         remove_truth_folder(c.data_dir(), a.subject);
         print(a, {{"finished_erasure", true}}, [&] { std::printf("no subject %s; finished the erasure left unfinished\n", a.subject.c_str()); });
         return 0;
     }
     // The simulator's truth records name the person: they go with the subject.
     remove_truth_folder(c.data_dir(), s->pseudonym);
-    const auto r = c.erase_subject(s->id);
+    const auto r = c.maintenance().erase_subject(s->id);
     print(a,
           {{"erased", s->id.value},
            {"captures", r.captures},
@@ -332,7 +332,7 @@ int run_check(const CatalogueArgs& a) {
         throw_error(ErrorCode::kInvalidArgument, "--store and --secrets go with --central");
     // Read-only: a check never creates, migrates or writes the catalogue it looks at.
     const auto c = open(a, true);
-    const auto r = c.check(!a.quick, capture::acknowledged_captures(c.data_dir()));
+    const auto r = c.maintenance().check(!a.quick, capture::acknowledged_captures(c.data_dir()));
     json stranded = json::array(), open_sessions = json::array();
     for (const auto& s : r.stranded_subjects) stranded.push_back(s.value);
     for (const auto& s : r.open_sessions) open_sessions.push_back(s.value);
@@ -372,7 +372,7 @@ int run_gc(const CatalogueArgs& a) {
     auto c = open(a);
     st::GarbageOptions options;
     options.expected_captures = capture::acknowledged_captures(c.data_dir());
-    const auto r = c.collect_garbage(options);
+    const auto r = c.maintenance().collect_garbage(options);
     print(a,
           {{"files_removed", r.files_removed},
            {"bytes_removed", r.bytes_removed},
@@ -393,7 +393,7 @@ int run_gc(const CatalogueArgs& a) {
 int run_jobs(const CatalogueArgs& a) {
     const auto c = open(a, true);
     json jobs = json::array();
-    for (const auto& j : c.jobs()) {
+    for (const auto& j : c.job_queue().jobs()) {
         json row{{"id", j.id.value}, {"kind", j.kind}, {"state", std::string(st::to_string(j.state))}, {"attempts", j.attempts}, {"error", j.last_error}};
         if (j.subject) row["subject"] = j.subject->value;
         if (j.worker_pid) row["worker_pid"] = *j.worker_pid;
@@ -411,7 +411,7 @@ int run_jobs(const CatalogueArgs& a) {
 
 int run_backup(const CatalogueArgs& a) {
     const auto c = open(a);
-    c.backup(a.file);
+    c.maintenance().backup(a.file);
     print(a, {{"backup", a.file}, {"files", (c.data_dir() / "files").string()}}, [&] {
         std::printf("backed up the catalogue to %s; copy %s as well for the raw files\n", a.file.c_str(),
                     (c.data_dir() / "files").c_str());

@@ -76,12 +76,12 @@ double seconds_since(std::chrono::steady_clock::time_point t) {
 // <pose>-displacements.csv (9,648 rows dx,dy,dz in mm).
 void write_person_files(const storage::Catalogue& catalogue, const storage::Subject& subject, const std::filesystem::path& dir) {
     std::filesystem::create_directories(dir);
-    const auto matrices = catalogue.displacements(subject.id);
+    const auto matrices = catalogue.records().displacements(subject.id);
     std::optional<Mesh> neutral;
     for (const auto& m : matrices) {
         if (!neutral) {
             const auto neutral_capture = storage::decode_provenance(m.provenance_detail).neutral_capture;
-            if (neutral_capture) neutral = catalogue.mesh(*neutral_capture, 4);
+            if (neutral_capture) neutral = catalogue.records().mesh(*neutral_capture, 4);
             if (!neutral) throw_error(ErrorCode::kNotFound, subject.pseudonym + ": no corresponded neutral mesh");
             write_ply(dir / "neutral.ply", *neutral);
         }
@@ -169,7 +169,7 @@ void run(const DemoArgs& a) {
     const double n = static_cast<double>(std::max<std::size_t>(1, jobs.size()));
 
     progress("writing meshes and matrices", a.json);
-    for (const auto& s : catalogue.subjects()) write_person_files(catalogue, s, out / "people" / s.pseudonym);
+    for (const auto& s : catalogue.registry().subjects()) write_person_files(catalogue, s, out / "people" / s.pseudonym);
     progress("writing animations and the paper's figures", a.json);
     const auto animation_start = std::chrono::steady_clock::now();
     faces::write_animation_outputs(data, out / "animation");

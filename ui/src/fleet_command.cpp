@@ -160,7 +160,7 @@ int run_submit(const FleetArgs& a) {
     const auto options_json = capture::pipeline_options_json(po);
     json list = json::array();
     for (const auto& code : a.codes) {
-        const auto subject = catalogue.resolve_subject(code);
+        const auto subject = catalogue.registry().resolve_subject(code);
         // A copy of another station's subject never goes to the centre under this station's name.
         if (subject.provenance_json.find("fleet_origin") != std::string::npos)
             throw_error(ErrorCode::kInvalidArgument, "subject " + subject.pseudonym +

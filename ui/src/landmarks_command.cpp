@@ -37,13 +37,13 @@ struct LandmarksArgs {
 std::filesystem::path data_dir(const LandmarksArgs& a) { return a.data.empty() ? st::default_data_dir() : std::filesystem::path(a.data); }
 
 st::LandmarkSet latest(const st::Catalogue& c, st::CaptureId id) {
-    const auto sets = c.landmarks(id);
+    const auto sets = c.records().landmarks(id);
     if (sets.empty()) throw_error(ErrorCode::kNotFound, "capture " + std::to_string(id.value) + " has no landmarks yet: import a file");
     return sets.back();
 }
 
 void store(st::Catalogue& c, const LandmarksArgs& a, const Positions& positions) {
-    const auto capture = c.capture(st::CaptureId(a.capture));
+    const auto capture = c.records().capture(st::CaptureId(a.capture));
     st::LandmarkSet set;
     set.capture = capture.id;
     set.source = st::LandmarkSource::kManual;
@@ -53,8 +53,8 @@ void store(st::Catalogue& c, const LandmarksArgs& a, const Positions& positions)
     // An operator's set: looked at by a person, so it may train the landmarks model.
     if (c.schema_version() >= 4) set.review = st::LandmarkReview::kReviewed;
     c.write_batch([&] {
-        c.add_landmarks(set);
-        if (!a.no_reprocess) c.enqueue_job(capture::kProcessSubjectJob, capture.subject, std::nullopt);
+        c.records().add_landmarks(set);
+        if (!a.no_reprocess) c.job_queue().enqueue_job(capture::kProcessSubjectJob, capture.subject, std::nullopt);
     });
     if (a.json) std::cout << nlohmann::json{{"capture", a.capture}, {"stored", true}, {"reprocess_queued", !a.no_reprocess}}.dump() << std::endl;
     else
@@ -72,7 +72,7 @@ void show(const LandmarksArgs& a) {
         return;
     }
     std::printf("capture %lld: %s landmarks by %s (%zu sets stored)%s\n", static_cast<long long>(a.capture),
-                std::string(st::to_string(set.source)).c_str(), set.author.c_str(), c.landmarks(set.capture).size(),
+                std::string(st::to_string(set.source)).c_str(), set.author.c_str(), c.records().landmarks(set.capture).size(),
                 set.review == st::LandmarkReview::kNeeded ? ", NEEDS REVIEW" : set.review == st::LandmarkReview::kReviewed ? ", reviewed" : "");
     if (set.overall_confidence)
         std::printf("confidence %.2f%s%s\n", *set.overall_confidence, set.review_reasons.empty() ? "" : ": ", set.review_reasons.c_str());

@@ -34,11 +34,11 @@ std::vector<storage::Subject> chosen_subjects(const storage::Catalogue& c, const
     if (a.all == !a.subjects.empty()) throw_error(ErrorCode::kInvalidArgument, "give either --subjects ID,... or --all");
     std::vector<storage::Subject> out;
     if (a.all) {
-        for (auto& s : c.subjects())
+        for (auto& s : c.registry().subjects())
             if (s.kind == storage::SubjectKind::kScanned) {
                 bool usable = false;
-                for (const auto& cap : c.subject_captures(s.id)) {
-                    const auto levels = c.mesh_levels(cap.id);
+                for (const auto& cap : c.records().subject_captures(s.id)) {
+                    const auto levels = c.records().mesh_levels(cap.id);
                     usable = usable || (cap.verdict == storage::CaptureVerdict::kAccepted && std::find(levels.begin(), levels.end(), 4) != levels.end());
                 }
                 if (usable) out.push_back(std::move(s));
@@ -48,7 +48,7 @@ std::vector<storage::Subject> chosen_subjects(const storage::Catalogue& c, const
     std::stringstream ss(a.subjects);
     std::string key;
     while (std::getline(ss, key, ','))
-        if (!key.empty()) out.push_back(c.resolve_subject(key));
+        if (!key.empty()) out.push_back(c.registry().resolve_subject(key));
     return out;
 }
 
@@ -132,7 +132,7 @@ void train(const ModelArgs& a) {
     const auto t2 = std::chrono::steady_clock::now();
     const double train_seconds = std::chrono::duration<double>(t2 - t1).count();
     const double seconds = std::chrono::duration<double>(t2 - t0).count();
-    const auto id = c.add_model(storage::NewModel(storage::ModelKind::kPca, a.name, processing::serialise_model(model), set.subjects,
+    const auto id = c.records().add_model(storage::NewModel(storage::ModelKind::kPca, a.name, processing::serialise_model(model), set.subjects,
                                                   faces::kReconstructionPurpose, processing::ReconstructionModel::kFormatVersion));
     auto head = [](const Eigen::VectorXd& v, int n) {
         std::vector<double> out;
@@ -165,7 +165,7 @@ void train(const ModelArgs& a) {
 void list(const ModelArgs& a) {
     const auto c = faces::open_catalogue_read_only(data_dir_or_default(a.data));
     json arr = json::array();
-    for (const auto& m : c.models()) {
+    for (const auto& m : c.records().models()) {
         arr.push_back({{"model", m.id.value}, {"name", m.name}, {"purpose", m.purpose}, {"format_version", m.format_version},
                        {"subjects", m.training_set.size()}, {"stale", m.stale}});
         if (!a.json)

@@ -29,9 +29,9 @@ void run(const ProcessArgs& a) {
     if (!a.reprocess.empty()) {
         storage::Catalogue catalogue(dir);
         for (const auto& code : a.reprocess) {
-            const auto subject = catalogue.find_subject(code);
+            const auto subject = catalogue.registry().find_subject(code);
             if (!subject) throw_error(ErrorCode::kNotFound, "no subject " + code);
-            catalogue.enqueue_job(capture::kProcessSubjectJob, subject->id, std::nullopt);
+            catalogue.job_queue().enqueue_job(capture::kProcessSubjectJob, subject->id, std::nullopt);
         }
     }
     capture::JobRunOptions o;
@@ -65,7 +65,7 @@ void run(const ProcessArgs& a) {
     {
         storage::CatalogueOptions ro;
         ro.read_only = true;
-        for (const auto& j : storage::Catalogue(dir, ro).jobs())
+        for (const auto& j : storage::Catalogue(dir, ro).job_queue().jobs())
             if (j.state == storage::JobState::kFailed && j.attempts >= capture::kMaxJobAttempts)
                 progress("job " + std::to_string(j.id.value) + " (subject " + std::to_string(j.subject ? j.subject->value : 0) + ") failed " +
                              std::to_string(j.attempts) + " times and is not retried; the last error: " + j.last_error,

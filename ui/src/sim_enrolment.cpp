@@ -79,7 +79,7 @@ SimEnrolmentResult run_sim_enrolment(storage::Catalogue& catalogue, const SimEnr
     std::string pseudonym;
     if (pending) {
         id = pending->subject;
-        if (const auto known = catalogue.find_subject(id)) pseudonym = known->pseudonym;
+        if (const auto known = catalogue.registry().find_subject(id)) pseudonym = known->pseudonym;
     }
 
     capture::StationOptions options;
@@ -145,8 +145,8 @@ SimEnrolmentResult run_sim_enrolment(storage::Catalogue& catalogue, const SimEnr
     catalogue.write_batch([&] {
         storage::NewSubject ns;
         ns.display_name = "simulated person " + std::to_string(seed);
-        id = catalogue.add_subject(ns);
-        pseudonym = catalogue.subject(id).pseudonym;
+        id = catalogue.registry().add_subject(ns);
+        pseudonym = catalogue.registry().subject(id).pseudonym;
         options.state_path = catalogue.data_dir() / ("enrolment-" + std::to_string(id.value) + ".json");
         sidecar = options.state_path.string() + ".sim";
         // The id is new, so a state file under its name is a leftover of such an uncommitted begin.
@@ -179,22 +179,22 @@ std::vector<sim::SubjectEvalInput> load_eval_inputs(const std::filesystem::path&
     co.read_only = true;
     const storage::Catalogue catalogue(data_dir, co);
     std::vector<sim::SubjectEvalInput> out;
-    for (const auto& subject : catalogue.subjects()) {
+    for (const auto& subject : catalogue.registry().subjects()) {
         const auto dir = truth_dir / subject.pseudonym;
         std::error_code ec;
         if (!std::filesystem::is_directory(dir, ec)) continue;
-        const auto matrices = catalogue.displacements(subject.id);
+        const auto matrices = catalogue.records().displacements(subject.id);
         if (matrices.empty()) continue;
         auto truth_of = [&](const storage::Capture& c) {
             return sim::read_truth_record(dir / (c.pose + "-" + std::to_string(c.attempt) + ".json"));
         };
         auto latest_landmarks = [&](const storage::Capture& c) {
-            const auto sets = catalogue.landmarks(c.id);
+            const auto sets = catalogue.records().landmarks(c.id);
             if (sets.empty()) throw_error(ErrorCode::kNotFound, "capture " + std::to_string(c.id.value) + " has no landmarks");
             return sets.back().positions;
         };
         auto mesh_of = [&](const storage::Capture& c) {
-            const auto m = catalogue.mesh(c.id, 4);
+            const auto m = catalogue.records().mesh(c.id, 4);
             if (!m) throw_error(ErrorCode::kNotFound, "capture " + std::to_string(c.id.value) + " has no corresponded mesh: run processing first");
             return *m;
         };
@@ -205,7 +205,7 @@ std::vector<sim::SubjectEvalInput> load_eval_inputs(const std::filesystem::path&
             const storage::MatrixProvenance provenance = storage::decode_provenance(m.provenance_detail);
             if (!provenance.neutral_capture)
                 throw_error(ErrorCode::kCorrupt, subject.pseudonym + ": the " + m.pose + " matrix does not name its neutral capture");
-            const auto n = catalogue.capture(*provenance.neutral_capture);
+            const auto n = catalogue.records().capture(*provenance.neutral_capture);
             if (!neutral) {
                 neutral = n;
                 in.neutral_truth = truth_of(n);
@@ -213,7 +213,7 @@ std::vector<sim::SubjectEvalInput> load_eval_inputs(const std::filesystem::path&
                 in.neutral_landmarks = latest_landmarks(n);
             }
             if (!m.capture) continue;
-            const auto c = catalogue.capture(*m.capture);
+            const auto c = catalogue.records().capture(*m.capture);
             sim::PoseEvalInput p;
             p.pose = m.pose;
             p.truth = truth_of(c);

@@ -81,7 +81,7 @@ std::string read_text(const SpeakArgs& a) {
 // there is still an error.
 void ensure_default_viseme_set(const fs::path& data_dir, const std::string& name, bool json) {
     if (name != kVisemeSetName) return;
-    if (faces::open_catalogue_read_only(data_dir).find_subject(name)) return;
+    if (faces::open_catalogue_read_only(data_dir).registry().find_subject(name)) return;
     progress("no viseme set " + name + " in the catalogue yet: building it once (facestation visemes build)", json);
     storage::Catalogue catalogue(data_dir);
     const auto& ids = sim::ict_landmark_vertices();

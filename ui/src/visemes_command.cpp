@@ -89,10 +89,10 @@ struct ListArgs {
 void run_list(const ListArgs& a) {
     const auto catalogue = faces::open_catalogue_read_only(data_dir_or_default(a.data));
     json sets = json::array();
-    for (const auto& s : catalogue.subjects()) {
+    for (const auto& s : catalogue.registry().subjects()) {
         if (s.kind != storage::SubjectKind::kArtificial) continue;
         std::vector<std::string> poses;
-        for (const auto& d : catalogue.displacements(s.id)) poses.push_back(d.pose);
+        for (const auto& d : catalogue.records().displacements(s.id)) poses.push_back(d.pose);
         sets.push_back({{"name", s.pseudonym}, {"subject_id", s.id.value}, {"poses", poses},
                         {"provenance", json::parse(s.provenance_json, nullptr, false)}});
     }

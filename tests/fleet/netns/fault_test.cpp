@@ -210,7 +210,7 @@ protected:
             EXPECT_EQ(status["last_error"], "");
             // Every subject table, row for row (which is also: no row twice, none missing).
             fleet_compare::expect_identical(dir, url_, name);
-            EXPECT_EQ(subjects_at_centre(name), static_cast<std::int64_t>(Catalogue(dir).subjects().size()));
+            EXPECT_EQ(subjects_at_centre(name), static_cast<std::int64_t>(Catalogue(dir).registry().subjects().size()));
             for (const auto& row : fleet_compare::local_rows(dir, catalogue_concepts()[4]))  // raw_files
                 local_shas.insert(row[0]);
             r = run_shell(tmp_.path(), kCli + " catalogue check --json --data " + q(dir));
@@ -362,7 +362,7 @@ protected:
 TEST_F(NetnsWorkers, WorkerKilledMidJobAndEveryJobRunsOnce) {
     std::vector<std::string> jobs;
     for (const auto& [name, dir] : stations_) {
-        const auto code = Catalogue(dir).subjects().at(0).pseudonym;
+        const auto code = Catalogue(dir).registry().subjects().at(0).pseudonym;
         const auto r = in(name, kCli + " fleet submit --json --data " + q(dir) + " " + code);
         ASSERT_EQ(r.status, 0) << r.err;
         jobs.push_back(std::to_string(nlohmann::json::parse(r.out)["jobs"][0]["job"].get<std::int64_t>()));

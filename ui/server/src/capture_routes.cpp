@@ -35,14 +35,14 @@ void StationServer::Impl::capture_routes() {
     get(R"(/api/captures/(\d+)/scan\.glb)", [this](const httplib::Request& req, httplib::Response& res) {
         const Caller c = require_session(req);
         auto cat = catalogue(c);
-        const auto cap = cat.capture(storage::CaptureId(id_at(req, 1)));
+        const auto cap = cat.records().capture(storage::CaptureId(id_at(req, 1)));
         require_subject_access(c, cap.subject.value);
         res.set_content(scan_glb(*this, cat, cap), "model/gltf-binary");
     });
     get(R"(/api/captures/(\d+)/colour\.png)", [this](const httplib::Request& req, httplib::Response& res) {
         const Caller c = require_operator(req);
         auto cat = catalogue(c);
-        const auto cap = cat.capture(storage::CaptureId(id_at(req, 1)));
+        const auto cap = cat.records().capture(storage::CaptureId(id_at(req, 1)));
         res.set_content(encode_png(storage::read_capture_colour_image(cat, cap)), "image/png");
     });
 }

@@ -19,7 +19,7 @@ namespace {
 // the average of every processed subject (`facestation caricature`), the poses kept.
 std::string subject_glb(const storage::Catalogue& cat, const storage::Subject& s, std::int64_t transfer_from, double caricature) {
     faces::Face face = transfer_from ? faces::load_neutral(cat, s.pseudonym, true) : faces::load_face(cat, s, true);
-    if (transfer_from) face = faces::transferred(faces::load_face(cat, cat.subject(storage::SubjectId(transfer_from)), false).basis, std::move(face));
+    if (transfer_from) face = faces::transferred(faces::load_face(cat, cat.registry().subject(storage::SubjectId(transfer_from)), false).basis, std::move(face));
     if (caricature != 1.0) {
         if (faces::processed_subjects(cat).size() < 2) fail(409, "conflict", "a caricature needs at least two processed subjects for the average face");
         face = faces::caricatured(std::move(face), faces::average_neutral(cat), caricature);
@@ -30,7 +30,7 @@ std::string subject_glb(const storage::Catalogue& cat, const storage::Subject& s
 // The subject of the path, once the operator has typed its pseudonym in the body's "confirm" (what
 // leaves the station or is erased is never one click away).
 storage::Subject confirmed_subject(const storage::Catalogue& cat, const httplib::Request& req, const json& body, const std::string& action) {
-    auto s = cat.subject(storage::SubjectId(id_at(req, 1)));
+    auto s = cat.registry().subject(storage::SubjectId(id_at(req, 1)));
     if (body.value("confirm", std::string()) != s.pseudonym)
         fail(400, "confirmation", "type the subject's pseudonym " + s.pseudonym + " to confirm the " + action);
     return s;
@@ -44,7 +44,7 @@ void StationServer::Impl::face_routes() {
         const std::int64_t id = id_at(req, 1);
         require_subject_access(c, id);
         auto cat = catalogue(c);
-        const auto s = cat.subject(storage::SubjectId(id));
+        const auto s = cat.registry().subject(storage::SubjectId(id));
         const std::int64_t from = req.has_param("transfer_from") ? std::stoll(req.get_param_value("transfer_from")) : 0;
         const double k = req.has_param("caricature") ? std::stod(req.get_param_value("caricature")) : 1.0;
         if ((from || k != 1.0) && !c.is_operator()) fail(403, "forbidden", "operators only");
@@ -73,7 +73,7 @@ void StationServer::Impl::face_routes() {
         auto cat = catalogue(c);
         const auto s = confirmed_subject(cat, req, body, "erasure");
         if (live.running() && live.subject() == s.id.value) fail(409, "busy", "the subject is being enrolled: abort first");
-        (void)cat.erase_subject(s.id);
+        (void)cat.maintenance().erase_subject(s.id);
         {
             std::lock_guard lock(cache_mutex);
             scan_glbs.clear();

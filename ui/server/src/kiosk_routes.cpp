@@ -51,10 +51,10 @@ void StationServer::Impl::kiosk_routes() {
         if (s && s->kind == SessionKind::kKiosk && s->subject != 0 && !attach) {
             const Caller kc{*s, token};
             auto cat = catalogue(kc);
-            for (const auto& j : cat.jobs()) {
+            for (const auto& j : cat.job_queue().jobs()) {
                 if (!j.subject || j.subject->value != s->subject || j.kind != capture::kProcessSubjectJob) continue;
                 if (j.state == storage::JobState::kQueued || j.state == storage::JobState::kRunning) after_capture = "building";
-                else if (j.state == storage::JobState::kDone && after_capture.empty() && !cat.displacements(storage::SubjectId(s->subject)).empty())
+                else if (j.state == storage::JobState::kDone && after_capture.empty() && !cat.records().displacements(storage::SubjectId(s->subject)).empty())
                     after_capture = "processed";
             }
         }
@@ -92,18 +92,18 @@ void StationServer::Impl::kiosk_routes() {
         if (c.session.subject != 0) {
             if (!kiosk_may_watch(c.session)) fail(409, "conflict", "this kiosk session's enrolment has ended: start again");
             auto cat = catalogue(c);
-            send_json(res, {{"subject", c.session.subject}, {"pseudonym", cat.subject(storage::SubjectId(c.session.subject)).pseudonym},
+            send_json(res, {{"subject", c.session.subject}, {"pseudonym", cat.registry().subject(storage::SubjectId(c.session.subject)).pseudonym},
                             {"events_after", hub.last_seq()}, {"attached", true}});
             return;
         }
         if (!body.value("accepted", false)) fail(400, "bad_request", "consent was not given: nothing is captured");
         if (live.running()) fail(409, "busy", "the station is busy with another enrolment: please wait for the operator");
         auto cat = catalogue(c);
-        const auto id = cat.add_subject({});
+        const auto id = cat.registry().add_subject({});
         const std::uint64_t from = hub.last_seq();
         sessions.bind_subject(c.token, id.value);
         live.start(id.value, true, "kiosk", {"capture", "research"});
-        send_json(res, {{"subject", id.value}, {"pseudonym", cat.subject(id).pseudonym}, {"events_after", from}});
+        send_json(res, {{"subject", id.value}, {"pseudonym", cat.registry().subject(id).pseudonym}, {"events_after", from}});
     });
     get("/api/kiosk/enrolment", [this](const httplib::Request& req, httplib::Response& res) {
         const Caller c = require_kiosk(req);

@@ -42,8 +42,8 @@ void StationServer::Impl::landmark_routes() {
     get(R"(/api/captures/(\d+)/landmarks)", [this](const httplib::Request& req, httplib::Response& res) {
         const Caller c = require_operator(req);
         auto cat = catalogue(c);
-        const auto cap = cat.capture(storage::CaptureId(id_at(req, 1)));
-        const auto sets = cat.landmarks(cap.id);
+        const auto cap = cat.records().capture(storage::CaptureId(id_at(req, 1)));
+        const auto sets = cat.records().landmarks(cap.id);
         if (sets.empty()) fail(404, "not_found", "capture " + std::to_string(cap.id.value) + " has no landmarks");
         const auto& s = sets.back();
         json pos = json::array();
@@ -62,12 +62,12 @@ void StationServer::Impl::landmark_routes() {
         const Caller c = require_operator(req);
         auto cat = catalogue(c);
         json out = json::array();
-        for (const auto id : cat.captures_needing_landmark_review()) {
-            const auto cap = cat.capture(id);
-            const auto sets = cat.landmarks(id);
+        for (const auto id : cat.records().captures_needing_landmark_review()) {
+            const auto cap = cat.records().capture(id);
+            const auto sets = cat.records().landmarks(id);
             out.push_back({{"capture", id.value},
                            {"subject", cap.subject.value},
-                           {"pseudonym", cat.subject(cap.subject).pseudonym},
+                           {"pseudonym", cat.registry().subject(cap.subject).pseudonym},
                            {"pose", cap.pose},
                            {"overall_confidence", sets.back().overall_confidence.value_or(0.0)},
                            {"reasons", sets.back().review_reasons}});
@@ -79,7 +79,7 @@ void StationServer::Impl::landmark_routes() {
         require_csrf(req, c);
         const json body = body_json(req);
         auto cat = catalogue(c);
-        const auto cap = cat.capture(storage::CaptureId(id_at(req, 1)));
+        const auto cap = cat.records().capture(storage::CaptureId(id_at(req, 1)));
         const auto& base = processing::base_face();
         storage::LandmarkSet set;
         set.capture = cap.id;
@@ -90,8 +90,8 @@ void StationServer::Impl::landmark_routes() {
         for (int i = 0; i < 48; ++i) set.names.push_back(base.landmarks[static_cast<std::size_t>(i)].name);
         std::int64_t set_id = 0, job_id = 0;
         cat.write_batch([&] {
-            set_id = cat.add_landmarks(set).value;
-            job_id = cat.enqueue_job(capture::kProcessSubjectJob, cap.subject, std::nullopt).value;
+            set_id = cat.records().add_landmarks(set).value;
+            job_id = cat.job_queue().enqueue_job(capture::kProcessSubjectJob, cap.subject, std::nullopt).value;
         });
         audit(c, "operator.landmarks_edit", "capture", cap.id.value, {{"set", set_id}, {"job", job_id}, {"moved", body.value("moved", 0)}});
         live.kick_processing();
@@ -104,7 +104,7 @@ void StationServer::Impl::landmark_routes() {
         require_csrf(req, c);
         const json body = body_json(req);
         auto cat = catalogue(c);
-        (void)cat.capture(storage::CaptureId(id_at(req, 1)));
+        (void)cat.records().capture(storage::CaptureId(id_at(req, 1)));
         const Positions p = landmark_positions(body.at("positions"));
         json out{{"model", nullptr}, {"warnings", json::array()}};
         std::optional<capture::StoredLandmarkModel> model;

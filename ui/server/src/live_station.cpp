@@ -253,14 +253,14 @@ void LiveStation::close_interrupted_enrolments() {
     for (const auto& [id, files] : subjects) {
         nlohmann::json entry{{"subject", id}, {"sessions", nlohmann::json::array()}, {"captures", 0}};
         try {
-            for (const auto& s : catalogue.sessions(storage::SubjectId(id))) {
+            for (const auto& s : catalogue.records().sessions(storage::SubjectId(id))) {
                 if (s.state != storage::SessionState::kOpen) continue;
-                catalogue.set_session_state(s.id, storage::SessionState::kAborted);
+                catalogue.records().set_session_state(s.id, storage::SessionState::kAborted);
                 entry["sessions"].push_back(s.id.value);
                 entry["mode"] = std::string(storage::to_string(s.mode));
             }
-            entry["captures"] = catalogue.subject_captures(storage::SubjectId(id)).size();
-            catalogue.record_action("serve.enrolment_interrupted", "subject", id, entry.dump());
+            entry["captures"] = catalogue.records().subject_captures(storage::SubjectId(id)).size();
+            catalogue.audit().record_action("serve.enrolment_interrupted", "subject", id, entry.dump());
         } catch (const Error& e) {
             entry["error"] = e.what();  // an erased subject: nothing to close
         }
@@ -484,8 +484,8 @@ void LiveStation::run_enrolment(std::int64_t subject_id, bool kiosk, std::string
             summary = station.run();
         } catch (const Error& e) {
             if (e.code() != ErrorCode::kCancelled) throw;
-            for (const auto& s : catalogue.sessions(storage::SubjectId(subject_id)))
-                if (s.state == storage::SessionState::kOpen) catalogue.set_session_state(s.id, storage::SessionState::kAborted);
+            for (const auto& s : catalogue.records().sessions(storage::SubjectId(subject_id)))
+                if (s.state == storage::SessionState::kOpen) catalogue.records().set_session_state(s.id, storage::SessionState::kAborted);
             summary.step = capture::EnrolmentStep::kAborted;
             capture::Event ev{capture::EventKind::kOperator};
             ev.message = "operator aborted the enrolment";
@@ -517,8 +517,8 @@ void LiveStation::run_enrolment(std::int64_t subject_id, bool kiosk, std::string
             storage::CatalogueOptions co;
             co.actor = operator_name == "kiosk" ? "kiosk" : "operator:" + operator_name;
             storage::Catalogue catalogue(options_.data_dir, co);
-            for (const auto& s : catalogue.sessions(storage::SubjectId(subject_id)))
-                if (s.state == storage::SessionState::kOpen) catalogue.set_session_state(s.id, storage::SessionState::kAborted);
+            for (const auto& s : catalogue.records().sessions(storage::SubjectId(subject_id)))
+                if (s.state == storage::SessionState::kOpen) catalogue.records().set_session_state(s.id, storage::SessionState::kAborted);
         } catch (const std::exception& e2) {
             std::fprintf(stderr, "facestation serve: closing the session of subject %lld: %s\n", static_cast<long long>(subject_id), e2.what());
         }

@@ -140,7 +140,7 @@ bool StationServer::Impl::kiosk_may_watch(const WebSession& s) const { return s.
 
 void StationServer::Impl::audit(const Caller& caller, const std::string& action, const std::string& kind, std::int64_t id, const json& detail) {
     auto cat = catalogue(caller);
-    cat.record_action(action, kind, id, detail.dump());
+    cat.audit().record_action(action, kind, id, detail.dump());
 }
 
 }  // namespace facestation::server

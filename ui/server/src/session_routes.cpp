@@ -49,7 +49,7 @@ void StationServer::Impl::session_routes() {
             {
                 storage::CatalogueOptions co;
                 co.actor = "server";
-                storage::Catalogue(options.data_dir, co).record_action("operator.login_failed", "operator", 0, json{{"name_length", name.size()}}.dump());
+                storage::Catalogue(options.data_dir, co).audit().record_action("operator.login_failed", "operator", 0, json{{"name_length", name.size()}}.dump());
             }
             fail(401, "unauthenticated", "wrong name or password");
         }

@@ -17,7 +17,7 @@ void StationServer::Impl::speech_routes() {
         require_csrf(req, c);
         const json body = body_json(req);
         auto cat = catalogue(c);
-        const auto s = cat.subject(storage::SubjectId(id_at(req, 1)));
+        const auto s = cat.registry().subject(storage::SubjectId(id_at(req, 1)));
         faces::SpeechRequest r;
         r.subject = std::to_string(s.id.value);
         r.text = body.at("text").get<std::string>();

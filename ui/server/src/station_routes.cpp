@@ -65,8 +65,8 @@ void StationServer::Impl::station_routes() {
         const json body = body_json(req);
         auto cat = catalogue(c);
         storage::SubjectId id;
-        if (body.contains("subject")) id = cat.subject(storage::SubjectId(body.at("subject").get<std::int64_t>())).id;
-        else id = cat.add_subject({});
+        if (body.contains("subject")) id = cat.registry().subject(storage::SubjectId(body.at("subject").get<std::int64_t>())).id;
+        else id = cat.registry().add_subject({});
         // mode "kiosk": the kiosk's workflow (session mode kiosk, unsure automatic landmarks left for the
         // editor, nobody asked to click during the enrolment), started and watched from the console.
         const std::string mode = body.value("mode", std::string("operator"));

@@ -42,13 +42,13 @@ void StationServer::Impl::subject_routes() {
         const std::string q = req.get_param_value("q");
         auto cat = catalogue(c);
         json out = json::array();
-        for (const auto& s : cat.subjects()) {
+        for (const auto& s : cat.registry().subjects()) {
             const std::string name = s.display_name.value_or("");
             if (!q.empty() && s.pseudonym.find(q) == std::string::npos && name.find(q) == std::string::npos &&
                 std::to_string(s.id.value) != q)
                 continue;
             json j = subject_json(s);
-            j["processed"] = !cat.displacements(s.id).empty();
+            j["processed"] = !cat.records().displacements(s.id).empty();
             out.push_back(j);
         }
         send_json(res, {{"subjects", out}});
@@ -56,12 +56,12 @@ void StationServer::Impl::subject_routes() {
     get(R"(/api/subjects/(\d+))", [this](const httplib::Request& req, httplib::Response& res) {
         const Caller c = require_operator(req);
         auto cat = catalogue(c);
-        const auto s = cat.subject(storage::SubjectId(id_at(req, 1)));
+        const auto s = cat.registry().subject(storage::SubjectId(id_at(req, 1)));
         json j = subject_json(s);
         j["captures"] = json::array();
-        for (const auto& cap : cat.subject_captures(s.id)) {
+        for (const auto& cap : cat.records().subject_captures(s.id)) {
             json cj = capture_json(cap);
-            const auto sets = cat.landmarks(cap.id);
+            const auto sets = cat.records().landmarks(cap.id);
             cj["landmark_sets"] = sets.size();
             if (!sets.empty()) {
                 cj["landmark_source"] = storage::to_string(sets.back().source);
@@ -70,24 +70,24 @@ void StationServer::Impl::subject_routes() {
             j["captures"].push_back(cj);
         }
         j["consents"] = json::array();
-        for (const auto& k : cat.consents(s.id))
+        for (const auto& k : cat.registry().consents(s.id))
             j["consents"].push_back({{"id", k.id.value}, {"purposes", k.purposes}, {"given_ms", k.given_ms}, {"operator", k.operator_name},
                                      {"withdrawn_ms", k.withdrawn_ms ? *k.withdrawn_ms : 0}});
         j["sessions"] = json::array();
-        for (const auto& ss : cat.sessions(s.id))
+        for (const auto& ss : cat.records().sessions(s.id))
             j["sessions"].push_back({{"id", ss.id.value}, {"mode", storage::to_string(ss.mode)}, {"state", storage::to_string(ss.state)},
                                      {"started_ms", ss.started_ms}, {"operator", ss.operator_name}});
         j["poses"] = json::array();
         std::int64_t newest = 0;
-        for (const auto& d : cat.displacements(s.id)) {
+        for (const auto& d : cat.records().displacements(s.id)) {
             j["poses"].push_back(d.pose);
             newest = std::max(newest, d.created_ms);
         }
         j["result_ms"] = newest;
         j["audit"] = json::array();
         std::set<std::int64_t> mine{s.id.value};
-        for (const auto& cap : cat.subject_captures(s.id)) mine.insert(cap.id.value);
-        for (const auto& a : cat.audit_log(2000)) {
+        for (const auto& cap : cat.records().subject_captures(s.id)) mine.insert(cap.id.value);
+        for (const auto& a : cat.audit().audit_log(2000)) {
             const bool about = (a.target_kind == "subject" && a.target_id == s.id.value) ||
                                (a.target_kind == "capture" && mine.count(a.target_id) && a.target_id != s.id.value);
             if (about)
@@ -101,7 +101,7 @@ void StationServer::Impl::subject_routes() {
         const Caller c = require_operator(req);
         auto cat = catalogue(c);
         json out = json::array();
-        for (const auto& a : cat.audit_log(200))
+        for (const auto& a : cat.audit().audit_log(200))
             out.push_back({{"id", a.id}, {"time_ms", a.time_ms}, {"actor", a.actor}, {"action", a.action}, {"target", a.target_kind},
                            {"target_id", a.target_id}, {"detail", a.detail_json}});
         send_json(res, {{"audit", out}});
@@ -110,7 +110,7 @@ void StationServer::Impl::subject_routes() {
         const Caller c = require_operator(req);
         auto cat = catalogue(c);
         json out = json::array();
-        for (const auto& j : cat.jobs()) out.push_back(job_json(j));
+        for (const auto& j : cat.job_queue().jobs()) out.push_back(job_json(j));
         send_json(res, {{"jobs", out}});
     });
     post(R"(/api/subjects/(\d+)/reprocess)", [this](const httplib::Request& req, httplib::Response& res) {
@@ -118,8 +118,8 @@ void StationServer::Impl::subject_routes() {
         require_csrf(req, c);
         (void)body_json(req);
         auto cat = catalogue(c);
-        const auto s = cat.subject(storage::SubjectId(id_at(req, 1)));
-        const auto job = cat.enqueue_job(capture::kProcessSubjectJob, s.id, std::nullopt);
+        const auto s = cat.registry().subject(storage::SubjectId(id_at(req, 1)));
+        const auto job = cat.job_queue().enqueue_job(capture::kProcessSubjectJob, s.id, std::nullopt);
         audit(c, "operator.reprocess", "subject", s.id.value, {{"job", job.value}});
         live.kick_processing();
         send_json(res, {{"job", job.value}});

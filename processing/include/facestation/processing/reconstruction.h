@@ -33,18 +33,9 @@
 #include "facestation/core/range_image.h"
 #include "facestation/processing/landmarks_2d.h"
 #include "facestation/processing/pca.h"
+#include "facestation/processing/photo_camera.h"
 
 namespace facestation::processing {
-
-struct PinholeCamera {
-    int width = 0;
-    int height = 0;
-    double focal_px = 0.0;
-    double cx = 0.0;
-    double cy = 0.0;
-
-    Eigen::Vector2d project(const Eigen::Vector3d& p) const;  // p in the camera frame, z < 0
-};
 
 // One training face: a corresponded mesh and where each of its vertices lies in its colour image.
 struct TrainingFace {
@@ -55,19 +46,6 @@ struct TrainingFace {
     ColourImage photo;      // the registered colour image
     Positions landmarks;    // 48 x 3 (the scan's landmarks, same frame), or empty: vertices 0..47
 };
-
-// Where each of V's vertices falls in a colour image registered with a raw scan whose uv are the
-// registration (sim/scan.h, scan_mesh.h): the uv of the closest raw-surface point, as pixels. The
-// station does not store the camera's intrinsics; the uv carry the registration. #V x 2.
-// Throws Error(kInvalidArgument) when the raw mesh has no uv.
-Pixels registered_pixels(const Mesh& raw_with_uv, const Positions& V, int image_width, int image_height);
-// The pixels of texture coordinates (v up, row 0 of the image at v = 1) in an image of that size:
-// registered_pixels of a mesh whose uv were already computed (texture_coordinates.h). #uv x 2.
-Pixels uv_pixels(const TexCoords& uv, int image_width, int image_height);
-
-// The pinhole camera that best explains 3D -> 2D pairs (linear least squares in f, cx, cy). Throws
-// Error(kInvalidArgument) for fewer than 6 pairs or points behind the camera.
-PinholeCamera fit_pinhole(const Positions& points, const Pixels& pixels, int width, int height);
 
 struct ReconstructionTrainingOptions {
     int geometry_modes = 0;   // <= 0: as many as the training set supports (faces - 1)

@@ -115,54 +115,6 @@ public:
     Maintenance& maintenance();
     const Maintenance& maintenance() const;
 
-    // Until every caller goes through the facades: the former methods, forwarding.
-    SubjectId add_subject(const NewSubject& subject) { return registry().add_subject(subject); }
-    std::optional<Subject> find_subject(SubjectId id) const { return registry().find_subject(id); }
-    std::optional<Subject> find_subject(const std::string& pseudonym) const { return registry().find_subject(pseudonym); }
-    Subject subject(SubjectId id) const { return registry().subject(id); }
-    Subject resolve_subject(const std::string& pseudonym_or_id) const { return registry().resolve_subject(pseudonym_or_id); }
-    std::vector<Subject> subjects(const SubjectQuery& query = {}) const { return registry().subjects(query); }
-    ConsentId record_consent(SubjectId subject, const std::vector<std::string>& purposes, const std::string& operator_name, std::optional<TimeMs> given_ms = {}) { return registry().record_consent(subject, purposes, operator_name, given_ms); }
-    void withdraw_consent(ConsentId consent, const std::string& operator_name) { registry().withdraw_consent(consent, operator_name); }
-    std::vector<ConsentRecord> consents(SubjectId subject) const { return registry().consents(subject); }
-    bool has_consent(SubjectId subject, const std::string& purpose) const { return registry().has_consent(subject, purpose); }
-    SessionId open_session(const NewSession& session) { return records().open_session(session); }
-    void set_session_state(SessionId session, SessionState state) { records().set_session_state(session, state); }
-    std::vector<Session> sessions(SubjectId subject) const { return records().sessions(subject); }
-    CaptureId add_capture(const NewCapture& capture) { return records().add_capture(capture); }
-    void keep_capture_ids_above(CaptureId id) { records().keep_capture_ids_above(id); }
-    Capture capture(CaptureId id) const { return records().capture(id); }
-    std::vector<Capture> captures(SessionId session) const { return records().captures(session); }
-    std::vector<Capture> subject_captures(SubjectId subject) const { return records().subject_captures(subject); }
-    void set_capture_verdict(CaptureId capture, CaptureVerdict verdict, const std::string& reason) { records().set_capture_verdict(capture, verdict, reason); }
-    std::string read_raw_file(const RawFileRef& file) const { return records().read_raw_file(file); }
-    LandmarkSetId add_landmarks(const LandmarkSet& set) { return records().add_landmarks(set); }
-    std::vector<LandmarkSet> landmarks(CaptureId capture) const { return records().landmarks(capture); }
-    void set_landmark_review(LandmarkSetId set, LandmarkReview review) { records().set_landmark_review(set, review); }
-    std::vector<CaptureId> captures_needing_landmark_review() const { return records().captures_needing_landmark_review(); }
-    void put_mesh(CaptureId capture, int level, const Mesh& mesh) { records().put_mesh(capture, level, mesh); }
-    std::optional<Mesh> mesh(CaptureId capture, int level) const { return records().mesh(capture, level); }
-    std::vector<int> mesh_levels(CaptureId capture) const { return records().mesh_levels(capture); }
-    void put_displacements(const NewDisplacements& displacements) { records().put_displacements(displacements); }
-    std::vector<StoredDisplacements> displacements(SubjectId subject) const { return records().displacements(subject); }
-    ModelId add_model(const NewModel& model) { return records().add_model(model); }
-    std::vector<ModelInfo> models() const { return records().models(); }
-    std::string model_blob(ModelId model) const { return records().model_blob(model); }
-    JobId enqueue_job(const std::string& kind, std::optional<SubjectId> subject, std::optional<CaptureId> capture) { return job_queue().enqueue_job(kind, subject, capture); }
-    std::optional<Job> claim_job() { return job_queue().claim_job(); }
-    void finish_job(JobId job, bool succeeded, const std::string& error = {}) { job_queue().finish_job(job, succeeded, error); }
-    int requeue_stale_jobs(TimeMs stale_after_ms) { return job_queue().requeue_stale_jobs(stale_after_ms); }
-    int requeue_orphaned_jobs() { return job_queue().requeue_orphaned_jobs(); }
-    int retry_failed_jobs(int max_attempts) { return job_queue().retry_failed_jobs(max_attempts); }
-    std::vector<Job> jobs() const { return job_queue().jobs(); }
-    std::vector<AuditEntry> audit_log(int limit = 100) const { return audit().audit_log(limit); }
-    void record_action(const std::string& action, const std::string& target_kind, std::int64_t target_id, const std::string& detail_json = "{}") { audit().record_action(action, target_kind, target_id, detail_json); }
-    CheckReport check(bool verify_files = true, const std::vector<ExpectedCapture>& expected = {}) const { return maintenance().check(verify_files, expected); }
-    void backup(const std::filesystem::path& destination) const { maintenance().backup(destination); }
-    GarbageReport collect_garbage(const GarbageOptions& options = {}) { return maintenance().collect_garbage(options); }
-    ErasureReport erase_subject(SubjectId subject) { return maintenance().erase_subject(subject); }
-    bool finish_erasure() { return maintenance().finish_erasure(); }
-
 private:
     std::unique_ptr<detail::CatalogueImpl> impl_;
 };
