@@ -400,18 +400,21 @@ int main(int argc, char** argv) {
         if (!transfers) break;
         std::vector<std::vector<std::vector<double>>> err(methods.size(), std::vector<std::vector<double>>(K + 1));
         std::vector<std::vector<std::vector<int>>> fold(methods.size(), std::vector<std::vector<int>>(K + 1));
+        std::vector<std::string> over;  // the repaired transfers folding more than 10
         for (std::size_t t = 0; t < P.size(); ++t) {
             for (std::size_t m = 0; m < methods.size(); ++m) {
                 std::vector<processing::PoseBasis> bases;
                 std::vector<processing::PoseBasis> others;
                 for (std::size_t b = 0; b < P.size(); ++b)
                     if (b != t) (average ? others : bases).push_back(methods[m].filled ? P[b].filled : P[b].raw);
-                if (average) bases.push_back(processing::average_pose_basis(others));
+                processing::AverageBaseOptions ao;
+                if (!methods[m].repair) ao.fold_repair.passes = 0;  // the average as it was before
+                if (average) bases.push_back(processing::average_pose_basis(others, ao));
                 processing::TransferOptions o;
                 o.method = methods[m].method;
                 if (!methods[m].repair) o.fold_repair.passes = 0;
-                for (const auto& base : bases) {
-                    const auto r = processing::transfer_poses(base, P[t].raw.neutral, o);
+                for (std::size_t bi = 0; bi < bases.size(); ++bi) {
+                    const auto r = processing::transfer_poses(bases[bi], P[t].raw.neutral, o);
                     for (std::size_t k = 0; k < K; ++k) {
                         const Eigen::VectorXd d = (r.target.displacements[k] - P[t].true_D[k]).rowwise().norm();
                         err[m][k].insert(err[m][k].end(), d.data(), d.data() + d.size());
@@ -419,6 +422,17 @@ int main(int argc, char** argv) {
                         const int f = folds(P[t].raw.neutral, r.target.displacements[k], F);
                         fold[m][k].push_back(f);
                         fold[m][K].push_back(f);
+                        if (f > 10 && methods[m].repair) {
+                            const auto q = processing::measure_mesh_quality(P[t].raw.neutral, P[t].raw.neutral + r.target.displacements[k], F);
+                            std::string line = std::string(methods[m].name) + ", person " + std::to_string(P[t].seed) +
+                                               (average ? "" : " from person " + std::to_string(P[bi < t ? bi : bi + 1].seed)) + ", " +
+                                               names[k] + ": " + std::to_string(f) + " (before repair " +
+                                               std::to_string(r.folded_before_repair[k]) + "):";
+                            for (int g = 0; g < processing::kFaceRegionCount; ++g)
+                                if (const int n = q.per_region[static_cast<std::size_t>(g)].folded)
+                                    line += " " + std::string(processing::face_region_name(static_cast<FaceRegion>(g))) + " " + std::to_string(n);
+                            over.push_back(line);
+                        }
                     }
                 }
             }
@@ -434,7 +448,9 @@ int main(int argc, char** argv) {
             for (std::size_t m = 0; m < methods.size(); ++m) std::printf(" %s | %s |", stats(err[m][k]).c_str(), counts(fold[m][k]).c_str());
             std::printf("\n");
         }
-        std::printf("\n");
+        std::printf("\nRepaired transfers folding more than 10 (folds per region):%s\n\n", over.empty() ? " none" : "");
+        for (const auto& line : over) std::printf("- %s\n", line.c_str());
+        if (!over.empty()) std::printf("\n");
     }
     std::cerr << "transfers: " << seconds_since(tt) << " s\n";
 

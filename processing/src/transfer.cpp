@@ -60,6 +60,35 @@ void repair(const PoseBasis& base, const TransferOptions& options, TransferResul
     }
 }
 
+// The average base's fold repair on its mean neutral (the corresponded mesh only). The mean of the
+// people's displacements folds where their slivers disagree (no one's skin folds there: 12 folds in the
+// worst average-base joy carried onto the target, which a transfer keeps as the base's own). A fold that
+// at least half the subjects make in that pose on their own neutrals (turned nearly as far, as in
+// repair() above) is the face's: the lids of exact simulated people closing fold their slivers, and
+// the mean must keep that motion. Those triangles and their neighbours are kept.
+void repair_average(const std::vector<PoseBasis>& subjects, const AverageBaseOptions& options, PoseBasis& avg) {
+    if (avg.neutral.rows() != kTableOne[4].vertices || options.fold_repair.passes == 0) return;
+    const Triangles& F = corresponded_triangles();
+    MeshQualityOptions near = options.fold_repair.quality;
+    near.fold_angle_deg = std::max(1.0, near.fold_angle_deg - 10.0);
+    for (std::size_t k = 0; k < avg.names.size(); ++k) {
+        std::vector<int> folding(static_cast<std::size_t>(F.rows()), 0);  // per triangle: subjects folding it
+        for (const PoseBasis& s : subjects) {
+            const std::size_t j = static_cast<std::size_t>(std::find(s.names.begin(), s.names.end(), avg.names[k]) - s.names.begin());
+            for (const int f : measure_mesh_quality(s.neutral, s.neutral + s.displacements[j], F, near).folded_ids) ++folding[static_cast<std::size_t>(f)];
+        }
+        std::vector<char> corner(static_cast<std::size_t>(avg.neutral.rows()), 0);
+        for (Eigen::Index f = 0; f < F.rows(); ++f)
+            if (2 * folding[static_cast<std::size_t>(f)] >= static_cast<int>(subjects.size()))
+                for (int c = 0; c < 3; ++c) corner[static_cast<std::size_t>(F(f, c))] = 1;
+        std::vector<int> shared;
+        for (Eigen::Index f = 0; f < F.rows(); ++f)
+            if (corner[static_cast<std::size_t>(F(f, 0))] || corner[static_cast<std::size_t>(F(f, 1))] || corner[static_cast<std::size_t>(F(f, 2))])
+                shared.push_back(static_cast<int>(f));
+        avg.displacements[k] = repair_folds(avg.neutral, F, avg.displacements[k], options.fold_repair, shared).D;
+    }
+}
+
 }  // namespace
 
 Eigen::Vector3d bounding_box_extent(const Positions& V) {
@@ -203,6 +232,7 @@ PoseBasis average_pose_basis(const std::vector<PoseBasis>& subjects, const Avera
         avg.names.push_back(name);
         avg.displacements.push_back(sum / static_cast<double>(subjects.size()));
     }
+    repair_average(subjects, options, avg);
     return avg;
 }
 

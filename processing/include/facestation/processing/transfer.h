@@ -85,11 +85,16 @@ struct AverageBaseOptions {
     BoxRatio ratio = BoxRatio::kTargetOverBase;  // how each subject's displacements go to the common box
     FitVertices fit = FitVertices::kStableRegions;
     int procrustes_iterations = 3;  // alignments to the running mean (generalised Procrustes)
+    // Where the mean pose folds on the mean neutral (the people's slivers disagree there), its folds are
+    // refilled from the rest of the pose (repair_folds), all but those at least half the subjects fold in
+    // that pose (and their neighbours); only on the 9,648-vertex corresponded mesh. passes = 0 keeps the
+    // plain mean.
+    FoldRepairOptions fold_repair;
 };
 
 // The average-expression base: the subjects' neutrals rigidly aligned to their mean (in subjects[0]'s
 // frame), the mean neutral, and per pose the mean of every subject's displacements rotated into that
-// frame and scaled from its own bounding box to the mean neutral's. Poses are those of subjects[0]; every
+// frame and scaled from its own bounding box to the mean neutral's, its folds repaired (options). Poses are those of subjects[0]; every
 // subject must have each of them. Throws Error(kInvalidArgument) for no subjects, differing vertex
 // counts, or a subject missing a pose (named).
 PoseBasis average_pose_basis(const std::vector<PoseBasis>& subjects, const AverageBaseOptions& options = {});
