@@ -5,8 +5,10 @@
 // which `transfer` then animates; and bad input: a clear one-line error and nothing stored.
 #include <gtest/gtest.h>
 
+#include <cctype>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 
 #include "../cli_run.h"
@@ -14,7 +16,9 @@
 #include "facestation/core/mesh_io.h"
 #include "facestation/core/range_image_io.h"
 #include "facestation/processing/base_face.h"
+#include "facestation/processing/face_regions.h"
 #include "facestation/processing/face_model.h"
+#include "facestation/processing/mesh_quality.h"
 #include "facestation/processing/pipeline.h"
 #include "facestation/processing/reconstruction.h"
 #include "facestation/processing/rigid_alignment.h"
@@ -33,8 +37,13 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 using testing::run_shell;
 
+// Per stored pose, the folded triangles of the filled matrix and of the raw one, as the processing
+// measured them (kept in the matrix's provenance record, as the station's processing job keeps them).
+using StoredFolds = std::map<std::string, std::pair<int, int>>;
+
 // Scans person `seed` in three poses and stores captures, landmarks, level-4 meshes and matrices.
-std::string store_simulated_person(storage::Catalogue& c, const processing::FaceModel& model, std::uint64_t seed) {
+std::string store_simulated_person(storage::Catalogue& c, const processing::FaceModel& model, std::uint64_t seed,
+                                   StoredFolds* folds = nullptr) {
     const sim::Person person = sim::make_person(model, seed);
     sim::AlbedoOptions ao;
     ao.face_size = 512;
@@ -78,6 +87,10 @@ std::string store_simulated_person(storage::Catalogue& c, const processing::Face
         d.capture = id;
         storage::MatrixProvenance provenance;
         provenance.neutral_capture = neutral_id;
+        provenance.record_json = json{{"mesh_quality", json::parse(processing::mesh_quality_json(rel.mesh_quality))},
+                                      {"raw_mesh_quality", json::parse(processing::mesh_quality_json(rel.raw_mesh_quality))}}
+                                     .dump();
+        if (folds) (*folds)[ps.pose] = {rel.mesh_quality.folded, rel.raw_mesh_quality.folded};
         d.provenance_detail = storage::encode_provenance(provenance);
         d.D = rel.displacement.cast<float>();
         c.put_displacements(d);
@@ -98,11 +111,12 @@ TEST(ReconstructCli, TrainsReconstructsStoresAndAnimatesAndRefusesBadInput) {
     fs::create_directories(dir);
     const fs::path data = dir / "data";
     std::string base;
+    StoredFolds base_folds;
     {
         storage::CatalogueOptions create;
         create.create = true;
         storage::Catalogue c(data, create);
-        for (std::uint64_t s : {701u, 702u, 703u}) base = store_simulated_person(c, model, s);
+        for (std::uint64_t s : {701u, 702u, 703u}) base = store_simulated_person(c, model, s, &base_folds);
     }
     const std::string cli = std::string(facestation_test_cli_path()) + " ";
     const std::string d = " --data " + data.string();
@@ -115,6 +129,28 @@ TEST(ReconstructCli, TrainsReconstructsStoresAndAnimatesAndRefusesBadInput) {
     EXPECT_EQ(trained.at("subjects").get<int>(), 3);
     EXPECT_EQ(trained.at("geometry_modes").get<int>(), 8);
     EXPECT_GT(trained.at("prior_weight").get<double>(), 0);
+    // Reading the catalogue and training are timed apart, and the two make the whole.
+    EXPECT_GT(trained.at("read_seconds").get<double>(), 0);
+    EXPECT_GT(trained.at("train_seconds").get<double>(), 0);
+    EXPECT_NEAR(trained.at("read_seconds").get<double>() + trained.at("train_seconds").get<double>(), trained.at("seconds").get<double>(), 1e-6);
+
+    // `catalogue show` prints the folds the processing measured, filled then raw, with each matrix.
+    r = run_shell(dir, cli + "catalogue show " + base + d);
+    ASSERT_EQ(r.status, 0) << r.err;
+    ASSERT_EQ(base_folds.size(), 2u);
+    for (const auto& [pose, counts] : base_folds) {
+        const auto line = r.out.find("displacements " + pose);
+        ASSERT_NE(line, std::string::npos) << r.out;
+        const std::string text = r.out.substr(line, r.out.find('\n', line) - line);
+        // The number whole: "3" must not match "30".
+        const auto has = [&](const std::string& words, int n) {
+            const std::string want = words + std::to_string(n);
+            const auto at = text.find(want);
+            return at != std::string::npos && (at + want.size() == text.size() || !std::isdigit(static_cast<unsigned char>(text[at + want.size()])));
+        };
+        EXPECT_TRUE(has(", folded triangles ", counts.first)) << text;
+        EXPECT_TRUE(has(", raw ", counts.second)) << text;
+    }
 
     // A held-out person's photo, the simulated operator's clicks (1 px) and the truth.
     const auto photo = sim::simulated_photo(model, 9901, 0, sim::photo_scanner_options(320));
@@ -175,6 +211,23 @@ TEST(ReconstructCli, TrainsReconstructsStoresAndAnimatesAndRefusesBadInput) {
     EXPECT_GT((joy.V - neutral.V).rowwise().norm().maxCoeff(), 2.0);  // the smile moved the mouth
     r = run_shell(dir, cli + "transfer --base " + base + " --to " + recon + " --out " + (dir / "row.png").string() + d);
     EXPECT_EQ(r.status, 0) << r.err;
+    // The photo avatar's transferred poses fold no more than 10 triangles, from one person and from the
+    // average of the others, by either method (the photo's face has slivers of its own at the lids).
+    for (const std::string& from : {base, std::string("average")})
+        for (const std::string method : {"box", "deformation"})
+            for (const std::string pose : {"joy", "surprise"}) {
+                const fs::path ply = dir / ("avatar-" + method + "-" + pose + ".ply");
+                r = run_shell(dir, cli + "transfer --base " + from + " --to " + recon + " --pose " + pose + " --method " + method + " --out " +
+                                       ply.string() + d);
+                ASSERT_EQ(r.status, 0) << r.err;
+                const Mesh posed = read_mesh(ply);
+                ASSERT_EQ(posed.V.rows(), neutral.V.rows());
+                const auto q = processing::measure_mesh_quality(neutral.V, posed.V, processing::corresponded_triangles());
+                std::printf("photo avatar, %s from %s (%s): %d folded, %d collapsed of %d\n", pose.c_str(), from.c_str(), method.c_str(),
+                            q.folded, q.collapsed, q.triangles);
+                EXPECT_LE(q.folded, 10) << pose << " from " << from << " by " << method;
+                EXPECT_GT((posed.V - neutral.V).rowwise().norm().maxCoeff(), 2.0) << pose << " from " << from;
+            }
     // Exported and animated like a scanned subject: the poses come from the average base, and it says so.
     r = run_shell(dir, cli + "export --subject " + recon + " --json --out " + (dir / "recon-export").string() + d);
     ASSERT_EQ(r.status, 0) << r.err;
@@ -184,6 +237,40 @@ TEST(ReconstructCli, TrainsReconstructsStoresAndAnimatesAndRefusesBadInput) {
     EXPECT_GT((recon_joy.V - neutral.V).rowwise().norm().maxCoeff(), 2.0);
     r = run_shell(dir, cli + "animate --subject " + recon + " --pose joy --out " + (dir / "recon-joy.png").string() + d);
     EXPECT_EQ(r.status, 0) << r.err;
+
+    // A photo with two faces: the larger is reconstructed, and a warning says so and names it.
+    {
+        const auto small_face = sim::simulated_photo(model, 9902, 0, sim::photo_scanner_options(320));
+        const auto large_face = sim::simulated_photo(model, 9903, 0, sim::photo_scanner_options(480));
+        ColourImage group{small_face.photo.width + large_face.photo.width, std::max(small_face.photo.height, large_face.photo.height), {}};
+        group.rgb.assign(static_cast<std::size_t>(group.width) * static_cast<std::size_t>(group.height) * 3, 0);
+        const auto paste = [&](const ColourImage& from, int x0) {
+            for (int y = 0; y < from.height; ++y)
+                std::copy_n(from.rgb.begin() + static_cast<long>(y) * from.width * 3, from.width * 3,
+                            group.rgb.begin() + (static_cast<long>(y) * group.width + x0) * 3);
+        };
+        paste(small_face.photo, 0);
+        paste(large_face.photo, small_face.photo.width);
+        write_png(dir / "two.png", group);
+        r = run_shell(dir, cli + "reconstruct --photo " + (dir / "two.png").string() + " --landmarks auto --model small --out " +
+                               (dir / "two").string() + " --json" + d);
+        ASSERT_EQ(r.status, 0) << r.err;
+        const json two = json::parse(r.out);
+        EXPECT_EQ(two.at("faces_found").at("count").get<int>(), 2) << r.out;
+        const int used_x = two.at("faces_found").at("used_centre_px").at(0).get<int>();
+        EXPECT_GT(used_x, small_face.photo.width) << "the larger face is on the right";
+        const auto warning = r.err.find("facestation: warning: ");
+        ASSERT_NE(warning, std::string::npos) << r.err;
+        const std::string said = r.err.substr(warning, r.err.find('\n', warning) - warning);
+        EXPECT_NE(said.find("two.png shows 2 faces; reconstructing the largest"), std::string::npos) << said;
+        EXPECT_NE(said.find("centred at x " + std::to_string(used_x)), std::string::npos) << said;
+        // One face: no warning.
+        r = run_shell(dir, cli + "reconstruct --photo " + (dir / "photo.png").string() + " --landmarks auto --model small --out " +
+                               (dir / "one").string() + " --json" + d);
+        ASSERT_EQ(r.status, 0) << r.err;
+        EXPECT_EQ(json::parse(r.out).at("faces_found").at("count").get<int>(), 1);
+        EXPECT_EQ(r.err.find("warning"), std::string::npos) << r.err;
+    }
 
     // Bad input: a one-line error, a non-zero status, nothing stored.
     const int stored = subject_count(data);
@@ -220,6 +307,13 @@ TEST(ReconstructCli, TrainsReconstructsStoresAndAnimatesAndRefusesBadInput) {
     r = run_shell(dir, cli + "reconstruct" + P + L + " --model small --out " + (dir / "after-erasure").string() + d);
     EXPECT_NE(r.status, 0);
     EXPECT_NE(r.last_err_line().find("is stale"), std::string::npos) << r.err;
+    // Retrained in words: the faces read, and the reading and the training timed apart.
+    r = run_shell(dir, cli + "model train --all --name again" + d);
+    ASSERT_EQ(r.status, 0) << r.err;
+    EXPECT_NE(r.err.find("facestation: read 6 faces of 2 subjects in "), std::string::npos) << r.err;
+    EXPECT_NE(r.out.find("6 faces of 2 subjects"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find(" s (reading the catalogue "), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find(" s, training "), std::string::npos) << r.out;
     fs::remove_all(dir);
 }
 
