@@ -132,7 +132,7 @@ void add_texture(const storage::Catalogue& catalogue, Face& face) {
 void add_texture_from_scan(Face& face, const RangeImage& range, ColourImage colour) {
     if (face.mesh.uv.rows() != face.mesh.V.rows() || face.mesh.V.rows() == 0) {
         const processing::ScanMesh raw = processing::mesh_from_range_image(range, &colour);
-        face.mesh.uv = processing::texture_coordinates(raw.mesh, face.mesh.V);
+        face.mesh.uv = processing::texture_coordinates(processing::scan_camera(range), range, raw.mesh, face.mesh.V);
     }
     face.texture = std::move(colour);
 }

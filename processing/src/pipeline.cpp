@@ -48,9 +48,10 @@ CorrespondedScan correspond_scan(const PoseScan& scan, ScanMesh raw, const Pipel
     if (refine_method_uses_colour(options.refine)) out.colour = scan.colour;
     const auto start = std::chrono::steady_clock::now();
     out.correspondence = correspond(out.raw.mesh, scan.landmarks, options.correspondence);
-    // The uv that textures the corresponded mesh, stored with it (texture_coordinates.h).
+    // The uv that textures the corresponded mesh, stored with it: each vertex projected through the
+    // scanner's camera (texture_coordinates.h).
     if (out.raw.mesh.uv.rows() == out.raw.mesh.V.rows() && out.raw.mesh.V.rows() > 0)
-        out.correspondence.mesh.uv = texture_coordinates(out.raw.mesh, out.correspondence.mesh.V);
+        out.correspondence.mesh.uv = texture_coordinates(scan_camera(scan.range), scan.range, out.raw.mesh, out.correspondence.mesh.V);
     out.times.correspondence_ms = ms_since(start);
     out.quality = check_scan(scan.range, out.raw, out.correspondence, options.quality);
     if (options.correspondence.levels == 4) {

@@ -2,9 +2,12 @@
 // region), reliable displacements (reliability from what the correspondence knows, the confidence-
 // weighted Laplacian fill) and deformation transfer, on simulated people: exact ones from the model
 // (animation_truth.h) for the transfer and the fill's invariants, and one person scanned and processed
-// end to end for the own poses' fold counts against the truth's.
+// end to end for the own poses' fold counts against the truth's; texture by projection against the
+// simulator's albedo.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 
 #include "animation_truth.h"
@@ -12,9 +15,12 @@
 #include "facestation/core/stats.h"
 #include "facestation/processing/deformation_transfer.h"
 #include "facestation/processing/displacement_fill.h"
+#include "facestation/processing/face_model.h"
 #include "facestation/processing/face_regions.h"
 #include "facestation/processing/mesh_quality.h"
 #include "facestation/processing/pipeline.h"
+#include "facestation/processing/surface_query.h"
+#include "facestation/processing/texture_coordinates.h"
 #include "facestation/processing/transfer.h"
 #include "facestation/sim/enrolment_eval.h"
 #include "facestation/sim/person_scan.h"
@@ -375,6 +381,103 @@ TEST(DisplacementFill, OwnPosesOfAScannedPersonFoldNoMoreThanTheTruth) {
             }
         }
     }
+}
+
+// Texture by projection: one person's neutral scanned as the station scans it (FINE, middle lens, the
+// laser dropping out on the dark brows), corresponded as the pipeline does it, and every brow vertex
+// textured from the colour image by projection through the scan's camera (what the pipeline stores) and
+// by the closest raw-scan point (before). The simulator's truth is the colour image where each vertex's
+// material point (the closest point on the true face) appears: where that is a dark brow pixel, the
+// vertex's texture must be dark too.
+TEST(TextureCoordinates, ProjectionPutsTheBrowsDarkPixelsOnTheBrowsVertices) {
+    FACESTATION_REQUIRE_MODEL(model);
+    const std::uint64_t seed = 4;
+    sim::Person person = sim::make_person(model, seed);
+    // Dark, dense, wide brows (the simulator's darkest hair): the laser drops out on them.
+    person.appearance.hair = {0.02, 0.015, 0.01};
+    person.appearance.hair_laser = 0.035;
+    person.appearance.brow_density = 1.0;
+    person.appearance.brow_thickness_mm = 7.0;
+    const sim::AlbedoTexture albedo = sim::paint_albedo(model, person);
+    // Held still: the colour image (taken at the sweep's start) and each range row then see the same face,
+    // so the truth below is the texture's alone, not the head's drift during the sweep.
+    sim::ScannerOptions still;
+    still.drift_speed_mm_s = 0.0;
+    still.drift_rotation_deg_s = 0.0;
+    const sim::PersonScan scan = sim::scan_person(model, person, albedo, Pose::kNeutral, 0, still);
+    const auto& truth = scan.scan.truth;
+    const ColourImage& colour = scan.scan.scan.colour;
+    const RangeImage& range = scan.scan.scan.range;
+
+    // The camera the range image gives is the simulator's (its pinhole: u = 1/2 + (d / (pitch W)) x / -z).
+    const ScanCamera camera = scan_camera(range);
+    const double f_true = truth.image_distance_mm / truth.pixel_pitch_mm;
+    EXPECT_NEAR(camera.fu, f_true / truth.width, 1e-4 * camera.fu);
+    EXPECT_NEAR(camera.fv, f_true / truth.height, 1e-4 * camera.fv);
+    EXPECT_NEAR(camera.u0, 0.5, 1e-4);
+    EXPECT_NEAR(camera.v0, 0.5, 1e-4);
+
+    sim::OperatorOptions oo;
+    oo.seed = seed * 1000;
+    const PoseScan ps{"neutral", range, colour, sim::place_landmarks(scan.scan.scan.raw, scan.truth.landmarks, oo).landmarks};
+    const CorrespondedScan cs = correspond_scan(ps);
+    const Positions& V = cs.correspondence.mesh.V;
+    ASSERT_EQ(cs.correspondence.mesh.uv.rows(), V.rows());
+    const TexCoords closest = texture_coordinates(cs.raw.mesh, V);
+
+    // The simulator's truth: each vertex's material point (the closest point on the true face) seen
+    // through the simulator's own camera, and the colour image's brightness (sRGB mean) at a uv.
+    Eigen::Index face_triangles = 0;
+    while (face_triangles < model.triangles.rows() &&
+           model.triangle_polygon[static_cast<std::size_t>(face_triangles)] < FaceModel::kFacePolygons.end)
+        ++face_triangles;
+    const SurfaceQuery true_face(scan.truth.face_vertices.topRows(FaceModel::kFaceVertices.end), model.triangles.topRows(face_triangles));
+    const ScanCamera simulator{f_true / truth.width, f_true / truth.height, 0.5, 0.5};
+    const auto true_uv = [&](Eigen::Index i) {
+        const auto hit = true_face.closest_point(truth.to_model(V.row(i).transpose()));
+        return Eigen::RowVector2d(simulator.project(truth.to_scanner(hit->point)).transpose());
+    };
+    const auto brightness = [&](const Eigen::RowVector2d& uv) {
+        const int x = std::clamp(static_cast<int>(std::lround(uv(0) * colour.width - 0.5)), 0, colour.width - 1);
+        const int y = std::clamp(static_cast<int>(std::lround((1.0 - uv(1)) * colour.height - 0.5)), 0, colour.height - 1);
+        const std::size_t k = (static_cast<std::size_t>(y) * static_cast<std::size_t>(colour.width) + static_cast<std::size_t>(x)) * 3;
+        return (colour.rgb[k] + colour.rgb[k + 1] + colour.rgb[k + 2]) / 3.0;
+    };
+    const auto& regions = vertex_regions(4);
+    std::vector<double> skin;
+    for (Eigen::Index i = 0; i < V.rows(); ++i)
+        if (regions[static_cast<std::size_t>(i)] == FaceRegion::kForehead) skin.push_back(brightness(true_uv(i)));
+    std::nth_element(skin.begin(), skin.begin() + static_cast<long>(skin.size() / 2), skin.end());
+    const double dark = 0.7 * skin[skin.size() / 2];  // under 70 % of the forehead's median: brow hair
+    // The brow vertices whose material point the camera sees dark, and how each method textures them.
+    int hair = 0, dark_projected = 0, dark_closest = 0, moved = 0;
+    for (Eigen::Index i = 0; i < V.rows(); ++i) {
+        if (regions[static_cast<std::size_t>(i)] != FaceRegion::kBrows || brightness(true_uv(i)) >= dark) continue;
+        ++hair;
+        dark_projected += brightness(cs.correspondence.mesh.uv.row(i)) < dark;
+        dark_closest += brightness(closest.row(i)) < dark;
+        moved += (cs.correspondence.mesh.uv.row(i) - closest.row(i)).norm() * range.width > 0.5;
+    }
+    std::printf("brow vertices on dark brow pixels (simulator truth) %d: textured dark by projection %d, by the closest raw point %d; "
+                "%d textured more than half a range pixel apart by the two\n",
+                hair, dark_projected, dark_closest, moved);
+    ASSERT_GT(hair, 40) << "the simulated brows should cover many vertices";
+    EXPECT_GE(dark_projected, 0.85 * hair);
+    EXPECT_GT(dark_projected, dark_closest);
+    // Where the laser saw the skin, projection and the closest point agree (the vertex lies on its ray).
+    int agree = 0, seen = 0;
+    for (Eigen::Index i = 0; i < V.rows(); ++i) {
+        if (regions[static_cast<std::size_t>(i)] != FaceRegion::kCheeks) continue;
+        ++seen;
+        agree += (cs.correspondence.mesh.uv.row(i) - closest.row(i)).norm() * range.width < 0.25;
+    }
+    EXPECT_GE(agree, 0.95 * seen);
+
+    expect_invalid([&] { scan_camera(RangeImage{}); }, "at least 6");
+    Positions behind = V.topRows(1);
+    behind(0, 2) = 10.0;
+    expect_invalid([&] { texture_coordinates(camera, range, cs.raw.mesh, behind); }, "behind the camera");
+    expect_invalid([&] { texture_coordinates(camera, range, Mesh{}, V); }, "uv");
 }
 
 }  // namespace
