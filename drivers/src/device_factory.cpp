@@ -160,4 +160,11 @@ std::vector<DeviceDescription> list_devices(const DeviceOptions& options) {
     return out;
 }
 
+OpenedDevices open_sim_devices(SimStationOptions station) {
+    DeviceOptions devices;
+    devices.backend = Backend::kSim;
+    devices.station = make_sim_station(std::move(station));
+    return {make_range_scanner(devices), make_light_rig(devices), make_camera(devices)};
+}
+
 }  // namespace facestation::drivers

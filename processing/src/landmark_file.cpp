@@ -61,18 +61,13 @@ LandmarkPositions parse_landmarks(const std::string& json_text, const std::strin
     LandmarkPositions out(BaseFace::kLandmarkCount, 3);
     std::vector<char> seen(BaseFace::kLandmarkCount, 0);
     for (const auto& entry : json["landmarks"]) {
-        if (!entry.is_object() || !entry.contains("name") || !entry["name"].is_string())
-            throw_error(ErrorCode::kInvalidArgument, source_name + ": a landmark entry has no name");
+        const auto id = static_cast<Eigen::Index>(detail::landmark_entry_index(entry, face, seen, source_name));
         const std::string name = entry["name"].get<std::string>();
-        const auto id = face.index_of(name);
-        if (!id) throw_error(ErrorCode::kInvalidArgument, source_name + ": unknown landmark \"" + name + "\"");
-        if (seen[static_cast<std::size_t>(*id)]) throw_error(ErrorCode::kInvalidArgument, source_name + ": landmark \"" + name + "\" appears twice");
-        seen[static_cast<std::size_t>(*id)] = 1;
         const auto& pos = entry.value("position", nlohmann::json());
         if (!pos.is_array() || pos.size() != 3 || !pos[0].is_number() || !pos[1].is_number() || !pos[2].is_number())
             throw_error(ErrorCode::kInvalidArgument, source_name + ": landmark \"" + name + "\" needs a position [x, y, z]");
-        for (int k = 0; k < 3; ++k) out(*id, k) = pos[static_cast<std::size_t>(k)].get<double>() * scale;
-        if (!out.row(*id).allFinite()) throw_error(ErrorCode::kInvalidArgument, source_name + ": landmark \"" + name + "\" has a non-finite position");
+        for (int k = 0; k < 3; ++k) out(id, k) = pos[static_cast<std::size_t>(k)].get<double>() * scale;
+        if (!out.row(id).allFinite()) throw_error(ErrorCode::kInvalidArgument, source_name + ": landmark \"" + name + "\" has a non-finite position");
     }
     for (int i = 0; i < BaseFace::kLandmarkCount; ++i)
         if (!seen[static_cast<std::size_t>(i)])

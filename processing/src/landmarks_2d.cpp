@@ -37,14 +37,9 @@ Landmarks2D parse_landmarks_2d(const std::string& json_text, const std::string& 
     const BaseFace& face = base_face();
     std::vector<char> seen(BaseFace::kLandmarkCount, 0);
     for (const auto& entry : json["landmarks"]) {
-        if (!entry.is_object() || !entry.contains("name") || !entry["name"].is_string())
-            throw_error(ErrorCode::kInvalidArgument, source_name + ": a landmark entry has no name");
+        const std::size_t i = detail::landmark_entry_index(entry, face, seen, source_name);
         const std::string name = entry["name"].get<std::string>();
-        const auto id = face.index_of(name);
-        if (!id) throw_error(ErrorCode::kInvalidArgument, source_name + ": unknown landmark \"" + name + "\"");
-        const auto i = static_cast<std::size_t>(*id);
-        if (seen[i]) throw_error(ErrorCode::kInvalidArgument, source_name + ": landmark \"" + name + "\" appears twice");
-        seen[i] = 1;
+        const auto id = static_cast<Eigen::Index>(i);
         const bool visible = entry.value("visible", true);
         out.visible[i] = visible ? 1 : 0;
         out.contour[i] = entry.value("contour", false) ? 1 : 0;
@@ -58,8 +53,8 @@ Landmarks2D parse_landmarks_2d(const std::string& json_text, const std::string& 
             throw_error(ErrorCode::kInvalidArgument, source_name + ": landmark \"" + name + "\" at (" + std::to_string(x) + ", " +
                                                          std::to_string(y) + ") is outside the " + std::to_string(out.image_width) +
                                                          " x " + std::to_string(out.image_height) + " image");
-        out.points(*id, 0) = x;
-        out.points(*id, 1) = y;
+        out.points(id, 0) = x;
+        out.points(id, 1) = y;
     }
     return out;
 }

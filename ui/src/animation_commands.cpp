@@ -66,7 +66,7 @@ std::string origin_text(const std::optional<faces::FleetOrigin>& origin) {
 }
 
 void add_common(CLI::App* cmd, CommonArgs& a, const std::string& out_help, bool timeline) {
-    cmd->add_option("--data", a.data, "data directory (default: $FACESTATION_DATA, else the XDG data folder)");
+    add_data_option(*cmd, a.data);
     cmd->add_option("--out", a.out, out_help)->required();
     if (timeline) cmd->add_option("--timeline", a.timeline, "keyframed weights (JSON, see `facestation animate --help`) instead of the default animation");
     cmd->add_flag("--json", a.json, "one JSON object describing what was written");
@@ -482,10 +482,9 @@ void add_figures_command(CLI::App& app, int& exit_status) {
     auto* cmd = app.add_subcommand("figures",
                                    "The demo's animation outputs for a catalogue: per subject face.glb, the paper's Fig. 3, 4, 5 and 8 "
                                    "as PNG, and a joy -> surprise video");
-    cmd->add_option("--data", a->data, "data directory (default: $FACESTATION_DATA, else the XDG data folder)");
+    add_data_option(*cmd, a->data);
     cmd->add_option("--out", a->out, "output folder")->required();
-    cmd->add_flag("--json", a->json, "print figures.json on stdout");
-    cmd->callback([a, &exit_status] { exit_status = run_reporting_errors(a->json, [&] { run_figures(*a); }); });
+    on_run(*cmd, a->json, "print figures.json on stdout", exit_status, [a] { run_figures(*a); });
 }
 const bool kFiguresRegistered = register_command(add_figures_command);
 

@@ -55,6 +55,15 @@ int run_reporting_errors(bool json, const std::function<void()>& body) {
     return status;
 }
 
+void on_run(CLI::App& command, bool& json, const std::string& json_help, int& exit_status, std::function<void()> body) {
+    command.add_flag("--json", json, json_help);
+    command.callback([&json, &exit_status, body = std::move(body)] { exit_status = run_reporting_errors(json, body); });
+}
+
+CLI::Option* add_data_option(CLI::App& command, std::string& data) {
+    return command.add_option("--data", data, "data directory (default: $FACESTATION_DATA, else the XDG data folder)");
+}
+
 std::filesystem::path data_dir_or_default(const std::string& data) {
     return data.empty() ? storage::default_data_dir() : std::filesystem::path(data);
 }

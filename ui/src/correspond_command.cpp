@@ -168,8 +168,7 @@ void add_correspond_command(CLI::App& app, int& exit_status) {
     cmd->add_option("--neutral-colour", args->neutral_colour, "with --refine flow|both: the neutral's colour image (.png)");
     cmd->add_flag("--demo", args->demo, "no input: make a face from the model, resample it like a scan, correspond it");
     cmd->add_option("--seed", args->seed, "random identity for --demo")->capture_default_str();
-    cmd->add_flag("--json", args->json, "print one JSON object with the figures");
-    cmd->callback([args, &exit_status] { exit_status = run_reporting_errors(args->json, [&] { run(*args); }); });
+    on_run(*cmd, args->json, "print one JSON object with the figures", exit_status, [args] { run(*args); });
 }
 const bool kRegistered = register_command(add_correspond_command);
 }  // namespace

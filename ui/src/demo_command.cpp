@@ -259,8 +259,7 @@ void add_demo_command(CLI::App& app, int& exit_status) {
     cmd->add_option("--seed", args->seed, "seed of the first person (the others follow)")->capture_default_str();
     cmd->add_option("--time-scale", args->time_scale, "real seconds per device second")->capture_default_str();
     cmd->add_flag("--verbose", args->verbose, "show every station event (prompts, countdowns, scans, verdicts)");
-    cmd->add_flag("--json", args->json, "print report.json on stdout");
-    cmd->callback([args, &exit_status] { exit_status = run_reporting_errors(args->json, [&] { run(*args); }); });
+    on_run(*cmd, args->json, "print report.json on stdout", exit_status, [args] { run(*args); });
 }
 const bool kRegistered = register_command(add_demo_command);
 

@@ -153,7 +153,7 @@ void add_enrol_command(CLI::App& app, int& exit_status) {
                                             "each checked, stored and then processed");
     cmd->add_flag("--sim", args->sim, "use the simulated station and a simulated person (who sometimes moves or blinks)");
     cmd->add_option("--subject-seed", args->subject_seed, "which simulated person")->capture_default_str();
-    cmd->add_option("--data", args->data, "data directory (default: $FACESTATION_DATA, else the XDG data folder)");
+    add_data_option(*cmd, args->data);
     cmd->add_option("--time-scale", args->time_scale, "real seconds per device second in simulation")->capture_default_str();
     cmd->add_option("--truth", args->truth, "where the simulator's truth records go (default: DATA/sim-truth)");
     cmd->add_option("--behaviour", args->behaviour,
@@ -172,8 +172,7 @@ void add_enrol_command(CLI::App& app, int& exit_status) {
     cmd->add_flag("--no-process", args->no_process, "leave the processing job queued");
     cmd->add_option("--refine", args->refine, "the processing's refinement: none, nicp, flow or both (default: as `process`, nicp)");
     cmd->add_flag("--no-fleet-sync", args->no_fleet_sync, "on a station in a fleet, do not send to the centre in the background (fleet sync does it later)");
-    cmd->add_flag("--json", args->json, "every event as a JSON line, then a summary object");
-    cmd->callback([args, &exit_status] { exit_status = run_reporting_errors(args->json, [&] { run(*args); }); });
+    on_run(*cmd, args->json, "every event as a JSON line, then a summary object", exit_status, [args] { run(*args); });
 }
 const bool kRegistered = register_command(add_enrol_command);
 

@@ -74,8 +74,7 @@ void add_eval_command(CLI::App& app, int& exit_status) {
     auto args = std::make_shared<EvalArgs>();
     auto* cmd = app.add_subcommand("eval", "Score a simulated station's results against the simulator's truth (simulation only)");
     cmd->add_option("dir", args->dir, "a demo folder (with data/ and truth/)")->required();
-    cmd->add_flag("--json", args->json, "one JSON object: correspondence_mm, alignment, matrix_rms_mm, matrix_error_mm, mesh_quality, landmark_mm");
-    cmd->callback([args, &exit_status] { exit_status = run_reporting_errors(args->json, [&] { run(*args); }); });
+    on_run(*cmd, args->json, "one JSON object: correspondence_mm, alignment, matrix_rms_mm, matrix_error_mm, mesh_quality, landmark_mm", exit_status, [args] { run(*args); });
 }
 const bool kRegistered = register_command(add_eval_command);
 

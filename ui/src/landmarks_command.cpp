@@ -180,7 +180,7 @@ void add_landmarks_command(CLI::App& app, int& exit_status) {
     auto* cmd = app.add_subcommand("landmarks", "Review and correct the 48 landmarks of a capture");
     cmd->require_subcommand(1);
     auto common = [&](CLI::App* sub) {
-        sub->add_option("--data", args->data, "data directory (default: $FACESTATION_DATA, else the XDG data folder)");
+        add_data_option(*sub, args->data);
         sub->add_option("--capture", args->capture, "capture id (facestation catalogue show SUBJECT)")->required();
         sub->add_flag("--json", args->json, "JSON output");
     };
@@ -207,9 +207,8 @@ void add_landmarks_command(CLI::App& app, int& exit_status) {
     auto_cmd->add_option("--out", args->out, "the landmark file to write (the `correspond --landmarks` format, with confidences)")->required();
     auto_cmd->add_option("--min-subjects", args->min_subjects, "refuse a model trained on fewer subjects")->capture_default_str();
     auto_cmd->add_option("--review-below", args->review_below, "a fit whose confidence is below this needs review (default: the fit's 0.5)");
-    auto_cmd->add_option("--data", args->data, "data directory (default: $FACESTATION_DATA, else the XDG data folder)");
-    auto_cmd->add_flag("--json", args->json, "one JSON object: per-landmark confidence, overall confidence, review verdict");
-    auto_cmd->callback([args, &exit_status] { exit_status = run_reporting_errors(args->json, [&] { place_auto(*args); }); });
+    add_data_option(*auto_cmd, args->data);
+    on_run(*auto_cmd, args->json, "one JSON object: per-landmark confidence, overall confidence, review verdict", exit_status, [args] { place_auto(*args); });
 }
 const bool kRegistered = register_command(add_landmarks_command);
 

@@ -18,6 +18,11 @@
 namespace facestation::ui {
 namespace {
 
+// The first n entries of a model's explained-variance curve, for the JSON summary.
+std::vector<double> first_values(const Eigen::VectorXd& v, int n) {
+    return {v.data(), v.data() + std::min<Eigen::Index>(n, v.size())};
+}
+
 using nlohmann::json;
 
 struct ModelArgs {
@@ -73,11 +78,6 @@ void train_landmarks(storage::Catalogue& c, const ModelArgs& a, const std::vecto
     const auto model = processing::train_landmark_model(set.faces, o);
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const auto id = capture::store_landmark_model(c, a.name, model, set.subjects);
-    auto head = [](const Eigen::VectorXd& v, int n) {
-        std::vector<double> out;
-        for (int i = 0; i < std::min<int>(n, static_cast<int>(v.size())); ++i) out.push_back(v(i));
-        return out;
-    };
     const json r{{"model", id.value},
                  {"name", a.name},
                  {"kind", a.kind},
@@ -86,8 +86,8 @@ void train_landmarks(storage::Catalogue& c, const ModelArgs& a, const std::vecto
                  {"neutral_faces", neutrals},
                  {"shape_modes", model.shape.modes()},
                  {"expression_modes", model.expression.modes()},
-                 {"shape_variance_explained", head(model.shape.variance_explained, 10)},
-                 {"expression_variance_explained", head(model.expression.variance_explained, 10)},
+                 {"shape_variance_explained", first_values(model.shape.variance_explained, 10)},
+                 {"expression_variance_explained", first_values(model.expression.variance_explained, 10)},
                  {"skipped", set.skipped},
                  {"format_version", processing::LandmarkModel::kFormatVersion},
                  {"seconds", seconds}};
@@ -134,11 +134,6 @@ void train(const ModelArgs& a) {
     const double seconds = std::chrono::duration<double>(t2 - t0).count();
     const auto id = c.add_model(storage::NewModel(storage::ModelKind::kPca, a.name, processing::serialise_model(model), set.subjects,
                                                   faces::kReconstructionPurpose, processing::ReconstructionModel::kFormatVersion));
-    auto head = [](const Eigen::VectorXd& v, int n) {
-        std::vector<double> out;
-        for (int i = 0; i < std::min<int>(n, static_cast<int>(v.size())); ++i) out.push_back(v(i));
-        return out;
-    };
     const json r{{"model", id.value},
                  {"name", a.name},
                  {"kind", a.kind},
@@ -146,8 +141,8 @@ void train(const ModelArgs& a) {
                  {"faces", set.faces.size()},
                  {"geometry_modes", model.geometry.modes()},
                  {"texture_modes", model.texture.modes()},
-                 {"geometry_variance_explained", head(model.geometry.variance_explained, 10)},
-                 {"texture_variance_explained", head(model.texture.variance_explained, 10)},
+                 {"geometry_variance_explained", first_values(model.geometry.variance_explained, 10)},
+                 {"texture_variance_explained", first_values(model.texture.variance_explained, 10)},
                  {"prior_weight", model.prior_weight},
                  {"regression_ridge", model.regression_ridge},
                  {"format_version", processing::ReconstructionModel::kFormatVersion},
@@ -186,13 +181,11 @@ void add_model_command(CLI::App& app, int& exit_status) {
     tr->add_flag("--all", a->all, "every scanned subject with a corresponded mesh");
     tr->add_option("--name", a->name, "model name (reconstruct --model NAME, landmarks auto --model NAME)")->required();
     tr->add_option("--modes", a->modes, "modes to keep: geometry and texture, or shape and expression (default: all the faces support)");
-    tr->add_option("--data", a->data, "data directory (default: $FACESTATION_DATA, else the XDG data folder)");
-    tr->add_flag("--json", a->json, "one JSON object describing the model");
-    tr->callback([a, &exit_status] { exit_status = run_reporting_errors(a->json, [&] { train(*a); }); });
+    add_data_option(*tr, a->data);
+    on_run(*tr, a->json, "one JSON object describing the model", exit_status, [a] { train(*a); });
     auto* ls = cmd->add_subcommand("list", "List the catalogue's models");
     ls->add_option("--data", a->data, "data directory");
-    ls->add_flag("--json", a->json, "JSON output");
-    ls->callback([a, &exit_status] { exit_status = run_reporting_errors(a->json, [&] { list(*a); }); });
+    on_run(*ls, a->json, "JSON output", exit_status, [a] { list(*a); });
 }
 const bool kRegistered = register_command(add_model_command);
 

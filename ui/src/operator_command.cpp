@@ -54,7 +54,7 @@ void add_operator_command(CLI::App& app, int& exit_status) {
     cmd->require_subcommand(1);
     auto* add = cmd->add_subcommand("add", "Add an operator (password from the terminal or one line of stdin)");
     add->add_option("name", a->name, "operator name")->required();
-    add->add_option("--data", a->data, "data directory (default: $FACESTATION_DATA, else the XDG data folder)");
+    add_data_option(*add, a->data);
     add->callback([a, &exit_status] {
         exit_status = run_reporting_errors(false, [&] {
             accounts(*a).add(a->name, new_password());
@@ -63,7 +63,7 @@ void add_operator_command(CLI::App& app, int& exit_status) {
     });
     auto* rm = cmd->add_subcommand("remove", "Remove an operator");
     rm->add_option("name", a->name, "operator name")->required();
-    rm->add_option("--data", a->data, "data directory (default: $FACESTATION_DATA, else the XDG data folder)");
+    add_data_option(*rm, a->data);
     rm->callback([a, &exit_status] {
         exit_status = run_reporting_errors(false, [&] {
             accounts(*a).remove(a->name);
@@ -72,7 +72,7 @@ void add_operator_command(CLI::App& app, int& exit_status) {
     });
     auto* pw = cmd->add_subcommand("passwd", "Set an operator's password");
     pw->add_option("name", a->name, "operator name")->required();
-    pw->add_option("--data", a->data, "data directory (default: $FACESTATION_DATA, else the XDG data folder)");
+    add_data_option(*pw, a->data);
     pw->callback([a, &exit_status] {
         exit_status = run_reporting_errors(false, [&] {
             accounts(*a).set_password(a->name, new_password());
@@ -80,7 +80,7 @@ void add_operator_command(CLI::App& app, int& exit_status) {
         });
     });
     auto* ls = cmd->add_subcommand("list", "List the operators (names only)");
-    ls->add_option("--data", a->data, "data directory (default: $FACESTATION_DATA, else the XDG data folder)");
+    add_data_option(*ls, a->data);
     ls->callback([a, &exit_status] {
         exit_status = run_reporting_errors(false, [&] {
             for (const auto& o : accounts(*a).list()) std::cout << o.name << std::endl;

@@ -81,13 +81,12 @@ void run(const ProcessArgs& a) {
 void add_process_command(CLI::App& app, int& exit_status) {
     auto args = std::make_shared<ProcessArgs>();
     auto* cmd = app.add_subcommand("process", "Run the queued processing jobs (correspondence, alignment, displacement matrices)");
-    cmd->add_option("--data", args->data, "data directory (default: $FACESTATION_DATA, else the XDG data folder)");
+    add_data_option(*cmd, args->data);
     cmd->add_option("--workers", args->workers, "parallel workers")->capture_default_str();
     cmd->add_option("--refine", args->refine, "refine each expression's correspondence against the neutral: none, nicp (non-rigid ICP), flow (optical flow between the colour images) or both (default nicp)")
         ->capture_default_str();
     cmd->add_option("--reprocess", args->reprocess, "subject code(s) to queue again first (with or without --refine)");
-    cmd->add_flag("--json", args->json, "one JSON object with the jobs run");
-    cmd->callback([args, &exit_status] { exit_status = run_reporting_errors(args->json, [&] { run(*args); }); });
+    on_run(*cmd, args->json, "one JSON object with the jobs run", exit_status, [args] { run(*args); });
 }
 const bool kRegistered = register_command(add_process_command);
 

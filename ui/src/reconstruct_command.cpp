@@ -131,9 +131,8 @@ void add_reconstruct_command(CLI::App& app, int& exit_status) {
     cmd->add_option("--truth", a->truth, "the true neutral mesh in correspondence (simulated input): adds error_mm");
     cmd->add_option("--focal-px", a->focal_px, "the photo camera's focal length in pixels (default: the model's camera when the size matches)");
     cmd->add_flag("--orthographic", a->orthographic, "fit a scaled orthographic camera only");
-    cmd->add_option("--data", a->data, "data directory (default: $FACESTATION_DATA, else the XDG data folder)");
-    cmd->add_flag("--json", a->json, "one JSON object: method, residual_px, coefficients, seconds (and error_mm with --truth)");
-    cmd->callback([a, &exit_status] { exit_status = run_reporting_errors(a->json, [&] { run(*a); }); });
+    add_data_option(*cmd, a->data);
+    on_run(*cmd, a->json, "one JSON object: method, residual_px, coefficients, seconds (and error_mm with --truth)", exit_status, [a] { run(*a); });
 }
 const bool kRegistered = register_command(add_reconstruct_command);
 

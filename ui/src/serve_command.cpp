@@ -98,7 +98,7 @@ void add_serve_command(CLI::App& app, int& exit_status) {
                                             "camera preview (MJPEG)");
     cmd->add_flag("--kiosk", a->kiosk, "the kiosk screen (subject-facing) may start enrolments; / opens it");
     cmd->add_flag("--sim", a->sim, "the simulated station and simulated people");
-    cmd->add_option("--data", a->data, "data directory (default: $FACESTATION_DATA, else the XDG data folder)");
+    add_data_option(*cmd, a->data);
     cmd->add_option("--bind", a->bind, "address to listen on (loopback unless told otherwise)")->capture_default_str();
     cmd->add_option("--host-name", a->host_names,
                     "a further name browsers may reach the station by (a TLS proxy's public name); other Host headers get 400");

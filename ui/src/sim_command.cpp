@@ -72,8 +72,7 @@ void add_sim_command(CLI::App& app, int& exit_status) {
     ds->add_option("--distance", args->distance, "scanner to nose tip, mm (600-2500)")->capture_default_str();
     ds->add_option("--click-sigma", args->click_sigma, "simulated operator's click error, mm")->capture_default_str();
     ds->add_option("--mistake-rate", args->mistake_rate, "probability of a landmark mistake per file")->capture_default_str();
-    ds->add_flag("--json", args->json, "print one JSON object with the subjects, scans and files");
-    ds->callback([args, &exit_status] { exit_status = run_reporting_errors(args->json, [&] { run_dataset(*args); }); });
+    on_run(*ds, args->json, "print one JSON object with the subjects, scans and files", exit_status, [args] { run_dataset(*args); });
     auto* cs = sim->add_subcommand("contact-sheet", "Draw one person's scans (shaded range and colour) into a PNG");
     cs->add_option("dir", args->sheet_dir, "dataset or subject folder")->required();
     cs->add_option("--out", args->sheet_out, "output PNG")->required();

@@ -61,12 +61,7 @@ SimEnrolmentResult run_sim_enrolment(storage::Catalogue& catalogue, const SimEnr
     so.time_scale = o.time_scale;
     so.source = drivers::make_sim_subject_source(subject);
     so.camera_source = drivers::make_sim_subject_camera_source(subject);
-    drivers::DeviceOptions devices;
-    devices.backend = drivers::Backend::kSim;
-    devices.station = drivers::make_sim_station(std::move(so));
-    auto scanner = drivers::make_range_scanner(devices);
-    auto lights = drivers::make_light_rig(devices);
-    auto camera = drivers::make_camera(devices);
+    const auto devices = drivers::open_sim_devices(std::move(so));
 
     // The person hears the prompts; everything else goes on to the caller's sinks.
     capture::EventBus local;
@@ -126,7 +121,7 @@ SimEnrolmentResult run_sim_enrolment(storage::Catalogue& catalogue, const SimEnr
         if (!truth_dir->empty()) std::filesystem::create_directories(*truth_dir);
     };
     if (pending) {
-        capture::EnrolmentStation station(catalogue, {scanner.get(), lights.get(), camera.get()}, options, local, placer, policy);
+        capture::EnrolmentStation station(catalogue, {devices.scanner.get(), devices.lights.get(), devices.camera.get()}, options, local, placer, policy);
         station.set_scan_observer(observer);
         try {
             station.resume();
@@ -152,7 +147,7 @@ SimEnrolmentResult run_sim_enrolment(storage::Catalogue& catalogue, const SimEnr
         // The id is new, so a state file under its name is a leftover of such an uncommitted begin.
         std::filesystem::remove(options.state_path);
         write_file_atomically(sidecar, nlohmann::json{{"subject", id.value}, {"seed", seed}}.dump() + "\n");
-        station.emplace(catalogue, capture::StationDevices{scanner.get(), lights.get(), camera.get()}, options, local, placer, policy);
+        station.emplace(catalogue, capture::StationDevices{devices.scanner.get(), devices.lights.get(), devices.camera.get()}, options, local, placer, policy);
         station->set_scan_observer(observer);
         station->begin(id, {"capture", "research"});
     });

@@ -195,7 +195,7 @@ void add_speak_command(CLI::App& app, int& exit_status) {
                                    "A subject says typed text: espeak-ng speech, visemes from the artificial set transferred to the "
                                    "subject, coarticulation, an expression and blinks; .mp4 (H.264 + AAC), .glb (+ .wav beside it), "
                                    ".json timeline or .wav");
-    cmd->add_option("--data", a->data, "data directory (default: $FACESTATION_DATA, else the XDG data folder)");
+    add_data_option(*cmd, a->data);
     cmd->add_option("--subject", a->subject, "pseudonym or id, or STATION/ID of a fleet subject at the centre")->required();
     cmd->add_option("--text", a->text, "the words to say ('-': read them from standard input)");
     cmd->add_option("--text-file", a->text_file, "read the words from this UTF-8 file");
@@ -209,8 +209,7 @@ void add_speak_command(CLI::App& app, int& exit_status) {
     cmd->add_option("--blink-seed", a->blink_seed, "seed of the blink times")->capture_default_str();
     cmd->add_option("--out", a->out, "output: talk.mp4, talk.glb (talk.wav beside it), talk.json or talk.wav")->required();
     add_central_options(cmd, a->central, "--subject");
-    cmd->add_flag("--json", a->json, "one JSON object describing what was written");
-    cmd->callback([a, &exit_status] { exit_status = run_reporting_errors(a->json, [&] { run_speak(*a); }); });
+    on_run(*cmd, a->json, "one JSON object describing what was written", exit_status, [a] { run_speak(*a); });
 }
 const bool kSpeakRegistered = register_command(add_speak_command);
 

@@ -111,17 +111,15 @@ void add_visemes_command(CLI::App& app, int& exit_status) {
     auto* build = cmd->add_subcommand("build",
                                       "Decimate the face model's face region (OpenMesh), make the 14 visemes and eyes closed from its "
                                       "expression shapes, correspond every pose and store the displacement matrices");
-    build->add_option("--data", b->data, "data directory (default: $FACESTATION_DATA, else the XDG data folder)");
+    add_data_option(*build, b->data);
     build->add_option("--name", b->name, "pseudonym of the set")->capture_default_str();
     build->add_option("--vertices", b->vertices, "vertices of the decimated head")->capture_default_str();
     build->add_option("--sheet", b->sheet, "also render the neutral and every pose into this PNG");
-    build->add_flag("--json", b->json, "one JSON object describing the set");
-    build->callback([b, &exit_status] { exit_status = run_reporting_errors(b->json, [&] { run_build(*b); }); });
+    on_run(*build, b->json, "one JSON object describing the set", exit_status, [b] { run_build(*b); });
     auto l = std::make_shared<ListArgs>();
     auto* list = cmd->add_subcommand("list", "The viseme sets in the catalogue");
-    list->add_option("--data", l->data, "data directory (default: $FACESTATION_DATA, else the XDG data folder)");
-    list->add_flag("--json", l->json, "JSON output");
-    list->callback([l, &exit_status] { exit_status = run_reporting_errors(l->json, [&] { run_list(*l); }); });
+    add_data_option(*list, l->data);
+    on_run(*list, l->json, "JSON output", exit_status, [l] { run_list(*l); });
 }
 const bool kVisemesRegistered = register_command(add_visemes_command);
 

@@ -66,8 +66,7 @@ void add_worker_command(CLI::App& app, int& exit_status) {
     cmd->add_option("--lease-ms", o.lease_ms, "lease length; heartbeats every third of it (default 30000)");
     cmd->add_option("--max-jobs", o.max_jobs, "exit after claiming this many jobs (default: no limit)");
     cmd->add_option("--backoff-ms", o.backoff_ms, "pause before a failed job's first retry, doubled per attempt (default 2000)");
-    cmd->add_flag("--json", args->json, "one JSON object with the jobs run");
-    cmd->callback([args, &exit_status] { exit_status = run_reporting_errors(args->json, [&] { run(*args); }); });
+    on_run(*cmd, args->json, "one JSON object with the jobs run", exit_status, [args] { run(*args); });
 }
 const bool kRegistered = register_command(add_worker_command);
 

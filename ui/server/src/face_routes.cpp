@@ -53,9 +53,7 @@ void StationServer::Impl::face_routes() {
         res.set_content(subject_glb(cat, s, from, k), "model/gltf-binary");
     });
     post(R"(/api/subjects/(\d+)/export)", [this](const httplib::Request& req, httplib::Response& res) {
-        const Caller c = require_operator(req);
-        require_csrf(req, c);
-        const json body = body_json(req);
+        const auto [c, body] = operator_post(req);
         auto cat = catalogue(c);
         const auto s = confirmed_subject(cat, req, body, "export");
         const auto folder = options.data_dir / "exports" / (s.pseudonym + "-" + std::to_string(storage::now_ms()));
@@ -67,9 +65,7 @@ void StationServer::Impl::face_routes() {
         send_json(res, {{"folder", folder.string()}, {"files", files}});
     });
     post(R"(/api/subjects/(\d+)/erase)", [this](const httplib::Request& req, httplib::Response& res) {
-        const Caller c = require_operator(req);
-        require_csrf(req, c);
-        const json body = body_json(req);
+        const auto [c, body] = operator_post(req);
         auto cat = catalogue(c);
         const auto s = confirmed_subject(cat, req, body, "erasure");
         if (live.running() && live.subject() == s.id.value) fail(409, "busy", "the subject is being enrolled: abort first");

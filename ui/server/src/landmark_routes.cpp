@@ -75,9 +75,7 @@ void StationServer::Impl::landmark_routes() {
         send_json(res, {{"reviews", out}});
     });
     post(R"(/api/captures/(\d+)/landmarks)", [this](const httplib::Request& req, httplib::Response& res) {
-        const Caller c = require_operator(req);
-        require_csrf(req, c);
-        const json body = body_json(req);
+        const auto [c, body] = operator_post(req);
         auto cat = catalogue(c);
         const auto cap = cat.capture(storage::CaptureId(id_at(req, 1)));
         const auto& base = processing::base_face();
@@ -100,9 +98,7 @@ void StationServer::Impl::landmark_routes() {
     // The editor's check of landmarks being placed: those far from where the catalogue's landmarks
     // model expects them (processing::landmark_deviations), to warn before they are saved.
     post(R"(/api/captures/(\d+)/landmarks/check)", [this](const httplib::Request& req, httplib::Response& res) {
-        const Caller c = require_operator(req);
-        require_csrf(req, c);
-        const json body = body_json(req);
+        const auto [c, body] = operator_post(req);
         auto cat = catalogue(c);
         (void)cat.capture(storage::CaptureId(id_at(req, 1)));
         const Positions p = landmark_positions(body.at("positions"));

@@ -397,12 +397,7 @@ void LiveStation::run_enrolment(std::int64_t subject_id, bool kiosk, std::string
             return spoil ? moving_source(r) : still_source(r);
         };
         so.camera_source = drivers::make_sim_subject_camera_source(person);
-        drivers::DeviceOptions devices;
-        devices.backend = drivers::Backend::kSim;
-        devices.station = drivers::make_sim_station(std::move(so));
-        auto scanner = drivers::make_range_scanner(devices);
-        auto lights = drivers::make_light_rig(devices);
-        auto camera = drivers::make_camera(devices);
+        const auto devices = drivers::open_sim_devices(std::move(so));
         preview_.set_subject(person, subject_id);
 
         capture::EventBus local;
@@ -476,7 +471,7 @@ void LiveStation::run_enrolment(std::int64_t subject_id, bool kiosk, std::string
             }
             return capture::OperatorDecision::kAcceptAnyway;
         };
-        capture::EnrolmentStation station(catalogue, {scanner.get(), lights.get(), camera.get()}, so2, local, placer, policy);
+        capture::EnrolmentStation station(catalogue, {devices.scanner.get(), devices.lights.get(), devices.camera.get()}, so2, local, placer, policy);
         station.set_scan_observer(observer);
         station.begin(storage::SubjectId(subject_id), purposes);
         capture::StationSummary summary;

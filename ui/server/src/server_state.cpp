@@ -129,6 +129,12 @@ json StationServer::Impl::body_json(const httplib::Request& req) {
     }
 }
 
+StationServer::Impl::OperatorPost StationServer::Impl::operator_post(const httplib::Request& req) {
+    Caller caller = require_operator(req);
+    require_csrf(req, caller);
+    return {std::move(caller), body_json(req)};
+}
+
 std::string StationServer::Impl::cookie(const std::string& name, const std::string& value, bool clear) const {
     std::string c = name + "=" + value + "; Path=/; HttpOnly; SameSite=Strict";
     if (!is_loopback(options.bind)) c += "; Secure";

@@ -99,6 +99,13 @@ struct StationServer::Impl {
     // State-changing requests: a JSON body and the session's CSRF token in X-CSRF-Token.
     void require_csrf(const httplib::Request& req, const Caller& caller);
     static json body_json(const httplib::Request& req);
+    // An operator's state-changing request, checked in that order: an operator's session, its CSRF
+    // token, a JSON object body.
+    struct OperatorPost {
+        Caller caller;
+        json body;
+    };
+    OperatorPost operator_post(const httplib::Request& req);
     // Session cookies: HttpOnly, SameSite=Strict, and Secure when the station is served beyond
     // loopback (a browser then keeps them only over HTTPS, i.e. behind a TLS proxy).
     std::string cookie(const std::string& name, const std::string& value, bool clear = false) const;

@@ -13,9 +13,7 @@ void StationServer::Impl::speech_routes() {
     // .glb and its WAV are kept until the next speech of that subject. The audit records the length of
     // the text, not the words (they may be personal).
     post(R"(/api/subjects/(\d+)/speak)", [this](const httplib::Request& req, httplib::Response& res) {
-        const Caller c = require_operator(req);
-        require_csrf(req, c);
-        const json body = body_json(req);
+        const auto [c, body] = operator_post(req);
         auto cat = catalogue(c);
         const auto s = cat.subject(storage::SubjectId(id_at(req, 1)));
         faces::SpeechRequest r;

@@ -60,9 +60,7 @@ void StationServer::Impl::station_routes() {
         send_json(res, fleet_json(*this));
     });
     post("/api/live/start", [this](const httplib::Request& req, httplib::Response& res) {
-        const Caller c = require_operator(req);
-        require_csrf(req, c);
-        const json body = body_json(req);
+        const auto [c, body] = operator_post(req);
         auto cat = catalogue(c);
         storage::SubjectId id;
         if (body.contains("subject")) id = cat.subject(storage::SubjectId(body.at("subject").get<std::int64_t>())).id;
@@ -77,9 +75,7 @@ void StationServer::Impl::station_routes() {
         send_json(res, {{"subject", id.value}, {"events_after", from}, {"mode", mode}});
     });
     post("/api/live/decision", [this](const httplib::Request& req, httplib::Response& res) {
-        const Caller c = require_operator(req);
-        require_csrf(req, c);
-        const json body = body_json(req);
+        const auto [c, body] = operator_post(req);
         const std::string d = body.at("decision").get<std::string>();
         LiveDecision decision;
         if (d == "accept_anyway") decision = LiveDecision::kAcceptAnyway;

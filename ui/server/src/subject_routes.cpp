@@ -114,9 +114,7 @@ void StationServer::Impl::subject_routes() {
         send_json(res, {{"jobs", out}});
     });
     post(R"(/api/subjects/(\d+)/reprocess)", [this](const httplib::Request& req, httplib::Response& res) {
-        const Caller c = require_operator(req);
-        require_csrf(req, c);
-        (void)body_json(req);
+        const Caller c = operator_post(req).caller;
         auto cat = catalogue(c);
         const auto s = cat.subject(storage::SubjectId(id_at(req, 1)));
         const auto job = cat.enqueue_job(capture::kProcessSubjectJob, s.id, std::nullopt);

@@ -41,6 +41,16 @@ std::unique_ptr<RangeScanner> make_range_scanner(const DeviceOptions& options);
 std::unique_ptr<LightRig> make_light_rig(const DeviceOptions& options);
 std::unique_ptr<Camera> make_camera(const DeviceOptions& options);
 
+// The three devices of one station, owned together.
+struct OpenedDevices {
+    std::unique_ptr<RangeScanner> scanner;
+    std::unique_ptr<LightRig> lights;
+    std::unique_ptr<Camera> camera;
+};
+// A simulated station's scanner, lights and camera, on a station made from `station` (its person,
+// camera source and time scale).
+OpenedDevices open_sim_devices(SimStationOptions station);
+
 // Scanner arrival and departure (sim: the simulated bus; usb: libusb's hot-plug callback where the
 // platform has it). `callback` runs on the backend's thread while the returned watch lives.
 // Throws kUnsupported for `replay`.

@@ -19,6 +19,13 @@ namespace facestation::ui {
 // and returns the exit status for the code. Returns 0 when body returns normally.
 int run_reporting_errors(bool json, const std::function<void()>& body);
 
+// Adds --json (described by `json_help`) to `command` and makes its callback run `body` through
+// run_reporting_errors, storing the exit status: the ending every subcommand shares.
+void on_run(CLI::App& command, bool& json, const std::string& json_help, int& exit_status, std::function<void()> body);
+
+// Adds --data with the help every command gives it (see data_dir_or_default).
+CLI::Option* add_data_option(CLI::App& command, std::string& data);
+
 // Prints one progress line on stderr ("facestation: <what>") unless quiet.
 void progress(const std::string& what, bool quiet = false);
 
