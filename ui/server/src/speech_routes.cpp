@@ -15,7 +15,7 @@ void StationServer::Impl::speech_routes() {
     post(R"(/api/subjects/(\d+)/speak)", [this](const httplib::Request& req, httplib::Response& res) {
         const auto [c, body] = operator_post(req);
         auto cat = catalogue(c);
-        const auto s = cat.subject(storage::SubjectId(id_at(req, 1)));
+        const auto s = cat.registry().subject(storage::SubjectId(id_at(req, 1)));
         faces::SpeechRequest r;
         r.subject = std::to_string(s.id.value);
         r.text = body.at("text").get<std::string>();
