@@ -10,6 +10,7 @@ facestation_library(faces
     src/catalogue_faces.cpp
     src/face_export.cpp
     src/face_edits.cpp
+    src/face_parts.cpp
     src/figures.cpp
     src/figure_labels.cpp
     src/speech_face.cpp

@@ -11,6 +11,7 @@
 #include "facestation/core/image_io.h"
 #include "facestation/core/mesh_io.h"
 #include "facestation/core/video_writer.h"
+#include "facestation/faces/face_parts.h"
 
 namespace facestation::faces {
 
@@ -143,6 +144,27 @@ processing::GltfFace gltf_face(const Face& face, const Animation& animation) {
         g.texture = face.texture;
     }
     for (std::size_t k = 0; k < animation.basis.names.size(); ++k) g.poses.emplace_back(animation.basis.names[k], animation.basis.displacements[k]);
+    if (const auto parts = face_parts(face); parts && animation.basis.neutral.rows() == face.mesh.V.rows()) {
+        // The eyes show through their openings; every part moves with the face in each pose.
+        g.neutral.F = parts->face_triangles;
+        const auto rest = part_positions(*parts, animation.basis.neutral);
+        std::vector<std::vector<Positions>> posed(rest.size());
+        for (const auto& D : animation.basis.displacements) {
+            const auto at = part_positions(*parts, animation.basis.neutral + D);
+            for (std::size_t p = 0; p < rest.size(); ++p) posed[p].push_back(at[p] - rest[p]);
+        }
+        for (std::size_t p = 0; p < rest.size(); ++p) {
+            const FacePart& part = parts->parts[p];
+            processing::GltfPart gp;
+            gp.name = part.name;
+            gp.V = rest[p];
+            gp.poses = std::move(posed[p]);
+            for (const auto& piece : part.pieces)
+                gp.pieces.push_back({piece.material, piece.F, {piece.colour[0] / 255.0, piece.colour[1] / 255.0, piece.colour[2] / 255.0},
+                                     piece.material == "teeth" || piece.material.rfind("iris", 0) == 0 ? 0.4 : 0.8});
+            g.parts.push_back(std::move(gp));
+        }
+    }
     if (animation.frames.weights.rows() > 0 && !animation.basis.names.empty())
         g.animations.push_back(weight_timeline(animation.frames, animation.name));
     return g;
@@ -258,11 +280,15 @@ Colours texture_colours(const Face& face) {
 
 ColourImage render_face(const Face& face, const Positions& V, const Colours& colours, const Eigen::AlignedBox3d& framing, RenderSize size,
                         const processing::LineSegments& lines) {
-    Mesh m;
-    m.V = V;
-    m.F = face.mesh.F;
-    if (colours.rows() == V.rows()) m.colours = colours;
     processing::RenderOptions o;
+    Mesh m;
+    if (const auto parts = face_parts(face); parts && V.rows() == face.mesh.V.rows()) {
+        m = mesh_with_parts(*parts, V, colours, o.base_colour);
+    } else {
+        m.V = V;
+        m.F = face.mesh.F;
+        if (colours.rows() == V.rows()) m.colours = colours;
+    }
     o.width = size.width;
     o.height = size.height;
     o.framing = framing;

@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <set>
 #include <sstream>
 
@@ -105,6 +106,21 @@ void validate(const GltfFace& face, const GltfExportOptions& options) {
         if (D.rows() != nv) bad("pose '" + name + "' has " + std::to_string(D.rows()) + " rows for " + std::to_string(nv) + " vertices");
         if (!D.allFinite()) bad("pose '" + name + "' has non-finite displacements");
     }
+    std::set<std::string> part_names{options.mesh_name};
+    for (const auto& part : face.parts) {
+        const std::string which = "part '" + part.name + "'";
+        if (part.name.empty() || !part_names.insert(part.name).second) bad(which + ": the name is empty or used twice");
+        const Eigen::Index pv = part.V.rows();
+        if (pv == 0 || part.pieces.empty()) bad(which + " has no vertices or no pieces");
+        if (!part.V.allFinite()) bad(which + " has non-finite positions");
+        for (const auto& piece : part.pieces)
+            if (piece.F.rows() == 0 || piece.F.minCoeff() < 0 || piece.F.maxCoeff() >= pv)
+                bad(which + ": piece '" + piece.material + "' has no triangles or an index out of range");
+        if (part.poses.size() != face.poses.size())
+            bad(which + " has " + std::to_string(part.poses.size()) + " poses for the face's " + std::to_string(face.poses.size()));
+        for (const auto& D : part.poses)
+            if (D.rows() != pv || !D.allFinite()) bad(which + ": a pose is not " + std::to_string(pv) + " finite rows");
+    }
     for (const auto& t : face.animations) {
         const std::string which = "animation '" + t.name + "'";
         if (face.poses.empty()) bad(which + " has no poses (morph targets) to drive");
@@ -119,6 +135,65 @@ void validate(const GltfFace& face, const GltfExportOptions& options) {
             if (!(static_cast<float>(t.times_s(k)) > static_cast<float>(t.times_s(k - 1))))
                 bad(which + ": key times must be strictly increasing (key " + std::to_string(k) + ")");
     }
+}
+
+int add_indices(tinygltf::Model& model, const Triangles& F) {
+    std::vector<std::uint32_t> idx(static_cast<std::size_t>(F.size()));
+    for (Eigen::Index f = 0; f < F.rows(); ++f)
+        for (int k = 0; k < 3; ++k) idx[static_cast<std::size_t>(f * 3 + k)] = static_cast<std::uint32_t>(F(f, k));
+    tinygltf::Accessor acc;
+    acc.bufferView = add_view(model, idx.data(), idx.size() * 4, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
+    acc.componentType = TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
+    acc.count = idx.size();
+    acc.type = TINYGLTF_TYPE_SCALAR;
+    model.accessors.push_back(std::move(acc));
+    return static_cast<int>(model.accessors.size()) - 1;
+}
+
+// glTF's baseColorFactor is linear; the pieces' colours are sRGB like every image the station writes.
+double srgb_to_linear(double c) { return c <= 0.04045 ? c / 12.92 : std::pow((c + 0.055) / 1.055, 2.4); }
+
+// One extra mesh: every piece a primitive sharing the part's POSITION, NORMAL and morph targets.
+tinygltf::Mesh part_mesh(tinygltf::Model& model, const GltfPart& part, const std::vector<tinygltf::Value>& target_names, double s) {
+    Eigen::Index count = 0;
+    for (const auto& piece : part.pieces) count += piece.F.rows();
+    Triangles all(count, 3);
+    count = 0;
+    for (const auto& piece : part.pieces) {
+        all.middleRows(count, piece.F.rows()) = piece.F;
+        count += piece.F.rows();
+    }
+    const int position = add_float_accessor(model, to_floats(part.V, s), 3, TINYGLTF_TARGET_ARRAY_BUFFER, true);
+    const int normal = add_float_accessor(model, to_floats(unit_normals(part.V, all), 1.0), 3, TINYGLTF_TARGET_ARRAY_BUFFER, false);
+    std::vector<int> targets;
+    for (const auto& D : part.poses) targets.push_back(add_float_accessor(model, to_floats(D, s), 3, TINYGLTF_TARGET_ARRAY_BUFFER, true));
+    tinygltf::Mesh mesh;
+    mesh.name = part.name;
+    for (const auto& piece : part.pieces) {
+        tinygltf::Material mat;
+        mat.name = piece.material;
+        mat.pbrMetallicRoughness.metallicFactor = 0.0;
+        mat.pbrMetallicRoughness.roughnessFactor = piece.roughness;
+        mat.pbrMetallicRoughness.baseColorFactor = {srgb_to_linear(piece.colour[0]), srgb_to_linear(piece.colour[1]),
+                                                    srgb_to_linear(piece.colour[2]), 1.0};
+        mat.doubleSided = true;  // the mouth's cavity is seen from inside
+        model.materials.push_back(std::move(mat));
+        tinygltf::Primitive prim;
+        prim.mode = TINYGLTF_MODE_TRIANGLES;
+        prim.attributes["POSITION"] = position;
+        prim.attributes["NORMAL"] = normal;
+        prim.indices = add_indices(model, piece.F);
+        prim.material = static_cast<int>(model.materials.size()) - 1;
+        for (const int t : targets) prim.targets.push_back(std::map<std::string, int>{{"POSITION", t}});
+        mesh.primitives.push_back(std::move(prim));
+    }
+    if (!part.poses.empty()) {
+        mesh.weights.assign(part.poses.size(), 0.0);
+        tinygltf::Value::Object extras;
+        extras["targetNames"] = tinygltf::Value(std::vector<tinygltf::Value>(target_names));
+        mesh.extras = tinygltf::Value(std::move(extras));
+    }
+    return mesh;
 }
 
 }  // namespace
@@ -149,18 +224,7 @@ std::string encode_glb(const GltfFace& face, const GltfExportOptions& options) {
         }
         prim.attributes["TEXCOORD_0"] = add_float_accessor(model, uv, 2, TINYGLTF_TARGET_ARRAY_BUFFER, false);
     }
-    {
-        std::vector<std::uint32_t> idx(static_cast<std::size_t>(m.F.size()));
-        for (Eigen::Index f = 0; f < m.F.rows(); ++f)
-            for (int k = 0; k < 3; ++k) idx[static_cast<std::size_t>(f * 3 + k)] = static_cast<std::uint32_t>(m.F(f, k));
-        tinygltf::Accessor acc;
-        acc.bufferView = add_view(model, idx.data(), idx.size() * 4, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER);
-        acc.componentType = TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
-        acc.count = idx.size();
-        acc.type = TINYGLTF_TYPE_SCALAR;
-        model.accessors.push_back(std::move(acc));
-        prim.indices = static_cast<int>(model.accessors.size()) - 1;
-    }
+    prim.indices = add_indices(model, m.F);
 
     std::vector<tinygltf::Value> target_names;
     for (const auto& [name, D] : face.poses) {
@@ -210,7 +274,7 @@ std::string encode_glb(const GltfFace& face, const GltfExportOptions& options) {
     if (!face.poses.empty()) {
         mesh.weights.assign(face.poses.size(), 0.0);
         tinygltf::Value::Object extras;
-        extras["targetNames"] = tinygltf::Value(std::move(target_names));
+        extras["targetNames"] = tinygltf::Value(target_names);
         mesh.extras = tinygltf::Value(std::move(extras));
     }
     model.meshes.push_back(std::move(mesh));
@@ -222,6 +286,14 @@ std::string encode_glb(const GltfFace& face, const GltfExportOptions& options) {
     tinygltf::Scene scene;
     scene.name = "scene";
     scene.nodes.push_back(0);
+    for (const auto& part : face.parts) {
+        model.meshes.push_back(part_mesh(model, part, target_names, s));
+        tinygltf::Node part_node;
+        part_node.name = part.name;
+        part_node.mesh = static_cast<int>(model.meshes.size()) - 1;
+        model.nodes.push_back(std::move(part_node));
+        scene.nodes.push_back(static_cast<int>(model.nodes.size()) - 1);
+    }
     model.scenes.push_back(scene);
     model.defaultScene = 0;
 
@@ -237,14 +309,18 @@ std::string encode_glb(const GltfFace& face, const GltfExportOptions& options) {
         sampler.input = add_float_accessor(model, times, 1, 0, true);  // input needs min/max (spec)
         sampler.output = add_float_accessor(model, w, 1, 0, false);
         sampler.interpolation = "LINEAR";
-        tinygltf::AnimationChannel channel;
-        channel.sampler = 0;
-        channel.target_node = 0;
-        channel.target_path = "weights";
         tinygltf::Animation anim;
         anim.name = t.name;
         anim.samplers.push_back(std::move(sampler));
-        anim.channels.push_back(std::move(channel));
+        // The face and every part with morph targets follow the same weights: one channel each, one sampler.
+        for (std::size_t node = 0; node < model.nodes.size(); ++node) {
+            if (node > 0 && face.parts[node - 1].poses.empty()) continue;
+            tinygltf::AnimationChannel channel;
+            channel.sampler = 0;
+            channel.target_node = static_cast<int>(node);
+            channel.target_path = "weights";
+            anim.channels.push_back(std::move(channel));
+        }
         model.animations.push_back(std::move(anim));
     }
 

@@ -35,12 +35,13 @@ struct CommonArgs {
     std::string out;
     std::string timeline;
     bool json = false;
+    bool bare = false;    // the face mesh alone, without the eyes and the inner mouth
     CentralArgs central;  // where a fleet subject comes from (the commands that take one)
 };
 
 // A subject from the centre (a "STATION/ID" key, or any with --central; face.origin set, textured from
 // the object store when the station has joined the fleet) or from the local catalogue.
-Face load_face(const CommonArgs& c, const std::string& key, bool with_texture, bool require_matrices) {
+Face load_face_as_stored(const CommonArgs& c, const std::string& key, bool with_texture, bool require_matrices) {
     const auto dir = data_dir_or_default(c.data);
     if (const auto source = central_source(c.central, dir, key)) {
         progress("fetching " + key + " from the centre", c.json);
@@ -53,6 +54,11 @@ Face load_face(const CommonArgs& c, const std::string& key, bool with_texture, b
     Face face = faces::load_animatable_face(catalogue, key, with_texture, &poses_from);
     // Said even with --json (on stderr): the poses are not the subject's own.
     if (poses_from != "own") progress(face.subject.pseudonym + " has no poses of its own: using the " + poses_from);
+    return face;
+}
+Face load_face(const CommonArgs& c, const std::string& key, bool with_texture, bool require_matrices) {
+    Face face = load_face_as_stored(c, key, with_texture, require_matrices);
+    face.eyes_and_mouth = !c.bare;
     return face;
 }
 
@@ -70,6 +76,7 @@ void add_common(CLI::App* cmd, CommonArgs& a, const std::string& out_help, bool 
     cmd->add_option("--out", a.out, out_help)->required();
     if (timeline) cmd->add_option("--timeline", a.timeline, "keyframed weights (JSON, see `facestation animate --help`) instead of the default animation");
     cmd->add_flag("--json", a.json, "one JSON object describing what was written");
+    cmd->add_flag("--bare", a.bare, "the face mesh alone: no eyeballs and inner mouth in .glb, .png and .mp4");
 }
 
 // Parses a number option given as text so that a bad value gets our one-line error, not CLI11's.
@@ -239,7 +246,8 @@ void run_transfer(const TransferArgs& a) {
     if (!method) throw_error(ErrorCode::kInvalidArgument, "--method must be box or deformation, got '" + a.method + "'");
     const auto catalogue = faces::open_catalogue_read_only(data_dir_or_default(a.c.data));
     progress("loading the target " + a.to, a.c.json);
-    const Face target = faces::load_neutral(catalogue, a.to, kind != OutputFormat::kPly);
+    Face target = faces::load_neutral(catalogue, a.to, kind != OutputFormat::kPly);
+    target.eyes_and_mouth = !a.c.bare;
 
     PoseBasis base;
     json base_json;

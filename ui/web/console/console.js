@@ -288,7 +288,13 @@ async function loadViewer(id) {
   const names = Object.keys(mesh.morphTargetDictionary);
   const weights = names.map(() => 0);
   let exaggeration = 1;
-  const apply = () => { names.forEach((n, i) => { mesh.morphTargetInfluences[mesh.morphTargetDictionary[n]] = weights[i] * exaggeration; }); viewer.invalidate(); };
+  // The eyes and the inner mouth are meshes of their own with the face's target names: all follow the sliders.
+  const morphed = [];
+  viewer.model.traverse((o) => { if (o.isMesh && o.morphTargetDictionary) morphed.push(o); });
+  const apply = () => {
+    for (const m of morphed) names.forEach((n, i) => { if (n in m.morphTargetDictionary) m.morphTargetInfluences[m.morphTargetDictionary[n]] = weights[i] * exaggeration; });
+    viewer.invalidate();
+  };
   const box = $('viewer-sliders');
   box.replaceChildren(el('h4', {}, 'Poses (blend several)'));
   names.forEach((n, i) => {

@@ -29,6 +29,9 @@ struct Face {
     processing::PoseBasis basis;         // mesh.V and one displacement matrix per pose (enrolment order, then others)
     std::optional<ColourImage> texture;  // the neutral's registered colour image (or a photo's texture)
     std::optional<FleetOrigin> origin;   // set for a subject from the fleet's centre
+    // Exports and renders add the face model's generic eyeballs and inner mouth (face_parts.h) to a face
+    // of the corresponded topology; false writes the bare face mesh.
+    bool eyes_and_mouth = true;
 };
 
 }  // namespace facestation::faces
