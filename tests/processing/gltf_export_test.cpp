@@ -347,3 +347,79 @@ TEST_F(GltfExport, BadInputIsRejectedWithoutWritingAFile) {
         expect_invalid(f, "animation without poses");
     }
 }
+
+namespace {
+
+// An extra mesh for the face: an octahedron (6 vertices, 8 triangles) in two coloured pieces, every pose
+// moving it by the pose's index in mm along y.
+GltfPart octahedron_part(const std::string& name, std::size_t poses, double x) {
+    GltfPart part;
+    part.name = name;
+    part.V.resize(6, 3);
+    part.V << x + 5, 0, 0, x - 5, 0, 0, x, 5, 0, x, -5, 0, x, 0, 5, x, 0, -5;
+    Triangles upper(4, 3), lower(4, 3);
+    upper << 0, 2, 4, 2, 1, 4, 1, 3, 4, 3, 0, 4;
+    lower << 2, 0, 5, 1, 2, 5, 3, 1, 5, 0, 3, 5;
+    part.pieces.push_back({name + "_upper", upper, {0.9, 0.9, 0.85}, 0.4});
+    part.pieces.push_back({name + "_lower", lower, {0.2, 0.05, 0.05}, 0.8});
+    for (std::size_t k = 0; k < poses; ++k) {
+        Positions D = Positions::Zero(6, 3);
+        D.col(1).setConstant(static_cast<double>(k));
+        part.poses.push_back(D);
+    }
+    return part;
+}
+
+}  // namespace
+
+// Extra meshes beside the face (eyes, an inner mouth): the validator reports no errors, three.js loads
+// the face unchanged and each part's pieces with the face's target names.
+TEST_F(GltfExport, PartsPassTheValidatorAndLoadInThreeJsBesideTheFace) {
+    FACESTATION_REQUIRE_MODEL(model);
+    GltfFace face = full_face(model);
+    face.parts.push_back(octahedron_part("eye_l", face.poses.size(), 30));
+    face.parts.push_back(octahedron_part("eye_r", face.poses.size(), -30));
+    const fs::path file = dir_ / "parts.glb";
+    write_glb(file, face);
+    const ValidatorRun run = run_validator(file);
+    ASSERT_TRUE(run.ran);
+    EXPECT_EQ(run.report["issues"]["numErrors"].get<int>(), 0) << error_messages(run.report);
+    EXPECT_EQ(run.report["info"]["materialCount"].get<int>(), 5);
+    EXPECT_EQ(run.report["info"]["totalVertexCount"].get<int>(), 9648 + 4 * 6);  // counted per primitive
+
+    const fs::path script = fs::path(facestation_test_source_dir()) / "scripts" / "load-gltf-three.mjs";
+    const auto [code, out] = run_node(script, file);
+    ASSERT_EQ(code, 0) << out;
+    const auto j = nlohmann::json::parse(out);
+    ASSERT_EQ(j["meshes"].size(), 5u) << out;  // the face, then two primitives per part
+    EXPECT_EQ(j["meshes"][0]["vertices"].get<Eigen::Index>(), 9648);
+    EXPECT_EQ(j["meshes"][0]["triangles"].get<Eigen::Index>(), face.neutral.F.rows());
+    for (std::size_t m = 1; m < 5; ++m) {
+        EXPECT_EQ(j["meshes"][m]["vertices"].get<int>(), 6) << out;
+        EXPECT_EQ(j["meshes"][m]["target_names"], j["meshes"][0]["target_names"]) << out;
+    }
+}
+
+TEST_F(GltfExport, BadPartsAreRejected) {
+    FACESTATION_REQUIRE_MODEL(model);
+    const GltfFace good = full_face(model);
+    auto expect_invalid = [&](const GltfPart& part, const std::string& fragment) {
+        GltfFace f = good;
+        f.parts.push_back(part);
+        try {
+            (void)encode_glb(f);
+            ADD_FAILURE() << fragment << ": no error";
+        } catch (const Error& e) {
+            EXPECT_EQ(e.code(), ErrorCode::kInvalidArgument) << e.what();
+            EXPECT_NE(std::string(e.what()).find(fragment), std::string::npos) << e.what();
+        }
+    };
+    GltfPart p = octahedron_part("teeth", good.poses.size(), 0);
+    p.poses.pop_back();
+    expect_invalid(p, "poses for the face's");
+    p = octahedron_part("face", good.poses.size(), 0);
+    expect_invalid(p, "used twice");
+    p = octahedron_part("teeth", good.poses.size(), 0);
+    p.pieces[1].F(0, 0) = 6;
+    expect_invalid(p, "index out of range");
+}
