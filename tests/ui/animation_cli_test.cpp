@@ -253,10 +253,22 @@ TEST_F(AnimationCli, ExportWritesAValidGlbAndAPlyPerPose) {
     EXPECT_EQ(j["textured"], true);
     const auto report = validate_gltf(dir_, out / "face.glb");
     EXPECT_EQ(report["issues"]["numErrors"], 0) << report.dump(1);
-    EXPECT_EQ(report["info"]["totalVertexCount"], 9648);
+    // The face (9,648 vertices, its skin material) and the eyes and inner mouth beside it: two eyeballs
+    // of sclera, iris and pupil, the mouth's cavity and gums, the teeth (faces/face_parts.h).
+    EXPECT_GT(report["info"]["totalVertexCount"].get<int>(), 9648);
     EXPECT_EQ(report["info"]["animationCount"], 1);
-    EXPECT_EQ(report["info"]["materialCount"], 1);
+    EXPECT_EQ(report["info"]["materialCount"], 1 + 3 + 3 + 2 + 1);
     const Glb glb(out / "face.glb");
+    EXPECT_EQ(glb.gltf["accessors"][glb.primitive()["attributes"]["POSITION"].get<std::size_t>()]["count"], 9648);
+    EXPECT_EQ(glb.gltf["meshes"].size(), 5u);
+    // --bare: the face alone, as before the parts.
+    const auto bare = cli("export --subject " + subject_ + " --bare --out " + (dir_ / "bare").string());
+    ASSERT_EQ(bare.status, 0) << bare.err;
+    const auto bare_report = validate_gltf(dir_, dir_ / "bare" / "face.glb");
+    EXPECT_EQ(bare_report["issues"]["numErrors"], 0) << bare_report.dump(1);
+    EXPECT_EQ(bare_report["info"]["totalVertexCount"], 9648);
+    EXPECT_EQ(bare_report["info"]["totalTriangleCount"], 18944);
+    EXPECT_EQ(bare_report["info"]["materialCount"], 1);
     auto names = glb.target_names();
     std::sort(names.begin(), names.end());
     std::vector<std::string> stored_names;
