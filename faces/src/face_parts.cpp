@@ -304,7 +304,8 @@ FaceParts fit_face_parts(const Face& face, const FaceModel& model) {
             const auto [b, e] = children(base, face.mesh.F.rows());
             for (Eigen::Index f = b; f < e; ++f) opening.push_back(static_cast<int>(f)), opening_triangle[static_cast<std::size_t>(f)] = 1;
         }
-        Triangles opening_F(static_cast<Eigen::Index>(opening.size()), 3);
+        Triangles& opening_F = out.openings[eye];
+        opening_F.resize(static_cast<Eigen::Index>(opening.size()), 3);
         for (std::size_t i = 0; i < opening.size(); ++i) opening_F.row(static_cast<Eigen::Index>(i)) = face.mesh.F.row(opening[i]);
         seat_behind(c.V, N, opening_F, forward);
 
@@ -435,9 +436,28 @@ std::vector<Positions> part_positions(const FaceParts& parts, const Positions& V
     return out;
 }
 
+std::array<double, 2> eye_openness(const FaceParts& parts, const Positions& V) {
+    std::array<double, 2> out{};
+    for (int eye = 0; eye < 2; ++eye) {
+        const int up = landmark(kEyeOpening[eye][1]), down = landmark(kEyeOpening[eye][3]);
+        const double rest = (parts.neutral.row(up) - parts.neutral.row(down)).norm();
+        out[static_cast<std::size_t>(eye)] = rest > 0 ? (V.row(up) - V.row(down)).norm() / rest : 1.0;
+    }
+    return out;
+}
+
 Mesh mesh_with_parts(const FaceParts& parts, const Positions& V, const Colours& face_colours, Rgb base) {
     const auto positions = part_positions(parts, V);
-    Eigen::Index nv = V.rows(), nf = parts.face_triangles.rows();
+    const auto open = eye_openness(parts, V);
+    Triangles skin = parts.face_triangles;
+    for (int eye = 0; eye < 2; ++eye)
+        if (open[static_cast<std::size_t>(eye)] < kClosedEyeOpenness) {
+            Triangles more(skin.rows() + parts.openings[eye].rows(), 3);
+            more.topRows(skin.rows()) = skin;
+            more.bottomRows(parts.openings[eye].rows()) = parts.openings[eye];
+            skin = std::move(more);
+        }
+    Eigen::Index nv = V.rows(), nf = skin.rows();
     for (std::size_t p = 0; p < parts.parts.size(); ++p) {
         nv += positions[p].rows();
         for (const auto& piece : parts.parts[p].pieces) nf += piece.F.rows();
@@ -447,11 +467,11 @@ Mesh mesh_with_parts(const FaceParts& parts, const Positions& V, const Colours& 
     m.F.resize(nf, 3);
     m.colours.resize(nv, 3);
     m.V.topRows(V.rows()) = V;
-    m.F.topRows(parts.face_triangles.rows()) = parts.face_triangles;
+    m.F.topRows(skin.rows()) = skin;
     if (face_colours.rows() == V.rows()) m.colours.topRows(V.rows()) = face_colours;
     else
         for (Eigen::Index i = 0; i < V.rows(); ++i) m.colours.row(i) << base[0], base[1], base[2];
-    Eigen::Index v0 = V.rows(), f0 = parts.face_triangles.rows();
+    Eigen::Index v0 = V.rows(), f0 = skin.rows();
     for (std::size_t p = 0; p < parts.parts.size(); ++p) {
         const Positions& P = positions[p];
         m.V.middleRows(v0, P.rows()) = P;

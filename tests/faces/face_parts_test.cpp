@@ -131,6 +131,20 @@ TEST(FaceParts, TheEyeOpeningsShowTheEyeballs) {
     EXPECT_GT(dark, 100);
 }
 
+TEST(FaceParts, AClosedEyeIsDrawnWithItsLidSkin) {
+    const Face face = sim_face(3);
+    const FaceParts parts = fit_face_parts(face, model());
+    const auto open = eye_openness(parts, face.basis.neutral), closed = eye_openness(parts, posed(face, "eyes_closed"));
+    const Eigen::Index skin = parts.face_triangles.rows(), openings = parts.openings[0].rows() + parts.openings[1].rows();
+    ASSERT_EQ(skin + openings, face.mesh.F.rows());
+    EXPECT_DOUBLE_EQ(open[0], 1.0);
+    for (int eye = 0; eye < 2; ++eye) EXPECT_LT(closed[static_cast<std::size_t>(eye)], kClosedEyeOpenness) << eye;
+    const Mesh a = mesh_with_parts(parts, face.basis.neutral, {}, {200, 160, 140});
+    const Mesh b = mesh_with_parts(parts, posed(face, "eyes_closed"), {}, {200, 160, 140});
+    EXPECT_EQ(b.F.rows() - a.F.rows(), openings);
+    EXPECT_EQ(a.V.rows(), b.V.rows());
+}
+
 TEST(FaceParts, JawPartsFollowTheChinAndTheUpperTeethStay) {
     const Face face = sim_face(3);
     const FaceParts parts = fit_face_parts(face, model());

@@ -13,9 +13,12 @@
 //
 // The face's own vertices, uv and poses are never changed; `face_triangles` leaves out the triangles
 // spanning each eye opening (the children of the base face's two triangles between the eye's corners and
-// lids) so the eyeball behind them shows; when the eyes close, the lids around the opening cover it.
+// lids) so the eyeball behind them shows. Renders draw them again for an eye that is closed at the
+// frame (they are the closed lid's skin then); the .glb cannot switch triangles per pose, so its face
+// always leaves them out.
 #pragma once
 
+#include <array>
 #include <memory>
 #include <string>
 #include <vector>
@@ -44,8 +47,14 @@ struct FacePart {
 struct FaceParts {
     std::vector<FacePart> parts;
     Triangles face_triangles;  // the face's triangles without the eye openings
+    Triangles openings[2];     // the face's triangles spanning each eye's opening (right, left)
     Positions neutral;         // the face neutral the parts were fitted to (#V x 3)
 };
+
+// How open each eye is at positions V (right, left): the gap between its lid landmarks over the neutral's.
+std::array<double, 2> eye_openness(const FaceParts& parts, const Positions& V);
+// Below this openness a render draws the eye's opening triangles again: they are the closed lid's skin then.
+inline constexpr double kClosedEyeOpenness = 0.5;
 
 // Whether `face` has the corresponded topology (9,648 vertices, 18,944 triangles) the parts fit to.
 bool has_part_topology(const Face& face);
@@ -63,9 +72,10 @@ std::shared_ptr<const FaceParts> face_parts(const Face& face);
 // Each part's vertices with the face at positions V (#face vertices x 3), in parts order.
 std::vector<Positions> part_positions(const FaceParts& parts, const Positions& V);
 
-// The face's triangles (eye openings left out) and every part appended as one mesh at positions V, with
-// per-vertex colours: `face_colours` for the face's vertices (or `base` where it is empty), each piece's
-// colour for the parts. What the offscreen renders draw.
+// The face's triangles (each eye's opening left out unless the eye is closed at V, eye_openness() below
+// kClosedEyeOpenness) and every part appended as one mesh at positions V, with per-vertex colours:
+// `face_colours` for the face's vertices (or `base` where it is empty), each piece's colour for the
+// parts. What the offscreen renders draw.
 Mesh mesh_with_parts(const FaceParts& parts, const Positions& V, const Colours& face_colours, processing::Rgb base);
 
 }  // namespace facestation::faces
