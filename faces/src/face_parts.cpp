@@ -511,7 +511,13 @@ std::shared_ptr<const FaceParts> face_parts(const Face& face) {
                 return recent.front().second;
             }
     }
-    auto fitted = std::make_shared<const FaceParts>(fit_face_parts(face, processing::default_face_model()));
+    const processing::FaceModel* model = nullptr;
+    try {
+        model = &processing::default_face_model();
+    } catch (const Error& e) {
+        throw_error(e.code(), std::string("the eyes and inner mouth come from the face model (--bare leaves them out): ") + e.what());
+    }
+    auto fitted = std::make_shared<const FaceParts>(fit_face_parts(face, *model));
     std::lock_guard lock(mutex);
     recent.emplace_front(key, fitted);
     if (recent.size() > 16) recent.pop_back();

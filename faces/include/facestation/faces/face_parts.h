@@ -66,7 +66,7 @@ FaceParts fit_face_parts(const Face& face, const processing::FaceModel& model);
 // The parts of `face` for export and renders: nullptr when face.eyes_and_mouth is false or the face has
 // not the corresponded topology; else fit_face_parts() with the default face model, kept for the faces
 // seen last (keyed by the neutral's positions), so an animation fits once. Throws Error(kNotFound) from
-// the face model's finder when the model is missing. Thread-safe.
+// the face model's finder, saying that --bare leaves the parts out, when the model is missing. Thread-safe.
 std::shared_ptr<const FaceParts> face_parts(const Face& face);
 
 // Each part's vertices with the face at positions V (#face vertices x 3), in parts order.
