@@ -266,6 +266,7 @@ FaceParts fit_face_parts(const Face& face, const FaceModel& model) {
     const Colours face_colours = texture_colours(face);
 
     // --- eyes
+    std::vector<Rgb> iris_samples, sclera_samples;  // both eyes
     std::vector<char> opening_triangle(static_cast<std::size_t>(N.rows() ? face.mesh.F.rows() : 0), 0);
     for (int eye = 0; eye < 2; ++eye) {
         // The eyeball is chosen by where the fit puts it: the model's left/right naming is not the face's.
@@ -281,8 +282,8 @@ FaceParts fit_face_parts(const Face& face, const FaceModel& model) {
         const IndexRange vr = kEyeballVertices[ball];
         const int iris_begin = vr.begin + kScleraCount;
         const Eigen::Vector3d iris_centre = M.middleRows(iris_begin, vr.end - iris_begin).colwise().mean().transpose();
-        double iris_radius = 0;
-        for (int v = iris_begin; v < vr.end; ++v) iris_radius = std::max(iris_radius, (row(M, v) - iris_centre).head<2>().norm());
+        // The iris's visible radius is the cornea's (the iris mesh also wraps back into the eyeball).
+        const double iris_radius = kCorneaRadiusMm;
         std::vector<int> sclera, iris, pupil;
         for (const int f : triangle_rows(model, kEyeballPolygons[ball])) {
             const Eigen::Vector3d c = (row(M, model.triangles(f, 0)) + row(M, model.triangles(f, 1)) + row(M, model.triangles(f, 2))) / 3.0;
@@ -313,7 +314,6 @@ FaceParts fit_face_parts(const Face& face, const FaceModel& model) {
         // sclera outside it; plain ones when the image gives no darker iris than sclera (dropout, glare).
         const double scale = T.linear().col(0).norm();
         const Eigen::Vector3d centre = T * iris_centre + (corners_face - T * corners_model);
-        std::vector<Rgb> iris_samples, sclera_samples;
         if (face_colours.rows() == N.rows()) {
             std::vector<char> seen(static_cast<std::size_t>(N.rows()), 0);
             for (Eigen::Index f = 0; f < opening_F.rows(); ++f)
@@ -327,21 +327,27 @@ FaceParts fit_face_parts(const Face& face, const FaceModel& model) {
                     else if (r > 1.3) sclera_samples.push_back(col);
                 }
         }
-        Rgb sclera_colour = kDefaultSclera, iris_colour = kDefaultIris;
-        const auto si = median_colour(iris_samples), ss = median_colour(sclera_samples);
-        if (si && ss && luminance(*si) < 0.8 * luminance(*ss) && luminance(*ss) > 100.0) {
-            iris_colour = *si;
-            sclera_colour = *ss;
-        }
         const std::string side = eye == 0 ? "_r" : "_l";
         FacePart part;
         part.name = "eye" + side;
         part.V = std::move(c.V);
         part.jaw = Eigen::VectorXd::Zero(part.V.rows());
-        part.pieces.push_back({"sclera" + side, std::move(c.F[0]), sclera_colour});
-        part.pieces.push_back({"iris" + side, std::move(c.F[1]), iris_colour});
+        part.pieces.push_back({"sclera" + side, std::move(c.F[0]), kDefaultSclera});
+        part.pieces.push_back({"iris" + side, std::move(c.F[1]), kDefaultIris});
         if (c.F[2].rows() > 0) part.pieces.push_back({"pupil" + side, std::move(c.F[2]), kPupil});
         out.parts.push_back(std::move(part));
+    }
+
+    // Both eyes get the same colours: the image's where it gives a clearly darker iris and a light, nearly
+    // grey sclera (few texels, the lids' skin or dropout at the opening give neither), else plain ones.
+    const auto si = median_colour(iris_samples), ss = median_colour(sclera_samples);
+    const bool sclera_ok = ss && luminance(*ss) > 150.0 &&
+                           *std::max_element(ss->begin(), ss->end()) - *std::min_element(ss->begin(), ss->end()) < 40;
+    const Rgb sclera_colour = sclera_ok ? *ss : kDefaultSclera;
+    const Rgb iris_colour = si && iris_samples.size() >= 8 && luminance(*si) < 0.6 * luminance(sclera_colour) ? *si : kDefaultIris;
+    for (int eye = 0; eye < 2; ++eye) {
+        out.parts[static_cast<std::size_t>(eye)].pieces[0].colour = sclera_colour;
+        out.parts[static_cast<std::size_t>(eye)].pieces[1].colour = iris_colour;
     }
 
     // --- mouth: socket, gums and tongue; teeth. Placed by the inner lips' centre.

@@ -131,6 +131,42 @@ TEST(FaceParts, TheEyeOpeningsShowTheEyeballs) {
     EXPECT_GT(dark, 100);
 }
 
+// A texture that is blue within 5 mm of each fitted iris's centre (seen from the front) and white
+// elsewhere: the irises take the blue, the scleras the white; an all-skin texture gives plain colours.
+TEST(FaceParts, IrisAndScleraComeFromTheFacesImageWhenItShowsThem) {
+    Face face = sim_face(3);
+    const Positions& N = face.mesh.V;
+    const FaceParts untextured = fit_face_parts(face, model());
+    Eigen::Vector2d centre[2];
+    for (int eye = 0; eye < 2; ++eye) {
+        const FacePart& part = untextured.parts[static_cast<std::size_t>(eye)];
+        ASSERT_EQ(part.pieces[1].material.substr(0, 4), "iris");
+        std::set<int> ids(part.pieces[1].F.data(), part.pieces[1].F.data() + part.pieces[1].F.size());
+        Eigen::Vector2d c = Eigen::Vector2d::Zero();
+        for (const int v : ids) c += part.V.row(v).head<2>().transpose();
+        centre[eye] = c / static_cast<double>(ids.size());
+    }
+    face.texture = ColourImage{};
+    face.texture->width = 2;
+    face.texture->height = 1;
+    face.texture->rgb = {40, 60, 160, 240, 240, 236};
+    face.mesh.uv.resize(N.rows(), 2);
+    for (Eigen::Index i = 0; i < N.rows(); ++i) {
+        const bool iris = (N.row(i).head<2>().transpose() - centre[0]).norm() < 5.0 || (N.row(i).head<2>().transpose() - centre[1]).norm() < 5.0;
+        face.mesh.uv.row(i) << (iris ? 0.25 : 0.75), 0.5;
+    }
+    const FaceParts parts = fit_face_parts(face, model());
+    for (int eye = 0; eye < 2; ++eye) {
+        const auto& pieces = parts.parts[static_cast<std::size_t>(eye)].pieces;
+        EXPECT_EQ(pieces[1].colour, (processing::Rgb{40, 60, 160})) << eye;
+        EXPECT_EQ(pieces[0].colour, (processing::Rgb{240, 240, 236})) << eye;
+    }
+    face.texture->rgb = {200, 150, 130, 200, 150, 130};  // skin everywhere: nothing to read
+    const FaceParts plain = fit_face_parts(face, model());
+    EXPECT_NE(plain.parts[0].pieces[1].colour, (processing::Rgb{200, 150, 130}));
+    EXPECT_NE(plain.parts[0].pieces[0].colour, (processing::Rgb{200, 150, 130}));
+}
+
 TEST(FaceParts, AClosedEyeIsDrawnWithItsLidSkin) {
     const Face face = sim_face(3);
     const FaceParts parts = fit_face_parts(face, model());
