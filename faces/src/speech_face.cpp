@@ -32,6 +32,7 @@ PreparedSpeech prepare_speech(const storage::Catalogue& catalogue, const SpeechR
     } else {
         p.face = expression.empty() ? load_neutral(catalogue, subject.pseudonym, r.textured) : load_face(catalogue, subject, r.textured);
     }
+    p.face.eyes_and_mouth = r.eyes_and_mouth;
     const Face visemes = load_viseme_set(catalogue, r.visemes);
 
     say("synthesising speech (" + std::string(processing::language_code(language)) + ")");

@@ -180,6 +180,9 @@ TEST_F(SpeakCli, GlbAnimatesOverTheAudioWithTheWavBesideIt) {
     ASSERT_EQ(g["animations"].size(), 1u);
     const auto& names = g["meshes"][0]["extras"]["targetNames"];
     EXPECT_EQ(names.size(), 15u);  // 14 visemes + eyes closed
+    // The face, then the face model's eyes and inner mouth, each animated by the same targets.
+    ASSERT_GT(g["meshes"].size(), 1u);
+    for (const auto& m : g["meshes"]) EXPECT_EQ(m["extras"]["targetNames"], names) << m.value("name", "");
     // The animation's input accessor ends at the last frame, which covers the audio.
     const int input = g["animations"][0]["samplers"][0]["input"];
     const double t_max = g["accessors"][input]["max"][0];
@@ -190,6 +193,20 @@ TEST_F(SpeakCli, GlbAnimatesOverTheAudioWithTheWavBesideIt) {
     ASSERT_TRUE(v.status == 0 || v.status == 1) << "validate-gltf.mjs exit " << v.status << " (run scripts/setup): " << v.err;
     const auto report = nlohmann::json::parse(v.out, nullptr, false);
     EXPECT_EQ(report["issues"]["numErrors"], 0) << report.dump(1);
+}
+
+TEST_F(SpeakCli, BareGlbHoldsTheFaceMeshAlone) {
+    const auto out = dir_ / "bare.glb";
+    const auto r = cli(speak("--text " + std::string(kSentence) + " --bare --out " + out.string()));
+    ASSERT_EQ(r.status, 0) << r.err;
+    const std::string b = slurp(out);
+    ASSERT_EQ(b.compare(0, 4, "glTF"), 0);
+    std::uint32_t json_len = 0;
+    std::memcpy(&json_len, b.data() + 12, 4);
+    const auto g = nlohmann::json::parse(b.substr(20, json_len));
+    ASSERT_EQ(g["meshes"].size(), 1u);
+    EXPECT_EQ(g["meshes"][0]["extras"]["targetNames"].size(), 15u);
+    EXPECT_EQ(g["animations"].size(), 1u);
 }
 
 TEST_F(SpeakCli, BadInputFailsWithOneLineAndWritesNothing) {

@@ -38,7 +38,7 @@ struct SpeakArgs {
     double fps = 30.0;
     int rate = 160;
     unsigned blink_seed = 1;
-    bool no_blinks = false, json = false;
+    bool no_blinks = false, bare = false, json = false;
     CentralArgs central;
 };
 
@@ -112,6 +112,7 @@ void run_speak(const SpeakArgs& a) {
     request.rate = a.rate;
     request.blink_seed = a.blink_seed;
     request.blinks = !a.no_blinks;
+    request.eyes_and_mouth = !a.bare;
     request.textured = kind == "mp4" || kind == "glb";
     ensure_default_viseme_set(data_dir_or_default(a.data), a.visemes, a.json);
     const auto catalogue = faces::open_catalogue_read_only(data_dir_or_default(a.data));  // the viseme set is the station's
@@ -206,6 +207,7 @@ void add_speak_command(CLI::App& app, int& exit_status) {
     cmd->add_option("--rate", a->rate, "speech rate, words per minute (80..450)")->capture_default_str();
     cmd->add_option("--visemes", a->visemes, "the viseme set to use (facestation visemes list)")->capture_default_str();
     cmd->add_flag("--no-blinks", a->no_blinks, "no automatic blinks");
+    cmd->add_flag("--bare", a->bare, "the face mesh alone: no eyeballs and inner mouth in the .glb and the video");
     cmd->add_option("--blink-seed", a->blink_seed, "seed of the blink times")->capture_default_str();
     cmd->add_option("--out", a->out, "output: talk.mp4, talk.glb (talk.wav beside it), talk.json or talk.wav")->required();
     add_central_options(cmd, a->central, "--subject");

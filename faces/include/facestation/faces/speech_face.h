@@ -26,6 +26,7 @@ struct SpeechRequest {
     unsigned blink_seed = 1;
     bool blinks = true;
     bool textured = true;  // load the subject's texture (video and .glb)
+    bool eyes_and_mouth = true;  // the face model's eyes and inner mouth with the face (false: the bare face)
     // The face already loaded (a fleet subject from the centre): used instead of looking `subject` up
     // in the catalogue; it needs its matrices when an expression is asked for.
     const Face* face = nullptr;
